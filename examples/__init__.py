@@ -1,0 +1,1 @@
+"""Example grasps and scripts shipped with pingrasp (``pingrasp.examples``)."""
