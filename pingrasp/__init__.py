@@ -1,7 +1,53 @@
-"""pingrasp: energy-based stability analysis for compliant multi-fingered hands."""
+"""pingrasp: energy-based stability analysis for compliant multi-fingered hands.
 
-from .exceptions import PinGraspError
+The method of Vollhardt et al., *Energy-based stability analysis for grasp selection with
+compliant multi-fingered hands* (ECC 2019), generalised to any hand given as a URDF and
+solved on the exact large-displacement model. Physics, frames and signs: MODEL.md.
+"""
+
+from .contact import Space
+from .exceptions import (
+    ContactError,
+    DegenerateGraspError,
+    FingerDetectionError,
+    IKError,
+    InputError,
+    InternalForceError,
+    ModelLoadError,
+    PinGraspError,
+    SolverError,
+    UnknownNameError,
+)
+from .grasp import Contact, Grasp
 from .hand import Finger, FingerSpec, Hand
+from .objects import Box, Cylinder, Disc, Pose, Shape, Sphere
+from .stability import StabilityResult, analyse, max_disturbance
 
-__all__ = ["Finger", "FingerSpec", "Hand", "PinGraspError"]
+__all__ = [
+    "Box",
+    "Contact",
+    "ContactError",
+    "Cylinder",
+    "DegenerateGraspError",
+    "Disc",
+    "Finger",
+    "FingerDetectionError",
+    "FingerSpec",
+    "Grasp",
+    "Hand",
+    "IKError",
+    "InputError",
+    "InternalForceError",
+    "ModelLoadError",
+    "PinGraspError",
+    "Pose",
+    "Shape",
+    "SolverError",
+    "Space",
+    "Sphere",
+    "StabilityResult",
+    "UnknownNameError",
+    "analyse",
+    "max_disturbance",
+]
 __version__ = "0.1.0"

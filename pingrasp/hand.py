@@ -9,7 +9,7 @@ quantities use Pinocchio's tangent space (size ``nv``); configurations have size
 from __future__ import annotations
 
 import importlib.metadata
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -45,8 +45,7 @@ def example_robot_data_share() -> Path:
         dist = importlib.metadata.distribution("example-robot-data")
     except importlib.metadata.PackageNotFoundError as exc:
         raise ModelLoadError(
-            "example-robot-data is not installed; install it with "
-            "`pip install example-robot-data`"
+            "example-robot-data is not installed; install it with `pip install example-robot-data`"
         ) from exc
     return Path(str(dist.locate_file("cmeel.prefix/share")))
 
@@ -67,7 +66,9 @@ def shipped_urdfs() -> list[str]:
     from importlib.resources import files
 
     folder = files("pingrasp.urdf")
-    return sorted(p.name.removesuffix(".urdf") for p in folder.iterdir() if p.name.endswith(".urdf"))
+    return sorted(
+        p.name.removesuffix(".urdf") for p in folder.iterdir() if p.name.endswith(".urdf")
+    )
 
 
 def available_hands() -> list[str]:
@@ -161,9 +162,7 @@ class Hand:
 
     # ------------------------------------------------------------------ loading
     @classmethod
-    def load(
-        cls, spec: str | Path, fingers: Sequence[str | FingerSpec] | None = None
-    ) -> Hand:
+    def load(cls, spec: str | Path, fingers: Sequence[str | FingerSpec] | None = None) -> Hand:
         """Load a hand from a URDF path, a shipped hand or an example-robot-data hand name.
 
         Args:
@@ -362,8 +361,12 @@ class Hand:
 
     # --------------------------------------------------------------- kinematics
     def _update(self, q: Array) -> None:
+        if q.shape != (self.nq,):
+            raise InputError("q", f"expected {self.nq} joint values, got shape {q.shape}")
         key = q.tobytes()
         if key != self._cache_q:
+            if not np.all(np.isfinite(q)):
+                raise InputError("q", "joint values must be finite (no NaN or inf)")
             pin.forwardKinematics(self.model, self.data, q)
             pin.updateFramePlacements(self.model, self.data)
             pin.computeJointJacobians(self.model, self.data, q)
@@ -445,68 +448,168 @@ class Hand:
     ) -> IKResult:
         """Put chosen finger points on target points, moving the joints as little as possible.
 
-        Damped least squares (Levenberg-Marquardt) on the stacked point errors, with a
-        null-space step back toward ``q_start`` (so among the solutions the one closest to
-        the start is approached) and joint limits enforced by clamping and freezing joints
-        that sit on a limit. The returned result reports the residual; it never raises.
+        Each iteration first takes a null-space step toward ``q_start`` (the projection of
+        ``q_start - q`` on the null space of the stacked point Jacobian, so the points do
+        not move to first order), then a Levenberg-Marquardt step on the stacked point
+        errors with an adaptive damping (a step is kept only if it lowers the error). The
+        fixed point is a first-order solution of ``min |q - q_start|`` subject to the
+        targets, i.e. the smallest joint change near ``q_start``. Joint limits are enforced
+        by freezing joints that a step would push past a limit (active set) and clamping.
+        Only the joints of the target fingers move; the others keep their ``q_start``
+        values. If the run from ``q_start`` stalls above ``tol`` (a limit or a local
+        minimum), it is restarted from mid-range and a few seeded random configurations,
+        still pulled toward ``q_start``; the best run is returned. The result reports the
+        residual; it never raises for an unreachable target (see :meth:`solve_ik`).
 
         Args:
             targets: finger name -> target world position [m], shape (3,).
             q_start: start configuration, shape (nq,).
             local_points: finger name -> point in the tip frame [m] (default: tip centre).
             tol: required residual [m].
-            max_iterations: Newton iterations at most.
-            damping: Levenberg-Marquardt damping [m²].
+            max_iterations: iterations at most, per run.
+            damping: smallest Levenberg-Marquardt damping [m²].
 
         Returns:
-            An :class:`IKResult`.
+            An :class:`IKResult` (``iterations`` counts the iterations of all runs).
+
+        Raises:
+            InputError: bad ``q_start``, targets, local points or tolerances.
+            UnknownNameError: a target names no finger.
         """
         q0 = self.check_configuration(q_start, "q_start")
+        if not (np.isfinite(tol) and tol > 0):
+            raise InputError("tol", f"expected a positive tolerance [m], got {tol}")
+        if not (np.isfinite(damping) and damping >= 0):
+            raise InputError("damping", f"expected >= 0 [m²], got {damping}")
+        if int(max_iterations) < 1:
+            raise InputError("max_iterations", f"expected >= 1, got {max_iterations}")
         fingers = [self.finger(n) for n in targets]
-        pts = [
-            np.asarray((local_points or {}).get(f.name, f.tip_center), dtype=float)
-            for f in fingers
-        ]
-        goal = np.concatenate([np.asarray(targets[f.name], dtype=float) for f in fingers])
-        if goal.shape != (3 * len(fingers),) or not np.all(np.isfinite(goal)):
-            raise InputError("targets", "each target must be 3 finite coordinates [m]")
-        used = sorted({i for f in fingers for i in f.v_indices})
+        unknown = set(local_points or {}) - set(targets)
+        if unknown:
+            raise InputError(
+                "local_points", f"points given for fingers without a target: {sorted(unknown)}"
+            )
+        pts = []
+        for f in fingers:
+            p = np.asarray((local_points or {}).get(f.name, f.tip_center), dtype=float)
+            if p.shape != (3,) or not np.all(np.isfinite(p)):
+                raise InputError(
+                    f"local_points.{f.name}", f"expected 3 finite coordinates [m], got {p}"
+                )
+            pts.append(p)
+        goal_list = []
+        for f in fingers:
+            g = np.asarray(targets[f.name], dtype=float)
+            if g.shape != (3,) or not np.all(np.isfinite(g)):
+                raise InputError(f"targets.{f.name}", f"expected 3 finite coordinates [m], got {g}")
+            goal_list.append(g)
+        goal = np.concatenate(goal_list) if goal_list else np.zeros(0)
+        used = np.array(sorted({i for f in fingers for i in f.v_indices}), dtype=int)
         lo, hi = self._limits()
         v0 = self.to_tangent(q0)
-        v = np.clip(v0, lo, hi)
-        residual = np.inf
-        it = 0
-        for it in range(1, max_iterations + 1):  # noqa: B007
-            q = self.from_tangent(v)
-            err, jac = self._stacked(q, fingers, pts, goal)
-            residual = float(np.max(np.linalg.norm(err.reshape(-1, 3), axis=1)))
-            if residual < tol:
-                break
-            free = np.array(
-                [
-                    i
-                    for i in used
-                    if not (v[i] <= lo[i] + 1e-12 and _descent(jac, err, i) < 0)
-                    and not (v[i] >= hi[i] - 1e-12 and _descent(jac, err, i) > 0)
-                ],
-                dtype=int,
+        if used.size == 0:
+            return IKResult(q=q0.copy(), residual=0.0, iterations=0, success=True)
+        v_pull = v0.copy()
+        v_pull[used] = np.clip(v0[used], lo[used], hi[used])
+
+        def run(v_init: Array) -> tuple[Array, float, int]:
+            return self._ik_run(
+                v_init,
+                v_pull,
+                fingers,
+                pts,
+                goal,
+                used,
+                lo,
+                hi,
+                tol,
+                int(max_iterations),
+                damping,
             )
-            if free.size == 0:
+
+        best_v, best_res, total = run(v_pull.copy())
+        if best_res >= tol:
+            starts = [np.where(np.isfinite(lo + hi), 0.5 * (lo + hi), v_pull)]
+            rng = np.random.default_rng(0)
+            span_lo = np.where(np.isfinite(lo), lo, v_pull - np.pi)
+            span_hi = np.where(np.isfinite(hi), hi, v_pull + np.pi)
+            starts += [rng.uniform(span_lo, span_hi) for _ in range(_IK_RESTARTS - 1)]
+            for s in starts:
+                v_init = v_pull.copy()
+                v_init[used] = s[used]
+                v, res, its = run(v_init)
+                total += its
+                if res < best_res:
+                    best_v, best_res = v, res
+                if best_res < tol:
+                    break
+        q = self.from_tangent(best_v)
+        return IKResult(q=q, residual=best_res, iterations=total, success=best_res < tol)
+
+    def _ik_run(
+        self,
+        v: Array,
+        v_pull: Array,
+        fingers: list[Finger],
+        pts: list[Array],
+        goal: Array,
+        used: NDArray[np.int_],
+        lo: Array,
+        hi: Array,
+        tol: float,
+        max_iterations: int,
+        damping: float,
+    ) -> tuple[Array, float, int]:
+        """One IK run from tangent coordinates v; returns (v, residual, iterations)."""
+        v = v.copy()
+        v[used] = np.clip(v[used], lo[used], hi[used])
+        err, jac = self._stacked(self.from_tangent(v), fingers, pts, goal)
+        cost = float(err @ err)
+        lam = max(damping, 1e-6 * _mean_sq(jac[:, used]))
+        it = 0
+        stalled = 0
+        history: list[float] = []
+        for it in range(1, max_iterations + 1):  # noqa: B007
+            # 1. null-space step toward q_start (minimum joint change)
+            pull = np.zeros(self.nv)
+            pull[used] = v_pull[used] - v[used]
+            dn = _bounded_step(_NullStep(jac, pull), v, used, lo, hi)
+            norm_n = float(np.linalg.norm(dn))
+            if norm_n > _IK_MAX_STEP:
+                dn *= _IK_MAX_STEP / norm_n
+            if norm_n > 0.0:
+                # J dn = 0: the points move only to second order; step 2 restores them
+                v = _clip_used(v + dn, used, lo, hi)
+                err, jac = self._stacked(self.from_tangent(v), fingers, pts, goal)
+                cost = float(err @ err)
+            # 2. Levenberg-Marquardt step on the point errors
+            moved = False
+            for _ in range(12 if _max_point_error(err) > 1e-3 * tol else 0):
+                de = _bounded_step(_LMStep(jac, err, lam), v, used, lo, hi)
+                if not np.any(de):
+                    break
+                v_try = _clip_used(v + de, used, lo, hi)
+                e_try, j_try = self._stacked(self.from_tangent(v_try), fingers, pts, goal)
+                c_try = float(e_try @ e_try)
+                if c_try < cost:
+                    moved = cost - c_try > 1e-14 * cost
+                    v, err, jac, cost = v_try, e_try, j_try, c_try
+                    lam = max(lam / 3.0, damping)
+                    break
+                lam = min(lam * 4.0, 1e3)
+            residual = _max_point_error(err)
+            if residual < tol and norm_n < _IK_PULL_TOL:
                 break
-            jf = jac[:, free]
-            lam = damping + 1e-3 * residual**2
-            jjt = jf @ jf.T + lam * np.eye(jf.shape[0])
-            step = jf.T @ np.linalg.solve(jjt, -err)
-            # null-space pull toward the start (minimum joint change)
-            pull = v0[free] - v[free]
-            proj = pull - jf.T @ np.linalg.solve(jjt, jf @ pull)
-            dv = np.zeros(self.nv)
-            dv[free] = step + 0.5 * proj
-            v = np.clip(v + dv, lo, hi)
-        q = self.from_tangent(v)
-        err, _ = self._stacked(q, fingers, pts, goal)
-        residual = float(np.max(np.linalg.norm(err.reshape(-1, 3), axis=1)))
-        return IKResult(q=q, residual=residual, iterations=it, success=residual < max(tol, 1e-12))
+            stalled = 0 if (moved or residual < tol) else stalled + 1
+            history.append(cost)
+            slow = (
+                len(history) > _IK_WINDOW
+                and residual >= tol
+                and history[-_IK_WINDOW - 1] - cost < 1e-6 * history[-_IK_WINDOW - 1]
+            )
+            if stalled >= 3 or slow:
+                break
+        return v, _max_point_error(err), it
 
     def solve_ik(
         self,
@@ -537,9 +640,86 @@ class Hand:
         return np.concatenate(errs) - goal, np.vstack(jacs)
 
 
-def _descent(jac: Array, err: Array, i: int) -> float:
-    """Sign of the unconstrained Gauss-Newton direction of dof i (−Jᵀe)."""
-    return float(-(jac[:, i] @ err))
+#: IK: largest step norm [rad] of the null-space pull in one iteration.
+_IK_MAX_STEP = 0.3
+#: IK: the pull counts as converged below this step norm [rad].
+_IK_PULL_TOL = 1e-9
+#: IK: a run stops when its squared error fell by < 1e-6 (relative) in this many iterations.
+_IK_WINDOW = 10
+#: IK: runs at most (the first from q_start, then mid-range and seeded random starts).
+_IK_RESTARTS = 5
+
+
+def _mean_sq(a: Array) -> float:
+    return float(np.mean(a * a)) if a.size else 0.0
+
+
+def _max_point_error(err: Array) -> float:
+    return float(np.max(np.linalg.norm(err.reshape(-1, 3), axis=1))) if err.size else 0.0
+
+
+def _clip_used(v: Array, used: NDArray[np.int_], lo: Array, hi: Array) -> Array:
+    out = v.copy()
+    out[used] = np.clip(v[used], lo[used], hi[used])
+    return out
+
+
+@dataclass(frozen=True)
+class _LMStep:
+    """Damped least-squares step ``-Jᵀ (J Jᵀ + λ I)⁻¹ e`` on the free columns of J."""
+
+    jac: Array
+    err: Array
+    lam: float
+
+    def __call__(self, free: NDArray[np.int_]) -> Array:
+        jf = self.jac[:, free]
+        jjt = jf @ jf.T + self.lam * np.eye(jf.shape[0])
+        return np.asarray(-(jf.T @ np.linalg.solve(jjt, self.err)))
+
+
+@dataclass(frozen=True)
+class _NullStep:
+    """Projection of ``pull`` on the null space of the free columns of J (rank by SVD)."""
+
+    jac: Array
+    pull: Array
+
+    def __call__(self, free: NDArray[np.int_]) -> Array:
+        jf = self.jac[:, free]
+        x = self.pull[free]
+        _, s, vt = np.linalg.svd(jf, full_matrices=False)
+        rank = int(np.sum(s > 1e-9 * max(float(s[0]), 1e-300))) if s.size else 0
+        vr = vt[:rank]
+        return np.asarray(x - vr.T @ (vr @ x))
+
+
+def _bounded_step(
+    solve: Callable[[NDArray[np.int_]], Array],
+    v: Array,
+    used: NDArray[np.int_],
+    lo: Array,
+    hi: Array,
+) -> Array:
+    """A step on the used dofs that freezes dofs a step would push past their limits.
+
+    ``solve(free)`` returns the step of the free dofs; a dof sitting on a limit whose step
+    points outward is frozen and the step recomputed (at most once per dof).
+    """
+    free = used.copy()
+    dv = np.zeros_like(v)
+    for _ in range(used.size + 1):
+        dv = np.zeros_like(v)
+        if free.size == 0:
+            return dv
+        dv[free] = solve(free)
+        at_lo = (v[free] <= lo[free] + 1e-12) & (dv[free] < 0)
+        at_hi = (v[free] >= hi[free] - 1e-12) & (dv[free] > 0)
+        out = at_lo | at_hi
+        if not np.any(out):
+            return dv
+        free = free[~out]
+    return dv
 
 
 def _load_geometry(
@@ -581,9 +761,7 @@ def _sphere_on_frame(
     return None
 
 
-def _detect_fingertips(
-    model: pin.Model, collision: pin.GeometryModel | None
-) -> list[FingerSpec]:
+def _detect_fingertips(model: pin.Model, collision: pin.GeometryModel | None) -> list[FingerSpec]:
     """Leaf body frames moved by at least one joint; those with a sphere collision first."""
     parents = {model.frames[i].parentFrame for i in range(len(model.frames))}
     leaves = [
@@ -596,9 +774,7 @@ def _detect_fingertips(
     return [FingerSpec(frame=model.frames[i].name) for i in chosen]
 
 
-def _make_finger(
-    model: pin.Model, collision: pin.GeometryModel | None, spec: FingerSpec
-) -> Finger:
+def _make_finger(model: pin.Model, collision: pin.GeometryModel | None, spec: FingerSpec) -> Finger:
     if not model.existFrame(spec.frame):
         raise UnknownNameError(
             "fingers", spec.frame, [f.name for f in model.frames], what="fingertip frame"
@@ -612,8 +788,10 @@ def _make_finger(
         )
     sphere = _sphere_on_frame(model, collision, fid)
     radius = spec.tip_radius if spec.tip_radius is not None else (sphere[0] if sphere else 0.0)
-    center = spec.tip_center if spec.tip_center is not None else (
-        sphere[1] if sphere else (0.0, 0.0, 0.0)
+    center = (
+        spec.tip_center
+        if spec.tip_center is not None
+        else (sphere[1] if sphere else (0.0, 0.0, 0.0))
     )
     if not (np.isfinite(radius) and radius >= 0):
         raise InputError(f"fingers.{spec.frame}.tip_radius", f"expected >= 0 m, got {radius}")

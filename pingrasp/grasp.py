@@ -1,0 +1,562 @@
+"""The grasp state: hand, configuration, object, contacts, gains, compliance, preload.
+
+A :class:`Grasp` is built once and validated once; every analysis reads it and none
+modifies it (use :meth:`Grasp.replace` to derive a variant). Frames and signs follow
+MODEL.md: world = hand base frame; contact normals point into the object; contact forces
+are applied by the fingers to the object, in contact-frame components.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import contact as ct
+from . import stiffness as st
+from .contact import ConeModel, Space
+from .exceptions import ContactError, DegenerateGraspError, InputError, InternalForceError
+from .hand import Hand
+from .objects import Pose, Shape
+
+Array = NDArray[np.float64]
+
+#: Tolerance on the fingertip-to-surface distance when a grasp is given by its configuration [m].
+CONTACT_TOL = 1e-6
+
+
+def _readonly(a: ArrayLike) -> Array:
+    arr = np.array(a, dtype=float)
+    arr.setflags(write=False)
+    return arr
+
+
+def _finite(field_name: str, a: ArrayLike, shape: tuple[int, ...] | None = None) -> Array:
+    try:
+        arr = np.asarray(a, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(field_name, f"expected numbers, got {a!r}") from None
+    if shape is not None and arr.shape != shape:
+        raise InputError(field_name, f"expected shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(field_name, "values must be finite (no NaN or inf)")
+    return arr
+
+
+@dataclass(frozen=True)
+class Contact:
+    """One point contact with friction between a fingertip and the object.
+
+    Attributes:
+        finger: name of the finger (see :attr:`Hand.fingers`).
+        point: contact point in the object frame [m], shape (3,).
+        frame: contact frame ``(t1, t2, n)`` in the object frame, shape (3, 3); ``n``
+            points into the object.
+        local_point: the same point in the fingertip frame [m], shape (3,): the finger's
+            contact point is this point fixed on the fingertip link.
+        mu: friction coefficient (> 0).
+        compliance: fingertip compliance ``(cs_t1, cs_t2, cs_n)`` in the contact frame
+            [m/N], shape (3,); zeros = rigid fingertip.
+        preload: internal contact force at rest ``φ₀ = (t1, t2, n)`` [N], shape (3,).
+    """
+
+    finger: str
+    point: Array
+    frame: Array
+    local_point: Array
+    mu: float
+    compliance: Array
+    preload: Array
+
+    def __post_init__(self) -> None:
+        for name in ("point", "frame", "local_point", "compliance", "preload"):
+            object.__setattr__(self, name, _readonly(getattr(self, name)))
+        if not (np.isfinite(self.mu) and self.mu > 0):
+            raise InputError(f"contacts[{self.finger}].mu", f"expected μ > 0, got {self.mu}")
+        if np.any(self.compliance < 0) or not np.all(np.isfinite(self.compliance)):
+            raise InputError(
+                f"contacts[{self.finger}].compliance",
+                f"expected finite compliances >= 0 [m/N], got {self.compliance.tolist()}",
+            )
+
+    @property
+    def normal(self) -> Array:
+        """Inward normal in the object frame, shape (3,)."""
+        return np.asarray(self.frame[:, 2])
+
+
+@dataclass(frozen=True)
+class Grasp:
+    """A compliant grasp at rest, validated.
+
+    Build it with :meth:`from_configuration` (joint angles given; the fingertips must touch
+    the object) or :meth:`from_contact_points` (surface points given; IK places the tips),
+    or read it from a TOML grasp file with :func:`pingrasp.load_grasp`.
+
+    Attributes:
+        hand: the hand.
+        q: joint configuration at rest, shape (nq,).
+        shape: the object's shape.
+        pose: the object's pose in the world at rest.
+        contacts: the contacts, one per finger in contact.
+        gains: joint servo gains kp, shape (nv,) [N·m/rad, N/m for prismatic joints].
+        space: the object motions and contact components analysed (planar or spatial).
+        base_load: constant world wrench ``(f, m)`` on the object, moment about its origin
+            (the weight ``m g``), shape (6,) [N, N·m].
+        mass: object mass [kg] (for tasks; the weight is in ``base_load``).
+        cone: friction cone model, ``"exact"`` (default) or ``"pyramid"``.
+        name: a label.
+    """
+
+    hand: Hand
+    q: Array
+    shape: Shape
+    pose: Pose
+    contacts: tuple[Contact, ...]
+    gains: Array
+    space: Space
+    base_load: Array = field(default_factory=lambda: _readonly(np.zeros(6)))
+    mass: float = 0.0
+    cone: ConeModel = "exact"
+    name: str = "grasp"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "q", _readonly(self.hand.check_configuration(self.q)))
+        gains = _finite("gains", self.gains, (self.hand.nv,))
+        if np.any(gains <= 0):
+            bad = [self.hand.joint_names[i] for i in np.flatnonzero(gains <= 0)]
+            raise InputError("gains", f"expected positive joint gains, got <= 0 for {bad}")
+        object.__setattr__(self, "gains", _readonly(gains))
+        object.__setattr__(self, "base_load", _readonly(_finite("base_load", self.base_load, (6,))))
+        object.__setattr__(self, "contacts", tuple(self.contacts))
+        if self.cone not in ("exact", "pyramid"):
+            raise InputError("cone", f"expected 'exact' or 'pyramid', got {self.cone!r}")
+        if not self.contacts:
+            raise ContactError("contacts", "a grasp needs at least one contact")
+        names = [c.finger for c in self.contacts]
+        if len(set(names)) != len(names):
+            raise ContactError("contacts", f"one contact per finger, got fingers {names}")
+        for c in self.contacts:
+            self.hand.finger(c.finger)  # raises UnknownNameError listing the fingers
+        if not (np.isfinite(self.mass) and self.mass >= 0):
+            raise InputError("object.mass", f"expected a mass >= 0 kg, got {self.mass}")
+        if self.space.is_planar:
+            self._check_planar()
+        self._check_preload()
+
+    # ----------------------------------------------------------- construction
+    @classmethod
+    def from_configuration(
+        cls,
+        hand: Hand,
+        q: ArrayLike,
+        shape: Shape,
+        pose: Pose,
+        fingers: Sequence[str],
+        *,
+        gains: float | ArrayLike | Mapping[str, float] = 5.0,
+        mu: float | Sequence[float] = 1.0,
+        preload: ArrayLike | None = None,
+        squeeze: float | None = None,
+        compliance: float | ArrayLike = 0.0,
+        planar: bool | None = None,
+        object_dofs: Sequence[int] | None = None,
+        mass: float = 0.0,
+        gravity: ArrayLike | None = None,
+        base_load: ArrayLike | None = None,
+        cone: ConeModel = "exact",
+        contact_tol: float = CONTACT_TOL,
+        name: str = "grasp",
+    ) -> Grasp:
+        """Build a grasp from a joint configuration whose fingertips touch the object.
+
+        Args:
+            hand: the hand.
+            q: joint configuration, shape (nq,).
+            shape: object shape.
+            pose: object pose in the world.
+            fingers: the fingers in contact (names).
+            gains: joint gains kp [N·m/rad]: one value for all joints, shape (nv,), or a
+                mapping joint name -> kp that names every joint or gives ``"default"``.
+            mu: friction coefficient, one or one per contact.
+            preload: internal forces φ₀ per contact in contact components [N], shape
+                (n, 2) planar ``(t, n)`` or (n, 3) ``(t1, t2, n)``; must be in null(G) and
+                inside the cones.
+            squeeze: instead of ``preload``: an internal force of this size [N], the
+                projection into null(G) of equal pushes along the contact normals.
+            compliance: fingertip compliance [m/N]: a scalar (isotropic), per-component
+                (2 planar / 3 spatial), or per contact (n, 2 or 3).
+            planar: analyse in the world x-y plane (default: the shape is a disc).
+            object_dofs: spatial only: object motions left free (indices in x,y,z,rx,ry,rz).
+            mass: object mass [kg].
+            gravity: gravity vector [m/s²], shape (3,); with ``mass`` gives the weight.
+            base_load: a constant world wrench (f, m) [N, N·m] added to the weight.
+            cone: friction cone model.
+            contact_tol: allowed gap/penetration between a tip and the surface [m].
+            name: a label.
+
+        Raises:
+            ContactError: a fingertip misses the surface by more than ``contact_tol``.
+            InternalForceError: the preload is not internal or leaves a cone.
+            InputError: any other invalid value (the message names the field).
+        """
+        qa = hand.check_configuration(q)
+        is_planar = shape.planar if planar is None else bool(planar)
+        if is_planar and object_dofs is not None:
+            raise InputError("object_dofs", "planar grasps always use (x, y, rz)")
+        space = Space.planar() if is_planar else Space.spatial(tuple(object_dofs or range(6)))
+        fingers = list(fingers)
+        n = len(fingers)
+        mus = np.broadcast_to(np.asarray(mu, dtype=float), (n,)) if n else np.zeros(0)
+        cs = _compliance_per_contact(compliance, n, space)
+        contacts = []
+        for k, fname in enumerate(fingers):
+            finger = hand.finger(fname)
+            centre_w = hand.tip_center(qa, finger)
+            centre_o = pose.inverse_point(centre_w)
+            point_o, normal_o, dist = shape.closest_point(centre_o)
+            gap = dist - finger.tip_radius
+            if abs(gap) > contact_tol:
+                what = "misses the object by" if gap > 0 else "penetrates the object by"
+                raise ContactError(
+                    f"contacts[{fname}]",
+                    f"fingertip {what} {abs(gap):.3g} m (tolerance {contact_tol:g} m); "
+                    "move the object or the joints, or place the contact by IK",
+                )
+            point_w = pose.transform_point(point_o)
+            local = hand.frame_placement(qa, finger.tip_frame_id).actInv(point_w)
+            contacts.append(
+                Contact(
+                    finger=fname,
+                    point=point_o,
+                    frame=ct.contact_frame(normal_o)
+                    if not is_planar
+                    else _planar_frame(normal_o, pose),
+                    local_point=np.asarray(local),
+                    mu=float(mus[k]),
+                    compliance=cs[k],
+                    preload=np.zeros(3),
+                )
+            )
+        grasp_base = _base_wrench(mass, gravity, base_load)
+        draft = cls(
+            hand=hand,
+            q=qa,
+            shape=shape,
+            pose=pose,
+            contacts=tuple(contacts),
+            gains=_gains_vector(hand, gains),
+            space=space,
+            base_load=grasp_base,
+            mass=float(mass),
+            cone=cone,
+            name=name,
+        )
+        phi0 = draft._preload_from(preload, squeeze)
+        return draft.replace(
+            contacts=[
+                dataclasses.replace(c, preload=p) for c, p in zip(contacts, phi0, strict=True)
+            ]
+        )
+
+    @classmethod
+    def from_contact_points(
+        cls,
+        hand: Hand,
+        shape: Shape,
+        pose: Pose,
+        contacts: Mapping[str, ArrayLike],
+        q_start: ArrayLike | None = None,
+        ik_tol: float = 1e-10,
+        **kwargs: Any,
+    ) -> Grasp:
+        """Build a grasp from contact points on the object; IK puts the fingertips there.
+
+        Each fingertip sphere is placed tangent to the surface at the point (its centre on
+        the outward normal, one tip radius away); the joints move as little as possible
+        from ``q_start``.
+
+        Args:
+            hand: the hand.
+            shape: object shape.
+            pose: object pose in the world.
+            contacts: finger name -> surface parameters of its contact point (see the
+                shape's ``param_names``, e.g. the angle on a disc [rad]).
+            q_start: IK start configuration, shape (nq,) (default: neutral).
+            ik_tol: IK tolerance [m].
+            **kwargs: as :meth:`from_configuration` (gains, mu, preload, ...).
+
+        Raises:
+            IKError: a point cannot be reached (the message gives the residual).
+        """
+        q0 = hand.neutral() if q_start is None else hand.check_configuration(q_start, "q_start")
+        targets = {}
+        for fname, params in contacts.items():
+            finger = hand.finger(fname)
+            p_o, n_o = shape.surface_point(params)
+            centre_o = p_o - finger.tip_radius * np.asarray(n_o)
+            targets[fname] = pose.transform_point(centre_o)
+        q = hand.solve_ik(targets, q0, tol=ik_tol)
+        return cls.from_configuration(hand, q, shape, pose, list(contacts), **kwargs)
+
+    def replace(self, **changes: Any) -> Grasp:
+        """A copy with some fields changed, validated again."""
+        return dataclasses.replace(self, **changes)
+
+    # ------------------------------------------------------------ geometry
+    @property
+    def n_contacts(self) -> int:
+        """Number of contacts."""
+        return len(self.contacts)
+
+    @property
+    def fingers(self) -> tuple[str, ...]:
+        """Finger of each contact."""
+        return tuple(c.finger for c in self.contacts)
+
+    def contact_points(self) -> Array:
+        """Contact points in the world [m], shape (n, 3)."""
+        return np.array([self.pose.transform_point(c.point) for c in self.contacts])
+
+    def contact_frames(self) -> Array:
+        """Contact frames ``(t1, t2, n)`` in world axes, shape (n, 3, 3)."""
+        return np.array([self.pose.rotation @ c.frame for c in self.contacts])
+
+    def grasp_map(self) -> Array:
+        """Grasp map G, shape (3, 2n) planar or (6, 3n) spatial (MODEL.md ordering)."""
+        return ct.grasp_map(
+            self.contact_points(), self.contact_frames(), self.pose.position, self.space
+        )
+
+    def point_jacobians(self) -> Array:
+        """World-axis linear-velocity Jacobians of the finger contact points, shape (n, 3, nv)."""
+        out = np.zeros((self.n_contacts, 3, self.hand.nv))
+        for k, c in enumerate(self.contacts):
+            _, jv, _ = self.hand.point_jacobians(self.q, self.hand.finger(c.finger), c.local_point)
+            out[k] = jv
+        return out
+
+    def hand_jacobian(self) -> Array:
+        """Hand Jacobian in contact components ``J_c = blockdiag(Sᵀ R_kᵀ) J``, (n m, nv)."""
+        sel = self.space.component_basis
+        rows = [
+            sel.T @ r.T @ j
+            for r, j in zip(self.contact_frames(), self.point_jacobians(), strict=True)
+        ]
+        return np.vstack(rows)
+
+    # ------------------------------------------------------------ stiffness
+    def joint_compliance(self) -> Array:
+        """Servo compliance ``Cq = diag(1/kp)``, shape (nv, nv)."""
+        return st.joint_compliance(self.gains)
+
+    def fingertip_compliance(self) -> Array:
+        """``Cs`` in contact components, shape (n m, n m) [m/N]."""
+        comp = list(self.space.contact_components)
+        return st.contact_compliance_matrix(np.array([c.compliance[comp] for c in self.contacts]))
+
+    def contact_compliance(self) -> Array:
+        """``C = Cs + J_c Cq J_cᵀ``, shape (n m, n m) [m/N]."""
+        return st.contact_compliance(
+            self.hand_jacobian(), self.joint_compliance(), self.fingertip_compliance()
+        )
+
+    def contact_stiffness(self) -> Array:
+        """``Kc = (Cs + J_c Cq J_cᵀ)⁻¹``, shape (n m, n m) [N/m]."""
+        return st.contact_stiffness(
+            self.hand_jacobian(), self.joint_compliance(), self.fingertip_compliance()
+        )
+
+    def object_stiffness(self) -> Array:
+        """Object stiffness ``Ko = G Kc Gᵀ`` in the world, about the object origin.
+
+        Returns:
+            Shape (3, 3) planar, ordering ``(x, y, θz)`` [N/m, N, N·m/rad]; (6, 6)
+            spatial, ordering ``(x, y, z, rx, ry, rz)``.
+
+        Raises:
+            DegenerateGraspError: some object motion is unresisted (the message describes
+                it) or the contact compliance is singular.
+        """
+        self.check_resisted()
+        return st.object_stiffness(self.grasp_map(), self.contact_stiffness())
+
+    def object_compliance(self) -> Array:
+        """Object compliance ``Co`` (``dX = Co W``), works for rigid singular directions."""
+        self.check_resisted()
+        return st.object_compliance(self.grasp_map(), self.contact_compliance())
+
+    def unresisted_motions(self) -> Array:
+        """Object motions no contact resists, as 6D twists (rows), shape (k, 6)."""
+        basis = st.unresisted_motions(self.grasp_map())
+        return np.asarray(basis @ self.space.object_basis.T)
+
+    def check_resisted(self) -> None:
+        """Raise :class:`DegenerateGraspError` naming the motions the contacts cannot resist."""
+        motions = self.unresisted_motions()
+        if motions.shape[0]:
+            words = "; ".join(ct.describe_twist(m, self.pose.position) for m in motions)
+            raise DegenerateGraspError(
+                f"grasp: {motions.shape[0]} object motion(s) unresisted by the "
+                f"{self.n_contacts} contacts: {words}; add contacts or hold those motions "
+                "fixed (object_dofs)",
+                motions=motions,
+            )
+
+    # ------------------------------------------------------------ forces
+    def preload_vector(self) -> Array:
+        """Internal forces at rest, stacked contact components, shape (n m,) [N]."""
+        comp = list(self.space.contact_components)
+        return np.concatenate([c.preload[comp] for c in self.contacts])
+
+    def internal_force_basis(self) -> Array:
+        """Orthonormal basis of null(G), shape (n m, k)."""
+        return ct.internal_force_basis(self.grasp_map())
+
+    def lever_arm(self) -> float:
+        """Largest distance from the object origin to a contact [m]."""
+        return float(np.max(np.linalg.norm(self.contact_points() - self.pose.position, axis=1)))
+
+    def cone_margins(self, phi: ArrayLike) -> Array:
+        """Friction-cone margins [N] of stacked contact forces ``phi`` (n m,), shape (n,)."""
+        f = np.asarray(phi, dtype=float).reshape(self.n_contacts, self.space.n_components)
+        return ct.friction_margin(f, [c.mu for c in self.contacts], self.cone)
+
+    def _preload_from(self, preload: ArrayLike | None, squeeze: float | None) -> list[Array]:
+        m = self.space.n_components
+        comp = list(self.space.contact_components)
+        if preload is not None and squeeze is not None:
+            raise InputError("preload", "give either preload or squeeze, not both")
+        if squeeze is not None:
+            if not (np.isfinite(squeeze) and squeeze > 0):
+                raise InputError("squeeze", f"expected a squeeze > 0 N, got {squeeze}")
+            push = np.zeros((self.n_contacts, m))
+            push[:, -1] = 1.0
+            basis = self.internal_force_basis()
+            phi = basis @ (basis.T @ push.ravel())
+            norm_n = np.mean(phi.reshape(self.n_contacts, m)[:, -1])
+            if norm_n <= 1e-12:
+                raise InternalForceError(
+                    "squeeze", "no internal force pushes on every contact for this contact set"
+                )
+            flat = phi * squeeze / norm_n
+        elif preload is None:
+            flat = np.zeros(self.n_contacts * m)
+        else:
+            arr = _finite("preload", preload)
+            if arr.shape == (self.n_contacts * m,):
+                arr = arr.reshape(self.n_contacts, m)
+            if arr.shape != (self.n_contacts, m):
+                names = "(t, n)" if self.space.is_planar else "(t1, t2, n)"
+                raise InputError(
+                    "preload",
+                    f"expected shape ({self.n_contacts}, {m}): {names} per contact "
+                    f"[N], got {arr.shape}",
+                )
+            flat = arr.ravel()
+        out = []
+        for k in range(self.n_contacts):
+            full = np.zeros(3)
+            full[comp] = flat[k * m : (k + 1) * m]
+            out.append(full)
+        return out
+
+    def _check_preload(self) -> None:
+        phi = self.preload_vector()
+        res = ct.internal_force_residual(self.grasp_map(), phi, self.lever_arm())
+        if res > 1e-9:
+            raise InternalForceError(
+                "preload",
+                f"the internal forces are not in null(G): net wrench ‖Gφ₀‖ is {res:.3g} of "
+                "‖φ₀‖; choose forces that balance (e.g. use squeeze)",
+            )
+        margins = self.cone_margins(phi)
+        bad = [self.contacts[k].finger for k in np.flatnonzero(margins < -1e-12)]
+        if bad:
+            raise InternalForceError(
+                "preload", f"the internal forces leave the friction cone at {bad}"
+            )
+
+    def _check_planar(self) -> None:
+        pts = self.contact_points()
+        frames = self.contact_frames()
+        if np.any(np.abs(pts[:, 2]) > 1e-9) or np.any(np.abs(frames[:, 2, 2]) > 1e-9):
+            raise InputError(
+                "space", "a planar grasp needs its contacts and normals in the world x-y plane"
+            )
+        if np.any(np.abs(self.base_load[[2, 3, 4]]) > 0):
+            raise InputError(
+                "base_load", "a planar grasp takes loads in the x-y plane (Fx, Fy, Mz) only"
+            )
+
+
+def _planar_frame(normal_o: Array, pose: Pose) -> Array:
+    """Contact frame (in o) with t = Rz(+90°) n in the world plane, t2 = +z world."""
+    n_w = pose.transform_vector(normal_o)
+    return np.asarray(pose.rotation.T @ ct.contact_frame(n_w))
+
+
+def _compliance_per_contact(value: float | ArrayLike, n: int, space: Space) -> list[Array]:
+    arr = _finite("compliance", value)
+    m = space.n_components
+    comp = list(space.contact_components)
+    if arr.ndim == 0:
+        rows = np.full((n, m), float(arr))
+    elif arr.shape == (m,):
+        rows = np.tile(arr, (n, 1))
+    elif arr.shape == (n, m):
+        rows = arr
+    else:
+        raise InputError(
+            "compliance",
+            f"expected a scalar, {m} components or shape ({n}, {m}) [m/N], got shape {arr.shape}",
+        )
+    if np.any(rows < 0):
+        raise InputError("compliance", "fingertip compliances must be >= 0 m/N")
+    out = []
+    for r in rows:
+        full = np.zeros(3)
+        full[comp] = r
+        out.append(full)
+    return out
+
+
+def _gains_vector(hand: Hand, gains: float | ArrayLike | Mapping[str, float]) -> Array:
+    if isinstance(gains, Mapping):
+        names = hand.joint_names
+        default = gains.get("default")
+        out = np.full(hand.nv, np.nan if default is None else float(default))
+        for key, val in gains.items():
+            if key == "default":
+                continue
+            if key not in names:
+                from .exceptions import UnknownNameError
+
+                raise UnknownNameError("gains", key, names, what="joint")
+            out[names.index(key)] = float(val)
+        missing = [names[i] for i in np.flatnonzero(np.isnan(out))]
+        if missing:
+            raise InputError("gains", f"no gain for joints {missing}; give 'default' or each")
+        return out
+    arr = _finite("gains", gains)
+    if arr.ndim == 0:
+        return np.full(hand.nv, float(arr))
+    if arr.shape != (hand.nv,):
+        raise InputError("gains", f"expected one gain or {hand.nv} gains, got shape {arr.shape}")
+    return arr
+
+
+def _base_wrench(mass: float, gravity: ArrayLike | None, base_load: ArrayLike | None) -> Array:
+    w = np.zeros(6)
+    if gravity is not None:
+        g = _finite("gravity", gravity, (3,))
+        if not (np.isfinite(mass) and mass >= 0):
+            raise InputError("object.mass", f"expected a mass >= 0 kg, got {mass}")
+        w[:3] += mass * g
+    if base_load is not None:
+        w += _finite("base_load", base_load, (6,))
+    return w

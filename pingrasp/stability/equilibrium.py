@@ -1,0 +1,435 @@
+"""The default solver: exact equilibria by continuation, with the limit located precisely.
+
+Path following on the exact model (:mod:`pingrasp.stability.model`):
+
+1. the grasp at rest must be stable (else ``unstable_at_rest``);
+2. the base load ``W₀`` (weight) is applied by natural-parameter continuation and the grasp
+   settles under it (else ``base_load_not_held``); that settled state is the reference;
+3. the disturbance ``α d`` grows by pseudo-arclength continuation (a predictor along the
+   tangent, a Newton corrector on the residual plus the arclength equation, adaptive
+   steps), which stays well posed through a fold;
+4. after every accepted step the event functions are checked: each contact's cone margin,
+   the smallest eigenvalue of the reduced Hessian (stability), the distance of each joint
+   to its limits. The first event that changes sign is located by Brent's method on the
+   arclength, so ``alpha_max`` is found to a relative tolerance (default 1e-8), not just
+   "the last step that passed".
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import brentq
+
+from ..exceptions import InputError, SolverError
+from ..grasp import Grasp
+from .model import EquilibriumModel, Evaluation, State
+from .result import StabilityResult
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class EquilibriumOptions:
+    """Options of the equilibrium solver.
+
+    Attributes:
+        tol: relative tolerance on ``alpha_max`` (event location).
+        newton_tol: Newton convergence on the scaled step.
+        max_newton: Newton iterations per corrector.
+        step: initial arclength step (scaled units, ~ fraction of the force scale).
+        max_step: largest arclength step.
+        max_steps: continuation steps at most.
+        alpha_limit: largest α searched [N]; beyond it the mode is ``search_limit``.
+        record_path: keep the solution path in the result.
+    """
+
+    tol: float = 1e-8
+    newton_tol: float = 1e-11
+    max_newton: int = 25
+    step: float = 0.1
+    max_step: float = 0.5
+    max_steps: int = 2000
+    alpha_limit: float = 1e4
+    record_path: bool = True
+
+    @classmethod
+    def from_kwargs(cls, **kwargs: Any) -> EquilibriumOptions:
+        """Options from keyword arguments; unknown names raise :class:`InputError`."""
+        valid = set(cls.__dataclass_fields__)
+        for key in kwargs:
+            if key not in valid:
+                from ..exceptions import UnknownNameError
+
+                raise UnknownNameError("options", key, sorted(valid), what="option")
+        opts = cls(**kwargs)
+        for key in ("tol", "newton_tol", "step", "max_step", "alpha_limit"):
+            value = getattr(opts, key)
+            if not (np.isfinite(value) and value > 0):
+                raise InputError(f"options.{key}", f"expected a positive number, got {value}")
+        return opts
+
+
+@dataclass
+class _Point:
+    state: State
+    alpha: float
+    ev: Evaluation
+    events: Array
+    newton: int
+
+
+class _Path:
+    """Continuation machinery for one model and one load direction."""
+
+    def __init__(
+        self, model: EquilibriumModel, w_base: Array, d6: Array, opts: EquilibriumOptions
+    ) -> None:
+        self.model = model
+        self.w_base = w_base
+        self.d6 = d6
+        self.opts = opts
+        self.r_alpha = model.load_derivative(d6)
+        self.newton_total = 0
+        self.evaluations = 0
+        lo, hi = model.hand.lower_limits, model.hand.upper_limits
+        self.limited = np.flatnonzero(np.isfinite(lo) | np.isfinite(hi))
+        self.lo, self.hi = lo, hi
+        grasp = model.grasp
+        self.force_scale = max(
+            float(np.max(np.abs(model.phi0))) if model.phi0.size else 0.0,
+            float(np.linalg.norm(grasp.base_load)),
+            1.0,
+        )
+        self.sigma = np.ones(model.size + 1)
+
+    # ------------------------------------------------------------ pieces
+    def set_scales(self, point: _Point) -> None:
+        """Scale the unknowns by their response to a unit-force change of α."""
+        v = self._solve(point.ev.T, -self.r_alpha)
+        f = self.force_scale
+        sig = np.ones(self.model.size + 1)
+        floors = (1e-9, 1e-9, 1e-9 * f)
+        for sl, floor in zip(self.model.slices, floors, strict=True):
+            block = np.abs(v[sl]) * f
+            sig[sl] = max(float(np.max(block)) if block.size else 0.0, floor)
+        sig[-1] = f
+        self.sigma = sig
+
+    @staticmethod
+    def _solve(a: Array, b: Array) -> Array:
+        try:
+            return np.asarray(np.linalg.solve(a, b))
+        except np.linalg.LinAlgError:
+            return np.asarray(np.linalg.lstsq(a, b, rcond=None)[0])
+
+    def wrench(self, alpha: float) -> Array:
+        return np.asarray(self.w_base + alpha * self.d6)
+
+    def events(self, state: State, ev: Evaluation) -> Array:
+        """Event functions (>= 0 while the grasp holds): cones, stability, joint limits."""
+        model = self.model
+        cones = model.grasp.cone_margins(state.phi.ravel()) / self.force_scale
+        stab = np.array([model.stability_margin(ev.T)])
+        if self.limited.size:
+            v = model.hand.to_tangent(state.q)[self.limited]
+            dist = np.minimum(v - self.lo[self.limited], self.hi[self.limited] - v)
+        else:
+            dist = np.zeros(0)
+        return np.concatenate([cones, stab, dist])
+
+    def point(self, state: State, alpha: float, newton: int = 0) -> _Point:
+        ev = self.model.evaluate(state, self.wrench(alpha))
+        self.evaluations += 1
+        return _Point(state, alpha, ev, self.events(state, ev), newton)
+
+    def tangent(self, pt: _Point, prev: Array) -> Array:
+        """Unit tangent (scaled coordinates) at a point, oriented like ``prev``."""
+        n = self.model.size
+        jac = np.hstack([pt.ev.T, self.r_alpha[:, None]]) * self.sigma[None, :]
+        a = np.vstack([jac, prev[None, :]])
+        b = np.zeros(n + 1)
+        b[-1] = 1.0
+        t = self._solve(a, b)
+        return np.asarray(t / np.linalg.norm(t))
+
+    def correct(
+        self, anchor: _Point, tau: Array, ds: float, alpha_fixed: float | None = None
+    ) -> _Point | None:
+        """Newton corrector from ``anchor`` along ``tau`` by ``ds`` (or at fixed α)."""
+        model = self.model
+        n = model.size
+        sig = self.sigma
+        y = ds * tau * sig  # unscaled increments (δ, Δα)
+        if alpha_fixed is not None:
+            y[-1] = alpha_fixed - anchor.alpha
+        for it in range(1, self.opts.max_newton + 1):
+            state = model.retract(anchor.state, y[:n])
+            alpha = anchor.alpha + y[-1]
+            ev = model.evaluate(state, self.wrench(alpha))
+            self.evaluations += 1
+            self.newton_total += 1
+            if not np.all(np.isfinite(ev.r)):
+                return None
+            a = np.zeros((n + 1, n + 1))
+            a[:n, :n] = ev.T
+            a[:n, n] = self.r_alpha
+            rhs = np.zeros(n + 1)
+            rhs[:n] = -ev.r
+            if alpha_fixed is None:
+                a[n] = tau / sig
+                rhs[n] = -(float(tau @ (y / sig)) - ds)
+            else:
+                a[n, n] = 1.0
+                rhs[n] = -(alpha - alpha_fixed)
+            step = self._solve(a, rhs)
+            y = y + step
+            if float(np.max(np.abs(step / sig))) < self.opts.newton_tol:
+                state = model.retract(anchor.state, y[:n])
+                return self.point(state, anchor.alpha + y[-1], it)
+        return None
+
+
+def _event_info(path: _Path, index: int, pt: _Point) -> tuple[str, str | None, str | None]:
+    """(mode, limiting contact, limiting joint) for event ``index``."""
+    model = path.model
+    n = model.n
+    if index < n:
+        finger = model.grasp.contacts[index].finger
+        fn = float(pt.state.phi[index, -1])
+        mode = "separation" if fn <= 1e-6 * path.force_scale else "slip"
+        return mode, finger, None
+    if index == n:
+        return "instability", None, None
+    dof = int(path.limited[index - n - 1])
+    return "joint_limit", None, model.hand.joint_names[dof]
+
+
+def _follow(
+    path: _Path, start: _Point, alpha_end: float | None
+) -> tuple[list[_Point], _Point, int | None, int]:
+    """Follow the path from ``start``; stop at the first event or at ``alpha_end``.
+
+    Returns:
+        (accepted points, final point, event index or None, steps).
+    """
+    opts = path.opts
+    points = [start]
+    anchor = start
+    tau = np.zeros(path.model.size + 1)
+    tau[-1] = 1.0
+    tau = path.tangent(anchor, tau)
+    ds = opts.step
+    steps = 0
+    while steps < opts.max_steps:
+        steps += 1
+        if tau[-1] <= 0 and alpha_end is not None:
+            # past a fold in the settling phase: the load cannot be held
+            return points, anchor, path.model.n, steps
+        if alpha_end is not None:
+            predicted = anchor.alpha + ds * tau[-1] * path.sigma[-1]
+            if predicted >= alpha_end:
+                new = path.correct(anchor, tau, ds, alpha_fixed=alpha_end)
+            else:
+                new = path.correct(anchor, tau, ds)
+        else:
+            new = path.correct(anchor, tau, ds)
+        if new is None:
+            ds *= 0.3
+            if ds < 1e-10:
+                raise SolverError(
+                    f"equilibrium: continuation failed at alpha = {anchor.alpha:.6g} N: the "
+                    "Newton corrector does not converge even for tiny steps"
+                )
+            continue
+        crossed = np.flatnonzero((anchor.events >= 0) & (new.events < 0))
+        if crossed.size:
+            return points, *_locate(path, anchor, tau, ds, new, crossed, alpha_end), steps
+        points.append(new)
+        if alpha_end is not None and new.alpha >= alpha_end - 1e-15 * max(1.0, alpha_end):
+            return points, new, None, steps
+        if new.alpha >= opts.alpha_limit:
+            return points, new, -1, steps
+        tau = path.tangent(new, tau)
+        anchor = new
+        if new.newton <= 3:
+            ds = min(ds * 1.6, opts.max_step)
+        elif new.newton >= 7:
+            ds *= 0.6
+    raise SolverError(
+        f"equilibrium: no limit found within {opts.max_steps} continuation steps "
+        f"(alpha = {anchor.alpha:.6g} N); raise max_steps or alpha_limit"
+    )
+
+
+def _locate(
+    path: _Path,
+    anchor: _Point,
+    tau: Array,
+    ds: float,
+    new: _Point,
+    crossed: NDArray[np.intp],
+    alpha_end: float | None,
+) -> tuple[_Point, int]:
+    """Locate the first event between ``anchor`` (s = 0) and ``new`` (s = ds)."""
+    cache: dict[float, _Point] = {0.0: anchor, ds: new}
+
+    def at(s: float) -> _Point:
+        if s not in cache:
+            pt = path.correct(anchor, tau, s)
+            if pt is None:
+                raise SolverError(
+                    f"equilibrium: corrector failed while locating a limit near alpha = "
+                    f"{anchor.alpha:.6g} N"
+                )
+            cache[s] = pt
+        return cache[s]
+
+    dalpha = abs(new.alpha - anchor.alpha) / ds if ds > 0 else 1.0
+    scale = max(abs(new.alpha), 1e-3 * path.force_scale)
+    xtol = max(path.opts.tol * 0.1 * scale / max(dalpha, 1e-300), 1e-15 * ds)
+    hi = ds
+    best = -1
+    candidates = list(crossed)
+    while candidates:
+        idx = candidates.pop(0)
+        f_hi = at(hi).events[idx]
+        if f_hi >= 0:
+            continue
+        f0 = anchor.events[idx]
+        s_root = (
+            0.0
+            if f0 == 0
+            else brentq(
+                lambda s, i=idx: float(at(s).events[i]), 0.0, hi, xtol=xtol, rtol=1e-15, maxiter=200
+            )
+        )
+        # keep the admissible side of the root
+        s_ok = s_root
+        hi, best = s_ok, int(idx)
+        others = np.flatnonzero((anchor.events >= 0) & (at(hi).events < -1e-14))
+        candidates = [int(i) for i in others if i != best]
+    final = at(hi)
+    final.events = np.maximum(
+        final.events, np.where(np.arange(final.events.size) == best, 0, -np.inf)
+    )
+    return final, best
+
+
+def _result(
+    model: EquilibriumModel,
+    path: _Path,
+    reference: _Point,
+    final: _Point,
+    points: list[_Point],
+    mode: str,
+    contact: str | None,
+    joint: str | None,
+    diagnostics: dict[str, Any],
+    direction: Array,
+) -> StabilityResult:
+    grasp = model.grasp
+    basis = grasp.space.object_basis
+    alpha = max(final.alpha, 0.0)
+    energy = (
+        model.elastic_energy(final.state)
+        - model.elastic_energy(reference.state)
+        + model.load_potential(final.state, reference.state, grasp.base_load)
+    )
+    record = path.opts.record_path
+    pts = [*points, final] if record else []
+    return StabilityResult(
+        alpha_max=alpha,
+        direction=basis.T @ direction,
+        wrench=basis.T @ (alpha * direction),
+        base_load=basis.T @ grasp.base_load,
+        displacement=model.displacement(final.state, reference.state),
+        pose=final.state.pose.matrix(),
+        q=final.state.q,
+        contact_forces=final.state.phi,
+        energy=energy,
+        limiting_contact=contact,
+        limiting_joint=joint,
+        mode=mode,  # type: ignore[arg-type]
+        method="equilibrium",
+        diagnostics=diagnostics,
+        path_alpha=np.array([p.alpha for p in pts]),
+        path_q=np.array([p.state.q for p in pts]).reshape(len(pts), -1),
+        path_pose=np.array([p.state.pose.matrix() for p in pts]).reshape(len(pts), 4, 4),
+        path_forces=np.array([p.state.phi for p in pts]).reshape(len(pts), model.n, model.m),
+    )
+
+
+def solve_equilibrium(grasp: Grasp, direction: Array, **options: Any) -> StabilityResult:
+    """Largest disturbance along ``direction`` on the exact model (see module docstring).
+
+    Args:
+        grasp: the grasp.
+        direction: unit world wrench direction ``(f, m)``, shape (6,).
+        **options: fields of :class:`EquilibriumOptions`.
+    """
+    opts = EquilibriumOptions.from_kwargs(**options)
+    grasp.check_resisted()
+    model = EquilibriumModel(grasp)
+    d6 = np.asarray(direction, dtype=float)
+    zero = np.zeros(6)
+    diag: dict[str, Any] = {}
+
+    # 1. stability at rest
+    rest_path = _Path(model, zero, zero, opts)
+    rest = rest_path.point(model.initial_state(), 0.0)
+    diag["stability_margin_at_rest"] = float(rest.events[model.n])
+    if rest.events[model.n] <= 0:
+        diag.update(steps=0, newton_iterations=0, residual=float(np.max(np.abs(rest.ev.r))))
+        return _result(model, rest_path, rest, rest, [], "unstable_at_rest", None, None, diag, d6)
+
+    # 2. settle the base load
+    reference = rest
+    w0 = np.asarray(grasp.base_load, dtype=float)
+    w0_norm = float(np.linalg.norm(w0))
+    settle_steps = 0
+    if w0_norm > 0:
+        settle = _Path(model, zero, w0 / w0_norm, opts)
+        start = settle.point(model.initial_state(), 0.0)
+        settle.set_scales(start)
+        pts, end, event, settle_steps = _follow(settle, start, alpha_end=w0_norm)
+        if event is not None:
+            mode, contact, joint = _event_info(settle, event, end)
+            diag.update(
+                steps=settle_steps,
+                newton_iterations=settle.newton_total,
+                base_load_fraction_held=float(end.alpha / w0_norm),
+                base_load_failure=mode,
+            )
+            return _result(
+                model, settle, rest, end, pts, "base_load_not_held", contact, joint, diag, d6
+            )
+        reference = end
+        diag["settle_newton_iterations"] = settle.newton_total
+
+    # 3. the disturbance
+    path = _Path(model, w0, d6, opts)
+    start = path.point(reference.state, 0.0)
+    path.set_scales(start)
+    if np.any(start.events < 0):
+        idx = int(np.flatnonzero(start.events < 0)[0])
+        mode, contact, joint = _event_info(path, idx, start)
+        return _result(model, path, reference, start, [], mode, contact, joint, diag, d6)
+    points, final, event, steps = _follow(path, start, alpha_end=None)
+    if event == -1:
+        mode, contact, joint = "search_limit", None, None
+    else:
+        assert event is not None
+        mode, contact, joint = _event_info(path, event, final)
+    diag.update(
+        steps=steps + settle_steps,
+        newton_iterations=path.newton_total,
+        evaluations=path.evaluations,
+        residual=float(np.max(np.abs(final.ev.r))),
+        alpha_tolerance=opts.tol,
+        stability_margin_at_limit=float(final.events[model.n]),
+    )
+    return _result(model, path, reference, final, points, mode, contact, joint, diag, d6)

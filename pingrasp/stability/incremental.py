@@ -1,0 +1,240 @@
+"""The paper's Algorithm 1, as written: fixed load steps, IK each step, Kc updated.
+
+Each step ``δα``: ``δX = (G Kc Gᵀ)⁻¹ δW`` (world axes, moment about the object origin),
+pose update (``p += δp``, ``R ← exp(δθ) R``), the fingertips follow the contact points by IK
+(minimum joint change from the previous configuration), ``φ_r ← φ_r − Kc Gᵀ δX`` with the
+previous step's ``Kc`` and ``G``, then ``Kc`` is recomputed at the new configuration. The
+first step whose forces leave a cone stops the search: ``alpha_max`` is the last admissible
+α, and the bracket ``[alpha_max, alpha_max + δα]`` is in the diagnostics. The error shrinks
+with ``δα``; the method ignores the preload's geometric softening, so it cannot see folds.
+
+The base load (weight) is applied first with the same steps. Two energies are returned:
+``energy`` is the work of the disturbance ``Σ ᾱ d·δX`` (midpoint rule); ``energy_paper``
+is line 16 of Algorithm 1, ``Σ Xoᵀ G Kc Gᵀ δXo`` with ``Xo`` the pose (position and
+rotation vector in the world) rather than the displacement.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+from ..contact import grasp_map
+from ..exceptions import InputError, UnknownNameError
+from ..grasp import Grasp
+from ..objects import Pose
+from ..stiffness import contact_stiffness
+from .result import StabilityResult
+
+Array = NDArray[np.float64]
+
+
+def solve_incremental(
+    grasp: Grasp,
+    direction: Array,
+    step: float = 0.01,
+    alpha_limit: float = 1e3,
+    record_path: bool = True,
+    **options: Any,
+) -> StabilityResult:
+    """Algorithm 1 along one direction (6D world wrench direction).
+
+    Args:
+        grasp: the grasp.
+        direction: unit world wrench direction ``(f, m)``, shape (6,).
+        step: load step ``δα`` [N].
+        alpha_limit: largest α searched [N].
+        record_path: keep the path in the result.
+        **options: none other (unknown names raise).
+    """
+    if options:
+        raise UnknownNameError(
+            "options", next(iter(options)), ["step", "alpha_limit", "record_path"], "option"
+        )
+    for name, value in (("step", step), ("alpha_limit", alpha_limit)):
+        if not (np.isfinite(value) and value > 0):
+            raise InputError(f"options.{name}", f"expected a positive number, got {value}")
+    grasp.check_resisted()
+    hand = grasp.hand
+    space = grasp.space
+    basis = space.object_basis
+    d = basis.T @ np.asarray(direction, dtype=float)
+    w0 = basis.T @ grasp.base_load
+    phi_i = grasp.preload_vector()
+    phi_r = np.zeros_like(phi_i)
+    fingers = list(grasp.fingers)
+    local_points = {c.finger: c.local_point for c in grasp.contacts}
+    cs = grasp.fingertip_compliance()
+    cq = grasp.joint_compliance()
+
+    kc = grasp.contact_stiffness()
+    g = grasp.grasp_map()
+    pose = grasp.pose
+    q = grasp.q
+    reference_pose = pose
+    energy = 0.0
+    energy_paper = 0.0
+    alpha = 0.0
+    steps = 0
+    path_alpha, path_q, path_pose, path_forces = [0.0], [q], [pose.matrix()], [phi_i]
+    n, m = grasp.n_contacts, space.n_components
+
+    def advance(dw: Array) -> tuple[str | None, str | None, NDArray[np.floating[Any]]]:
+        """One step of NEW_STATE; returns (failure mode, contact, δX)."""
+        nonlocal kc, g, pose, q, phi_r
+        ko = g @ kc @ g.T
+        dx = np.linalg.solve(0.5 * (ko + ko.T), dw)
+        twist = basis @ dx
+        new_pose = pose.moved(twist)
+        targets = {
+            f: new_pose.transform_point(c.point)
+            for f, c in zip(fingers, grasp.contacts, strict=True)
+        }
+        ik = hand.inverse_kinematics(targets, q, local_points=local_points, tol=1e-10)
+        phi_r = phi_r - kc @ g.T @ dx
+        pose = new_pose
+        if not ik.success:
+            return "joint_limit", None, dx
+        q = ik.q
+        frames = np.array([pose.rotation @ c.frame for c in grasp.contacts])
+        points = np.array([pose.transform_point(c.point) for c in grasp.contacts])
+        jc = np.vstack(
+            [
+                space.component_basis.T
+                @ r.T
+                @ hand.point_jacobians(q, hand.finger(f), local_points[f])[1]
+                for r, f in zip(frames, fingers, strict=True)
+            ]
+        )
+        kc = contact_stiffness(jc, cq, cs)
+        g = grasp_map(points, frames, pose.position, space)
+        margins = grasp.cone_margins(phi_r + phi_i)
+        if np.any(margins < 0):
+            k = int(np.argmin(margins))
+            phi = (phi_r + phi_i).reshape(n, m)
+            mode = "separation" if phi[k, -1] <= 0 else "slip"
+            return mode, grasp.contacts[k].finger, dx
+        return None, None, dx
+
+    # the base load, in steps of the same size
+    w0_norm = float(np.linalg.norm(w0))
+    if w0_norm > 0:
+        k_base = max(1, int(np.ceil(w0_norm / step)))
+        for _ in range(k_base):
+            steps += 1
+            mode, contact, _ = advance(w0 / k_base)
+            if mode is not None:
+                return _pack(
+                    grasp,
+                    d,
+                    0.0,
+                    "base_load_not_held",
+                    contact,
+                    reference_pose,
+                    pose,
+                    q,
+                    phi_r + phi_i,
+                    0.0,
+                    0.0,
+                    steps,
+                    {"base_load_failure": mode},
+                    path_alpha,
+                    path_q,
+                    path_pose,
+                    path_forces,
+                    record_path,
+                )
+        reference_pose = pose
+    mode = None
+    contact = None
+    while mode is None:
+        if alpha + step > alpha_limit:
+            mode = "search_limit"
+            break
+        saved = (pose, q, phi_r.copy())
+        steps += 1
+        mode, contact, dx = advance(step * d)
+        if mode is not None:
+            pose, q, phi_r = saved
+            break
+        energy += (alpha + 0.5 * step) * float(d @ dx)
+        xo = np.concatenate([pose.position, Rotation.from_matrix(pose.rotation).as_rotvec()])
+        energy_paper += float((basis.T @ xo) @ (g @ kc @ g.T) @ dx)
+        alpha += step
+        if record_path:
+            path_alpha.append(alpha)
+            path_q.append(q)
+            path_pose.append(pose.matrix())
+            path_forces.append(phi_r + phi_i)
+    diag = {"bracket": [alpha, alpha + step], "step": step}
+    return _pack(
+        grasp,
+        d,
+        alpha,
+        mode,
+        contact,
+        reference_pose,
+        pose,
+        q,
+        phi_r + phi_i,
+        energy,
+        energy_paper,
+        steps,
+        diag,
+        path_alpha,
+        path_q,
+        path_pose,
+        path_forces,
+        record_path,
+    )
+
+
+def _pack(
+    grasp: Grasp,
+    d: Array,
+    alpha: float,
+    mode: str,
+    contact: str | None,
+    reference: Pose,
+    pose: Pose,
+    q: Array,
+    phi: Array,
+    energy: float,
+    energy_paper: float,
+    steps: int,
+    diag: dict[str, Any],
+    path_alpha: list[float],
+    path_q: list[Array],
+    path_pose: list[Array],
+    path_forces: list[Array],
+    record: bool,
+) -> StabilityResult:
+    basis = grasp.space.object_basis
+    n, m = grasp.n_contacts, grasp.space.n_components
+    dth = Rotation.from_matrix(pose.rotation @ reference.rotation.T).as_rotvec()
+    disp = basis.T @ np.concatenate([pose.position - reference.position, dth])
+    diag = {"steps": steps, "newton_iterations": 0, **diag}
+    k = len(path_alpha) if record else 0
+    return StabilityResult(
+        alpha_max=alpha,
+        direction=d,
+        wrench=alpha * d,
+        base_load=basis.T @ grasp.base_load,
+        displacement=disp,
+        pose=pose.matrix(),
+        q=q,
+        contact_forces=np.asarray(phi).reshape(n, m),
+        energy=energy,
+        limiting_contact=contact,
+        mode=mode,  # type: ignore[arg-type]
+        method="incremental",
+        diagnostics=diag,
+        energy_paper=energy_paper,
+        path_alpha=np.array(path_alpha[:k]),
+        path_q=np.array(path_q[:k]).reshape(k, -1),
+        path_pose=np.array(path_pose[:k]).reshape(k, 4, 4),
+        path_forces=np.array(path_forces[:k]).reshape(k, n, m),
+    )

@@ -1,0 +1,175 @@
+"""The first-order (linear) model: closed form, no stepping, vectorised over directions.
+
+``dX = Co W`` and ``φ = φ₀ + Δφ`` from the saddle-point system
+``[[0, G], [Gᵀ, C]] [dX; Δφ] = [−W; 0]`` (``Co = Ko⁻¹`` and ``Δφ = −Kc Gᵀ dX`` when ``Kc``
+exists), at the grasp's rest configuration. Under ``W = W₀ + α d`` the forces are affine in
+α, ``φ(α) = φ_b + α φ_d``, so each cone constraint gives α in closed form: linear in the
+plane (and for pyramid faces), a quadratic per contact for the exact 3D cone.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..exceptions import InputError
+from ..grasp import Grasp
+from .result import StabilityResult
+
+Array = NDArray[np.float64]
+
+
+def _saddle_solve(grasp: Grasp, wrenches: Array) -> tuple[Array, Array]:
+    """Displacements (k, mo) and force changes (k, n m) for reduced wrenches (k, mo)."""
+    g = grasp.grasp_map()
+    c = grasp.contact_compliance()
+    mo, nf = g.shape
+    kkt = np.block([[np.zeros((mo, mo)), g], [g.T, c]])
+    rhs = np.vstack([-wrenches.T, np.zeros((nf, wrenches.shape[0]))])
+    try:
+        sol = np.linalg.solve(kkt, rhs)
+    except np.linalg.LinAlgError:
+        sol = np.linalg.lstsq(kkt, rhs, rcond=1e-12)[0]
+    return sol[:mo].T, sol[mo:].T
+
+
+def _first_root(a: Array, b: Array, c: Array) -> Array:
+    """Smallest α >= 0 where ``a + b α + c α²`` becomes negative (inf if never), elementwise.
+
+    Assumes ``a >= 0`` (feasible at α = 0).
+    """
+    out = np.full(np.broadcast(a, b, c).shape, np.inf)
+    a, b, c = np.broadcast_arrays(a, b, c)
+    lin = np.abs(c) <= 1e-14 * (np.abs(a) + np.abs(b) + 1e-300)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # linear case: a + b α
+        root_lin = np.where(b < 0, -a / b, np.inf)
+        disc = b * b - 4 * a * c
+        sq = np.sqrt(np.maximum(disc, 0.0))
+        r1 = (-b - sq) / (2 * c)
+        r2 = (-b + sq) / (2 * c)
+        lo = np.minimum(r1, r2)
+        hi = np.maximum(r1, r2)
+        # c < 0: negative beyond the positive root hi; c > 0: negative between lo and hi
+        quad = np.where(
+            c < 0,
+            np.where(hi >= 0, hi, 0.0),
+            np.where((disc > 0) & (hi > 0), np.maximum(lo, 0.0), np.inf),
+        )
+    out = np.where(lin, root_lin, quad)
+    return np.where(a < 0, 0.0, out)
+
+
+def linear_limits(grasp: Grasp, directions: Array) -> dict[str, Array]:
+    """Closed-form limits for many directions at once.
+
+    Args:
+        grasp: the grasp.
+        directions: unit reduced wrench directions, shape (k, mo).
+
+    Returns:
+        Dict of arrays: ``alpha`` (k,), ``contact`` (k,) index of the limiting contact,
+        ``separation`` (k,) bool, ``phi_base`` (n m,), ``phi_dir`` (k, n m), ``dx_dir``
+        (k, mo) displacement per unit α, ``dx_base`` (mo,), ``base_ok`` bool.
+    """
+    grasp.check_resisted()
+    d = np.atleast_2d(np.asarray(directions, dtype=float))
+    basis = grasp.space.object_basis
+    w0 = basis.T @ grasp.base_load
+    dx0, dphi0 = _saddle_solve(grasp, w0[None, :])
+    dxd, dphid = _saddle_solve(grasp, d)
+    n, m = grasp.n_contacts, grasp.space.n_components
+    phib = grasp.preload_vector() + dphi0[0]
+    base_ok = bool(np.all(grasp.cone_margins(phib) >= 0))
+    fb = phib.reshape(n, m)
+    fd = dphid.reshape(-1, n, m)
+    mu = np.array([c.mu for c in grasp.contacts])
+    k = d.shape[0]
+    roots = np.full((k, n), np.inf)
+    sep = np.zeros((k, n), dtype=bool)
+    # separation: φ_n >= 0
+    r_sep = _first_root(fb[None, :, -1], fd[:, :, -1], np.zeros((1, n)))
+    if m == 2 or grasp.cone == "pyramid":
+        if m == 2:
+            normals = np.array([[1.0], [-1.0]])
+            cosine = 1.0
+        else:
+            facets = 4
+            ang = 2 * np.pi * (np.arange(facets) + 0.5) / facets
+            normals = np.column_stack([np.cos(ang), np.sin(ang)])
+            cosine = float(np.cos(np.pi / facets))
+        for u in normals:
+            a = mu * cosine * fb[:, -1] - fb[:, :-1] @ u
+            b = mu[None, :] * cosine * fd[:, :, -1] - fd[:, :, :-1] @ u
+            roots = np.minimum(roots, _first_root(a[None, :], b, np.zeros_like(b)))
+    else:
+        # exact cone: μ² φ_n² − ‖φ_t‖² >= 0 together with φ_n >= 0
+        a = (mu * fb[:, -1]) ** 2 - np.sum(fb[:, :-1] ** 2, axis=1)
+        b = 2 * (mu**2 * fb[:, -1] * fd[:, :, -1] - np.sum(fb[None, :, :-1] * fd[:, :, :-1], 2))
+        c = (mu**2) * fd[:, :, -1] ** 2 - np.sum(fd[:, :, :-1] ** 2, axis=2)
+        roots = _first_root(a[None, :], b, c)
+    sep = r_sep <= roots * (1 + 1e-12)
+    roots = np.minimum(roots, r_sep)
+    contact = np.argmin(roots, axis=1)
+    alpha = roots[np.arange(k), contact]
+    return {
+        "alpha": alpha,
+        "contact": contact,
+        "separation": sep[np.arange(k), contact],
+        "phi_base": phib,
+        "phi_dir": dphid,
+        "dx_dir": dxd,
+        "dx_base": dx0[0],
+        "base_ok": np.array(base_ok),
+    }
+
+
+def solve_linear(
+    grasp: Grasp, direction: Array, alpha_limit: float = 1e4, **options: Any
+) -> StabilityResult:
+    """Linear-model limit along one direction (6D world wrench direction ``(f, m)``)."""
+    if options:
+        from ..exceptions import UnknownNameError
+
+        raise UnknownNameError("options", next(iter(options)), ["alpha_limit"], what="option")
+    if not (np.isfinite(alpha_limit) and alpha_limit > 0):
+        raise InputError("options.alpha_limit", f"expected a positive number, got {alpha_limit}")
+    basis = grasp.space.object_basis
+    d = basis.T @ np.asarray(direction, dtype=float)
+    lim = linear_limits(grasp, d[None, :])
+    n, m = grasp.n_contacts, grasp.space.n_components
+    if not bool(lim["base_ok"]):
+        alpha, mode, contact = 0.0, "base_load_not_held", None
+    else:
+        alpha = float(lim["alpha"][0])
+        k = int(lim["contact"][0])
+        contact = grasp.contacts[k].finger
+        mode = "separation" if bool(lim["separation"][0]) else "slip"
+        if not np.isfinite(alpha) or alpha > alpha_limit:
+            alpha, mode, contact = alpha_limit, "search_limit", None
+    phi = lim["phi_base"] + alpha * lim["phi_dir"][0]
+    dx = alpha * lim["dx_dir"][0]
+    # joint deflection, first order: Kq dq = −J_cᵀ Δφ
+    jc = grasp.hand_jacobian()
+    dphi = phi - grasp.preload_vector()
+    dq = -(jc.T @ dphi) / grasp.gains
+    q = grasp.hand.from_tangent(grasp.hand.to_tangent(grasp.q) + dq)
+    pose = grasp.pose.moved(basis @ (lim["dx_base"] + dx)).matrix()
+    energy = 0.5 * alpha**2 * float(d @ lim["dx_dir"][0])
+    return StabilityResult(
+        alpha_max=alpha,
+        direction=d,
+        wrench=alpha * d,
+        base_load=basis.T @ grasp.base_load,
+        displacement=dx,
+        pose=pose,
+        q=q,
+        contact_forces=phi.reshape(n, m),
+        energy=energy,
+        limiting_contact=contact,
+        mode=mode,  # type: ignore[arg-type]
+        method="linear",
+        diagnostics={"steps": 0, "newton_iterations": 0, "closed_form": True},
+    )

@@ -1,0 +1,252 @@
+"""The exact large-displacement quasi-static model of a compliant grasp (MODEL.md).
+
+Sticking point contacts: contact ``k`` joins a material point ``c_k`` of the object to a
+point ``p_k`` fixed on its fingertip link. Joints are position servos ``τ = Kq (q_ref − q)``
+with ``q_ref = q₀ + Kq⁻¹ J(q₀)ᵀ λ₀``, so the initial grasp holds its internal force at rest.
+A fingertip is a spring of compliance ``Cs_k`` (contact axes, rotating with the object)
+between ``p_k`` and ``c_k``, preloaded by ``φ₀_k``. Everything derives from the mixed
+Lagrangian (rigid and compliant tips alike, ``Cs_k`` may be 0):
+
+    L(X, q, φ) = ½ Δqᵀ Kq Δq − W·X
+                 + Σ_k [ (S φ_k)ᵀ R_kᵀ (p_k(q) − c_k(X)) − ½ (φ_k − φ₀_k)ᵀ Cs_k (φ_k − φ₀_k) ]
+
+with ``φ_k`` the contact force in contact components (``S`` keeps the analysed
+components), ``λ_k = R_k S φ_k`` the same force in world axes and ``R_k`` the contact frame,
+which rotates with the object. Stationarity gives the residual ``r = (r_X, r_q, r_φ)``:
+
+    r_X = −Bᵀ (W + Σ_k (λ_k ; s_k × λ_k)),   s_k = p_k − o
+    r_q = Kq Δq + Σ_k J_kᵀ λ_k
+    r_φ = Sᵀ R_kᵀ (p_k − c_k) − Cs_k (φ_k − φ₀_k)
+
+where ``B`` selects the free object motions (planar: x, y, θz). The object pose is updated
+by a world-axis twist ``(dp, dθ)`` on the left (``R ← exp(dθ) R``); joints by Pinocchio's
+``integrate``. :meth:`EquilibriumModel.evaluate` returns ``r`` and its exact derivative
+``T`` (the tangent matrix) in these coordinates; the joint part uses the second derivative
+of the contact-point kinematics, ``∂(J_kᵀ λ)/∂q``, built from Pinocchio's Jacobians.
+
+Stability: the equilibrium is stable when the Hessian of ``L`` reduced to the tangent space
+of the rigid constraints (compliant constraints eliminated) is positive definite.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+from scipy.linalg import null_space
+from scipy.spatial.transform import Rotation
+
+from ..contact import skew
+from ..grasp import Grasp
+from ..objects import Pose
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class State:
+    """A point of the model: configuration, object pose and contact forces.
+
+    Attributes:
+        q: joint configuration, shape (nq,).
+        position: object origin in the world [m], shape (3,).
+        rotation: object rotation in the world, shape (3, 3).
+        phi: contact forces in contact components [N], shape (n, m).
+    """
+
+    q: Array
+    position: Array
+    rotation: Array
+    phi: Array
+
+    @property
+    def pose(self) -> Pose:
+        """The object pose."""
+        return Pose(self.position, self.rotation)
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Residual and tangent of the model at a state and load.
+
+    Attributes:
+        r: residual, shape (N,) with ``N = n_object + nv + n m``.
+        T: tangent matrix ``∂r/∂(ξ, q, φ)``, shape (N, N).
+        points: finger contact points in the world [m], shape (n, 3).
+    """
+
+    r: Array
+    T: Array
+    points: Array
+
+
+class EquilibriumModel:
+    """Residual, tangent, stability and energy of a grasp's exact model.
+
+    Args:
+        grasp: the grasp at rest (defines ``q₀``, the pose, ``φ₀``, gains, compliance).
+    """
+
+    def __init__(self, grasp: Grasp) -> None:
+        self.grasp = grasp
+        hand = grasp.hand
+        self.hand = hand
+        self.space = grasp.space
+        self.B = grasp.space.object_basis  # (6, mo)
+        self.S = grasp.space.component_basis  # (3, m)
+        self.mo = self.space.n_object
+        self.m = self.space.n_components
+        self.n = grasp.n_contacts
+        self.nv = hand.nv
+        self.size = self.mo + self.nv + self.n * self.m
+        self.kq = np.asarray(grasp.gains, dtype=float)
+        self.anc_t = hand.strict_ancestors().T
+        self.fingers = [hand.finger(c.finger) for c in grasp.contacts]
+        self.local_points = [np.asarray(c.local_point) for c in grasp.contacts]
+        self.points_o = np.array([c.point for c in grasp.contacts])
+        self.frames_o = np.array([c.frame for c in grasp.contacts])
+        comp = list(self.space.contact_components)
+        self.cs = np.array([c.compliance[comp] for c in grasp.contacts])  # (n, m)
+        self.phi0 = np.array([c.preload[comp] for c in grasp.contacts])  # (n, m)
+        self.rigid = self.cs.ravel() <= 0.0
+        self.q0 = np.asarray(grasp.q, dtype=float)
+        # q_ref = q0 + Kq⁻¹ J(q0)ᵀ λ0
+        jt_lambda = np.zeros(self.nv)
+        frames_w = grasp.contact_frames()
+        for k in range(self.n):
+            _, jv, _ = hand.point_jacobians(self.q0, self.fingers[k], self.local_points[k])
+            jt_lambda += jv.T @ (frames_w[k] @ self.S @ self.phi0[k])
+        self.q_ref = pin.integrate(hand.model, self.q0, jt_lambda / self.kq)
+        self.slices = (
+            slice(0, self.mo),
+            slice(self.mo, self.mo + self.nv),
+            slice(self.mo + self.nv, self.size),
+        )
+
+    # ------------------------------------------------------------ states
+    def initial_state(self) -> State:
+        """The grasp at rest: ``q₀``, the given pose and ``φ₀``."""
+        return State(
+            q=self.q0.copy(),
+            position=np.asarray(self.grasp.pose.position, dtype=float).copy(),
+            rotation=np.asarray(self.grasp.pose.rotation, dtype=float).copy(),
+            phi=self.phi0.copy(),
+        )
+
+    def retract(self, state: State, dz: Array) -> State:
+        """The state moved by increments ``dz = (ξ, dq, dφ)`` (object twist on the left)."""
+        xi = self.B @ dz[self.slices[0]]
+        rot = Rotation.from_rotvec(xi[3:]).as_matrix() @ state.rotation
+        return State(
+            q=pin.integrate(self.hand.model, state.q, dz[self.slices[1]]),
+            position=state.position + xi[:3],
+            rotation=rot,
+            phi=state.phi + dz[self.slices[2]].reshape(self.n, self.m),
+        )
+
+    def displacement(self, state: State, reference: State) -> Array:
+        """Object displacement from ``reference``: ``(dp, rotation vector)`` reduced, (mo,)."""
+        dth = Rotation.from_matrix(state.rotation @ reference.rotation.T).as_rotvec()
+        return np.asarray(self.B.T @ np.concatenate([state.position - reference.position, dth]))
+
+    def joint_deflection(self, state: State) -> Array:
+        """``q ⊖ q_ref`` in tangent coordinates, shape (nv,)."""
+        return np.asarray(pin.difference(self.hand.model, self.q_ref, state.q))
+
+    # ------------------------------------------------------------ residual
+    def evaluate(self, state: State, wrench: Array) -> Evaluation:
+        """Residual and tangent at ``state`` under the world wrench ``wrench`` (6,)."""
+        m, n = self.m, self.n
+        sx, sq, sf = self.slices
+        r = np.zeros(self.size)
+        t = np.zeros((self.size, self.size))
+        bt = self.B.T
+        rq = self.kq * self.joint_deflection(state)
+        t[sq, sq] = np.diag(self.kq)
+        wrench_sum = np.asarray(wrench, dtype=float).copy()
+        txx = np.zeros((6, 6))
+        points = np.zeros((n, 3))
+        for k in range(n):
+            p, jv, jw = self.hand.point_jacobians(state.q, self.fingers[k], self.local_points[k])
+            points[k] = p
+            rk = state.rotation @ self.frames_o[k]
+            rs = rk @ self.S  # (3, m)
+            lam = rs @ state.phi[k]
+            s = p - state.position
+            c = state.position + state.rotation @ self.points_o[k]
+            lx = skew(lam)
+            sxm = skew(s)
+            # joint equations
+            rq += jv.T @ lam
+            m1 = jv.T @ lx @ jw
+            t[sq, sq] += np.where(self.anc_t, m1, m1.T)
+            t[sq, sx] += jv.T @ np.hstack([np.zeros((3, 3)), -lx]) @ self.B
+            fk = slice(sf.start + k * m, sf.start + (k + 1) * m)
+            t[sq, fk] = jv.T @ rs
+            # object equations
+            wrench_sum[:3] += lam
+            wrench_sum[3:] += np.cross(s, lam)
+            txx[:3, 3:] += -lx
+            txx[3:, :3] += lx
+            txx[3:, 3:] += -sxm @ lx
+            t[sx, sq] += bt[:, 3:] @ (lx @ jv)
+            t[sx, fk] = -bt @ np.vstack([rs, sxm @ rs])
+            # constraint equations
+            r[fk] = rs.T @ (p - c) - self.cs[k] * (state.phi[k] - self.phi0[k])
+            t[fk, sq] = rs.T @ jv
+            t[fk, sx] = rs.T @ np.hstack([-np.eye(3), sxm]) @ self.B
+            t[fk, fk] = -np.diag(self.cs[k])
+        r[sx] = -bt @ wrench_sum
+        r[sq] = rq
+        t[sx, sx] = -bt @ txx @ self.B
+        return Evaluation(r=r, T=t, points=points)
+
+    def load_derivative(self, direction: Array) -> Array:
+        """``∂r/∂α`` for a load ``W₀ + α d`` with world wrench direction ``d`` (6,)."""
+        out = np.zeros(self.size)
+        out[self.slices[0]] = -self.B.T @ np.asarray(direction, dtype=float)
+        return out
+
+    # ------------------------------------------------------------ stability
+    def reduced_hessian(self, tangent: Array) -> Array:
+        """Reduced Hessian of L, symmetrised, shape (k, k).
+
+        The Hessian on the primal unknowns (ξ, q) with the compliant constraints eliminated
+        (``H + A_cᵀ Cs⁻¹ A_c``), restricted to the null space of the rigid constraints.
+        """
+        npr = self.mo + self.nv
+        h = tangent[:npr, :npr]
+        a = tangent[npr:, :npr]
+        h = 0.5 * (h + h.T)
+        comp = ~self.rigid
+        if np.any(comp):
+            cs = self.cs.ravel()[comp]
+            ac = a[comp]
+            h = h + ac.T @ (ac / cs[:, None])
+        if np.any(self.rigid):
+            z = null_space(a[self.rigid], rcond=1e-10)
+            h = z.T @ h @ z
+        return np.asarray(0.5 * (h + h.T))
+
+    def stability_margin(self, tangent: Array) -> float:
+        """Smallest eigenvalue of the reduced Hessian (> 0: stable), unit-scaled."""
+        hr = self.reduced_hessian(tangent)
+        if hr.size == 0:
+            return np.inf
+        return float(np.linalg.eigvalsh(hr)[0])
+
+    # ------------------------------------------------------------ energy
+    def elastic_energy(self, state: State) -> float:
+        """Servo plus fingertip-spring energy [J] (springs measured from their preload)."""
+        dq = self.joint_deflection(state)
+        e = 0.5 * float(dq @ (self.kq * dq))
+        dphi = state.phi - self.phi0
+        e += float(np.sum(self.cs * (self.phi0 * dphi + 0.5 * dphi * dphi)))
+        return e
+
+    def load_potential(self, state: State, reference: State, wrench: Array) -> float:
+        """Potential of a constant world wrench relative to ``reference`` [J]: ``−W·ΔX``."""
+        d = self.displacement(state, reference)
+        return -float((self.B.T @ np.asarray(wrench, dtype=float)) @ d)
