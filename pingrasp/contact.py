@@ -28,9 +28,9 @@ ConeModel = Literal["exact", "pyramid"]
 DOF_NAMES = ("x", "y", "z", "rx", "ry", "rz")
 
 
-def skew(v: ArrayLike) -> Array:
+def skew(v: Array) -> Array:
     """Cross-product matrix ``[v]×`` of a 3-vector, shape (3, 3)."""
-    x, y, z = np.asarray(v, dtype=float)
+    x, y, z = float(v[0]), float(v[1]), float(v[2])
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 

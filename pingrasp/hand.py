@@ -367,9 +367,8 @@ class Hand:
         if key != self._cache_q:
             if not np.all(np.isfinite(q)):
                 raise InputError("q", "joint values must be finite (no NaN or inf)")
-            pin.forwardKinematics(self.model, self.data, q)
+            pin.computeJointJacobians(self.model, self.data, q)  # includes the placements
             pin.updateFramePlacements(self.model, self.data)
-            pin.computeJointJacobians(self.model, self.data, q)
             self._cache_q = key
 
     def frame_placement(self, q: ArrayLike, frame: str | int) -> pin.SE3:
@@ -417,10 +416,13 @@ class Hand:
         jac = pin.getFrameJacobian(
             self.model, self.data, finger.tip_frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         )
-        p = np.asarray(oMf.act(np.asarray(local_point, dtype=float)))
-        arm = p - oMf.translation
-        jw = np.asarray(jac[3:, :])
-        jv = np.asarray(jac[:3, :]) + np.cross(jw.T, arm).T  # v_p = v_f + w x arm
+        rot = oMf.rotation
+        arm = rot @ np.asarray(local_point, dtype=float)
+        p = oMf.translation + arm
+        jw = jac[3:, :]
+        ax, ay, az = arm
+        # v_p = v_f + w x arm = v_f - [arm]x w
+        jv = jac[:3, :] - np.array([[0.0, -az, ay], [az, 0.0, -ax], [-ay, ax, 0.0]]) @ jw
         return p, jv, jw
 
     def strict_ancestors(self) -> NDArray[np.bool_]:

@@ -99,24 +99,48 @@ def unresisted_motions(grasp_matrix: Array, rtol: float = 1e-9) -> Array:
     return np.asarray(null_space(g.T, rcond=rtol).T)
 
 
-def object_compliance(grasp_matrix: Array, c: Array) -> Array:
-    """Object compliance ``Co`` with ``dX = Co W``, shape (n_object, n_object).
+def saddle_solve(grasp_matrix: Array, c: Array, wrenches: Array) -> tuple[Array, Array]:
+    """First-order response to external wrenches, without inverting ``C``.
 
-    Solves ``[[0, G], [Gᵀ, C]] [dX; Δφ] = [−W; 0]`` for unit wrenches (so ``C`` may be
-    singular). Equals ``Ko⁻¹`` when Ko exists.
+    Solves ``[[0, G], [Gᵀ, C]] [dX; Δφ] = [−W; 0]`` (equilibrium ``G Δφ + W = 0`` and
+    compatibility ``Gᵀ dX + C Δφ = 0``), so that ``dX = Ko⁻¹ W`` and
+    ``Δφ = −Kc Gᵀ dX`` whenever ``Kc`` exists, and rigid directions (``C`` singular) are
+    handled too. Statically indeterminate force components get the minimum-norm answer.
+
+    Args:
+        grasp_matrix: G, shape (mo, nf).
+        c: contact compliance ``Cs + J_c Cq J_cᵀ``, shape (nf, nf) [m/N].
+        wrenches: external wrenches, one per row, shape (k, mo).
+
+    Returns:
+        ``(dX, Δφ)``: object displacements (k, mo) and contact-force changes (k, nf).
 
     Raises:
         DegenerateGraspError: the system is singular (an unresisted object motion).
     """
     g = np.asarray(grasp_matrix, dtype=float)
-    m, n = g.shape
-    kkt = np.block([[np.zeros((m, m)), g], [g.T, c]])
-    rhs = np.vstack([-np.eye(m), np.zeros((n, m))])
-    sol, _, rank, _ = np.linalg.lstsq(kkt, rhs, rcond=1e-12)
-    if rank < m + n:
-        # C singular on null(G) directions is harmless only if the KKT matrix is regular.
+    mo, nf = g.shape
+    w = np.atleast_2d(np.asarray(wrenches, dtype=float))
+    kkt = np.block([[np.zeros((mo, mo)), g], [g.T, c]])
+    rhs = np.vstack([-w.T, np.zeros((nf, w.shape[0]))])
+    try:
+        sol = np.linalg.solve(kkt, rhs)
+    except np.linalg.LinAlgError:
+        sol = np.linalg.lstsq(kkt, rhs, rcond=1e-12)[0]
         residual = np.linalg.norm(kkt @ sol - rhs)
         if residual > 1e-8 * max(1.0, float(np.linalg.norm(rhs))):
-            raise DegenerateGraspError("stiffness: the grasp's saddle-point system is singular")
-    co = sol[:m]
+            raise DegenerateGraspError(
+                "stiffness: the grasp's saddle-point system [[0, G], [Gᵀ, C]] is singular"
+            ) from None
+    return np.asarray(sol[:mo].T), np.asarray(sol[mo:].T)
+
+
+def object_compliance(grasp_matrix: Array, c: Array) -> Array:
+    """Object compliance ``Co`` with ``dX = Co W``, shape (n_object, n_object).
+
+    Uses :func:`saddle_solve` with unit wrenches (so ``C`` may be singular). Equals
+    ``Ko⁻¹`` when Ko exists.
+    """
+    mo = np.asarray(grasp_matrix).shape[0]
+    co = saddle_solve(grasp_matrix, c, np.eye(mo))[0].T
     return np.asarray(0.5 * (co + co.T))

@@ -48,10 +48,10 @@ class EquilibriumOptions:
     """
 
     tol: float = 1e-8
-    newton_tol: float = 1e-11
+    newton_tol: float = 1e-9
     max_newton: int = 25
-    step: float = 0.1
-    max_step: float = 0.5
+    step: float = 0.2
+    max_step: float = 1.0
     max_steps: int = 2000
     alpha_limit: float = 1e4
     record_path: bool = True
@@ -80,6 +80,7 @@ class _Point:
     ev: Evaluation
     events: Array
     newton: int
+    y: Array | None = None  # increments from the anchor it was corrected from
 
 
 class _Path:
@@ -157,13 +158,21 @@ class _Path:
         return np.asarray(t / np.linalg.norm(t))
 
     def correct(
-        self, anchor: _Point, tau: Array, ds: float, alpha_fixed: float | None = None
+        self,
+        anchor: _Point,
+        tau: Array,
+        ds: float,
+        alpha_fixed: float | None = None,
+        guess: Array | None = None,
     ) -> _Point | None:
-        """Newton corrector from ``anchor`` along ``tau`` by ``ds`` (or at fixed α)."""
+        """Newton corrector from ``anchor`` along ``tau`` by ``ds`` (or at fixed α).
+
+        ``guess`` replaces the predictor ``ds τ`` (increments from the anchor, unscaled).
+        """
         model = self.model
         n = model.size
         sig = self.sigma
-        y = ds * tau * sig  # unscaled increments (δ, Δα)
+        y = ds * tau * sig if guess is None else guess.copy()  # unscaled (δ, Δα)
         if alpha_fixed is not None:
             y[-1] = alpha_fixed - anchor.alpha
         for it in range(1, self.opts.max_newton + 1):
@@ -189,7 +198,9 @@ class _Path:
             y = y + step
             if float(np.max(np.abs(step / sig))) < self.opts.newton_tol:
                 state = model.retract(anchor.state, y[:n])
-                return self.point(state, anchor.alpha + y[-1], it)
+                pt = self.point(state, anchor.alpha + y[-1], it)
+                pt.y = y
+                return pt
         return None
 
 
@@ -279,7 +290,10 @@ def _locate(
 
     def at(s: float) -> _Point:
         if s not in cache:
-            pt = path.correct(anchor, tau, s)
+            near = min(cache, key=lambda c: abs(c - s))
+            base = cache[near].y
+            guess = None if base is None else base + (s - near) * tau * path.sigma
+            pt = path.correct(anchor, tau, s, guess=guess)
             if pt is None:
                 raise SolverError(
                     f"equilibrium: corrector failed while locating a limit near alpha = "

@@ -4,6 +4,8 @@ Each step ``δα``: ``δX = (G Kc Gᵀ)⁻¹ δW`` (world axes, moment about the
 pose update (``p += δp``, ``R ← exp(δθ) R``), the fingertips follow the contact points by IK
 (minimum joint change from the previous configuration), ``φ_r ← φ_r − Kc Gᵀ δX`` with the
 previous step's ``Kc`` and ``G``, then ``Kc`` is recomputed at the new configuration. The
+pair ``(δX, −Kc Gᵀ δX)`` is computed by :func:`pingrasp.stiffness.saddle_solve`, which gives
+exactly that when ``Kc`` exists and also works with rigid directions where it does not. The
 first step whose forces leave a cone stops the search: ``alpha_max`` is the last admissible
 α, and the bracket ``[alpha_max, alpha_max + δα]`` is in the diagnostics. The error shrinks
 with ``δα``; the method ignores the preload's geometric softening, so it cannot see folds.
@@ -11,7 +13,8 @@ with ``δα``; the method ignores the preload's geometric softening, so it canno
 The base load (weight) is applied first with the same steps. Two energies are returned:
 ``energy`` is the work of the disturbance ``Σ ᾱ d·δX`` (midpoint rule); ``energy_paper``
 is line 16 of Algorithm 1, ``Σ Xoᵀ G Kc Gᵀ δXo`` with ``Xo`` the pose (position and
-rotation vector in the world) rather than the displacement.
+rotation vector in the world) rather than the displacement; since ``G Kc Gᵀ δXo = δW`` this
+is ``Σ Xoᵀ δW``.
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ from ..contact import grasp_map
 from ..exceptions import InputError, UnknownNameError
 from ..grasp import Grasp
 from ..objects import Pose
-from ..stiffness import contact_stiffness
+from ..stiffness import contact_compliance, saddle_solve
 from .result import StabilityResult
 
 Array = NDArray[np.float64]
@@ -70,7 +73,7 @@ def solve_incremental(
     cs = grasp.fingertip_compliance()
     cq = grasp.joint_compliance()
 
-    kc = grasp.contact_stiffness()
+    cmat = grasp.contact_compliance()
     g = grasp.grasp_map()
     pose = grasp.pose
     q = grasp.q
@@ -84,9 +87,9 @@ def solve_incremental(
 
     def advance(dw: Array) -> tuple[str | None, str | None, NDArray[np.floating[Any]]]:
         """One step of NEW_STATE; returns (failure mode, contact, δX)."""
-        nonlocal kc, g, pose, q, phi_r
-        ko = g @ kc @ g.T
-        dx = np.linalg.solve(0.5 * (ko + ko.T), dw)
+        nonlocal cmat, g, pose, q, phi_r
+        dxs, dphis = saddle_solve(g, cmat, dw[None, :])
+        dx = dxs[0]
         twist = basis @ dx
         new_pose = pose.moved(twist)
         targets = {
@@ -94,7 +97,7 @@ def solve_incremental(
             for f, c in zip(fingers, grasp.contacts, strict=True)
         }
         ik = hand.inverse_kinematics(targets, q, local_points=local_points, tol=1e-10)
-        phi_r = phi_r - kc @ g.T @ dx
+        phi_r = phi_r + dphis[0]
         pose = new_pose
         if not ik.success:
             return "joint_limit", None, dx
@@ -109,7 +112,7 @@ def solve_incremental(
                 for r, f in zip(frames, fingers, strict=True)
             ]
         )
-        kc = contact_stiffness(jc, cq, cs)
+        cmat = contact_compliance(jc, cq, cs)
         g = grasp_map(points, frames, pose.position, space)
         margins = grasp.cone_margins(phi_r + phi_i)
         if np.any(margins < 0):
@@ -162,7 +165,7 @@ def solve_incremental(
             break
         energy += (alpha + 0.5 * step) * float(d @ dx)
         xo = np.concatenate([pose.position, Rotation.from_matrix(pose.rotation).as_rotvec()])
-        energy_paper += float((basis.T @ xo) @ (g @ kc @ g.T) @ dx)
+        energy_paper += float((basis.T @ xo) @ (step * d))  # Xoᵀ G Kc Gᵀ δXo = Xoᵀ δW
         alpha += step
         if record_path:
             path_alpha.append(alpha)

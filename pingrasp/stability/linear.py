@@ -16,23 +16,10 @@ from numpy.typing import NDArray
 
 from ..exceptions import InputError
 from ..grasp import Grasp
+from ..stiffness import saddle_solve
 from .result import StabilityResult
 
 Array = NDArray[np.float64]
-
-
-def _saddle_solve(grasp: Grasp, wrenches: Array) -> tuple[Array, Array]:
-    """Displacements (k, mo) and force changes (k, n m) for reduced wrenches (k, mo)."""
-    g = grasp.grasp_map()
-    c = grasp.contact_compliance()
-    mo, nf = g.shape
-    kkt = np.block([[np.zeros((mo, mo)), g], [g.T, c]])
-    rhs = np.vstack([-wrenches.T, np.zeros((nf, wrenches.shape[0]))])
-    try:
-        sol = np.linalg.solve(kkt, rhs)
-    except np.linalg.LinAlgError:
-        sol = np.linalg.lstsq(kkt, rhs, rcond=1e-12)[0]
-    return sol[:mo].T, sol[mo:].T
 
 
 def _first_root(a: Array, b: Array, c: Array) -> Array:
@@ -78,8 +65,9 @@ def linear_limits(grasp: Grasp, directions: Array) -> dict[str, Array]:
     d = np.atleast_2d(np.asarray(directions, dtype=float))
     basis = grasp.space.object_basis
     w0 = basis.T @ grasp.base_load
-    dx0, dphi0 = _saddle_solve(grasp, w0[None, :])
-    dxd, dphid = _saddle_solve(grasp, d)
+    g, c = grasp.grasp_map(), grasp.contact_compliance()
+    dx0, dphi0 = saddle_solve(g, c, w0[None, :])
+    dxd, dphid = saddle_solve(g, c, d)
     n, m = grasp.n_contacts, grasp.space.n_components
     phib = grasp.preload_vector() + dphi0[0]
     base_ok = bool(np.all(grasp.cone_margins(phib) >= 0))

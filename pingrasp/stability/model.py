@@ -124,6 +124,14 @@ class EquilibriumModel:
             slice(self.mo, self.mo + self.nv),
             slice(self.mo + self.nv, self.size),
         )
+        # Contact components that no free motion can load (e.g. the out-of-plane force of
+        # a planar hand whose object is held in the plane) are statically indeterminate:
+        # their force is kept at its preload (equation dφ = 0) instead of a singular solve.
+        self.inactive = np.zeros(self.n * self.m, dtype=bool)
+        rest = self.evaluate(self.initial_state(), np.zeros(6))
+        rows = rest.T[self.slices[2], : self.mo + self.nv]
+        scale = max(float(np.max(np.abs(rows))), 1e-300)
+        self.inactive = np.all(np.abs(rows) <= 1e-12 * scale, axis=1) & self.rigid
 
     # ------------------------------------------------------------ states
     def initial_state(self) -> State:
@@ -182,26 +190,36 @@ class EquilibriumModel:
             rq += jv.T @ lam
             m1 = jv.T @ lx @ jw
             t[sq, sq] += np.where(self.anc_t, m1, m1.T)
-            t[sq, sx] += jv.T @ np.hstack([np.zeros((3, 3)), -lx]) @ self.B
+            t[sq, sx] += jv.T @ self.neg_rot_cols(lx)
             fk = slice(sf.start + k * m, sf.start + (k + 1) * m)
             t[sq, fk] = jv.T @ rs
             # object equations
             wrench_sum[:3] += lam
-            wrench_sum[3:] += np.cross(s, lam)
+            wrench_sum[3:] += sxm @ lam
             txx[:3, 3:] += -lx
             txx[3:, :3] += lx
             txx[3:, 3:] += -sxm @ lx
             t[sx, sq] += bt[:, 3:] @ (lx @ jv)
-            t[sx, fk] = -bt @ np.vstack([rs, sxm @ rs])
+            t[sx, fk] = -(bt[:, :3] @ rs + bt[:, 3:] @ (sxm @ rs))
             # constraint equations
             r[fk] = rs.T @ (p - c) - self.cs[k] * (state.phi[k] - self.phi0[k])
             t[fk, sq] = rs.T @ jv
-            t[fk, sx] = rs.T @ np.hstack([-np.eye(3), sxm]) @ self.B
+            t[fk, sx] = rs.T @ (sxm @ self.B[3:] - self.B[:3])
             t[fk, fk] = -np.diag(self.cs[k])
         r[sx] = -bt @ wrench_sum
         r[sq] = rq
         t[sx, sx] = -bt @ txx @ self.B
+        if np.any(self.inactive):
+            idx = sf.start + np.flatnonzero(self.inactive)
+            r[idx] = 0.0
+            t[idx, :] = 0.0
+            t[:, idx] = 0.0
+            t[idx, idx] = 1.0
         return Evaluation(r=r, T=t, points=points)
+
+    def neg_rot_cols(self, lx: Array) -> Array:
+        """``[0, −[λ]×] B``: the derivative of a world force that turns with the object."""
+        return np.asarray(-lx @ self.B[3:])
 
     def load_derivative(self, direction: Array) -> Array:
         """``∂r/∂α`` for a load ``W₀ + α d`` with world wrench direction ``d`` (6,)."""
@@ -221,12 +239,13 @@ class EquilibriumModel:
         a = tangent[npr:, :npr]
         h = 0.5 * (h + h.T)
         comp = ~self.rigid
+        rigid = self.rigid & ~self.inactive
         if np.any(comp):
             cs = self.cs.ravel()[comp]
             ac = a[comp]
             h = h + ac.T @ (ac / cs[:, None])
-        if np.any(self.rigid):
-            z = null_space(a[self.rigid], rcond=1e-10)
+        if np.any(rigid):
+            z = null_space(a[rigid], rcond=1e-10)
             h = z.T @ h @ z
         return np.asarray(0.5 * (h + h.T))
 
