@@ -38,7 +38,8 @@ class EquilibriumOptions:
 
     Attributes:
         tol: relative tolerance on ``alpha_max`` (event location).
-        newton_tol: Newton convergence on the scaled step.
+        newton_tol: Newton stops when the scaled step is below it (quadratic convergence:
+            the remaining error is then about its square).
         max_newton: Newton iterations per corrector.
         step: initial arclength step (scaled units, ~ fraction of the force scale).
         max_step: largest arclength step.
@@ -48,7 +49,7 @@ class EquilibriumOptions:
     """
 
     tol: float = 1e-8
-    newton_tol: float = 1e-9
+    newton_tol: float = 1e-6
     max_newton: int = 25
     step: float = 0.2
     max_step: float = 1.0
@@ -106,6 +107,8 @@ class _Path:
             1.0,
         )
         self.sigma = np.ones(model.size + 1)
+        self.mu = np.array([c.mu for c in grasp.contacts])
+        self.exact_cone = grasp.cone == "exact" or model.m == 2
 
     # ------------------------------------------------------------ pieces
     def set_scales(self, point: _Point) -> None:
@@ -133,7 +136,12 @@ class _Path:
     def events(self, state: State, ev: Evaluation) -> Array:
         """Event functions (>= 0 while the grasp holds): cones, stability, joint limits."""
         model = self.model
-        cones = model.grasp.cone_margins(state.phi.ravel()) / self.force_scale
+        if self.exact_cone:
+            phi = state.phi
+            tang = np.sqrt(np.sum(phi[:, :-1] ** 2, axis=1))
+            cones = (self.mu * phi[:, -1] - tang) / self.force_scale
+        else:
+            cones = model.grasp.cone_margins(state.phi.ravel()) / self.force_scale
         stab = np.array([model.stability_margin(ev.T)])
         if self.limited.size:
             v = model.hand.to_tangent(state.q)[self.limited]
@@ -235,8 +243,10 @@ def _follow(
     tau = path.tangent(anchor, tau)
     ds = opts.step
     steps = 0
+    kappa = np.zeros_like(tau)  # curvature estimate (scaled): quadratic predictor
     while steps < opts.max_steps:
         steps += 1
+        guess = (ds * tau + 0.5 * ds * ds * kappa) * path.sigma
         if tau[-1] <= 0 and alpha_end is not None:
             # past a fold in the settling phase: the load cannot be held
             return points, anchor, path.model.n, steps
@@ -245,10 +255,11 @@ def _follow(
             if predicted >= alpha_end:
                 new = path.correct(anchor, tau, ds, alpha_fixed=alpha_end)
             else:
-                new = path.correct(anchor, tau, ds)
+                new = path.correct(anchor, tau, ds, guess=guess)
         else:
-            new = path.correct(anchor, tau, ds)
+            new = path.correct(anchor, tau, ds, guess=guess)
         if new is None:
+            kappa[:] = 0.0
             ds *= 0.3
             if ds < 1e-10:
                 raise SolverError(
@@ -264,7 +275,9 @@ def _follow(
             return points, new, None, steps
         if new.alpha >= opts.alpha_limit:
             return points, new, -1, steps
-        tau = path.tangent(new, tau)
+        tau_new = path.tangent(new, tau)
+        kappa = (tau_new - tau) / ds
+        tau = tau_new
         anchor = new
         if new.newton <= 3:
             ds = min(ds * 1.6, opts.max_step)

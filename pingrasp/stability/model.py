@@ -36,9 +36,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 from scipy.linalg import null_space
-from scipy.spatial.transform import Rotation
 
-from ..contact import skew
 from ..grasp import Grasp
 from ..objects import Pose
 
@@ -82,6 +80,27 @@ class Evaluation:
     points: Array
 
 
+def _project(h: Array, a: Array) -> Array:
+    """``Zᵀ H Z`` with Z an orthonormal basis of null(A) (QR when A has full row rank)."""
+    k = a.shape[0]
+    q, rr = np.linalg.qr(a.T, mode="complete")
+    diag = np.abs(np.diag(rr))
+    if diag.size and float(np.min(diag)) > 1e-10 * max(float(np.max(diag)), 1e-300):
+        z = q[:, k:]
+    else:
+        z = null_space(a, rcond=1e-10)
+    return np.asarray(z.T @ h @ z)
+
+
+def _skew_batch(v: Array) -> Array:
+    """Cross-product matrices of stacked 3-vectors, shape (n, 3, 3)."""
+    out = np.zeros((v.shape[0], 3, 3))
+    out[:, 0, 1], out[:, 0, 2] = -v[:, 2], v[:, 1]
+    out[:, 1, 0], out[:, 1, 2] = v[:, 2], -v[:, 0]
+    out[:, 2, 0], out[:, 2, 1] = -v[:, 1], v[:, 0]
+    return out
+
+
 class EquilibriumModel:
     """Residual, tangent, stability and energy of a grasp's exact model.
 
@@ -108,6 +127,7 @@ class EquilibriumModel:
         self.points_o = np.array([c.point for c in grasp.contacts])
         self.frames_o = np.array([c.frame for c in grasp.contacts])
         comp = list(self.space.contact_components)
+        self.comp = comp
         self.cs = np.array([c.compliance[comp] for c in grasp.contacts])  # (n, m)
         self.phi0 = np.array([c.preload[comp] for c in grasp.contacts])  # (n, m)
         self.rigid = self.cs.ravel() <= 0.0
@@ -128,10 +148,12 @@ class EquilibriumModel:
         # a planar hand whose object is held in the plane) are statically indeterminate:
         # their force is kept at its preload (equation dφ = 0) instead of a singular solve.
         self.inactive = np.zeros(self.n * self.m, dtype=bool)
+        self.inactive_idx = np.zeros(0, dtype=int)
         rest = self.evaluate(self.initial_state(), np.zeros(6))
         rows = rest.T[self.slices[2], : self.mo + self.nv]
         scale = max(float(np.max(np.abs(rows))), 1e-300)
         self.inactive = np.all(np.abs(rows) <= 1e-12 * scale, axis=1) & self.rigid
+        self.inactive_idx = self.slices[2].start + np.flatnonzero(self.inactive)
 
     # ------------------------------------------------------------ states
     def initial_state(self) -> State:
@@ -146,7 +168,7 @@ class EquilibriumModel:
     def retract(self, state: State, dz: Array) -> State:
         """The state moved by increments ``dz = (ξ, dq, dφ)`` (object twist on the left)."""
         xi = self.B @ dz[self.slices[0]]
-        rot = Rotation.from_rotvec(xi[3:]).as_matrix() @ state.rotation
+        rot = pin.exp3(xi[3:]) @ state.rotation
         return State(
             q=pin.integrate(self.hand.model, state.q, dz[self.slices[1]]),
             position=state.position + xi[:3],
@@ -156,7 +178,7 @@ class EquilibriumModel:
 
     def displacement(self, state: State, reference: State) -> Array:
         """Object displacement from ``reference``: ``(dp, rotation vector)`` reduced, (mo,)."""
-        dth = Rotation.from_matrix(state.rotation @ reference.rotation.T).as_rotvec()
+        dth = pin.log3(state.rotation @ reference.rotation.T)
         return np.asarray(self.B.T @ np.concatenate([state.position - reference.position, dth]))
 
     def joint_deflection(self, state: State) -> Array:
@@ -164,62 +186,71 @@ class EquilibriumModel:
         return np.asarray(pin.difference(self.hand.model, self.q_ref, state.q))
 
     # ------------------------------------------------------------ residual
-    def evaluate(self, state: State, wrench: Array) -> Evaluation:
-        """Residual and tangent at ``state`` under the world wrench ``wrench`` (6,)."""
-        m, n = self.m, self.n
-        sx, sq, sf = self.slices
-        r = np.zeros(self.size)
-        t = np.zeros((self.size, self.size))
-        bt = self.B.T
-        rq = self.kq * self.joint_deflection(state)
-        t[sq, sq] = np.diag(self.kq)
-        wrench_sum = np.asarray(wrench, dtype=float).copy()
-        txx = np.zeros((6, 6))
-        points = np.zeros((n, 3))
+    def kinematics(self, q: Array) -> tuple[Array, Array, Array]:
+        """Finger contact points (n, 3) and their Jacobians Jv, Jw (n, 3, nv), world axes."""
+        n, nv = self.n, self.nv
+        p = np.empty((n, 3))
+        jv = np.empty((n, 3, nv))
+        jw = np.empty((n, 3, nv))
         for k in range(n):
-            p, jv, jw = self.hand.point_jacobians(state.q, self.fingers[k], self.local_points[k])
-            points[k] = p
-            rk = state.rotation @ self.frames_o[k]
-            rs = rk @ self.S  # (3, m)
-            lam = rs @ state.phi[k]
-            s = p - state.position
-            c = state.position + state.rotation @ self.points_o[k]
-            lx = skew(lam)
-            sxm = skew(s)
-            # joint equations
-            rq += jv.T @ lam
-            m1 = jv.T @ lx @ jw
-            t[sq, sq] += np.where(self.anc_t, m1, m1.T)
-            t[sq, sx] += jv.T @ self.neg_rot_cols(lx)
-            fk = slice(sf.start + k * m, sf.start + (k + 1) * m)
-            t[sq, fk] = jv.T @ rs
-            # object equations
-            wrench_sum[:3] += lam
-            wrench_sum[3:] += sxm @ lam
-            txx[:3, 3:] += -lx
-            txx[3:, :3] += lx
-            txx[3:, 3:] += -sxm @ lx
-            t[sx, sq] += bt[:, 3:] @ (lx @ jv)
-            t[sx, fk] = -(bt[:, :3] @ rs + bt[:, 3:] @ (sxm @ rs))
-            # constraint equations
-            r[fk] = rs.T @ (p - c) - self.cs[k] * (state.phi[k] - self.phi0[k])
-            t[fk, sq] = rs.T @ jv
-            t[fk, sx] = rs.T @ (sxm @ self.B[3:] - self.B[:3])
-            t[fk, fk] = -np.diag(self.cs[k])
-        r[sx] = -bt @ wrench_sum
-        r[sq] = rq
-        t[sx, sx] = -bt @ txx @ self.B
-        if np.any(self.inactive):
-            idx = sf.start + np.flatnonzero(self.inactive)
+            p[k], jv[k], jw[k] = self.hand.point_jacobians(
+                q, self.fingers[k], self.local_points[k]
+            )
+        return p, jv, jw
+
+    def evaluate(self, state: State, wrench: Array) -> Evaluation:
+        """Residual and tangent at ``state`` under the world wrench ``wrench`` (6,).
+
+        Vectorised over the contacts (shapes: n contacts, m components, nv joints).
+        """
+        m, n, nv, mo = self.m, self.n, self.nv, self.mo
+        sx, sq, sf = self.slices
+        b_lin, b_rot = self.B[:3], self.B[3:]  # (3, mo) each
+        p, jv, jw = self.kinematics(state.q)
+        rs = (state.rotation @ self.frames_o)[:, :, self.comp]  # (n, 3, m) world contact axes
+        lam = (rs @ state.phi[:, :, None])[:, :, 0]  # world contact forces (n, 3)
+        s = p - state.position  # arms to the finger points (n, 3)
+        c = state.position + self.points_o @ state.rotation.T  # object material points
+        lx = _skew_batch(lam)  # (n, 3, 3)
+        sxm = _skew_batch(s)
+        jvt = np.transpose(jv, (0, 2, 1))  # (n, nv, 3)
+        rst = np.transpose(rs, (0, 2, 1))  # (n, m, 3)
+
+        r = np.empty(self.size)
+        t = np.zeros((self.size, self.size))
+        # joint equations: Kq Δq + Σ Jᵀ λ
+        r[sq] = self.kq * self.joint_deflection(state) + lam.ravel() @ jv.reshape(3 * n, nv)
+        m1 = np.sum(jvt @ lx @ jw, axis=0)
+        t[sq, sq] = np.diag(self.kq) + np.where(self.anc_t, m1, m1.T)
+        t[sq, sx] = -np.sum(jvt @ lx, axis=0) @ b_rot
+        t[sq, sf] = np.transpose(jvt @ rs, (1, 0, 2)).reshape(nv, n * m)
+        # object equations: −Bᵀ (W + Σ (λ ; s × λ))
+        total = np.asarray(wrench, dtype=float).copy()
+        total[:3] += lam.sum(axis=0)
+        total[3:] += (sxm @ lam[:, :, None]).sum(axis=0)[:, 0]
+        r[sx] = -self.B.T @ total
+        lsum = lx.sum(axis=0)
+        txx = np.zeros((6, 6))
+        txx[:3, 3:] = -lsum
+        txx[3:, :3] = lsum
+        txx[3:, 3:] = -np.sum(sxm @ lx, axis=0)
+        t[sx, sx] = -self.B.T @ txx @ self.B
+        t[sx, sq] = b_rot.T @ np.sum(lx @ jv, axis=0)
+        t_xf = -(b_lin.T @ rs + b_rot.T @ (sxm @ rs))  # (n, mo, m)
+        t[sx, sf] = np.transpose(t_xf, (1, 0, 2)).reshape(mo, n * m)
+        # constraint equations: Sᵀ Rᵀ (p − c) − Cs (φ − φ₀)
+        gap = (rst @ (p - c)[:, :, None])[:, :, 0]
+        r[sf] = (gap - self.cs * (state.phi - self.phi0)).ravel()
+        t[sf, sq] = (rst @ jv).reshape(n * m, nv)
+        t[sf, sx] = (rst @ (sxm @ b_rot - b_lin)).reshape(n * m, mo)
+        t[sf, sf] = -np.diag(self.cs.ravel())
+        if self.inactive_idx.size:
+            idx = self.inactive_idx
             r[idx] = 0.0
             t[idx, :] = 0.0
             t[:, idx] = 0.0
             t[idx, idx] = 1.0
-        return Evaluation(r=r, T=t, points=points)
-
-    def neg_rot_cols(self, lx: Array) -> Array:
-        """``[0, −[λ]×] B``: the derivative of a world force that turns with the object."""
-        return np.asarray(-lx @ self.B[3:])
+        return Evaluation(r=r, T=t, points=p)
 
     def load_derivative(self, direction: Array) -> Array:
         """``∂r/∂α`` for a load ``W₀ + α d`` with world wrench direction ``d`` (6,)."""
@@ -245,8 +276,7 @@ class EquilibriumModel:
             ac = a[comp]
             h = h + ac.T @ (ac / cs[:, None])
         if np.any(rigid):
-            z = null_space(a[rigid], rcond=1e-10)
-            h = z.T @ h @ z
+            h = _project(h, a[rigid])
         return np.asarray(0.5 * (h + h.T))
 
     def stability_margin(self, tangent: Array) -> float:
