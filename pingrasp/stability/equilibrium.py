@@ -98,7 +98,11 @@ class _Path:
         self.newton_total = 0
         self.evaluations = 0
         lo, hi = model.hand.lower_limits, model.hand.upper_limits
-        self.limited = np.flatnonzero(np.isfinite(lo) | np.isfinite(hi))
+        # joints of the fingers in contact that have limits (the others do not move)
+        moving = sorted({i for f in model.fingers for i in f.v_indices})
+        self.limited = np.array(
+            [i for i in moving if np.isfinite(lo[i]) or np.isfinite(hi[i])], dtype=int
+        )
         self.lo, self.hi = lo, hi
         grasp = model.grasp
         self.force_scale = max(

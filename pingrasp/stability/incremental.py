@@ -22,12 +22,14 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from ..contact import grasp_map
 from ..exceptions import InputError, UnknownNameError
 from ..grasp import Grasp
+from ..hand import Finger, Hand
 from ..objects import Pose
 from ..stiffness import contact_compliance, saddle_solve
 from .result import StabilityResult
@@ -69,7 +71,6 @@ def solve_incremental(
     phi_i = grasp.preload_vector()
     phi_r = np.zeros_like(phi_i)
     fingers = list(grasp.fingers)
-    local_points = {c.finger: c.local_point for c in grasp.contacts}
     cs = grasp.fingertip_compliance()
     cq = grasp.joint_compliance()
 
@@ -85,35 +86,31 @@ def solve_incremental(
     path_alpha, path_q, path_pose, path_forces = [0.0], [q], [pose.matrix()], [phi_i]
     n, m = grasp.n_contacts, space.n_components
 
+    finger_objs = [hand.finger(f) for f in fingers]
+    lo, hi = hand.lower_limits, hand.upper_limits
+    points_o = np.array([c.point for c in grasp.contacts])
+    frames_o = np.array([c.frame for c in grasp.contacts])
+    sel = space.component_basis
+
     def advance(dw: Array) -> tuple[str | None, str | None, NDArray[np.floating[Any]]]:
         """One step of NEW_STATE; returns (failure mode, contact, δX)."""
         nonlocal cmat, g, pose, q, phi_r
         dxs, dphis = saddle_solve(g, cmat, dw[None, :])
         dx = dxs[0]
         twist = basis @ dx
-        new_pose = pose.moved(twist)
-        targets = {
-            f: new_pose.transform_point(c.point)
-            for f, c in zip(fingers, grasp.contacts, strict=True)
-        }
-        ik = hand.inverse_kinematics(targets, q, local_points=local_points, tol=1e-10)
+        position = pose.position + twist[:3]
+        rotation = pin.exp3(twist[3:]) @ pose.rotation
+        points = position + points_o @ rotation.T
         phi_r = phi_r + dphis[0]
-        pose = new_pose
-        if not ik.success:
+        pose = Pose(position, rotation)
+        q_new, jvs = _track(hand, finger_objs, grasp, q, points, lo, hi)
+        if q_new is None:
             return "joint_limit", None, dx
-        q = ik.q
-        frames = np.array([pose.rotation @ c.frame for c in grasp.contacts])
-        points = np.array([pose.transform_point(c.point) for c in grasp.contacts])
-        jc = np.vstack(
-            [
-                space.component_basis.T
-                @ r.T
-                @ hand.point_jacobians(q, hand.finger(f), local_points[f])[1]
-                for r, f in zip(frames, fingers, strict=True)
-            ]
-        )
+        q = q_new
+        frames = rotation @ frames_o
+        jc = np.vstack([sel.T @ r.T @ jv for r, jv in zip(frames, jvs, strict=True)])
         cmat = contact_compliance(jc, cq, cs)
-        g = grasp_map(points, frames, pose.position, space)
+        g = grasp_map(points, frames, position, space)
         margins = grasp.cone_margins(phi_r + phi_i)
         if np.any(margins < 0):
             k = int(np.argmin(margins))
@@ -193,6 +190,49 @@ def solve_incremental(
         path_forces,
         record_path,
     )
+
+
+def _track(
+    hand: Hand,
+    fingers: list[Finger],
+    grasp: Grasp,
+    q: Array,
+    targets: Array,
+    lo: Array,
+    hi: Array,
+) -> tuple[Array | None, list[Array]]:
+    """IK of line 11: the finger contact points onto ``targets`` (n, 3), warm-started.
+
+    Gauss-Newton with minimum-norm steps (the minimum joint change, to first order) from
+    the previous configuration; falls back to :meth:`Hand.inverse_kinematics` when it does
+    not converge. Returns (configuration or None when a joint limit or the workspace
+    stops the fingers, the contact-point Jacobians at the solution).
+    """
+    local = [c.local_point for c in grasp.contacts]
+    for _ in range(20):
+        errs, jvs = [], []
+        for f, lp, tgt in zip(fingers, local, targets, strict=True):
+            p, jv, _ = hand.point_jacobians(q, f, lp)
+            errs.append(p - tgt)
+            jvs.append(jv)
+        err = np.concatenate(errs)
+        if float(np.max(np.abs(err))) < 1e-12:
+            v = hand.to_tangent(q)
+            if np.any(v < lo - 1e-12) or np.any(v > hi + 1e-12):
+                return None, jvs
+            return q, jvs
+        dq = np.linalg.lstsq(np.vstack(jvs), -err, rcond=1e-12)[0]
+        q = pin.integrate(hand.model, q, dq)
+    res = hand.inverse_kinematics(
+        {f.name: t for f, t in zip(fingers, targets, strict=True)},
+        q,
+        local_points={f.name: lp for f, lp in zip(fingers, local, strict=True)},
+        tol=1e-10,
+    )
+    if not res.success:
+        return None, []
+    jvs = [hand.point_jacobians(res.q, f, lp)[1] for f, lp in zip(fingers, local, strict=True)]
+    return res.q, jvs
 
 
 def _pack(
