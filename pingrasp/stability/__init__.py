@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import InputError
 from ..grasp import Grasp
-from .equilibrium import EquilibriumOptions, solve_equilibrium
+from .equilibrium import EquilibriumOptions, EquilibriumSolver, solve_equilibrium
 from .incremental import solve_incremental
 from .linear import linear_limits, solve_linear
 from .result import MODE_DESCRIPTIONS, Method, Mode, StabilityResult
@@ -35,6 +35,7 @@ __all__ = [
     "METHODS",
     "MODE_DESCRIPTIONS",
     "EquilibriumOptions",
+    "EquilibriumSolver",
     "Method",
     "Mode",
     "StabilityResult",
@@ -118,6 +119,9 @@ def analyse(
     dirs: Sequence[ArrayLike] = (
         list(directions) if directions is not None else default_directions(grasp)
     )
+    if method == "equilibrium":
+        solver = EquilibriumSolver(grasp, **options)  # settles the base load once
+        return [solver.solve(direction_6d(grasp, d)) for d in dirs]
     return [max_disturbance(grasp, d, method, **options) for d in dirs]
 
 

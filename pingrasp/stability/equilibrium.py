@@ -245,7 +245,7 @@ def _follow(
     tau = np.zeros(path.model.size + 1)
     tau[-1] = 1.0
     tau = path.tangent(anchor, tau)
-    ds = opts.step
+    ds = min(opts.step, opts.max_step)
     steps = 0
     kappa = np.zeros_like(tau)  # curvature estimate (scaled): quadratic predictor
     while steps < opts.max_steps:
@@ -394,6 +394,114 @@ def _result(
     )
 
 
+#: (mode, path, final point, path points, limiting contact, limiting joint)
+_Failure = tuple[str, _Path, _Point, list[_Point], str | None, str | None]
+
+
+@dataclass
+class _Prepared:
+    """What does not depend on the disturbance direction: the model and the rest state."""
+
+    model: EquilibriumModel
+    rest: _Point
+    reference: _Point | None  # settled under the base load; None if it is not held
+    failure: _Failure | None
+    diagnostics: dict[str, Any]
+
+
+class EquilibriumSolver:
+    """The equilibrium method for one grasp, reusable across directions.
+
+    The rest-state stability check and the settling under the base load are done once
+    (on the first :meth:`solve`) and shared by every direction.
+
+    Args:
+        grasp: the grasp.
+        **options: fields of :class:`EquilibriumOptions`.
+    """
+
+    def __init__(self, grasp: Grasp, **options: Any) -> None:
+        self.grasp = grasp
+        self.opts = EquilibriumOptions.from_kwargs(**options)
+        self._prepared: _Prepared | None = None
+
+    def prepare(self) -> _Prepared:
+        """Check stability at rest and settle the base load (cached)."""
+        if self._prepared is not None:
+            return self._prepared
+        grasp, opts = self.grasp, self.opts
+        grasp.check_resisted()
+        model = EquilibriumModel(grasp)
+        zero = np.zeros(6)
+        diag: dict[str, Any] = {}
+        rest_path = _Path(model, zero, zero, opts)
+        rest = rest_path.point(model.initial_state(), 0.0)
+        diag["stability_margin_at_rest"] = float(rest.events[model.n])
+        if rest.events[model.n] <= 0:
+            diag.update(steps=0, newton_iterations=0, residual=float(np.max(np.abs(rest.ev.r))))
+            failure: _Failure = ("unstable_at_rest", rest_path, rest, [], None, None)
+            self._prepared = _Prepared(model, rest, None, failure, diag)
+            return self._prepared
+        reference = rest
+        w0 = np.asarray(grasp.base_load, dtype=float)
+        w0_norm = float(np.linalg.norm(w0))
+        if w0_norm > 0:
+            settle = _Path(model, zero, w0 / w0_norm, opts)
+            start = settle.point(model.initial_state(), 0.0)
+            settle.set_scales(start)
+            pts, end, event, settle_steps = _follow(settle, start, alpha_end=w0_norm)
+            diag["settle_steps"] = settle_steps
+            diag["settle_newton_iterations"] = settle.newton_total
+            if event is not None:
+                mode, contact, joint = _event_info(settle, event, end)
+                diag.update(
+                    steps=settle_steps,
+                    newton_iterations=settle.newton_total,
+                    base_load_fraction_held=float(end.alpha / w0_norm),
+                    base_load_failure=mode,
+                )
+                failure = ("base_load_not_held", settle, end, pts, contact, joint)
+                self._prepared = _Prepared(model, rest, None, failure, diag)
+                return self._prepared
+            reference = end
+        self._prepared = _Prepared(model, rest, reference, None, diag)
+        return self._prepared
+
+    def solve(self, direction: Array) -> StabilityResult:
+        """Largest disturbance along a unit world wrench direction ``(f, m)``, shape (6,)."""
+        prep = self.prepare()
+        model, opts = prep.model, self.opts
+        d6 = np.asarray(direction, dtype=float)
+        diag = dict(prep.diagnostics)
+        if prep.failure is not None:
+            mode, fpath, end, pts, contact, joint = prep.failure
+            return _result(model, fpath, prep.rest, end, pts, mode, contact, joint, diag, d6)
+        reference = prep.reference
+        if reference is None:
+            raise SolverError("equilibrium: no settled reference state (internal error)")
+        path = _Path(model, np.asarray(self.grasp.base_load, dtype=float), d6, opts)
+        start = path.point(reference.state, 0.0)
+        path.set_scales(start)
+        if np.any(start.events < 0):
+            idx = int(np.flatnonzero(start.events < 0)[0])
+            mode, contact, joint = _event_info(path, idx, start)
+            return _result(model, path, reference, start, [], mode, contact, joint, diag, d6)
+        points, final, event, steps = _follow(path, start, alpha_end=None)
+        if event is None or event == -1:
+            mode, contact, joint = "search_limit", None, None
+        else:
+            mode, contact, joint = _event_info(path, event, final)
+        diag.update(
+            steps=steps,
+            newton_iterations=path.newton_total,
+            evaluations=path.evaluations,
+            residual=float(np.max(np.abs(final.ev.r))),
+            alpha_tolerance=opts.tol,
+            stability_margin_at_limit=float(final.events[model.n]),
+        )
+        return _result(model, path, reference, final, points, mode, contact, joint, diag, d6)
+
+
 def solve_equilibrium(grasp: Grasp, direction: Array, **options: Any) -> StabilityResult:
     """Largest disturbance along ``direction`` on the exact model (see module docstring).
 
@@ -402,65 +510,4 @@ def solve_equilibrium(grasp: Grasp, direction: Array, **options: Any) -> Stabili
         direction: unit world wrench direction ``(f, m)``, shape (6,).
         **options: fields of :class:`EquilibriumOptions`.
     """
-    opts = EquilibriumOptions.from_kwargs(**options)
-    grasp.check_resisted()
-    model = EquilibriumModel(grasp)
-    d6 = np.asarray(direction, dtype=float)
-    zero = np.zeros(6)
-    diag: dict[str, Any] = {}
-
-    # 1. stability at rest
-    rest_path = _Path(model, zero, zero, opts)
-    rest = rest_path.point(model.initial_state(), 0.0)
-    diag["stability_margin_at_rest"] = float(rest.events[model.n])
-    if rest.events[model.n] <= 0:
-        diag.update(steps=0, newton_iterations=0, residual=float(np.max(np.abs(rest.ev.r))))
-        return _result(model, rest_path, rest, rest, [], "unstable_at_rest", None, None, diag, d6)
-
-    # 2. settle the base load
-    reference = rest
-    w0 = np.asarray(grasp.base_load, dtype=float)
-    w0_norm = float(np.linalg.norm(w0))
-    settle_steps = 0
-    if w0_norm > 0:
-        settle = _Path(model, zero, w0 / w0_norm, opts)
-        start = settle.point(model.initial_state(), 0.0)
-        settle.set_scales(start)
-        pts, end, event, settle_steps = _follow(settle, start, alpha_end=w0_norm)
-        if event is not None:
-            mode, contact, joint = _event_info(settle, event, end)
-            diag.update(
-                steps=settle_steps,
-                newton_iterations=settle.newton_total,
-                base_load_fraction_held=float(end.alpha / w0_norm),
-                base_load_failure=mode,
-            )
-            return _result(
-                model, settle, rest, end, pts, "base_load_not_held", contact, joint, diag, d6
-            )
-        reference = end
-        diag["settle_newton_iterations"] = settle.newton_total
-
-    # 3. the disturbance
-    path = _Path(model, w0, d6, opts)
-    start = path.point(reference.state, 0.0)
-    path.set_scales(start)
-    if np.any(start.events < 0):
-        idx = int(np.flatnonzero(start.events < 0)[0])
-        mode, contact, joint = _event_info(path, idx, start)
-        return _result(model, path, reference, start, [], mode, contact, joint, diag, d6)
-    points, final, event, steps = _follow(path, start, alpha_end=None)
-    if event == -1:
-        mode, contact, joint = "search_limit", None, None
-    else:
-        assert event is not None
-        mode, contact, joint = _event_info(path, event, final)
-    diag.update(
-        steps=steps + settle_steps,
-        newton_iterations=path.newton_total,
-        evaluations=path.evaluations,
-        residual=float(np.max(np.abs(final.ev.r))),
-        alpha_tolerance=opts.tol,
-        stability_margin_at_limit=float(final.events[model.n]),
-    )
-    return _result(model, path, reference, final, points, mode, contact, joint, diag, d6)
+    return EquilibriumSolver(grasp, **options).solve(direction)

@@ -148,6 +148,8 @@ def solve_incremental(
                     record_path,
                 )
         reference_pose = pose
+        # the path starts at the settled reference state, like the equilibrium solver's
+        path_q[0], path_pose[0], path_forces[0] = q, pose.matrix(), phi_r + phi_i
     mode = None
     contact = None
     while mode is None:

@@ -49,6 +49,38 @@ def _first_root(a: Array, b: Array, c: Array) -> Array:
     return np.where(a < 0, 0.0, out)
 
 
+def _polish_cone_roots(roots: Array, mu: Array, fb: Array, fd: Array) -> Array:
+    """Newton-polish roots of ``g(α) = μ φ_n(α) − ‖φ_t(α)‖`` found from its square.
+
+    The quadratic ``μ²φ_n² − ‖φ_t‖²`` has a (near) double root where the force reaches the
+    cone's apex (``φ_n`` and ``φ_t`` vanish together, e.g. a contact that lets go with no
+    tangential force), and its roots are then accurate only to ``√ε``; ``g`` itself is
+    concave and has a simple root there. Roots on the ``φ_n < 0`` branch are left alone.
+
+    Args:
+        roots: roots from the quadratic, shape (k, n) (inf where none).
+        mu: friction coefficients, shape (n,).
+        fb: base forces, shape (n, m); fd: forces per unit α, shape (k, n, m).
+    """
+    out = roots.copy()
+    ok = np.isfinite(out) & (out > 0)
+    if not np.any(ok):
+        return out
+    x = np.where(ok, out, 0.0)
+    for _ in range(3):
+        fn = fb[None, :, -1] + x * fd[:, :, -1]
+        ft = fb[None, :, :-1] + x[:, :, None] * fd[:, :, :-1]
+        nt = np.linalg.norm(ft, axis=2)
+        g = mu[None, :] * fn - nt
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dg = mu[None, :] * fd[:, :, -1] - np.sum(ft * fd[:, :, :-1], axis=2) / nt
+            step = np.where(ok & (nt > 0) & (fn >= 0) & (dg < 0), -g / dg, 0.0)
+        x = x + np.where(np.isfinite(step), step, 0.0)
+    # keep a polished value only if it stayed close (a safeguard against a wrong branch)
+    close = np.abs(x - out) <= 1e-6 * np.maximum(np.abs(out), 1e-300)
+    return np.where(ok & close, np.maximum(x, 0.0), out)
+
+
 def linear_limits(grasp: Grasp, directions: Array) -> dict[str, Array]:
     """Closed-form limits for many directions at once.
 
@@ -98,6 +130,7 @@ def linear_limits(grasp: Grasp, directions: Array) -> dict[str, Array]:
         b = 2 * (mu**2 * fb[:, -1] * fd[:, :, -1] - np.sum(fb[None, :, :-1] * fd[:, :, :-1], 2))
         c = (mu**2) * fd[:, :, -1] ** 2 - np.sum(fd[:, :, :-1] ** 2, axis=2)
         roots = _first_root(a[None, :], b, c)
+        roots = _polish_cone_roots(roots, mu, fb, fd)
     sep = r_sep <= roots * (1 + 1e-12)
     roots = np.minimum(roots, r_sep)
     contact = np.argmin(roots, axis=1)

@@ -1,0 +1,116 @@
+"""Solver speed and accuracy: the paper's hand and an Allegro sphere grasp.
+
+Prints, per grasp and method, the median wall time of one ``alpha_max`` (one direction),
+the equilibrium method's accuracy against a tight-tolerance run, and the throughput of
+the vectorised linear model. Run from the repository root:
+
+    python benchmarks/bench_solvers.py            # full (about a minute)
+    python benchmarks/bench_solvers.py --quick    # a few repetitions
+
+Targets on a 2-core machine (issue "Stability solvers"): equilibrium <= 5 ms per direction
+(planar), <= 30 ms (Allegro, 4 fingers); linear >= 100 000 directions/s vectorised.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from pingrasp import Grasp, Hand, Pose, Sphere, max_disturbance
+from pingrasp.casestudy import TASK_DIRECTIONS, paper_grasp
+from pingrasp.stability import linear_limits
+
+ALLEGRO_4 = {
+    "link_15.0_tip": (-0.160, 0.812, -0.562),
+    "link_3.0_tip": (0.119, 0.883, 0.453),
+    "link_7.0_tip": (0.024, -0.112, 0.993),
+    "link_11.0_tip": (0.119, -0.975, 0.188),
+}
+ALLEGRO_4_CENTRE = (0.090, 0.005, 0.018)
+
+
+def allegro_grasp() -> Grasp:
+    """Allegro right hand, 4 fingertips on a 35 mm sphere, kp = 3, 3 N squeeze, weight."""
+    hand = Hand.load("allegro_right_hand")
+    mid = hand.from_tangent(0.5 * (hand.lower_limits + hand.upper_limits))
+    params = {}
+    for finger, u in ALLEGRO_4.items():
+        v = np.asarray(u) / np.linalg.norm(u)
+        params[finger] = [float(np.arctan2(v[1], v[0])), float(np.arcsin(v[2]))]
+    return Grasp.from_contact_points(
+        hand,
+        Sphere(0.035),
+        Pose(np.array(ALLEGRO_4_CENTRE), np.eye(3)),
+        params,
+        q_start=mid,
+        gains=3.0,
+        mu=0.8,
+        squeeze=3.0,
+        mass=0.1,
+        gravity=[0.0, 0.0, -9.81],
+    )
+
+
+def median_ms(fn: Callable[[], object], repeat: int) -> float:
+    """Median wall time of ``fn`` [ms] over ``repeat`` calls (after one warm-up call)."""
+    fn()
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return 1e3 * statistics.median(times)
+
+
+def bench_grasp(name: str, grasp: Grasp, directions: np.ndarray, repeat: int) -> None:
+    """Per-method median time per direction and the equilibrium accuracy."""
+    print(f"\n## {name}: {grasp.n_contacts} contacts, {len(directions)} directions")
+    print(f"{'method':<12} {'median ms/direction':>20}")
+    for method, opts in (("equilibrium", {}), ("incremental", {"step": 0.01}), ("linear", {})):
+        per_dir = []
+        reps = repeat if method != "incremental" else max(1, repeat // 5)
+        for d in directions:
+            per_dir.append(median_ms(lambda d=d: max_disturbance(grasp, d, method, **opts), reps))
+        print(f"{method:<12} {statistics.median(per_dir):>20.2f}")
+    errs = []
+    for d in directions:
+        a = max_disturbance(grasp, d).alpha_max
+        b = max_disturbance(grasp, d, tol=1e-12, newton_tol=1e-10).alpha_max
+        errs.append(abs(a - b) / max(abs(b), 1e-300))
+    print(f"equilibrium accuracy vs tol=1e-12 run: max relative error {max(errs):.2e}")
+
+
+def bench_linear(grasp: Grasp, n: int) -> None:
+    """Vectorised linear model throughput [directions/s]."""
+    rng = np.random.default_rng(0)
+    d = rng.standard_normal((n, grasp.space.n_object))
+    d[:, grasp.space.n_object // 2 :] = 0.0  # force directions
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    ms = median_ms(lambda: linear_limits(grasp, d), 5)
+    print(f"linear, vectorised over {n} directions: {n / (ms * 1e-3):,.0f} directions/s")
+
+
+def main() -> None:
+    """Run the benchmark and print a Markdown-friendly report."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer repetitions")
+    args = parser.parse_args()
+    repeat = 3 if args.quick else 15
+    print(f"python {platform.python_version()}, numpy {np.__version__}, {platform.machine()}")
+    paper = paper_grasp(weight=True)
+    bench_grasp("paper hand (planar, with weight)", paper, TASK_DIRECTIONS, repeat)
+    allegro = allegro_grasp()
+    dirs = np.vstack([np.eye(6)[:3], -np.eye(6)[:3]])
+    bench_grasp("Allegro right hand (spatial, 4 fingertips, weight)", allegro, dirs, repeat)
+    print()
+    bench_linear(paper, 100_000)
+    bench_linear(allegro, 100_000)
+
+
+if __name__ == "__main__":
+    main()
