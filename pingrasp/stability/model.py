@@ -147,6 +147,8 @@ class EquilibriumModel:
         # Contact components that no free motion can load (e.g. the out-of-plane force of
         # a planar hand whose object is held in the plane) are statically indeterminate:
         # their force is kept at its preload (equation dφ = 0) instead of a singular solve.
+        self._kq_diag = np.diag(self.kq)
+        self._neg_cs_diag = -np.diag(self.cs.ravel())
         self.inactive = np.zeros(self.n * self.m, dtype=bool)
         self.inactive_idx = np.zeros(0, dtype=int)
         rest = self.evaluate(self.initial_state(), np.zeros(6))
@@ -220,9 +222,10 @@ class EquilibriumModel:
         t = np.zeros((self.size, self.size))
         # joint equations: Kq Δq + Σ Jᵀ λ
         r[sq] = self.kq * self.joint_deflection(state) + lam.ravel() @ jv.reshape(3 * n, nv)
-        m1 = np.sum(jvt @ lx @ jw, axis=0)
-        t[sq, sq] = np.diag(self.kq) + np.where(self.anc_t, m1, m1.T)
-        t[sq, sx] = -np.sum(jvt @ lx, axis=0) @ b_rot
+        jvt_lx = jvt @ lx
+        m1 = (jvt_lx @ jw).sum(axis=0)
+        t[sq, sq] = self._kq_diag + np.where(self.anc_t, m1, m1.T)
+        t[sq, sx] = -jvt_lx.sum(axis=0) @ b_rot
         t[sq, sf] = np.transpose(jvt @ rs, (1, 0, 2)).reshape(nv, n * m)
         # object equations: −Bᵀ (W + Σ (λ ; s × λ))
         total = np.asarray(wrench, dtype=float).copy()
@@ -233,9 +236,9 @@ class EquilibriumModel:
         txx = np.zeros((6, 6))
         txx[:3, 3:] = -lsum
         txx[3:, :3] = lsum
-        txx[3:, 3:] = -np.sum(sxm @ lx, axis=0)
+        txx[3:, 3:] = -(sxm @ lx).sum(axis=0)
         t[sx, sx] = -self.B.T @ txx @ self.B
-        t[sx, sq] = b_rot.T @ np.sum(lx @ jv, axis=0)
+        t[sx, sq] = b_rot.T @ (lx @ jv).sum(axis=0)
         t_xf = -(b_lin.T @ rs + b_rot.T @ (sxm @ rs))  # (n, mo, m)
         t[sx, sf] = np.transpose(t_xf, (1, 0, 2)).reshape(mo, n * m)
         # constraint equations: Sᵀ Rᵀ (p − c) − Cs (φ − φ₀)
@@ -243,7 +246,7 @@ class EquilibriumModel:
         r[sf] = (gap - self.cs * (state.phi - self.phi0)).ravel()
         t[sf, sq] = (rst @ jv).reshape(n * m, nv)
         t[sf, sx] = (rst @ (sxm @ b_rot - b_lin)).reshape(n * m, mo)
-        t[sf, sf] = -np.diag(self.cs.ravel())
+        t[sf, sf] = self._neg_cs_diag
         if self.inactive_idx.size:
             idx = self.inactive_idx
             r[idx] = 0.0
