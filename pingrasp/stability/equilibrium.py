@@ -274,6 +274,11 @@ def _follow(
         crossed = np.flatnonzero((anchor.events >= 0) & (new.events < 0))
         if crossed.size:
             return points, *_locate(path, anchor, tau, ds, new, crossed, alpha_end), steps
+        if alpha_end is None and new.alpha < anchor.alpha:
+            # α fell: the path went over a fold that the stability test did not flag
+            # (it always should: a fold makes the reduced Hessian singular); stop at the
+            # top of the fold, found where the tangent's α component vanishes
+            return points, _fold_top(path, anchor, tau, ds), path.model.n, steps
         points.append(new)
         if alpha_end is not None and new.alpha >= alpha_end - 1e-15 * max(1.0, alpha_end):
             return points, new, None, steps
@@ -348,6 +353,24 @@ def _locate(
         final.events, np.where(np.arange(final.events.size) == best, 0, -np.inf)
     )
     return final, best
+
+
+def _fold_top(path: _Path, anchor: _Point, tau: Array, ds: float) -> _Point:
+    """The point of largest α between ``anchor`` and ``anchor + ds`` (a fold)."""
+
+    def slope(s: float) -> float:
+        pt = path.correct(anchor, tau, s)
+        if pt is None:
+            raise SolverError(
+                f"equilibrium: corrector failed near a fold at alpha = {anchor.alpha:.6g} N"
+            )
+        return float(path.tangent(pt, tau)[-1])
+
+    s_top = brentq(slope, 0.0, ds, xtol=1e-12 * ds) if slope(ds) < 0 < slope(0.0) else 0.0
+    top = path.correct(anchor, tau, s_top) if s_top > 0 else anchor
+    if top is None:
+        raise SolverError(f"equilibrium: corrector failed at a fold near {anchor.alpha:.6g} N")
+    return top
 
 
 def _result(
