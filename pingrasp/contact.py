@@ -180,13 +180,15 @@ def friction_margin(
         Margins, shape (n,).
     """
     f = np.atleast_2d(np.asarray(phi, dtype=float))
+    if f.ndim != 2 or f.shape[1] not in (2, 3):
+        raise InputError("phi", f"expected shape (n, 2) or (n, 3) [N], got {f.shape}")
+    if cone not in ("exact", "pyramid"):
+        raise InputError("cone", f"expected 'exact' or 'pyramid', got {cone!r}")
     mu_arr = np.broadcast_to(np.asarray(mu, dtype=float), (f.shape[0],))
     fn = f[:, -1]
     ft = f[:, :-1]
     if cone == "exact" or ft.shape[1] == 1:
         return np.asarray(mu_arr * fn - np.linalg.norm(ft, axis=1))
-    if cone != "pyramid":
-        raise InputError("cone", f"expected 'exact' or 'pyramid', got {cone!r}")
     if facets < 3:
         raise InputError("facets", f"expected >= 3 pyramid faces, got {facets}")
     ang = 2 * np.pi * (np.arange(facets) + 0.5) / facets

@@ -95,7 +95,11 @@ class Grasp:
 
     Build it with :meth:`from_configuration` (joint angles given; the fingertips must touch
     the object) or :meth:`from_contact_points` (surface points given; IK places the tips),
-    or read it from a TOML grasp file with :func:`pingrasp.load_grasp`.
+    or read it from a TOML grasp file with :func:`pingrasp.load_grasp`. Validation runs on
+    every construction (also :meth:`replace`): among others, each contact's point on the
+    finger (``local_point`` on the tip link at ``q``) must coincide with its point on the
+    object (``point`` at ``pose``) to ``CONTACT_TOL``, so changing ``q`` or ``pose`` alone
+    raises :class:`ContactError`.
 
     Attributes:
         hand: the hand.
@@ -141,7 +145,21 @@ class Grasp:
         if len(set(names)) != len(names):
             raise ContactError("contacts", f"one contact per finger, got fingers {names}")
         for c in self.contacts:
-            self.hand.finger(c.finger)  # raises UnknownNameError listing the fingers
+            finger = self.hand.finger(c.finger)  # raises UnknownNameError listing the fingers
+            # the finger's contact point (fixed on the tip link) must be the object's one
+            gap = float(
+                np.linalg.norm(
+                    self.hand.point_position(self.q, finger, c.local_point)
+                    - self.pose.transform_point(c.point)
+                )
+            )
+            if not gap <= CONTACT_TOL:
+                raise ContactError(
+                    f"contacts[{c.finger}]",
+                    f"the finger's contact point is {gap:.3g} m away from the object's "
+                    f"(tolerance {CONTACT_TOL:g} m): q or the pose changed without the "
+                    "contacts; rebuild with from_configuration or from_contact_points",
+                )
         if not (np.isfinite(self.mass) and self.mass >= 0):
             raise InputError("object.mass", f"expected a mass >= 0 kg, got {self.mass}")
         if self.space.is_planar:
@@ -211,7 +229,10 @@ class Grasp:
         space = Space.planar() if is_planar else Space.spatial(tuple(object_dofs or range(6)))
         fingers = list(fingers)
         n = len(fingers)
-        mus = np.broadcast_to(np.asarray(mu, dtype=float), (n,)) if n else np.zeros(0)
+        mu_arr = _finite("mu", mu)
+        if mu_arr.shape not in ((), (n,)):
+            raise InputError("mu", f"expected one μ or {n} (one per contact), got {mu_arr.shape}")
+        mus = np.broadcast_to(mu_arr, (n,))
         cs = _compliance_per_contact(compliance, n, space)
         contacts = []
         for k, fname in enumerate(fingers):
