@@ -19,6 +19,7 @@ from .exceptions import (
     UnknownNameError,
 )
 from .grasp import Contact, Grasp
+from .grasp_file import GraspFile, dump_grasp, load_grasp, load_grasp_file
 from .hand import Finger, FingerSpec, Hand
 from .objects import Box, Cylinder, Disc, Pose, Shape, Sphere
 from .stability import StabilityResult, analyse, max_disturbance
@@ -34,6 +35,7 @@ __all__ = [
     "FingerDetectionError",
     "FingerSpec",
     "Grasp",
+    "GraspFile",
     "Hand",
     "IKError",
     "InputError",
@@ -48,6 +50,9 @@ __all__ = [
     "StabilityResult",
     "UnknownNameError",
     "analyse",
+    "dump_grasp",
+    "load_grasp",
+    "load_grasp_file",
     "max_disturbance",
 ]
 __version__ = "0.1.0"

@@ -40,6 +40,7 @@ __all__ = [
     "Mode",
     "StabilityResult",
     "analyse",
+    "default_directions",
     "direction_6d",
     "linear_limits",
     "max_disturbance",

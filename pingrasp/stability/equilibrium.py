@@ -411,7 +411,7 @@ def _result(
         method="equilibrium",
         diagnostics=diagnostics,
         path_alpha=np.array([p.alpha for p in pts]),
-        path_q=np.array([p.state.q for p in pts]).reshape(len(pts), -1),
+        path_q=np.array([p.state.q for p in pts]).reshape(len(pts), model.q0.size),
         path_pose=np.array([p.state.pose.matrix() for p in pts]).reshape(len(pts), 4, 4),
         path_forces=np.array([p.state.phi for p in pts]).reshape(len(pts), model.n, model.m),
     )

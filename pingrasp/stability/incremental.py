@@ -279,7 +279,7 @@ def _pack(
         diagnostics=diag,
         energy_paper=energy_paper,
         path_alpha=np.array(path_alpha[:k]),
-        path_q=np.array(path_q[:k]).reshape(k, -1),
+        path_q=np.array(path_q[:k]).reshape(k, grasp.q.size),
         path_pose=np.array(path_pose[:k]).reshape(k, 4, 4),
         path_forces=np.array(path_forces[:k]).reshape(k, n, m),
     )

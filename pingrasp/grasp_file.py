@@ -1,0 +1,1131 @@
+"""Grasp files: a grasp (and the analysis to run on it) as a small TOML document.
+
+:func:`load_grasp` reads a file into a validated :class:`~pingrasp.Grasp`;
+:func:`load_grasp_file` also returns the ``[analysis]`` section (:class:`GraspFile`);
+:func:`dump_grasp` writes a grasp back, so that reading the file again gives the same
+grasp (q, contacts, preload, gains, base load) to round-off. :func:`grasp_from_dict` and
+:func:`grasp_to_dict` do the same on the parsed dict. Units are SI (m, rad, N, N·m, kg);
+frames and signs follow MODEL.md (world = the hand's base frame).
+
+Schema (the full reference, with every default, is ``docs/grasp_file.md``)::
+
+    name = "paper"                 # optional label (default: the file name)
+    space = "planar"               # "planar" or "spatial" (default: planar for a disc)
+
+    [hand]
+    urdf = "planar_two_finger"     # URDF path (relative to this file) or a hand name
+    fingers = ["finger1_tip", "finger2_tip"]   # optional: fingertip frames, or tables
+                                   # {frame, name, tip_radius [m], tip_center [m]}
+
+    [object]
+    shape = "disc"                 # disc | sphere | cylinder | box, sizes as keys below,
+    radius = 0.1                   #   or an inline table {type = "box", size_x = ..., ...}
+    position = [0.0, 0.2732, 0.0]  # [m], world
+    rpy = [0.0, 0.0, 0.0]          # optional [rad]; or quat_xyzw, or rotation (3x3)
+    mass = 1.0                     # optional [kg] (default 0)
+
+    [grasp]
+    q = [...]                      # [rad] (nq); absent: IK places each contacts[].surface
+    q_start = [...]                # optional IK start (only without q)
+    gains = 5.0                    # required [N·m/rad]: one, nv values, or a table
+                                   #   {default = 5.0, finger1_joint1 = 3.0}
+    mu = 1.0                       # required friction coefficient
+    compliance = 0.0               # optional [m/N]: scalar, [t, n] or [t1, t2, n]
+    squeeze = 5.0                  # optional [N]: instead of contacts[].preload
+    cone = "exact"                 # optional: "exact" or "pyramid"
+    object_dofs = [0, 1, 2, 3, 4, 5]   # optional, spatial only
+    contact_tol = 1e-6             # optional [m]: allowed tip-surface gap
+
+    [[contacts]]                   # one table per contact
+    finger = "finger1_tip"
+    preload = [0.0, 5.0]           # [N] (t, n) planar or (t1, t2, n) spatial
+    surface = [0.0]                # surface parameters; only (and required) without q
+    mu = 1.0                       # optional per-contact override
+    compliance = 0.0               # optional per-contact override
+
+    [load]
+    gravity = [0.0, -9.81, 0.0]    # optional [m/s²]; the weight is object.mass * gravity
+    wrench = [0.0, 0.0, 0.0]       # optional constant world wrench: (Fx, Fy, Mz) planar
+                                   #   or (Fx, Fy, Fz, Mx, My, Mz) [N, N·m]
+
+    [analysis]
+    method = "equilibrium"         # "equilibrium" | "incremental" | "linear"
+    directions = [[-1.0, 0.0, 0.0]]    # optional (k, n_object), normalised by the solver
+    [analysis.incremental]         # optional solver options, one table per method
+    step = 0.01
+
+Every key is checked: an unknown key is an :class:`~pingrasp.UnknownNameError` that
+suggests the closest valid key, and every other error is an :class:`~pingrasp.InputError`
+(or a subclass) whose ``field`` is the TOML path of the value, e.g.
+``contacts[1].preload``. A file that is missing, larger than :data:`MAX_FILE_BYTES` or not
+valid TOML raises :class:`~pingrasp.ModelLoadError` with the file name (and the line).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import os
+import re
+import tomllib
+import types
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .exceptions import IKError, InputError, ModelLoadError, UnknownNameError
+from .grasp import CONTACT_TOL, Grasp
+from .hand import EXAMPLE_ROBOT_DATA_HANDS, FingerSpec, Hand, available_hands
+from .objects import SHAPES, Pose, Shape, shape_from_dict
+
+Array = NDArray[np.float64]
+
+#: Largest grasp file read [bytes] (1 MiB); a grasp file is a few hundred lines at most.
+MAX_FILE_BYTES = 1 << 20
+#: Standard gravity [m/s²]; :func:`grasp_to_dict` writes a base load that is exactly a
+#: weight of this magnitude as ``load.gravity``.
+STANDARD_GRAVITY = 9.81
+#: Solver options each ``[analysis.<method>]`` table accepts.
+METHOD_OPTIONS: dict[str, tuple[str, ...]] = {
+    "equilibrium": (
+        "tol",
+        "newton_tol",
+        "max_newton",
+        "step",
+        "max_step",
+        "max_steps",
+        "alpha_limit",
+    ),
+    "incremental": ("step", "alpha_limit"),
+    "linear": ("alpha_limit",),
+}
+_INT_OPTIONS = ("max_newton", "max_steps")
+
+_TOP_KEYS = ("name", "space", "hand", "object", "grasp", "contacts", "load", "analysis")
+_HAND_KEYS = ("urdf", "fingers")
+_FINGER_KEYS = ("frame", "name", "tip_radius", "tip_center")
+_POSE_KEYS = ("position", "rpy", "quat_xyzw", "rotation")
+_GRASP_KEYS = (
+    "q",
+    "q_start",
+    "gains",
+    "mu",
+    "compliance",
+    "squeeze",
+    "cone",
+    "object_dofs",
+    "contact_tol",
+)
+_CONTACT_KEYS = ("finger", "preload", "surface", "mu", "compliance")
+_LOAD_KEYS = ("gravity", "wrench")
+_ANALYSIS_KEYS = ("method", "directions", *METHOD_OPTIONS)
+_TABLES = ("hand", "object", "grasp", "load", "analysis", *METHOD_OPTIONS)
+
+
+@dataclass(frozen=True)
+class GraspFile:
+    """A grasp file read by :func:`load_grasp_file`.
+
+    Attributes:
+        grasp: the grasp.
+        directions: the ``[analysis]`` disturbance directions, shape (k, n_object), as
+            written (the solvers normalise them), or None when the file gives none.
+        method: the stability method to run (``"equilibrium"`` unless the file says).
+        options: solver options per method, e.g. ``{"incremental": {"step": 0.01}}``
+            (read-only mappings; methods without options are absent).
+        path: the file read (None for :func:`grasp_file_from_dict`).
+    """
+
+    grasp: Grasp
+    directions: Array | None
+    method: str
+    options: Mapping[str, Mapping[str, float | int]]
+    path: Path | None = None
+
+    def options_for(self, method: str) -> dict[str, float | int]:
+        """The file's options for ``method`` (an empty dict if none), as a new dict."""
+        return dict(self.options.get(method, {}))
+
+
+# ======================================================================================
+# Reading
+# ======================================================================================
+
+
+def load_grasp(path: str | os.PathLike[str]) -> Grasp:
+    """Read a grasp file (or a shipped example by name, e.g. ``"paper_planar"``).
+
+    Args:
+        path: a ``.toml`` grasp file, or the name of a file in ``pingrasp.examples``.
+
+    Returns:
+        The validated grasp.
+
+    Raises:
+        ModelLoadError: the file is missing, too large or not valid TOML, or its hand
+            cannot be loaded.
+        InputError: a value in the file is invalid (``field`` is its TOML path).
+    """
+    return load_grasp_file(path).grasp
+
+
+def load_grasp_file(path: str | os.PathLike[str]) -> GraspFile:
+    """Read a grasp file with its ``[analysis]`` section.
+
+    Args:
+        path: a ``.toml`` grasp file, or the name of a file in ``pingrasp.examples``.
+
+    Returns:
+        The grasp, the directions, the method and the solver options.
+
+    Raises:
+        ModelLoadError: the file is missing, too large or not valid TOML, or its hand
+            cannot be loaded.
+        InputError: a value in the file is invalid (``field`` is its TOML path; the
+            message ends with the file name).
+    """
+    file = resolve_grasp_path(path)
+    data = _read_toml(file)
+    try:
+        return grasp_file_from_dict(data, file.parent, path=file)
+    except InputError as exc:
+        raise _relabel(exc, exc.field, f" (in {file})") from exc
+
+
+def grasp_from_dict(data: Mapping[str, Any], base_dir: str | os.PathLike[str] = ".") -> Grasp:
+    """Build a grasp from a parsed grasp file (see the module docstring for the schema).
+
+    Args:
+        data: the parsed TOML document.
+        base_dir: folder that relative URDF paths are read from.
+
+    Raises:
+        InputError: a value is invalid (``field`` is its TOML path).
+        ModelLoadError: the hand cannot be loaded.
+    """
+    return grasp_file_from_dict(data, base_dir).grasp
+
+
+def grasp_file_from_dict(
+    data: Mapping[str, Any],
+    base_dir: str | os.PathLike[str] = ".",
+    path: Path | None = None,
+) -> GraspFile:
+    """Build a :class:`GraspFile` from a parsed grasp file.
+
+    Args:
+        data: the parsed TOML document.
+        base_dir: folder that relative URDF paths are read from.
+        path: the file the document came from (recorded in the result; also the default
+            grasp name).
+
+    Raises:
+        InputError: a value is invalid (``field`` is its TOML path).
+        ModelLoadError: the hand cannot be loaded.
+    """
+    top = _table(data, "", _TOP_KEYS, required=("hand", "object", "grasp", "contacts"))
+    name = _string(top["name"], "name") if "name" in top else (path.stem if path else "grasp")
+    hand = _read_hand(top["hand"], Path(base_dir))
+    shape, pose, mass = _read_object(top["object"])
+    space = (
+        _choice(top["space"], "space", ("planar", "spatial"), "space") if "space" in top else None
+    )
+    is_planar = shape.planar if space is None else space == "planar"
+    m = 2 if is_planar else 3
+    grasp_t = _table(top["grasp"], "grasp", _GRASP_KEYS, required=("gains", "mu"))
+    contacts = _read_contacts(top["contacts"], hand, shape, has_q="q" in grasp_t, m=m)
+    fingers = [c["finger"] for c in contacts]
+    kwargs = _grasp_kwargs(grasp_t, hand, contacts, is_planar, m)
+    gravity, wrench = _read_load(top.get("load"), is_planar, has_mass=mass is not None)
+    kwargs.update(mass=mass or 0.0, gravity=gravity, base_load=wrench, name=name, planar=is_planar)
+    labels = _library_labels(fingers, squeeze="squeeze" in grasp_t)
+    with _labelled(labels):
+        if "q" in grasp_t:
+            q = _vector(grasp_t["q"], "grasp.q", hand.nq)
+            grasp = Grasp.from_configuration(hand, q, shape, pose, fingers, **kwargs)
+        else:
+            q_start = (
+                _vector(grasp_t["q_start"], "grasp.q_start", hand.nq)
+                if "q_start" in grasp_t
+                else None
+            )
+            surfaces = {c["finger"]: c["surface"] for c in contacts}
+            try:
+                grasp = Grasp.from_contact_points(hand, shape, pose, surfaces, q_start, **kwargs)
+            except IKError as exc:
+                raise IKError(f"contacts[*].surface: {exc}", exc.residual, exc.q) from exc
+    method, directions, options = _read_analysis(top.get("analysis"), grasp)
+    return GraspFile(grasp, directions, method, options, path)
+
+
+def resolve_grasp_path(path: str | os.PathLike[str]) -> Path:
+    """The grasp file ``path`` names: the file itself or a shipped example.
+
+    Args:
+        path: a file path, or the name (with or without ``.toml``) of a file in the
+            ``pingrasp.examples`` package, e.g. ``"paper_planar"``.
+
+    Raises:
+        ModelLoadError: neither exists (the message lists the shipped examples).
+    """
+    given = Path(path).expanduser()
+    if given.is_file():
+        return given
+    if given.exists():
+        raise ModelLoadError(f"grasp file '{given}' is not a regular file")
+    text = os.fspath(path)
+    examples = shipped_examples()
+    if given.name == text and given.suffix in ("", ".toml"):
+        stem = given.stem if given.suffix else text
+        if stem in examples:
+            return _example_path(stem)
+    close = difflib.get_close_matches(given.stem, examples, n=1)
+    hint = f" (did you mean '{close[0]}'?)" if close else ""
+    raise ModelLoadError(
+        f"grasp file '{text}' not found{hint}; shipped examples: {', '.join(examples) or 'none'}"
+    )
+
+
+def shipped_examples() -> list[str]:
+    """Names of the grasp files shipped in ``pingrasp.examples`` (without ``.toml``)."""
+    from importlib.resources import files
+
+    try:
+        folder = files("pingrasp.examples")
+    except ModuleNotFoundError:  # pragma: no cover - broken install
+        return []
+    return sorted(p.name[: -len(".toml")] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def _example_path(stem: str) -> Path:
+    from importlib.resources import files
+
+    return Path(str(files("pingrasp.examples").joinpath(f"{stem}.toml")))
+
+
+def _read_toml(file: Path) -> dict[str, Any]:
+    try:
+        size = file.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise ModelLoadError(
+                f"grasp file '{file}' is {size} bytes; grasp files are limited to "
+                f"{MAX_FILE_BYTES} bytes (1 MiB)"
+            )
+        raw = file.read_bytes()
+    except OSError as exc:
+        raise ModelLoadError(f"grasp file '{file}' cannot be read: {exc.strerror}") from exc
+    if len(raw) > MAX_FILE_BYTES:  # the file grew between stat and read
+        raise ModelLoadError(f"grasp file '{file}' is larger than 1 MiB")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise ModelLoadError(f"grasp file '{file}' line {line}: not UTF-8 text") from exc
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelLoadError(f"grasp file '{file}' is not valid TOML: {exc}") from exc
+
+
+# --------------------------------------------------------------------------- sections
+
+
+def _read_hand(value: Any, base_dir: Path) -> Hand:
+    t = _table(value, "hand", _HAND_KEYS, required=("urdf",))
+    spec = _string(t["urdf"], "hand.urdf")
+    fingers: list[str | FingerSpec] | None = None
+    if "fingers" in t:
+        fingers = [
+            _finger_spec(v, f"hand.fingers[{i}]")
+            for i, v in enumerate(_list(t["fingers"], "hand.fingers"))
+        ]
+        if not fingers:
+            raise InputError("hand.fingers", "expected at least one fingertip frame")
+    candidate = Path(spec).expanduser()
+    if not candidate.is_absolute():
+        candidate = base_dir / candidate
+    looks_like_path = spec.lower().endswith(".urdf") or "/" in spec or os.sep in spec
+    with _labelled({"hand": "hand.urdf", "fingers": "hand.fingers"}):
+        if candidate.is_file():
+            return Hand.load(candidate, fingers=fingers)
+        if looks_like_path:
+            raise ModelLoadError(
+                f"hand.urdf: URDF file '{candidate}' not found (a relative path is read from "
+                f"the grasp file's folder '{base_dir}')"
+            )
+        if spec not in available_hands():
+            raise UnknownNameError("hand.urdf", spec, available_hands(), what="hand")
+        return Hand.load(spec, fingers=fingers)
+
+
+def _finger_spec(value: Any, field: str) -> str | FingerSpec:
+    if isinstance(value, str):
+        return value
+    if not isinstance(value, Mapping):
+        raise InputError(
+            field, f"expected a frame name or a table {{frame, ...}}, got {_kind(value)}"
+        )
+    t = _table(value, field, _FINGER_KEYS, required=("frame",))
+    radius = (
+        _number(t["tip_radius"], f"{field}.tip_radius", minimum=0.0) if "tip_radius" in t else None
+    )
+    centre = _vector(t["tip_center"], f"{field}.tip_center", 3) if "tip_center" in t else None
+    return FingerSpec(
+        frame=_string(t["frame"], f"{field}.frame"),
+        name=_string(t["name"], f"{field}.name") if "name" in t else None,
+        tip_radius=radius,
+        tip_center=None
+        if centre is None
+        else (float(centre[0]), float(centre[1]), float(centre[2])),
+    )
+
+
+def _read_object(value: Any) -> tuple[Shape, Pose, float | None]:
+    if not isinstance(value, Mapping):
+        raise InputError("object", f"expected a table [object], got {_kind(value)}")
+    if "shape" not in value:
+        raise InputError("object.shape", f"missing; expected one of {', '.join(SHAPES)}")
+    kind = value["shape"]
+    sizes: tuple[str, ...] = ()
+    if isinstance(kind, str):
+        if kind not in SHAPES:
+            raise UnknownNameError("object.shape", kind, SHAPES, what="shape type")
+        sizes = tuple(f.name for f in dataclasses.fields(SHAPES[kind]))  # type: ignore[arg-type]
+    elif not isinstance(kind, Mapping):
+        raise InputError(
+            "object.shape",
+            f"expected a shape name or an inline table {{type = ...}}, got {_kind(kind)}",
+        )
+    t = _table(
+        value, "object", ("shape", *sizes, *_POSE_KEYS, "mass"), required=("position", *sizes)
+    )
+    if isinstance(kind, str):
+        dims = {s: _number(t[s], f"object.{s}") for s in sizes}
+        with _labelled({s: f"object.{s}" for s in sizes}):
+            shape = SHAPES[kind](**dims)
+    else:
+        with _labelled(
+            {"shape": "object.shape", "shape.type": "object.shape.type"}, prefix="object.shape."
+        ):
+            shape = shape_from_dict(kind)
+    position = _vector(t["position"], "object.position", 3)
+    given = [k for k in _POSE_KEYS[1:] if k in t]
+    if len(given) > 1:
+        raise InputError(f"object.{given[1]}", f"give one rotation, not both {' and '.join(given)}")
+    with _labelled(
+        {"pose": f"object.{given[0] if given else 'position'}", "quat_xyzw": "object.quat_xyzw"}
+    ):
+        if "rpy" in t:
+            pose = Pose.from_xyz_rpy(position, _vector(t["rpy"], "object.rpy", 3))
+        elif "quat_xyzw" in t:
+            pose = Pose.from_xyz_quat(position, _vector(t["quat_xyzw"], "object.quat_xyzw", 4))
+        elif "rotation" in t:
+            pose = Pose(position, _matrix(t["rotation"], "object.rotation", 3, rows=3))
+        else:
+            pose = Pose(position, np.eye(3))
+    mass = _number(t["mass"], "object.mass", minimum=0.0) if "mass" in t else None
+    return shape, pose, mass
+
+
+def _read_contacts(
+    value: Any, hand: Hand, shape: Shape, has_q: bool, m: int
+) -> list[dict[str, Any]]:
+    if not isinstance(value, list):
+        raise InputError("contacts", f"expected a list of [[contacts]] tables, got {_kind(value)}")
+    items = value
+    if not items:
+        raise InputError("contacts", "expected at least one [[contacts]] table")
+    out: list[dict[str, Any]] = []
+    seen: dict[str, int] = {}
+    for k, item in enumerate(items):
+        field = f"contacts[{k}]"
+        t = _table(item, field, _CONTACT_KEYS, required=("finger",))
+        finger = _string(t["finger"], f"{field}.finger")
+        if finger not in hand.finger_names:
+            raise UnknownNameError(f"{field}.finger", finger, hand.finger_names, what="finger")
+        if finger in seen:
+            raise InputError(
+                f"{field}.finger", f"finger '{finger}' is already used by contacts[{seen[finger]}]"
+            )
+        seen[finger] = k
+        c: dict[str, Any] = {"finger": finger}
+        if "preload" in t:
+            c["preload"] = _vector(
+                t["preload"], f"{field}.preload", m, what=_components(m) + " [N]"
+            )
+        if "mu" in t:
+            c["mu"] = _number(t["mu"], f"{field}.mu", positive=True)
+        if "compliance" in t:
+            c["compliance"] = _compliance(t["compliance"], f"{field}.compliance", m)
+        if has_q and "surface" in t:
+            raise InputError(
+                f"{field}.surface",
+                "only used when grasp.q is absent (IK places the contact); remove one",
+            )
+        if not has_q:
+            if "surface" not in t:
+                raise InputError(
+                    f"{field}.surface",
+                    f"missing: without grasp.q every contact needs its surface parameters "
+                    f"({', '.join(shape.param_names)})",
+                )
+            raw = t["surface"]
+            params = _vector(
+                [raw] if _is_number(raw) else raw,
+                f"{field}.surface",
+                shape.n_params,
+                what=f"{shape.n_params} surface parameter(s) ({', '.join(shape.param_names)})",
+            )
+            with _labelled({"params": f"{field}.surface"}):
+                shape.surface_point(params)
+            c["surface"] = params
+        out.append(c)
+    return out
+
+
+def _grasp_kwargs(
+    t: Mapping[str, Any], hand: Hand, contacts: list[dict[str, Any]], is_planar: bool, m: int
+) -> dict[str, Any]:
+    n = len(contacts)
+    if "q_start" in t and "q" in t:
+        raise InputError("grasp.q_start", "only used without grasp.q (as the IK start); remove one")
+    mu = _number(t["mu"], "grasp.mu", positive=True)
+    cs = _compliance(t["compliance"], "grasp.compliance", m) if "compliance" in t else np.zeros(m)
+    kwargs: dict[str, Any] = {
+        "gains": _gains(t["gains"], hand),
+        "mu": [c.get("mu", mu) for c in contacts],
+        "compliance": np.array([c.get("compliance", cs) for c in contacts]).reshape(n, m),
+    }
+    with_preload = [k for k, c in enumerate(contacts) if "preload" in c]
+    if "squeeze" in t:
+        if with_preload:
+            raise InputError(
+                "grasp.squeeze",
+                f"give either grasp.squeeze or contacts[].preload, not both "
+                f"(contacts[{with_preload[0]}].preload is given)",
+            )
+        kwargs["squeeze"] = _number(t["squeeze"], "grasp.squeeze", positive=True)
+    else:
+        missing = [k for k in range(n) if k not in with_preload]
+        if missing:
+            raise InputError(
+                f"contacts[{missing[0]}].preload",
+                f"missing: give {_components(m)} [N] for every contact, or grasp.squeeze [N]",
+            )
+        kwargs["preload"] = np.array([c["preload"] for c in contacts])
+    if "cone" in t:
+        kwargs["cone"] = _choice(t["cone"], "grasp.cone", ("exact", "pyramid"), "cone model")
+    if "object_dofs" in t:
+        if is_planar:
+            raise InputError("grasp.object_dofs", "planar grasps always use (x, y, rz); remove it")
+        kwargs["object_dofs"] = _dofs(t["object_dofs"], "grasp.object_dofs")
+    if "contact_tol" in t:
+        kwargs["contact_tol"] = _number(t["contact_tol"], "grasp.contact_tol", positive=True)
+    return kwargs
+
+
+def _gains(value: Any, hand: Hand) -> float | Array | dict[str, float]:
+    field = "grasp.gains"
+    if _is_number(value):
+        return _number(value, field, positive=True)
+    if isinstance(value, Mapping):
+        valid = ["default", *hand.joint_names]
+        out: dict[str, float] = {}
+        for key, kp in value.items():
+            if key not in valid:
+                raise UnknownNameError(f"{field}.{key}", str(key), valid, what="joint")
+            out[key] = _number(kp, f"{field}.{key}", positive=True)
+        missing = [j for j in hand.joint_names if j not in out]
+        if missing and "default" not in out:
+            raise InputError(field, f"no gain for joints {missing}; give 'default' or each joint")
+        return out
+    if not isinstance(value, list):
+        raise InputError(
+            field,
+            f"expected one gain, a list of {hand.nv} gains [N·m/rad] or a table "
+            f"{{default = ..., <joint> = ...}}, got {_kind(value)}",
+        )
+    arr = _vector(value, field, hand.nv, what=f"one gain or {hand.nv} gains [N·m/rad]")
+    bad = [hand.joint_names[i] for i in np.flatnonzero(arr <= 0)]
+    if bad:
+        raise InputError(field, f"expected positive gains [N·m/rad], got <= 0 for {bad}")
+    return arr
+
+
+def _read_load(value: Any, is_planar: bool, has_mass: bool) -> tuple[Array | None, Array | None]:
+    if value is None:
+        return None, None
+    t = _table(value, "load", _LOAD_KEYS)
+    gravity = (
+        _vector(t["gravity"], "load.gravity", 3, what="a gravity vector (3,) [m/s²]")
+        if "gravity" in t
+        else None
+    )
+    if gravity is not None and not has_mass:
+        raise InputError(
+            "object.mass", "missing: load.gravity is given, so give the mass [kg] (0 for no weight)"
+        )
+    wrench = None
+    if "wrench" in t:
+        sizes = (3, 6) if is_planar else (6,)
+        names = "(Fx, Fy, Mz) or 6 components" if is_planar else "(Fx, Fy, Fz, Mx, My, Mz)"
+        w = _vector(t["wrench"], "load.wrench", sizes, what=f"{names} [N, N·m]")
+        wrench = np.array([w[0], w[1], 0.0, 0.0, 0.0, w[2]]) if w.shape == (3,) else w
+    return gravity, wrench
+
+
+def _read_analysis(
+    value: Any, grasp: Grasp
+) -> tuple[str, Array | None, Mapping[str, Mapping[str, float | int]]]:
+    if value is None:
+        return "equilibrium", None, types.MappingProxyType({})
+    t = _table(value, "analysis", _ANALYSIS_KEYS)
+    method = (
+        _choice(t["method"], "analysis.method", tuple(METHOD_OPTIONS), "method")
+        if "method" in t
+        else "equilibrium"
+    )
+    directions = None
+    if "directions" in t:
+        space = grasp.space
+        directions = _matrix(
+            t["directions"],
+            "analysis.directions",
+            space.n_object,
+            what=f"{space.n_object} components {_wrench_names(space.dof_names)}",
+        )
+        if directions.shape[0] == 0:
+            raise InputError(
+                "analysis.directions", "expected at least one direction, or remove the key"
+            )
+        for i, d in enumerate(directions):
+            if float(np.linalg.norm(d)) < 1e-12:
+                raise InputError(
+                    f"analysis.directions[{i}]", "a direction must have a non-zero norm"
+                )
+        directions.setflags(write=False)
+    options: dict[str, Mapping[str, float | int]] = {}
+    for name, valid in METHOD_OPTIONS.items():
+        if name in t:
+            field = f"analysis.{name}"
+            sub = _table(t[name], field, valid)
+            opts: dict[str, float | int] = {}
+            for key, v in sub.items():
+                if key in _INT_OPTIONS:
+                    opts[key] = _integer(v, f"{field}.{key}", minimum=1)
+                else:
+                    opts[key] = _number(v, f"{field}.{key}", positive=True)
+            options[name] = types.MappingProxyType(opts)
+    return method, directions, types.MappingProxyType(options)
+
+
+# --------------------------------------------------------------------------- primitives
+
+
+def _kind(value: Any) -> str:
+    if isinstance(value, bool):
+        return f"a boolean ({str(value).lower()})"
+    if isinstance(value, str):
+        return f"a string ({value!r})"
+    if isinstance(value, Mapping):
+        return "a table"
+    if isinstance(value, list):
+        return f"a list of {len(value)}"
+    if isinstance(value, int | float):
+        return f"a number ({value!r})"
+    return type(value).__name__
+
+
+def _join(prefix: str, key: str) -> str:
+    return f"{prefix}.{key}" if prefix else key
+
+
+def _table(
+    value: Any, field: str, valid: Sequence[str], required: Sequence[str] = ()
+) -> dict[str, Any]:
+    """``value`` as a dict with keys among ``valid`` and every ``required`` key."""
+    if not isinstance(value, Mapping):
+        what = f"[{field}]" if field else "a TOML document"
+        raise InputError(field or "file", f"expected a table {what}, got {_kind(value)}")
+    for key in value:
+        if key not in valid:
+            raise UnknownNameError(_join(field, str(key)), str(key), valid, what="key")
+    for key in required:
+        if key not in value:
+            what = "table" if key in _TABLES else "key"
+            raise InputError(_join(field, key), f"missing required {what}")
+    return dict(value)
+
+
+def _list(value: Any, field: str) -> list[Any]:
+    if not isinstance(value, list):
+        raise InputError(field, f"expected a list, got {_kind(value)}")
+    return value
+
+
+def _string(value: Any, field: str) -> str:
+    if not isinstance(value, str):
+        raise InputError(field, f"expected a string, got {_kind(value)}")
+    if not value:
+        raise InputError(field, "expected a non-empty string")
+    return value
+
+
+def _choice(value: Any, field: str, valid: Sequence[str], what: str) -> str:
+    text = _string(value, field)
+    if text not in valid:
+        raise UnknownNameError(field, text, valid, what=what)
+    return text
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _number(
+    value: Any, field: str, *, positive: bool = False, minimum: float | None = None
+) -> float:
+    """A finite float; ``positive``: > 0; ``minimum``: >= minimum."""
+    if not _is_number(value):
+        raise InputError(field, f"expected a number, got {_kind(value)}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise InputError(field, f"expected a finite number, got {x}")
+    if positive and x <= 0:
+        raise InputError(field, f"expected a number > 0, got {x:g}")
+    if minimum is not None and x < minimum:
+        raise InputError(field, f"expected a number >= {minimum:g}, got {x:g}")
+    return x
+
+
+def _integer(value: Any, field: str, minimum: int | None = None) -> int:
+    if not isinstance(value, int) or isinstance(value, bool):
+        raise InputError(field, f"expected an integer, got {_kind(value)}")
+    if minimum is not None and value < minimum:
+        raise InputError(field, f"expected an integer >= {minimum}, got {value}")
+    return value
+
+
+def _vector(value: Any, field: str, size: int | Sequence[int], what: str | None = None) -> Array:
+    """A finite 1D float array whose length is ``size`` (or one of them)."""
+    sizes = (size,) if isinstance(size, int) else tuple(size)
+    want = what or " or ".join(str(s) for s in sizes) + " numbers"
+    if not isinstance(value, list):
+        raise InputError(field, f"expected a list of {want}, got {_kind(value)}")
+    if len(value) not in sizes:
+        raise InputError(field, f"expected {want}, got a list of {len(value)}")
+    for i, v in enumerate(value):
+        if not _is_number(v):
+            raise InputError(f"{field}[{i}]", f"expected a number, got {_kind(v)}")
+        if not math.isfinite(float(v)):
+            raise InputError(f"{field}[{i}]", f"expected a finite number, got {float(v)}")
+    return np.array(value, dtype=float)
+
+
+def _matrix(
+    value: Any, field: str, cols: int, rows: int | None = None, what: str | None = None
+) -> Array:
+    items = _list(value, field)
+    if rows is not None and len(items) != rows:
+        raise InputError(field, f"expected {rows} rows of {cols} numbers, got {len(items)} rows")
+    out = [_vector(v, f"{field}[{i}]", cols, what=what) for i, v in enumerate(items)]
+    return np.array(out, dtype=float).reshape(len(out), cols)
+
+
+def _compliance(value: Any, field: str, m: int) -> Array:
+    if _is_number(value):
+        return np.full(m, _number(value, field, minimum=0.0))
+    arr = _vector(value, field, m, what=f"one compliance or {_components(m)} [m/N]")
+    if np.any(arr < 0):
+        raise InputError(field, f"expected compliances >= 0 m/N, got {arr.tolist()}")
+    return arr
+
+
+def _dofs(value: Any, field: str) -> tuple[int, ...]:
+    items = _list(value, field)
+    out = [_integer(v, f"{field}[{i}]", minimum=0) for i, v in enumerate(items)]
+    if not out or any(d > 5 for d in out) or len(set(out)) != len(out):
+        raise InputError(
+            field, f"expected distinct indices in 0..5 (x, y, z, rx, ry, rz), got {out}"
+        )
+    return tuple(out)
+
+
+def _wrench_names(dofs: Sequence[str]) -> str:
+    """``("x", "y", "rz")`` -> ``"(Fx, Fy, Mz)"``."""
+    return "(" + ", ".join("M" + d[1] if d.startswith("r") else "F" + d for d in dofs) + ")"
+
+
+def _components(m: int) -> str:
+    return "(t, n)" if m == 2 else "(t1, t2, n)"
+
+
+# --------------------------------------------------------------------------- relabelling
+
+
+def _relabel(exc: InputError, field: str, note: str = "") -> InputError:
+    """A copy of ``exc`` (same class and data) whose field is ``field``, message + note."""
+    text = str(exc)
+    prefix = f"{exc.field}: "
+    body = text[len(prefix) :] if text.startswith(prefix) else text
+    new = type(exc).__new__(type(exc))
+    InputError.__init__(new, field, body + note)
+    for attr in ("name", "valid"):
+        if hasattr(exc, attr):
+            setattr(new, attr, getattr(exc, attr))
+    return new
+
+
+@contextmanager
+def _labelled(labels: Mapping[str, str], prefix: str | None = None) -> Iterator[None]:
+    """Rename the field of InputErrors raised inside: library names -> TOML paths.
+
+    ``labels`` maps exact field names; ``prefix`` (if given) is put before any other
+    field name.
+    """
+    try:
+        yield
+    except InputError as exc:
+        target = labels.get(exc.field)
+        if target is None:
+            for pattern, repl in labels.items():
+                if pattern.startswith("^") and re.match(pattern, exc.field):
+                    target = re.sub(pattern, repl, exc.field)
+                    break
+        if target is None and prefix is not None:
+            target = prefix + exc.field
+        if target is None or target == exc.field:
+            raise
+        raise _relabel(exc, target) from exc
+
+
+def _library_labels(fingers: Sequence[str], squeeze: bool) -> dict[str, str]:
+    """Field names that :class:`Grasp` uses -> TOML paths of the values they came from."""
+    labels = {
+        "q": "grasp.q",
+        "q_start": "grasp.q_start",
+        "gains": "grasp.gains",
+        "compliance": "grasp.compliance",
+        "preload": "grasp.squeeze" if squeeze else "contacts[*].preload",
+        "squeeze": "grasp.squeeze",
+        "gravity": "load.gravity",
+        "base_load": "load.wrench",
+        "cone": "grasp.cone",
+        "object_dofs": "grasp.object_dofs",
+        "params": "contacts[*].surface",
+        "finger": "contacts[*].finger",
+    }
+    for k, f in enumerate(fingers):
+        labels[f"^contacts\\[{re.escape(f)}\\]"] = f"contacts[{k}]"
+    return labels
+
+
+# ======================================================================================
+# Writing
+# ======================================================================================
+
+
+def grasp_to_dict(
+    grasp: Grasp,
+    *,
+    base_dir: str | os.PathLike[str] | None = None,
+    directions: ArrayLike | None = None,
+    method: str | None = None,
+    options: Mapping[str, Mapping[str, float | int]] | None = None,
+) -> dict[str, Any]:
+    """The grasp as a grasp-file dict (TOML-ready: str, float, int, list, dict).
+
+    The grasp is written by its configuration ``q`` (never by surface parameters), with
+    each contact's preload, μ and compliance, so that :func:`grasp_from_dict` rebuilds it.
+
+    Args:
+        grasp: the grasp.
+        base_dir: folder the file will be in; a URDF path is written relative to it
+            (default: absolute). Hands loaded by name are written by name.
+        directions: ``[analysis].directions`` to write, shape (k, n_object).
+        method: ``[analysis].method`` to write.
+        options: ``[analysis.<method>]`` solver options to write.
+
+    Raises:
+        InputError: (field ``"hand"``) the hand was not read from a URDF file, or a
+            direction has the wrong size.
+    """
+    hand = grasp.hand
+    space = grasp.space
+    comp = list(space.contact_components)
+    out: dict[str, Any] = {"name": grasp.name, "space": "planar" if space.is_planar else "spatial"}
+    out["hand"] = {
+        "urdf": _hand_spec(hand, base_dir),
+        "fingers": [_finger_dict(f) for f in hand.fingers],
+    }
+
+    obj: dict[str, Any] = dict(grasp.shape.to_dict())
+    obj["shape"] = obj.pop("type")
+    obj = {"shape": obj["shape"], **{k: v for k, v in obj.items() if k != "shape"}}
+    obj["position"] = _floats(grasp.pose.position)
+    rot = np.asarray(grasp.pose.rotation)
+    if np.array_equal(rot, np.eye(3)):
+        obj["rpy"] = [0.0, 0.0, 0.0]
+    else:
+        obj["rotation"] = [_floats(r) for r in rot]
+    obj["mass"] = float(grasp.mass)
+    out["object"] = obj
+
+    mus = [float(c.mu) for c in grasp.contacts]
+    cs = [np.asarray(c.compliance)[comp] for c in grasp.contacts]
+    g: dict[str, Any] = {"q": _floats(grasp.q), "gains": _gains_value(grasp)}
+    g["mu"] = mus[0]
+    g["compliance"] = _compliance_value(cs[0])
+    g["cone"] = grasp.cone
+    if not space.is_planar and tuple(space.object_dofs) != tuple(range(6)):
+        g["object_dofs"] = [int(d) for d in space.object_dofs]
+    gap = _max_gap(grasp)
+    if gap > CONTACT_TOL:
+        g["contact_tol"] = float(2.0 * gap)
+    out["grasp"] = g
+
+    contacts = []
+    for k, c in enumerate(grasp.contacts):
+        entry: dict[str, Any] = {
+            "finger": c.finger,
+            "preload": _floats(np.asarray(c.preload)[comp]),
+        }
+        if mus[k] != mus[0]:
+            entry["mu"] = mus[k]
+        if not np.array_equal(cs[k], cs[0]):
+            entry["compliance"] = _compliance_value(cs[k])
+        contacts.append(entry)
+    out["contacts"] = contacts
+
+    load = _load_dict(grasp)
+    if load:
+        out["load"] = load
+
+    analysis: dict[str, Any] = {}
+    if method is not None:
+        analysis["method"] = method
+    if directions is not None:
+        d = np.asarray(directions, dtype=float)
+        if d.ndim != 2 or d.shape[1] != space.n_object:
+            raise InputError(
+                "directions",
+                f"expected shape (k, {space.n_object}) {_wrench_names(space.dof_names)}, "
+                f"got {d.shape}",
+            )
+        analysis["directions"] = [_floats(r) for r in d]
+    for name, opts in (options or {}).items():
+        analysis[name] = dict(opts)
+    if analysis:
+        out["analysis"] = analysis
+    return out
+
+
+def dump_grasp(
+    grasp: Grasp,
+    path: str | os.PathLike[str],
+    *,
+    directions: ArrayLike | None = None,
+    method: str | None = None,
+    options: Mapping[str, Mapping[str, float | int]] | None = None,
+) -> Path:
+    """Write the grasp as a TOML grasp file that :func:`load_grasp` reads back.
+
+    Args:
+        grasp: the grasp.
+        path: the file to write (a URDF path in it is made relative to its folder).
+        directions: ``[analysis].directions`` to write, shape (k, n_object).
+        method: ``[analysis].method`` to write.
+        options: ``[analysis.<method>]`` solver options to write.
+
+    Returns:
+        The path written.
+
+    Raises:
+        InputError: see :func:`grasp_to_dict`.
+        OSError: the file cannot be written.
+    """
+    file = Path(path)
+    data = grasp_to_dict(
+        grasp, base_dir=file.parent, directions=directions, method=method, options=options
+    )
+    header = (
+        "# pingrasp grasp file (written by pingrasp.grasp_file.dump_grasp).\n"
+        "# Units: m, rad, N, N*m, kg; frames: world = hand base. Schema: docs/grasp_file.md\n"
+    )
+    file.write_text(header + dumps_toml(data), encoding="utf-8")
+    return file
+
+
+def _hand_spec(hand: Hand, base_dir: str | os.PathLike[str] | None) -> str:
+    if hand.urdf_path is None:
+        raise InputError("hand", "this hand was not read from a URDF file; it cannot be written")
+    urdf = Path(hand.urdf_path).resolve()
+    if hand.name in available_hands():
+        try:
+            from .hand import example_robot_data_share, shipped_urdf
+
+            if hand.name in EXAMPLE_ROBOT_DATA_HANDS:
+                known = (
+                    example_robot_data_share()
+                    / "example-robot-data"
+                    / "robots"
+                    / EXAMPLE_ROBOT_DATA_HANDS[hand.name]
+                )
+            else:
+                known = shipped_urdf(hand.name)
+            if known.resolve() == urdf:
+                return hand.name
+        except ModelLoadError:  # pragma: no cover - example-robot-data vanished
+            pass
+    if base_dir is None:
+        return str(urdf)
+    try:
+        return Path(os.path.relpath(urdf, Path(base_dir).resolve())).as_posix()
+    except ValueError:  # another drive (Windows)
+        return str(urdf)
+
+
+def _finger_dict(finger: Any) -> dict[str, Any]:
+    d: dict[str, Any] = {"frame": finger.tip_frame}
+    if finger.name != finger.tip_frame:
+        d["name"] = finger.name
+    d["tip_radius"] = float(finger.tip_radius)
+    d["tip_center"] = [float(c) for c in finger.tip_center]
+    return d
+
+
+def _gains_value(grasp: Grasp) -> float | dict[str, float]:
+    gains = np.asarray(grasp.gains, dtype=float)
+    if np.all(gains == gains[0]):
+        return float(gains[0])
+    return {name: float(kp) for name, kp in zip(grasp.hand.joint_names, gains, strict=True)}
+
+
+def _compliance_value(cs: Array) -> float | list[float]:
+    return float(cs[0]) if np.all(cs == cs[0]) else _floats(cs)
+
+
+def _max_gap(grasp: Grasp) -> float:
+    """Largest |tip sphere to surface| gap of the grasp's contacts [m]."""
+    worst = 0.0
+    for c in grasp.contacts:
+        finger = grasp.hand.finger(c.finger)
+        centre = grasp.pose.inverse_point(grasp.hand.tip_center(grasp.q, finger))
+        worst = max(worst, abs(grasp.shape.closest_point(centre)[2] - finger.tip_radius))
+    return worst
+
+
+def _load_dict(grasp: Grasp) -> dict[str, Any]:
+    w = np.asarray(grasp.base_load, dtype=float)
+    if not np.any(w):
+        return {}
+    if grasp.mass > 0 and not np.any(w[3:]):
+        g = w[:3] / grasp.mass
+        if abs(
+            float(np.linalg.norm(g)) - STANDARD_GRAVITY
+        ) <= 1e-9 * STANDARD_GRAVITY and np.array_equal(grasp.mass * g, w[:3]):
+            return {"gravity": _floats(g)}
+    if grasp.space.is_planar:
+        return {"wrench": [float(w[0]), float(w[1]), float(w[5])]}
+    return {"wrench": _floats(w)}
+
+
+def _floats(a: ArrayLike) -> list[float]:
+    return [float(x) + 0.0 for x in np.asarray(a, dtype=float).ravel()]
+
+
+# --------------------------------------------------------------------------- TOML writer
+
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
+
+
+def dumps_toml(data: Mapping[str, Any]) -> str:
+    """A TOML document for a dict of str, bool, int, float, list and dict values.
+
+    Top-level lists of tables become arrays of tables (``[[key]]``); nested dicts become
+    ``[a.b]`` sections; dicts inside lists are inline tables.
+
+    Raises:
+        InputError: a value TOML cannot hold (None, NaN, inf, another type).
+    """
+    lines: list[str] = []
+    _emit_table(lines, "", data)
+    return "\n".join(lines).strip("\n") + "\n"
+
+
+def _emit_table(lines: list[str], prefix: str, table: Mapping[str, Any]) -> None:
+    sections: list[tuple[str, Any]] = []
+    for key, value in table.items():
+        is_array = (
+            not prefix
+            and isinstance(value, list)
+            and bool(value)
+            and all(isinstance(v, Mapping) for v in value)
+        )
+        if isinstance(value, Mapping) or is_array:
+            sections.append((key, value))
+        else:  # plain values must come before the first [section]
+            lines.append(_toml_assignment(key, value, _join(prefix, key)))
+    for key, value in sections:
+        name = _join(prefix, _toml_key(key))
+        if isinstance(value, Mapping):
+            lines.extend(["", f"[{name}]"])
+            _emit_table(lines, name, value)
+        else:
+            for item in value:
+                lines.extend(["", f"[[{name}]]"])
+                _emit_table(lines, name, item)
+
+
+def _toml_assignment(key: str, value: Any, field: str) -> str:
+    """``key = value``; a list too long for one line gets one element per line."""
+    line = f"{_toml_key(key)} = {_toml_value(value, field)}"
+    if len(line) <= 100 or not isinstance(value, list | tuple | np.ndarray):
+        return line
+    items = [f"    {_toml_value(v, f'{field}[{i}]')}," for i, v in enumerate(value)]
+    return "\n".join([f"{_toml_key(key)} = [", *items, "]"])
+
+
+def _toml_key(key: str) -> str:
+    return key if _BARE_KEY.fullmatch(key) else _toml_string(key)
+
+
+def _toml_string(text: str) -> str:
+    out = ['"']
+    for ch in text:
+        if ch in '"\\':
+            out.append("\\" + ch)
+        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
+            out.append(f"\\u{ord(ch):04x}")
+        else:
+            out.append(ch)
+    out.append('"')
+    return "".join(out)
+
+
+def _toml_value(value: Any, field: str) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | np.integer):
+        return str(int(value))
+    if isinstance(value, float | np.floating):
+        x = float(value)
+        if not math.isfinite(x):
+            raise InputError(field, f"cannot write a non-finite number ({x}) to TOML")
+        return repr(x)
+    if isinstance(value, str):
+        return _toml_string(value)
+    if isinstance(value, list | tuple | np.ndarray):
+        return "[" + ", ".join(_toml_value(v, f"{field}[{i}]") for i, v in enumerate(value)) + "]"
+    if isinstance(value, Mapping):
+        inner = ", ".join(
+            f"{_toml_key(k)} = {_toml_value(v, _join(field, k))}" for k, v in value.items()
+        )
+        return "{ " + inner + " }" if inner else "{}"
+    raise InputError(field, f"cannot write {type(value).__name__} to TOML")
