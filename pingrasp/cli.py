@@ -139,6 +139,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="coarse grids (a fast check)")
     p.add_argument("--jobs", type=_positive_int, metavar="N", help="worker processes")
     p.set_defaults(func=_cmd_paper)
+
+    from .cli_view import register as register_view
+
+    register_view(sub)
     return parser
 
 
