@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import InputError
 from ..grasp import Grasp
+from .energy import MinEnergyResult, min_destabilising_energy, work_along_path
 from .equilibrium import EquilibriumOptions, EquilibriumSolver, solve_equilibrium
 from .incremental import solve_incremental
 from .linear import linear_limits, solve_linear
@@ -37,6 +38,7 @@ __all__ = [
     "EquilibriumOptions",
     "EquilibriumSolver",
     "Method",
+    "MinEnergyResult",
     "Mode",
     "StabilityResult",
     "analyse",
@@ -44,6 +46,8 @@ __all__ = [
     "direction_6d",
     "linear_limits",
     "max_disturbance",
+    "min_destabilising_energy",
+    "work_along_path",
 ]
 
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -22,12 +22,11 @@ from scipy.interpolate import CubicSpline
 from scipy.optimize import minimize, minimize_scalar
 from scipy.spatial.transform import Rotation
 
-from ..exceptions import InputError, UnknownNameError
+from ..exceptions import InputError, SolverError, UnknownNameError
 from ..grasp import Grasp
 from .result import StabilityResult
 
 Array = NDArray[np.float64]
-WrenchSpace = Literal["force", "wrench"]
 
 #: Modes that do not depend on the direction: the grasp fails before any disturbance.
 FAIL_AT_REST = ("unstable_at_rest", "base_load_not_held")
@@ -52,9 +51,10 @@ def work_along_path(result: StabilityResult, grasp: Grasp) -> float:
     error falls like the fourth power of the spacing of the points: record a dense path
     (equilibrium option ``max_step`` small) for an accurate figure.
 
-    A constant moment in 3D is not a conservative load (its work depends on the rotation
-    path), so for spatial directions with a moment this is the work along the path the
-    solver followed, which is what the disturbance really does.
+    A constant moment in 3D is not a conservative load: its work depends on the rotation
+    path, and only the angular velocity (not ``θ'``) gives it. Along an equilibrium path
+    it still equals the rise of the stored energy (minus the base load's work), which is
+    what :attr:`StabilityResult.energy` reports when the base load has no moment.
 
     Args:
         result: a result with a recorded path (``record_path=True``) of at least 2 points.
@@ -139,6 +139,8 @@ class MinEnergyResult:
         sample_energies: energy at the limit for each sample [J], shape (s,).
         sampled_minimum: the smallest sampled energy [J] (before refinement).
         solves: number of stability solves made.
+        diagnostics: ``refined_starts`` (local refinements run), ``spacing`` (typical
+            angle between samples [rad]), ``failed`` (directions whose solve failed).
     """
 
     energy: float
@@ -181,9 +183,17 @@ class _Sampler:
         wrench_space: str,
         options: dict[str, Any],
     ) -> None:
-        from . import max_disturbance
+        from . import direction_6d, max_disturbance
+        from .equilibrium import EquilibriumSolver
 
-        self.solve_fn = max_disturbance
+        if method == "equilibrium":
+            # one solver: the rest check and the settling under the base load are shared
+            solver = EquilibriumSolver(grasp, **options)
+            self.solve_fn: Callable[[Array], StabilityResult] = lambda d: solver.solve(
+                direction_6d(grasp, d)
+            )
+        else:
+            self.solve_fn = lambda d: max_disturbance(grasp, d, method, **options)
         self.grasp = grasp
         self.method = method
         self.options = options
@@ -205,7 +215,8 @@ class _Sampler:
         self.k = len(self.index)
         self.mo = mo
         self.solves = 0
-        self.cache: dict[bytes, StabilityResult] = {}
+        self.cache: dict[bytes, StabilityResult | None] = {}
+        self.failures: list[tuple[Array, SolverError]] = []
 
     def direction(self, v: Array) -> Array:
         """Unit reduced wrench direction (mo,) of a sample vector ``v`` (k,)."""
@@ -224,15 +235,23 @@ class _Sampler:
             raise InputError("samples", "sample directions must be finite and non-zero")
         return np.asarray(v / norm)
 
-    def solve(self, v: Array) -> StabilityResult:
+    def solve(self, v: Array) -> StabilityResult | None:
+        """The result along ``v`` (cached); None when the solver fails there (recorded)."""
         v = np.asarray(v, dtype=float) / float(np.linalg.norm(v))
         key = np.round(v, 14).tobytes()
         if key not in self.cache:
             self.solves += 1
-            self.cache[key] = self.solve_fn(
-                self.grasp, self.direction(v), self.method, **self.options
-            )
+            try:
+                self.cache[key] = self.solve_fn(self.direction(v))
+            except SolverError as exc:
+                self.failures.append((self.direction(v), exc))
+                self.cache[key] = None
         return self.cache[key]
+
+    def energy(self, v: Array) -> float:
+        """Energy at the limit along ``v`` [J]; inf where the solver fails."""
+        res = self.solve(v)
+        return np.inf if res is None else res.energy
 
 
 def min_destabilising_energy(
@@ -267,7 +286,9 @@ def min_destabilising_energy(
 
     Where the grasp fails before any disturbance (``unstable_at_rest``,
     ``base_load_not_held``) ΔEmin is 0 with that mode, from the first solve; a direction
-    whose settled state is already at a limit also gives energy 0.
+    whose settled state is already at a limit also gives energy 0. A direction whose solve
+    raises :class:`~pingrasp.exceptions.SolverError` is kept with energy NaN and listed in
+    ``diagnostics["failed"]`` (direction, message); the search goes on without it.
 
     Args:
         grasp: the grasp.
@@ -288,7 +309,7 @@ def min_destabilising_energy(
         InputError: bad samples, starts, tolerance or option.
         UnknownNameError: unknown ``method`` or ``wrench_space``.
         DegenerateGraspError: some object motion is unresisted.
-        SolverError: a solve failed (the message gives the direction's α).
+        SolverError: every sampled direction failed (the first error is raised).
     """
     from . import METHODS
 
@@ -307,10 +328,16 @@ def min_destabilising_energy(
     energies = np.full(len(vectors), np.nan)
     for i, v in enumerate(vectors):
         res = sampler.solve(v)
+        if res is None:
+            continue  # energy NaN, listed in the diagnostics
         if res.mode in FAIL_AT_REST:
-            return _pack(sampler, v, res, vectors[: i + 1], [*energies[:i], 0.0], 0.0, wrench_space)
+            out = _pack(sampler, v, res, vectors[: i + 1], [*energies[:i], 0.0], 0.0, wrench_space)
+            out.diagnostics.update(refined_starts=0, spacing=0.0, failed=_failed(sampler))
+            return out
         energies[i] = res.energy
-    order = np.argsort(energies, kind="stable")
+    if not np.any(np.isfinite(energies)):
+        raise sampler.failures[0][1]
+    order = np.argsort(energies, kind="stable")  # NaN (failed solves) last
     best_v = vectors[int(order[0])]
     best_e = float(energies[order[0]])
     sampled_min = best_e
@@ -331,9 +358,19 @@ def min_destabilising_energy(
             if e < best_e:
                 best_v, best_e = v, e
     res = sampler.solve(best_v)
+    if res is None:  # cannot happen: best_v was solved successfully
+        raise SolverError("min_destabilising_energy: lost the best direction (internal error)")
     out = _pack(sampler, best_v, res, vectors, energies, sampled_min, wrench_space)
-    out.diagnostics.update(refined_starts=refined, spacing=spacing)
+    out.diagnostics.update(
+        refined_starts=refined,
+        spacing=spacing,
+        failed=_failed(sampler),
+    )
     return out
+
+
+def _failed(sampler: _Sampler) -> list[tuple[list[float], str]]:
+    return [(d.tolist(), str(e)) for d, e in sampler.failures]
 
 
 def _pack(
@@ -435,13 +472,13 @@ def _refine(sampler: _Sampler, v0: Array, spacing: float, tol: float) -> tuple[A
     if sampler.k == 2:
         th0 = math.atan2(float(v0[1]), float(v0[0]))
         found = minimize_scalar(
-            lambda th: sampler.solve(_on_circle(th)).energy,
+            lambda th: sampler.energy(_on_circle(th)),
             bounds=(th0 - spacing, th0 + spacing),
             method="bounded",
             options={"xatol": tol},
         )
         v = _on_circle(float(found.x))
-        return v, sampler.solve(v).energy
+        return v, sampler.energy(v)
     if sampler.k == 3:
         az0 = math.atan2(float(v0[1]), float(v0[0]))
         el0 = math.asin(float(np.clip(v0[2], -1.0, 1.0)))
@@ -456,7 +493,7 @@ def _refine(sampler: _Sampler, v0: Array, spacing: float, tol: float) -> tuple[A
         to_v = _normalised
 
     def objective(x: Array) -> float:
-        return sampler.solve(to_v(x)).energy
+        return sampler.energy(to_v(x))
 
     e0 = objective(x0)
     found = minimize(
@@ -471,7 +508,7 @@ def _refine(sampler: _Sampler, v0: Array, spacing: float, tol: float) -> tuple[A
         },
     )
     v = to_v(np.asarray(found.x, dtype=float))
-    return v, sampler.solve(v).energy
+    return v, sampler.energy(v)
 
 
 def _on_circle(th: float) -> Array:

@@ -310,12 +310,28 @@ def _locate(
     """Locate the first event between ``anchor`` (s = 0) and ``new`` (s = ds)."""
     cache: dict[float, _Point] = {0.0: anchor, ds: new}
 
+    def increments(c: float) -> Array | None:
+        # increments from *this* anchor (the anchor's own y refers to its predecessor)
+        return np.zeros(tau.size) if c == 0.0 else cache[c].y
+
     def at(s: float) -> _Point:
         if s not in cache:
-            near = min(cache, key=lambda c: abs(c - s))
-            base = cache[near].y
-            guess = None if base is None else base + (s - near) * tau * path.sigma
+            below = [c for c in cache if c < s]
+            above = [c for c in cache if c > s]
+            y_lo = increments(max(below)) if below else None
+            y_hi = increments(min(above)) if above else None
+            guess: Array | None
+            if y_lo is not None and y_hi is not None:
+                # interpolate between the bracketing solutions (exact on the arclength)
+                w = (s - max(below)) / (min(above) - max(below))
+                guess = (1.0 - w) * y_lo + w * y_hi
+            else:
+                near = min(cache, key=lambda c: abs(c - s))
+                base = increments(near)
+                guess = None if base is None else base + (s - near) * tau * path.sigma
             pt = path.correct(anchor, tau, s, guess=guess)
+            if pt is None and guess is not None:
+                pt = path.correct(anchor, tau, s)
             if pt is None:
                 raise SolverError(
                     f"equilibrium: corrector failed while locating a limit near alpha = "
@@ -330,6 +346,7 @@ def _locate(
     hi = ds
     best = -1
     candidates = list(crossed)
+    done: set[int] = set()  # each event is located once (ties: two contacts slip at once)
     while candidates:
         idx = candidates.pop(0)
         f_hi = at(hi).events[idx]
@@ -346,8 +363,9 @@ def _locate(
         # keep the admissible side of the root
         s_ok = s_root
         hi, best = s_ok, int(idx)
+        done.add(best)
         others = np.flatnonzero((anchor.events >= 0) & (at(hi).events < -1e-14))
-        candidates = [int(i) for i in others if i != best]
+        candidates = [int(i) for i in others if i not in done]
     final = at(hi)
     final.events = np.maximum(
         final.events, np.where(np.arange(final.events.size) == best, 0, -np.inf)
@@ -393,6 +411,9 @@ def _result(
         - model.elastic_energy(reference.state)
         + model.load_potential(final.state, reference.state, grasp.base_load)
     )
+    if mode in ("unstable_at_rest", "base_load_not_held"):
+        # no disturbance is held at all (final.alpha would be the base load's fraction)
+        alpha, energy = 0.0, 0.0
     record = path.opts.record_path
     pts = [*points, final] if record else []
     return StabilityResult(

@@ -60,7 +60,8 @@ def _polish_cone_roots(roots: Array, mu: Array, fb: Array, fd: Array) -> Array:
     Args:
         roots: roots from the quadratic, shape (k, n) (inf where none).
         mu: friction coefficients, shape (n,).
-        fb: base forces, shape (n, m); fd: forces per unit α, shape (k, n, m).
+        fb: base forces, shape (n, m).
+        fd: forces per unit α, shape (k, n, m).
     """
     out = roots.copy()
     ok = np.isfinite(out) & (out > 0)

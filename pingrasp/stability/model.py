@@ -195,9 +195,7 @@ class EquilibriumModel:
         jv = np.empty((n, 3, nv))
         jw = np.empty((n, 3, nv))
         for k in range(n):
-            p[k], jv[k], jw[k] = self.hand.point_jacobians(
-                q, self.fingers[k], self.local_points[k]
-            )
+            p[k], jv[k], jw[k] = self.hand.point_jacobians(q, self.fingers[k], self.local_points[k])
         return p, jv, jw
 
     def evaluate(self, state: State, wrench: Array) -> Evaluation:
