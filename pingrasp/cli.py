@@ -140,8 +140,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=_positive_int, metavar="N", help="worker processes")
     p.set_defaults(func=_cmd_paper)
 
+    from .cli_hands import register as register_hands
     from .cli_view import register as register_view
 
+    register_hands(sub)
     register_view(sub)
     return parser
 

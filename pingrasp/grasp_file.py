@@ -81,7 +81,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .exceptions import IKError, InputError, ModelLoadError, UnknownNameError
 from .grasp import CONTACT_TOL, Grasp
-from .hand import EXAMPLE_ROBOT_DATA_HANDS, FingerSpec, Hand, available_hands
+from .hand import EXAMPLE_ROBOT_DATA_HANDS, HAND_ROOT_LINKS, FingerSpec, Hand, available_hands
 from .objects import SHAPES, Pose, Shape, shape_from_dict
 
 Array = NDArray[np.float64]
@@ -108,7 +108,7 @@ METHOD_OPTIONS: dict[str, tuple[str, ...]] = {
 _INT_OPTIONS = ("max_newton", "max_steps")
 
 _TOP_KEYS = ("name", "space", "hand", "object", "grasp", "contacts", "load", "analysis")
-_HAND_KEYS = ("urdf", "fingers")
+_HAND_KEYS = ("urdf", "fingers", "root_link", "locked")
 _FINGER_KEYS = ("frame", "name", "tip_radius", "tip_center")
 _POSE_KEYS = ("position", "rpy", "quat_xyzw", "rotation")
 _GRASP_KEYS = (
@@ -339,6 +339,14 @@ def _read_toml(file: Path) -> dict[str, Any]:
 def _read_hand(value: Any, base_dir: Path) -> Hand:
     t = _table(value, "hand", _HAND_KEYS, required=("urdf",))
     spec = _string(t["urdf"], "hand.urdf")
+    root_link = _string(t["root_link"], "hand.root_link") if "root_link" in t else None
+    locked: dict[str, float] | None = None
+    if "locked" in t:
+        if not isinstance(t["locked"], Mapping):
+            raise InputError(
+                "hand.locked", f"expected a table {{joint = value}}, got {_kind(t['locked'])}"
+            )
+        locked = {str(k): _number(v, f"hand.locked.{k}") for k, v in t["locked"].items()}
     fingers: list[str | FingerSpec] | None = None
     if "fingers" in t:
         fingers = [
@@ -351,17 +359,23 @@ def _read_hand(value: Any, base_dir: Path) -> Hand:
     if not candidate.is_absolute():
         candidate = base_dir / candidate
     looks_like_path = spec.lower().endswith(".urdf") or "/" in spec or os.sep in spec
-    with _labelled({"hand": "hand.urdf", "fingers": "hand.fingers"}):
+    labels = {
+        "hand": "hand.urdf",
+        "fingers": "hand.fingers",
+        "root_link": "hand.root_link",
+        "locked": "hand.locked",
+    }
+    with _labelled(labels):
         if candidate.is_file():
-            return Hand.load(candidate, fingers=fingers)
+            return Hand.load(candidate, fingers=fingers, root_link=root_link, locked=locked)
         if looks_like_path:
             raise ModelLoadError(
                 f"hand.urdf: URDF file '{candidate}' not found (a relative path is read from "
                 f"the grasp file's folder '{base_dir}')"
             )
-        if spec not in available_hands():
-            raise UnknownNameError("hand.urdf", spec, available_hands(), what="hand")
-        return Hand.load(spec, fingers=fingers)
+        # Hand.load knows more names than available_hands() lists (robot:LINK, any hand
+        # `pingrasp hands` finds); it raises UnknownNameError("hand", ...) for the others
+        return Hand.load(spec, fingers=fingers, root_link=root_link, locked=locked)
 
 
 def _finger_spec(value: Any, field: str) -> str | FingerSpec:
@@ -864,6 +878,10 @@ def grasp_to_dict(
         "urdf": _hand_spec(hand, base_dir),
         "fingers": [_finger_dict(f) for f in hand.fingers],
     }
+    if hand.root_link is not None and HAND_ROOT_LINKS.get(out["hand"]["urdf"]) != hand.root_link:
+        out["hand"]["root_link"] = hand.root_link
+    if hand.locked:
+        out["hand"]["locked"] = {k: float(v) for k, v in hand.locked.items()}
 
     obj: dict[str, Any] = dict(grasp.shape.to_dict())
     obj["shape"] = obj.pop("type")

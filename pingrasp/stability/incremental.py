@@ -218,12 +218,14 @@ def _track(
             errs.append(p - tgt)
             jvs.append(jv)
         err = np.concatenate(errs)
-        if float(np.max(np.abs(err))) < 1e-12:
+        dq = np.linalg.lstsq(np.vstack(jvs), -err, rcond=1e-12)[0]
+        # converged, or stalled: a finger with fewer than 3 joints cannot follow its target
+        # beyond first order; the residual (orthogonal to its motions) is left to the contact
+        if float(np.max(np.abs(err))) < 1e-12 or float(np.max(np.abs(dq))) < 1e-13:
             v = hand.to_tangent(q)
             if np.any(v < lo - 1e-12) or np.any(v > hi + 1e-12):
                 return None, jvs
             return q, jvs
-        dq = np.linalg.lstsq(np.vstack(jvs), -err, rcond=1e-12)[0]
         q = pin.integrate(hand.model, q, dq)
     res = hand.inverse_kinematics(
         {f.name: t for f, t in zip(fingers, targets, strict=True)},

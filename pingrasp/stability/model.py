@@ -122,6 +122,7 @@ class EquilibriumModel:
         self.size = self.mo + self.nv + self.n * self.m
         self.kq = np.asarray(grasp.gains, dtype=float)
         self.anc_t = hand.strict_ancestors().T
+        self.coupled = hand.has_coupling  # mimic joints: the inline formula is not exact
         self.fingers = [hand.finger(c.finger) for c in grasp.contacts]
         self.local_points = [np.asarray(c.local_point) for c in grasp.contacts]
         self.points_o = np.array([c.point for c in grasp.contacts])
@@ -221,8 +222,16 @@ class EquilibriumModel:
         # joint equations: Kq Δq + Σ Jᵀ λ
         r[sq] = self.kq * self.joint_deflection(state) + lam.ravel() @ jv.reshape(3 * n, nv)
         jvt_lx = jvt @ lx
-        m1 = (jvt_lx @ jw).sum(axis=0)
-        t[sq, sq] = self._kq_diag + np.where(self.anc_t, m1, m1.T)
+        if self.coupled:  # Sᵀ H_full S, see Hand.contact_hessian_term
+            hq = np.zeros((nv, nv))
+            for k in range(n):
+                hq += self.hand.contact_hessian_term(
+                    state.q, self.fingers[k], self.local_points[k], lam[k]
+                )
+        else:
+            m1 = (jvt_lx @ jw).sum(axis=0)
+            hq = np.where(self.anc_t, m1, m1.T)
+        t[sq, sq] = self._kq_diag + hq
         t[sq, sx] = -jvt_lx.sum(axis=0) @ b_rot
         t[sq, sf] = np.transpose(jvt @ rs, (1, 0, 2)).reshape(nv, n * m)
         # object equations: −Bᵀ (W + Σ (λ ; s × λ))
