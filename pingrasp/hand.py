@@ -880,8 +880,40 @@ class Hand:
                     best_v, best_res = v, res
                 if best_res < tol:
                     break
+        if tol <= best_res < _IK_POLISH_BELOW:
+            # near a stretched finger the damped steps crawl: finish with Gauss-Newton
+            best_v, best_res, its = self._ik_polish(best_v, fingers, pts, goal, used, lo, hi, tol)
+            total += its
         q = self.from_tangent(best_v)
         return IKResult(q=q, residual=best_res, iterations=total, success=best_res < tol)
+
+    def _ik_polish(
+        self,
+        v: Array,
+        fingers: list[Finger],
+        pts: list[Array],
+        goal: Array,
+        used: NDArray[np.int_],
+        lo: Array,
+        hi: Array,
+        tol: float,
+    ) -> tuple[Array, float, int]:
+        """Undamped minimum-norm Gauss-Newton steps from v, kept while they help."""
+        err, jac = self._stacked(self.from_tangent(v), fingers, pts, goal)
+        res = _max_point_error(err)
+        it = 0
+        for it in range(1, 31):  # noqa: B007
+            step = np.zeros(self.nv)
+            step[used] = np.linalg.lstsq(jac[:, used], -err, rcond=1e-14)[0]
+            v_try = _clip_used(v + step, used, lo, hi)
+            e_try, j_try = self._stacked(self.from_tangent(v_try), fingers, pts, goal)
+            r_try = _max_point_error(e_try)
+            if r_try >= res:
+                break
+            v, err, jac, res = v_try, e_try, j_try, r_try
+            if res < tol:
+                break
+        return v, res, it
 
     def _ik_run(
         self,
@@ -983,6 +1015,8 @@ _IK_MAX_STEP = 0.3
 _IK_PULL_TOL = 1e-9
 #: IK: a run stops when its squared error fell by < 1e-6 (relative) in this many iterations.
 _IK_WINDOW = 10
+#: IK: a residual below this [m] is finished by Gauss-Newton polishing.
+_IK_POLISH_BELOW = 1e-4
 #: IK: runs at most (the first from q_start, then mid-range and seeded random starts).
 _IK_RESTARTS = 5
 
