@@ -18,10 +18,11 @@ import platform
 import statistics
 import time
 from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 
-from pingrasp import Grasp, Hand, Pose, Sphere, max_disturbance
+from pingrasp import Grasp, Hand, Pose, Sphere, analyse, max_disturbance
 from pingrasp.casestudy import TASK_DIRECTIONS, paper_grasp
 from pingrasp.stability import linear_limits
 
@@ -70,13 +71,18 @@ def median_ms(fn: Callable[[], object], repeat: int) -> float:
 def bench_grasp(name: str, grasp: Grasp, directions: np.ndarray, repeat: int) -> None:
     """Per-method median time per direction and the equilibrium accuracy."""
     print(f"\n## {name}: {grasp.n_contacts} contacts, {len(directions)} directions")
-    print(f"{'method':<12} {'median ms/direction':>20}")
+    print(f"{'method':<12} {'median ms/direction':>20}  (one max_disturbance call each)")
     for method, opts in (("equilibrium", {}), ("incremental", {"step": 0.01}), ("linear", {})):
         per_dir = []
         reps = repeat if method != "incremental" else max(1, repeat // 5)
         for d in directions:
-            per_dir.append(median_ms(lambda d=d: max_disturbance(grasp, d, method, **opts), reps))
+            call = partial(max_disturbance, grasp, d, method, **opts)
+            per_dir.append(median_ms(call, reps))
         print(f"{method:<12} {statistics.median(per_dir):>20.2f}")
+    # analyse() shares the rest check and the settling under the weight between directions
+    ms = median_ms(lambda: analyse(grasp, directions), max(1, repeat // 3))
+    label = "equilibrium via analyse() (settling shared)"
+    print(f"{label:<44} {ms / len(directions):>8.2f} ms/direction")
     errs = []
     for d in directions:
         a = max_disturbance(grasp, d).alpha_max
