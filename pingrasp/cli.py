@@ -18,11 +18,13 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import math
 import os
 import sys
+import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any, NoReturn, TextIO
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,7 +32,7 @@ from numpy.typing import NDArray
 from . import __version__
 from .exceptions import InputError, PinGraspError
 from .grasp import Grasp
-from .grasp_file import GraspFile, load_grasp_file
+from .grasp_file import GraspFile, _relabel, load_grasp_file
 
 Array = NDArray[np.float64]
 
@@ -61,6 +63,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help, --version, usage errors (argparse exits 2)
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     func: Callable[[argparse.Namespace], int] = args.func
+    with warnings.catch_warnings():
+        warnings.showwarning = _show_warning  # restored on exit
+        return _run(func, args)
+
+
+def _run(func: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> int:
     try:
         return func(args)
     except PinGraspError as exc:
@@ -83,8 +91,31 @@ def _fail(message: str) -> int:
     return 2
 
 
+def _show_warning(
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    file: TextIO | None = None,
+    line: str | None = None,
+) -> None:
+    """Warnings (e.g. a mesh that cannot be found) as one line each on stderr."""
+    text = " ".join(str(message).split())
+    print(f"pingrasp: warning: {text}", file=file or sys.stderr)
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line: ``pingrasp: error: ...``."""
+
+    def error(self, message: str) -> NoReturn:
+        one_line = " ".join(message.split())
+        command = self.prog.partition(" ")[2]  # "analyse" in "pingrasp analyse"
+        where = f"{command}: " if command else ""
+        self.exit(2, f"pingrasp: error: {where}{one_line} (see '{self.prog} --help')\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="pingrasp",
         description=(
             "Energy-based stability analysis of compliant grasps (Vollhardt et al., ECC "
@@ -141,7 +172,10 @@ def _parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_paper)
 
     from .cli_hands import register as register_hands
+    from .cli_select import register as register_select
     from .cli_view import register as register_view
+
+    register_select(sub)
 
     register_hands(sub)
     register_view(sub)
@@ -202,6 +236,8 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
         raise InputError(
             "--step", "is the load step of the incremental method; add --method incremental"
         )
+    if args.step is not None and not (math.isfinite(args.step) and args.step > 0):
+        raise InputError("--step", f"expected a load step > 0 N, got {args.step}")
     directions = _directions(gf, grasp, args.direction)
     if not directions:
         directions = [np.asarray(d, dtype=float) for d in default_directions(grasp)]
@@ -210,7 +246,14 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
         opts: dict[str, Any] = gf.options_for(name)
         if name == "incremental" and args.step is not None:
             opts["step"] = args.step
-        results[name] = analyse(grasp, directions, method=name, **opts)
+        try:
+            results[name] = analyse(grasp, directions, method=name, **opts)
+        except InputError as exc:  # a solver option: name where it came from
+            if not exc.field.startswith("options."):
+                raise
+            key = exc.field.removeprefix("options.")
+            given = name == "incremental" and key == "step" and args.step is not None
+            raise _relabel(exc, "--step" if given else f"analysis.{name}.{key}") from exc
     to_stdout = args.json == "-"
     if args.json is not None:
         payload = {
@@ -251,6 +294,8 @@ def _cmd_paper(args: argparse.Namespace) -> int:
 
 
 def _directions(gf: GraspFile, grasp: Grasp, given: list[list[float]] | None) -> list[Array]:
+    from .stability import direction_6d
+
     out = [np.asarray(d, dtype=float) for d in gf.directions] if gf.directions is not None else []
     space = grasp.space
     for i, comps in enumerate(given or []):
@@ -263,7 +308,8 @@ def _directions(gf: GraspFile, grasp: Grasp, given: list[list[float]] | None) ->
         d = np.asarray(comps, dtype=float)
         if not np.all(np.isfinite(d)) or float(np.linalg.norm(d)) < 1e-12:
             raise InputError(field, "expected finite components with a non-zero norm")
-        out.append(d)  # 6 components: the solver checks those outside the free motions
+        direction_6d(grasp, d, field)  # 6 components: none outside the free motions
+        out.append(d)
     return out
 
 

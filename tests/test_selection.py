@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import functools
+import json
 import math
 from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -15,7 +17,18 @@ from pingrasp import casestudy as cs
 from pingrasp import max_disturbance
 from pingrasp.exceptions import InputError, SolverError, UnknownNameError
 from pingrasp.paper import build_paper_grasp
-from pingrasp.selection import SerialExecutor, sweep
+from pingrasp.parameters import Parameterisation
+from pingrasp.selection import (
+    Design,
+    SerialExecutor,
+    SweepInterrupted,
+    read_rows,
+    sweep,
+    write_rows,
+)
+from pingrasp.task import Task
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 # kp = 0.5 is unstable at rest (critical kp ≈ 0.89), kp = 5 holds; α_Xc1 = 0.5 rad is out
 # of finger 1's reach; no weight keeps the solves fast
@@ -152,3 +165,260 @@ def test_input_validation() -> None:
         sweep(BUILD, GRID, DIRS, method="exact", executor=ex, progress=False)
     with pytest.raises(UnknownNameError, match="kq"):  # a typo is an error, not a label
         sweep(BUILD, {"kq": [1.0]}, DIRS, executor=ex, progress=False)
+
+
+# ---------------------------------------------------------------------- designs
+def test_designs_are_reproducible_and_within_bounds() -> None:
+    bounds = {"gain": (0.5, 20.0), "squeeze": (1.0, 10.0)}
+    for kind in ("sobol", "halton", "random"):
+        a = Design.from_bounds(bounds, kind, 16, seed=3)
+        b = Design.from_bounds(bounds, kind, 16, seed=3)
+        c = Design.from_bounds(bounds, kind, 16, seed=4)
+        np.testing.assert_array_equal(a.values(), b.values())  # same seed: same points
+        assert not np.array_equal(a.values(), c.values())
+        v = a.values()
+        assert v.shape == (16, 2) and a.shape == (16,)
+        assert np.all(v >= [0.5, 1.0]) and np.all(v <= [20.0, 10.0])
+        assert a.fingerprint() == b.fingerprint() != c.fingerprint()
+    g = Design.from_bounds({"gain": (1.0, 3.0, 3), "squeeze": (2.0, 4.0, 2)})
+    assert g.shape == (3, 2)
+    assert [tuple(p.values()) for p in g.points] == [
+        (1.0, 2.0),
+        (1.0, 4.0),
+        (2.0, 2.0),
+        (2.0, 4.0),
+        (3.0, 2.0),
+        (3.0, 4.0),
+    ]
+    with pytest.raises(UnknownNameError, match="design"):
+        Design.from_bounds(bounds, "latin", 4)
+    with pytest.raises(InputError, match="samples"):
+        Design.from_bounds(bounds, "sobol")
+    with pytest.raises(InputError, match=r"bounds\.gain"):
+        Design.from_bounds({"gain": (2.0, 1.0, 3)})
+
+
+# ---------------------------------------------------------------------- parameterised sweeps
+PAR = Parameterisation(cs.paper_grasp(weight=False), ["gain", "contact.finger1_tip.angle"])
+PAR_GRID = {"gain": [0.5, 5.0], "contact.finger1_tip.angle": [0.0, 0.5]}
+
+
+def test_parameterised_sweep_equals_the_paper_builder(serial: selection.SweepResult) -> None:
+    res = sweep(PAR, PAR_GRID, DIRS, "equilibrium", 0.7, SerialExecutor(), progress=False)
+    np.testing.assert_array_equal(res.modes(), serial.modes())
+    # the same grasps (identical q and forces, see test_parameters): identical answers
+    np.testing.assert_array_equal(res.alpha(), serial.alpha())
+    assert res.names == ("gain", "contact.finger1_tip.angle")
+
+
+def test_task_gives_directions_and_base_load() -> None:
+    task = Task.paper(mass=0.5)
+    par = Parameterisation(cs.paper_grasp(weight=False), ["gain"])
+    res = sweep(par, {"gain": [5.0]}, task, "equilibrium", 0.7, SerialExecutor(), progress=False)
+    assert res.n_directions == 6
+    np.testing.assert_array_equal(res.directions, task.unique_directions())
+    grasp = cs.paper_grasp(weight=False).replace(base_load=[0, -0.5 * 9.81, 0, 0, 0, 0])
+    for row, d in zip(res.rows, task.unique_directions(), strict=True):
+        direct = max_disturbance(grasp, d)
+        # the same computation with the task's weight as base load (round-off)
+        assert row.alpha_max == pytest.approx(direct.alpha_max, abs=1e-12)
+
+
+# ---------------------------------------------------------------------- files, resume
+class _StopAt:
+    """A build function that raises KeyboardInterrupt (a Ctrl-C) at one point."""
+
+    def __init__(self, stop: float) -> None:
+        self.stop = stop
+
+    def __call__(self, params: dict[str, Any]) -> Any:
+        if params["gain"] == self.stop:
+            raise KeyboardInterrupt
+        return PAR_GAIN(params)
+
+
+GAINS = {"gain": [2.0, 3.0, 4.0, 5.0, 6.0]}
+PAR_GAIN = Parameterisation(cs.paper_grasp(weight=True), ["gain"])
+
+
+def test_rows_file_round_trip_is_exact(tmp_path: Path, serial: selection.SweepResult) -> None:
+    path = write_rows(tmp_path / "rows.csv", serial.names, serial.rows)
+    back = read_rows(path)
+    assert [r.to_dict() for r in back] == serial.table()  # NaN compared as None
+
+
+def test_interrupt_keeps_rows_and_resume_completes(tmp_path: Path) -> None:
+    out = tmp_path / "sweep"
+    with pytest.raises(SweepInterrupted) as info:
+        sweep(
+            _StopAt(5.0),
+            GAINS,
+            DIRS,
+            "equilibrium",
+            0.7,
+            SerialExecutor(),
+            1,
+            progress=False,
+            out=out,
+        )
+    exc = info.value
+    assert isinstance(exc, KeyboardInterrupt)
+    assert exc.rows_kept == 3 * len(DIRS) and exc.rows_total == 5 * len(DIRS)
+    assert len(read_rows(out / "rows.csv")) == exc.rows_kept  # flushed as chunks completed
+    assert json.loads((out / "sweep.json").read_text())["status"] == "interrupted"
+    # a different sweep in the same folder is refused, naming what differs
+    with pytest.raises(InputError, match="method"):
+        sweep(
+            PAR_GAIN,
+            GAINS,
+            DIRS,
+            "linear",
+            0.7,
+            SerialExecutor(),
+            progress=False,
+            out=out,
+            resume=True,
+        )
+    with pytest.raises(InputError, match="already holds"):
+        sweep(PAR_GAIN, GAINS, DIRS, "equilibrium", 0.7, SerialExecutor(), progress=False, out=out)
+    _CALLS.clear()
+    resumed = sweep(
+        _Counting(),
+        GAINS,
+        DIRS,
+        "equilibrium",
+        0.7,
+        SerialExecutor(),
+        2,
+        progress=False,
+        out=out,
+        resume=True,
+    )
+    assert sorted(_CALLS) == [5.0, 6.0]  # only the points not in the file
+    fresh = sweep(PAR_GAIN, GAINS, DIRS, "equilibrium", 0.7, SerialExecutor(), progress=False)
+    assert resumed.table() == fresh.table()
+    assert [r.to_dict() for r in read_rows(out / "rows.csv")] == fresh.table()
+    bundle = np.load(out / "results.npz")
+    np.testing.assert_array_equal(bundle["alpha"], fresh.alpha())
+    assert bundle["mode"].tolist() == fresh.modes().tolist()
+    data = json.loads((out / "results.json").read_text())
+    assert data["rows"] == fresh.table() and data["complete"]
+
+
+_CALLS: list[float] = []  # module-level: the sweep runs an unpickled copy of the build
+
+
+class _Counting:
+    def __call__(self, params: dict[str, Any]) -> Any:
+        _CALLS.append(params["gain"])
+        return PAR_GAIN(params)
+
+
+def test_figures_for_grid_and_sample(tmp_path: Path, serial: selection.SweepResult) -> None:
+    pytest.importorskip("matplotlib")
+    from pingrasp.viz.selection_plots import save_figures
+
+    for name, res in (
+        ("grid", serial),
+        (
+            "sobol",
+            sweep(
+                PAR,
+                Design.from_bounds(
+                    {"gain": (0.5, 8.0), "contact.finger1_tip.angle": (-0.3, 0.5)}, "sobol", 8
+                ),
+                DIRS,
+                "linear",
+                0.7,
+                SerialExecutor(),
+                progress=False,
+            ),
+        ),
+    ):
+        paths = save_figures(res, tmp_path / name)
+        assert [p.name for p in paths] == ["admissible.png", "worst_alpha.png"]
+        assert all(p.stat().st_size > 10_000 for p in paths)
+
+
+# ---------------------------------------------------------------------- CLI
+def test_cli_sweep_writes_the_table_and_resumes(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from pingrasp.cli_select import main
+
+    out = tmp_path / "cli"
+    argv = [
+        "sweep",
+        "paper_planar",
+        "--param",
+        "gain=3:6:2",
+        "--param",
+        "contact.finger1_tip.angle=-0.2:0:2",
+        "--out",
+        str(out),
+        "--jobs",
+        "1",
+        "--no-progress",
+        "--task",
+        str(EXAMPLES / "paper_task.toml"),
+    ]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "swept 4 points x 6 directions" in text and "S* " in text
+    rows = read_rows(out / "rows.csv")
+    assert len(rows) == 24 and {r.mode for r in rows} <= {
+        "slip",
+        "instability",
+        "base_load_not_held",
+    }
+    assert (out / "admissible.png").is_file()
+    assert main([*argv, "--resume"]) == 0  # nothing left to do
+    assert main(argv) == 2  # the folder holds a sweep
+    assert "already holds a sweep" in capsys.readouterr().err
+    assert (
+        main(
+            [
+                "sweep",
+                "paper_planar",
+                "--param",
+                "gian=1:2:2",
+                "--out",
+                str(tmp_path / "x"),
+                "--jobs",
+                "1",
+            ]
+        )
+        == 2
+    )
+    assert "did you mean 'gain'" in capsys.readouterr().err
+    assert (
+        main(
+            [
+                "sweep",
+                "paper_planar",
+                "--param",
+                "gain=1:2",
+                "--out",
+                str(tmp_path / "y"),
+                "--jobs",
+                "1",
+            ]
+        )
+        == 2
+    )
+    assert "a grid needs LO:HI:N" in capsys.readouterr().err
+
+
+def test_unpicklable_build_runs_serially_only() -> None:
+    def build(params: dict[str, Any]) -> Any:  # a closure: cannot be pickled
+        return PAR_GAIN(params)
+
+    res = sweep(build, {"gain": [5.0]}, DIRS, "linear", 0.7, SerialExecutor(), progress=False)
+    assert [r.mode for r in res.rows] == [
+        r.mode
+        for r in sweep(
+            PAR_GAIN, {"gain": [5.0]}, DIRS, "linear", 0.7, SerialExecutor(), progress=False
+        ).rows
+    ]
+    with ProcessPoolExecutor(1) as pool, pytest.raises(InputError, match="picklable"):
+        sweep(build, {"gain": [5.0]}, DIRS, "linear", 0.7, pool, progress=False)

@@ -1,0 +1,110 @@
+"""The paper's Fig. 4 grid through the general sweep: wall time and mode counts.
+
+The paper's hand with its weight (MODEL.md's case study), the equilibrium method, the six
+task directions of Eq. 22, a grid over the gain kp of every joint in [0.02, 2] N·m/rad and
+the contact-1 angle α_Xc1 in [-0.6, 1.0] rad, built by
+:class:`pingrasp.parameters.Parameterisation` (``gain``, ``contact.finger1_tip.angle``) and
+run by :func:`pingrasp.selection.sweep` on its default process pool. Run from the
+repository root:
+
+    python benchmarks/bench_fig4.py              # 100 x 100 points x 6 directions
+    python benchmarks/bench_fig4.py --n 30       # a smaller grid
+    python benchmarks/bench_fig4.py --profile 20 # cProfile of a 20 x 20 grid, serially
+
+Target (issue "Grasp selection at scale"): 100 x 100 x 6 in under 2 minutes on 2 cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import os
+import platform
+import pstats
+import time
+
+from pingrasp import casestudy as cs
+from pingrasp.parameters import Parameterisation
+from pingrasp.selection import Design, SerialExecutor, sweep
+
+#: Options tried when the continuation does not converge (as the paper reproduction).
+FALLBACKS = ({"tol": 1e-6}, {"step": 0.05}, {"tol": 1e-6, "step": 0.05})
+NAMES = ("gain", "contact.finger1_tip.angle")
+
+
+def design(n_kp: int, n_angle: int, kp: tuple[float, float] = (0.02, 2.0)) -> Design:
+    """The Fig. 4 grid (kp range [N·m/rad] as the paper's unless given)."""
+    return Design.from_bounds({NAMES[0]: (*kp, n_kp), NAMES[1]: (-0.6, 1.0, n_angle)})
+
+
+def run(n: int, chunksize: int | None, serial: bool, weight: bool, kp: tuple[float, float]) -> None:
+    build = Parameterisation(cs.paper_grasp(kp=5.0, weight=weight), NAMES)
+    executor = SerialExecutor() if serial else None
+    start = time.perf_counter()
+    res = sweep(
+        build,
+        design(n, n, kp),
+        cs.TASK_DIRECTIONS,
+        "equilibrium",
+        0.7,
+        executor,
+        chunksize,
+        fallback_options=FALLBACKS,
+        description=f"Fig. 4 {n}x{n}",
+    )
+    wall = time.perf_counter() - start
+    points = res.n_points
+    print(
+        f"Fig. 4 grid {n} x {n} x {res.n_directions} directions, kp in [{kp[0]:g}, {kp[1]:g}] "
+        f"N·m/rad, equilibrium, weight {'on' if weight else 'off'}; "
+        f"{'serial' if serial else f'process pool of {os.cpu_count()} workers'} "
+        f"({platform.processor() or platform.machine()}, {os.cpu_count()} CPUs)"
+    )
+    print(f"wall time: {wall:.1f} s ({1e3 * wall / points:.2f} ms per grasp point)")
+    print("rows per mode:")
+    for mode, count in res.mode_counts().items():
+        print(f"  {mode:22s} {count:7d}")
+    print(
+        f"points: {points}, reachable {int(res.reachable().sum())}, failed at rest "
+        f"{int(res.failed_at_rest().sum())}, S* (alpha_max >= 0.7 N for all six) "
+        f"{int(res.admissible_all().sum())}"
+    )
+
+
+def profile(n: int) -> None:
+    build = Parameterisation(cs.paper_grasp(kp=5.0, weight=True), NAMES)
+    prof = cProfile.Profile()
+    prof.enable()
+    sweep(
+        build,
+        design(n, n),
+        cs.TASK_DIRECTIONS,
+        "equilibrium",
+        0.7,
+        SerialExecutor(),
+        progress=False,
+        fallback_options=FALLBACKS,
+    )
+    prof.disable()
+    pstats.Stats(prof).sort_stats("cumulative").print_stats(25)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--n", type=int, default=100, help="grid points per axis")
+    parser.add_argument("--no-weight", action="store_true", help="drop the weight")
+    parser.add_argument(
+        "--kp", type=float, nargs=2, default=(0.02, 2.0), metavar=("LO", "HI"), help="kp range"
+    )
+    parser.add_argument("--chunksize", type=int, help="points per task")
+    parser.add_argument("--serial", action="store_true", help="run in this process")
+    parser.add_argument("--profile", type=int, metavar="N", help="profile an N x N grid")
+    args = parser.parse_args()
+    if args.profile:
+        profile(args.profile)
+    else:
+        run(args.n, args.chunksize, args.serial, not args.no_weight, tuple(args.kp))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,733 @@
+"""Grasp optimisation: the parameters that best hold a task's disturbances.
+
+:func:`optimise` maximises an objective over continuous grasp parameters within bounds
+(the names of :mod:`pingrasp.parameters`, e.g. ``gain``, ``contact.finger1_tip.angle``,
+``squeeze``):
+
+- ``"worst"`` (default): the task's worst-direction ``min_d α_max(d)`` [N];
+- ``"margin"``: ``min_d (α_max(d) − threshold_d)`` [N], with one threshold or one per
+  direction (the same optimum as ``"worst"`` for one threshold; per-direction thresholds,
+  e.g. ``m · a_required`` per phase, weigh the directions);
+- ``"energy"``: Tsuji's minimum destabilising energy ΔEmin over all force directions
+  [J] (:func:`pingrasp.stability.min_destabilising_energy`).
+
+A grasp that fails at rest scores 0 (``α_max = 0``, ΔEmin = 0); one that cannot be built
+(unreachable, invalid) or analysed scores :data:`PENALTY` below any real value.
+
+The search is derivative-free (the objective is a minimum over directions, with kinks
+where the limiting direction or mode changes): first a seeded space-filling design
+(Sobol by default, plus the base grasp when it lies within the bounds), then local
+searches (Nelder-Mead, or Powell, both with bounds, in coordinates scaled to the unit
+box) from the ``starts`` best distinct design points, each search one task on the
+executor. The optimum is re-solved at the end with the solver called directly on the
+built grasp (:func:`pingrasp.analyse`); its per-direction results are in the result.
+Every count (grasps built, stability solves) is reported.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.optimize import minimize
+
+from .exceptions import DegenerateGraspError, InputError, SolverError, UnknownNameError
+from .grasp import Grasp
+from .selection import (
+    FAILED_AT_REST,
+    Design,
+    SweepRow,
+    _cached_build,
+    _directions_and_build,
+    _progress,
+    build_grasp,
+    build_payload,
+    evaluate_points,
+    executor_workers,
+)
+from .stability import METHODS, StabilityResult, analyse, min_destabilising_energy
+from .task import Task
+
+Array = NDArray[np.float64]
+
+OBJECTIVES: tuple[str, ...] = ("worst", "margin", "energy")
+LOCAL_METHODS: tuple[str, ...] = ("nelder-mead", "powell")
+#: Objective value of a point that cannot be built or analysed (below any real value).
+PENALTY = -1.0
+#: Initial simplex size of Nelder-Mead, as a fraction of each parameter's range.
+SIMPLEX_STEP = 0.1
+
+__all__ = [
+    "LOCAL_METHODS",
+    "OBJECTIVES",
+    "PENALTY",
+    "Evaluation",
+    "LocalSearch",
+    "Objective",
+    "OptimisationResult",
+    "optimise",
+]
+
+
+@dataclass(frozen=True)
+class Objective:
+    """What to maximise (see the module docstring).
+
+    Attributes:
+        kind: ``"worst"``, ``"margin"`` or ``"energy"``.
+        thresholds: per-direction thresholds for ``"margin"`` [N], shape (k,).
+        energy_options: keyword arguments of
+            :func:`~pingrasp.stability.min_destabilising_energy` (``"energy"``).
+    """
+
+    kind: str
+    thresholds: tuple[float, ...] = ()
+    energy_options: tuple[tuple[str, Any], ...] = ()
+
+    @property
+    def penalty(self) -> float:
+        """The value of a point that cannot be built or analysed."""
+        if self.kind == "margin" and self.thresholds:
+            return PENALTY - max(self.thresholds)
+        return PENALTY
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """One evaluated point.
+
+    Attributes:
+        values: parameter values, shape (p,).
+        value: objective value ([N] or [J]; :data:`PENALTY` when not analysed).
+        worst: ``min_d α_max(d)`` [N] (NaN when some direction was not analysed;
+            NaN for ``"energy"``, which does not solve the task directions).
+        modes: the mode per direction (or the ΔEmin mode, for ``"energy"``).
+        solves: stability solves made for it.
+        message: why it was not analysed, if so.
+    """
+
+    values: tuple[float, ...]
+    value: float
+    worst: float
+    modes: tuple[str, ...]
+    solves: int
+    message: str = ""
+
+
+def _score(
+    rows: Sequence[SweepRow], objective: Objective
+) -> tuple[float, float, tuple[str, ...], int, str]:
+    """(value, worst, modes, solves, message) from the rows of one point."""
+    modes = tuple(r.mode for r in rows)
+    solves = sum(1 for r in rows if r.mode not in ("unreachable", "invalid_grasp"))
+    bad = [r for r in rows if not r.analysed]
+    if bad:
+        return objective.penalty, float("nan"), modes, solves, bad[0].message
+    alpha = np.array([r.alpha_max for r in rows])
+    worst = float(np.min(alpha))
+    if objective.kind == "margin":
+        thr = np.asarray(objective.thresholds, dtype=float)
+        return float(np.min(alpha - thr)), worst, modes, solves, ""
+    return worst, worst, modes, solves, ""
+
+
+def _evaluate(
+    build: Callable[[dict[str, Any]], Grasp],
+    names: Sequence[str],
+    values: Sequence[float],
+    directions: Array,
+    method: str,
+    options: Mapping[str, Any],
+    fallbacks: Sequence[Mapping[str, Any]],
+    objective: Objective,
+) -> Evaluation:
+    params = {n: float(v) for n, v in zip(names, values, strict=True)}
+    vals = tuple(float(v) for v in values)
+    if objective.kind != "energy":
+        rows = evaluate_points(build, [(0, params)], directions, method, options, fallbacks)
+        value, worst, modes, solves, message = _score(rows, objective)
+        return Evaluation(vals, value, worst, modes, solves, message)
+    grasp, mode, message = build_grasp(build, params)  # energy: ΔEmin over force directions
+    if grasp is None:
+        return Evaluation(vals, objective.penalty, float("nan"), (mode,), 0, message)
+    try:
+        res = min_destabilising_energy(
+            grasp, method, **dict(objective.energy_options), **dict(options)
+        )
+    except (SolverError, DegenerateGraspError) as exc:
+        return Evaluation(vals, objective.penalty, float("nan"), ("solver_error",), 0, str(exc))
+    value = 0.0 if res.mode in FAILED_AT_REST else float(res.energy)
+    if not math.isfinite(value):
+        return Evaluation(vals, objective.penalty, float("nan"), (res.mode,), res.solves)
+    return Evaluation(vals, value, float("nan"), (res.mode,), res.solves)
+
+
+def _design_chunk(
+    token: str,
+    payload: Any,
+    names: Sequence[str],
+    points: Sequence[Sequence[float]],
+    directions: Array,
+    method: str,
+    options: Mapping[str, Any],
+    fallbacks: Sequence[Mapping[str, Any]],
+    objective: Objective,
+) -> list[Evaluation]:
+    """A task: evaluate design points (the build function cached per worker)."""
+    build = _cached_build(token, payload)
+    return [
+        _evaluate(build, names, p, directions, method, options, fallbacks, objective)
+        for p in points
+    ]
+
+
+@dataclass(frozen=True)
+class LocalSearch:
+    """One local search.
+
+    Attributes:
+        start: starting values, shape (p,).
+        start_value: objective there.
+        best: best values found, shape (p,).
+        value: objective there.
+        evaluations: grasps evaluated (distinct points).
+        solves: stability solves made.
+        message: the optimiser's status message.
+    """
+
+    start: tuple[float, ...]
+    start_value: float
+    best: tuple[float, ...]
+    value: float
+    evaluations: int
+    solves: int
+    message: str
+    best_evaluation: Evaluation | None = field(default=None, compare=False)
+
+
+def _local_search(
+    token: str,
+    payload: Any,
+    names: Sequence[str],
+    lows: Sequence[float],
+    highs: Sequence[float],
+    start: Evaluation,
+    directions: Array,
+    method: str,
+    options: Mapping[str, Any],
+    fallbacks: Sequence[Mapping[str, Any]],
+    objective: Objective,
+    local: str,
+    maxfev: int,
+    xatol: float,
+    fatol: float,
+) -> LocalSearch:
+    """A task: one bounded derivative-free search from ``start`` (unit-box coordinates)."""
+    build = _cached_build(token, payload)
+    lo, hi = np.asarray(lows, dtype=float), np.asarray(highs, dtype=float)
+    span = np.where(hi > lo, hi - lo, 1.0)
+    seen: dict[tuple[float, ...], Evaluation] = {start.values: start}
+    solves = 0
+
+    def to_values(u: Array) -> tuple[float, ...]:
+        x = np.clip(lo + np.clip(u, 0.0, 1.0) * span, lo, hi)
+        return tuple(float(v) for v in x)
+
+    def f(u: Array) -> float:
+        nonlocal solves
+        x = to_values(np.asarray(u, dtype=float))
+        ev = seen.get(x)
+        if ev is None:
+            ev = _evaluate(build, names, x, directions, method, options, fallbacks, objective)
+            seen[x] = ev
+            solves += ev.solves
+        return -ev.value
+
+    u0 = (np.asarray(start.values) - lo) / span
+    p = u0.size
+    if local == "nelder-mead":
+        simplex = [u0]
+        for i in range(p):
+            step = np.zeros(p)
+            step[i] = SIMPLEX_STEP if u0[i] + SIMPLEX_STEP <= 1.0 else -SIMPLEX_STEP
+            simplex.append(u0 + step)
+        res = minimize(
+            f,
+            u0,
+            method="Nelder-Mead",
+            bounds=[(0.0, 1.0)] * p,
+            options={
+                "maxfev": maxfev,
+                "xatol": xatol,
+                "fatol": fatol,
+                "initial_simplex": np.array(simplex),
+            },
+        )
+    else:
+        res = minimize(
+            f,
+            u0,
+            method="Powell",
+            bounds=[(0.0, 1.0)] * p,
+            options={"maxfev": maxfev, "xtol": xatol, "ftol": fatol},
+        )
+    best = max(seen.values(), key=lambda e: (e.value, [-abs(v) for v in e.values]))
+    return LocalSearch(
+        start.values,
+        start.value,
+        best.values,
+        best.value,
+        len(seen) - 1,
+        solves,
+        str(res.message),
+        best,
+    )
+
+
+@dataclass(frozen=True)
+class OptimisationResult:
+    """The optimum found by :func:`optimise`.
+
+    Attributes:
+        names: parameter names, in order.
+        values: the optimum's values, shape (p,).
+        objective: the objective's kind.
+        value: its value at the optimum ([N]; [J] for ``"energy"``).
+        worst_alpha: ``min_d α_max(d)`` at the optimum from the final direct solve [N].
+        grasp: the optimum grasp.
+        directions: the task directions, shape (k, w).
+        results: the solver's result per direction on :attr:`grasp` (a direct call).
+        base_value: the objective of the base grasp if it was within the bounds, else
+            None.
+        design_best: the best design point (values and value).
+        searches: the local searches, best first.
+        evaluations: grasps evaluated in total (design + local searches).
+        solves: stability solves in total (design + local searches + final check).
+        method: the stability method.
+        elapsed: wall-clock time [s].
+    """
+
+    names: tuple[str, ...]
+    values: Array
+    objective: str
+    value: float
+    worst_alpha: float
+    grasp: Grasp
+    directions: Array
+    results: tuple[StabilityResult, ...]
+    base_value: float | None
+    design_best: Evaluation
+    searches: tuple[LocalSearch, ...]
+    evaluations: int
+    solves: int
+    method: str
+    elapsed: float = 0.0
+
+    @property
+    def params(self) -> dict[str, float]:
+        """The optimum as ``name → value``."""
+        return {n: float(v) for n, v in zip(self.names, self.values, strict=True)}
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly summary (per-direction results without their paths)."""
+
+        def fin(x: float | None) -> float | None:
+            return None if x is None or not math.isfinite(x) else float(x)
+
+        return {
+            "names": list(self.names),
+            "params": self.params,
+            "objective": self.objective,
+            "value": fin(self.value),
+            "worst_alpha": fin(self.worst_alpha),
+            "base_value": fin(self.base_value),
+            "method": self.method,
+            "directions": self.directions.tolist(),
+            "results": [
+                {
+                    "direction": r.direction.tolist(),
+                    "alpha_max": fin(r.alpha_max),
+                    "mode": r.mode,
+                    "limiting_contact": r.limiting_contact,
+                    "energy": fin(r.energy),
+                }
+                for r in self.results
+            ],
+            "design_best": {
+                "params": dict(zip(self.names, self.design_best.values, strict=True)),
+                "value": fin(self.design_best.value),
+            },
+            "searches": [
+                {
+                    "start": list(s.start),
+                    "start_value": fin(s.start_value),
+                    "best": list(s.best),
+                    "value": fin(s.value),
+                    "evaluations": s.evaluations,
+                    "solves": s.solves,
+                    "message": s.message,
+                }
+                for s in self.searches
+            ],
+            "evaluations": self.evaluations,
+            "solves": self.solves,
+            "elapsed_s": self.elapsed,
+        }
+
+
+def _bounds(
+    bounds: Mapping[str, Sequence[float]], build: Any
+) -> tuple[tuple[str, ...], Array, Array]:
+    if not bounds:
+        raise InputError("bounds", "expected at least one parameter with (low, high)")
+    names = tuple(str(n) for n in bounds)
+    lows, highs = [], []
+    for n in names:
+        spec = tuple(bounds[n])
+        if len(spec) != 2:
+            raise InputError(f"bounds.{n}", f"expected (low, high), got {spec}")
+        lo, hi = float(spec[0]), float(spec[1])
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise InputError(f"bounds.{n}", f"expected finite low < high, got {spec}")
+        lows.append(lo)
+        highs.append(hi)
+    own = getattr(build, "names", None)
+    if own is not None and set(own) != set(names):
+        raise InputError(
+            "bounds", f"expected bounds for exactly the parameters {list(own)}, got {list(names)}"
+        )
+    return names, np.array(lows), np.array(highs)
+
+
+def _distinct_best(
+    evals: Sequence[Evaluation], n: int, lo: Array, hi: Array, min_gap: float, penalty: float
+) -> list[Evaluation]:
+    """Up to ``n`` best analysed evaluations, at least ``min_gap`` apart (unit box)."""
+    span = np.where(hi > lo, hi - lo, 1.0)
+    order = sorted(
+        (e for e in evals if e.value > penalty and math.isfinite(e.value)),
+        key=lambda e: -e.value,
+    )
+    chosen: list[Evaluation] = []
+    for e in order:
+        u = (np.asarray(e.values) - lo) / span
+        if all(np.linalg.norm(u - (np.asarray(c.values) - lo) / span) >= min_gap for c in chosen):
+            chosen.append(e)
+        if len(chosen) == n:
+            break
+    return chosen
+
+
+def optimise(
+    build: Callable[[dict[str, Any]], Grasp],
+    bounds: Mapping[str, Sequence[float]],
+    directions: ArrayLike | Task,
+    objective: str = "worst",
+    method: str = "equilibrium",
+    threshold: float | ArrayLike = 0.7,
+    *,
+    options: Mapping[str, Any] | None = None,
+    fallback_options: Sequence[Mapping[str, Any]] = (),
+    design: str = "sobol",
+    samples: int = 32,
+    seed: int = 0,
+    starts: int = 2,
+    local: str = "nelder-mead",
+    maxfev: int = 120,
+    xatol: float = 1e-3,
+    fatol: float = 1e-4,
+    energy_options: Mapping[str, Any] | None = None,
+    include_base: bool = True,
+    executor: Executor | None = None,
+    progress: bool = True,
+) -> OptimisationResult:
+    """Maximise a task objective over grasp parameters within bounds.
+
+    Args:
+        build: parameters (dict) → grasp, usually a
+            :class:`~pingrasp.parameters.Parameterisation` (its names must be those of
+            ``bounds``); picklable.
+        bounds: name → ``(low, high)``, continuous parameters.
+        directions: the task directions, shape (k, w), or a :class:`~pingrasp.task.Task`
+            (its distinct disturbance directions; its weight replaces the base load).
+        objective: ``"worst"``, ``"margin"`` or ``"energy"`` (module docstring).
+        method: stability method.
+        threshold: the required ``α_max`` [N] for ``"margin"``: one, or one per
+            direction (k,).
+        options: solver options.
+        fallback_options: options tried in turn when the solver fails at a point.
+        design: the initial design, ``"sobol"``, ``"halton"`` or ``"random"``.
+        samples: its number of points.
+        seed: its seed.
+        starts: local searches, from the best distinct design points.
+        local: ``"nelder-mead"`` or ``"powell"`` (both bounded, derivative-free).
+        maxfev: objective evaluations per local search at most.
+        xatol: tolerance on the parameters, as a fraction of each range.
+        fatol: tolerance on the objective ([N] or [J]).
+        energy_options: options of
+            :func:`~pingrasp.stability.min_destabilising_energy` (``"energy"``; default
+            ``samples=16, refine=False``: the sampled minimum over 16 force directions).
+        include_base: add the base grasp (``build.base_values()``) to the design when it
+            lies within the bounds.
+        executor: where to run (default: a process pool over ``os.cpu_count()``).
+        progress: show progress bars (tqdm).
+
+    Returns:
+        The optimum, checked by a direct solve.
+
+    Raises:
+        InputError: bad bounds, threshold, counts or tolerances; no design point could
+            be analysed.
+        UnknownNameError: an unknown objective, method, design or local method.
+    """
+    start_time = time.perf_counter()
+    if objective not in OBJECTIVES:
+        raise UnknownNameError("objective", objective, OBJECTIVES, what="objective")
+    if method not in METHODS:
+        raise UnknownNameError("method", method, list(METHODS), what="method")
+    if local not in LOCAL_METHODS:
+        raise UnknownNameError("local", local, LOCAL_METHODS, what="local method")
+    for key, val in (("samples", samples), ("starts", starts), ("maxfev", maxfev)):
+        if isinstance(val, bool) or not isinstance(val, int) or val < 1:
+            raise InputError(key, f"expected a positive integer, got {val!r}")
+    for key, tol in (("xatol", xatol), ("fatol", fatol)):
+        if not (isinstance(tol, int | float) and math.isfinite(tol) and tol > 0):
+            raise InputError(key, f"expected a positive tolerance, got {tol!r}")
+    names, lo, hi = _bounds(bounds, build)
+    dirs, build, _ = _directions_and_build(build, directions)
+    thr = np.asarray(threshold, dtype=float)
+    if thr.ndim == 0:
+        thr = np.full(dirs.shape[0], float(thr))
+    if thr.shape != (dirs.shape[0],) or not np.all(np.isfinite(thr)):
+        raise InputError(
+            "threshold", f"expected one finite threshold [N] or {dirs.shape[0]}, got {thr.shape}"
+        )
+    e_opts = dict(energy_options or {"samples": 16, "refine": False})
+    obj = Objective(objective, tuple(float(t) for t in thr), tuple(sorted(e_opts.items())))
+    opts = dict(options or {})
+    fallbacks = tuple(dict(f) for f in fallback_options)
+
+    sample = Design.from_bounds(
+        {n: (float(a), float(b)) for n, a, b in zip(names, lo, hi, strict=True)},
+        design,
+        samples,
+        seed,
+    )
+    points = [tuple(float(p[n]) for n in names) for p in sample.points]
+    base_point: tuple[float, ...] | None = None
+    base_values = getattr(build, "base_values", None)
+    if include_base and callable(base_values):
+        bv = np.asarray(base_values(), dtype=float)
+        order = list(getattr(build, "names", names))
+        bv = np.array([bv[order.index(n)] for n in names])
+        if np.all(np.isfinite(bv)) and np.all(bv >= lo) and np.all(bv <= hi):
+            base_point = tuple(float(v) for v in bv)
+            points.insert(0, base_point)
+
+    own = executor is None
+    pool: Executor = (
+        ProcessPoolExecutor(max_workers=os.cpu_count()) if executor is None else executor
+    )
+    try:
+        token, payload = build_payload(build, pool)
+    except InputError:
+        if own:
+            pool.shutdown(wait=False)
+        raise
+    try:
+        evals = _run_design(
+            pool, token, payload, names, points, dirs, method, opts, fallbacks, obj, progress
+        )
+        base_value = evals[0].value if base_point is not None else None
+        chosen = _distinct_best(evals, starts, lo, hi, 2 * SIMPLEX_STEP, obj.penalty)
+        if not chosen:
+            first = next((e.message for e in evals if e.message), "")
+            raise InputError(
+                "bounds",
+                f"no design point could be analysed (of {len(evals)}); widen or move the "
+                f"bounds" + (f"; first error: {first}" if first else ""),
+            )
+        searches = _run_searches(
+            pool,
+            token,
+            payload,
+            names,
+            lo,
+            hi,
+            chosen,
+            dirs,
+            method,
+            opts,
+            fallbacks,
+            obj,
+            local,
+            maxfev,
+            xatol,
+            fatol,
+            progress,
+        )
+    finally:
+        if own:
+            pool.shutdown(wait=True, cancel_futures=True)
+    design_best = max(evals, key=lambda e: e.value)
+    candidates = [design_best] + [s.best_evaluation for s in searches if s.best_evaluation]
+    best = max(candidates, key=lambda e: e.value)
+    params = {n: float(v) for n, v in zip(names, best.values, strict=True)}
+    grasp = build(params)
+    results = _final_results(grasp, dirs, method, opts, fallbacks)
+    alphas = [0.0 if r.mode in FAILED_AT_REST else r.alpha_max for r in results]
+    solves = sum(e.solves for e in evals) + sum(s.solves for s in searches) + len(results)
+    value = best.value
+    if objective != "energy":
+        value = float(min(np.asarray(alphas) - (thr if objective == "margin" else 0.0)))
+    return OptimisationResult(
+        names,
+        np.array(best.values),
+        objective,
+        value,
+        float(min(alphas)),
+        grasp,
+        dirs,
+        tuple(results),
+        base_value,
+        design_best,
+        tuple(sorted(searches, key=lambda s: -s.value)),
+        len(evals) + sum(s.evaluations for s in searches),
+        solves,
+        method,
+        time.perf_counter() - start_time,
+    )
+
+
+def _run_design(
+    pool: Executor,
+    token: str,
+    payload: Any,
+    names: tuple[str, ...],
+    points: list[tuple[float, ...]],
+    dirs: Array,
+    method: str,
+    opts: dict[str, Any],
+    fallbacks: tuple[dict[str, Any], ...],
+    obj: Objective,
+    progress: bool,
+) -> list[Evaluation]:
+    workers = executor_workers(pool)
+    size = max(1, min(16, math.ceil(len(points) / (4 * workers))))
+    bar = _progress(len(points), "optimise: design", progress)
+    out: dict[int, list[Evaluation]] = {}
+    try:
+        futures: dict[Future[list[Evaluation]], tuple[int, int]] = {}
+        for start in range(0, len(points), size):
+            chunk = points[start : start + size]
+            fut = pool.submit(
+                _design_chunk, token, payload, names, chunk, dirs, method, opts, fallbacks, obj
+            )
+            futures[fut] = (start, len(chunk))
+        pending = set(futures)
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                start, n = futures[fut]
+                out[start] = fut.result()
+                if bar is not None:
+                    bar.update(n)
+    except KeyboardInterrupt:
+        for fut in futures:
+            fut.cancel()
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
+    return [e for start in sorted(out) for e in out[start]]
+
+
+def _run_searches(
+    pool: Executor,
+    token: str,
+    payload: Any,
+    names: tuple[str, ...],
+    lo: Array,
+    hi: Array,
+    chosen: list[Evaluation],
+    dirs: Array,
+    method: str,
+    opts: dict[str, Any],
+    fallbacks: tuple[dict[str, Any], ...],
+    obj: Objective,
+    local: str,
+    maxfev: int,
+    xatol: float,
+    fatol: float,
+    progress: bool,
+) -> list[LocalSearch]:
+    bar = _progress(len(chosen), f"optimise: {local}", progress)
+    futures: list[Future[LocalSearch]] = []
+    out: list[LocalSearch] = []
+    try:
+        for ev in chosen:
+            futures.append(
+                pool.submit(
+                    _local_search,
+                    token,
+                    payload,
+                    names,
+                    tuple(lo),
+                    tuple(hi),
+                    ev,
+                    dirs,
+                    method,
+                    opts,
+                    fallbacks,
+                    obj,
+                    local,
+                    maxfev,
+                    xatol,
+                    fatol,
+                )
+            )
+        pending = set(futures)
+        best = -math.inf
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                res = fut.result()
+                out.append(res)
+                best = max(best, res.value)
+                if bar is not None:
+                    bar.set_postfix(best=f"{best:.4g}")
+                    bar.update(1)
+    except KeyboardInterrupt:
+        for fut in futures:
+            fut.cancel()
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
+    return sorted(out, key=lambda s: s.start)
+
+
+def _final_results(
+    grasp: Grasp,
+    dirs: Array,
+    method: str,
+    opts: Mapping[str, Any],
+    fallbacks: Sequence[Mapping[str, Any]],
+) -> list[StabilityResult]:
+    """The solver called directly on the optimum (fallback options if it fails)."""
+    error: SolverError | None = None
+    for attempt in [dict(opts)] + [{**opts, **f} for f in fallbacks]:
+        try:
+            return analyse(grasp, list(dirs), method=method, **attempt)
+        except SolverError as exc:
+            error = exc
+    if error is None:  # pragma: no cover - the loop runs at least once
+        raise SolverError("optimise: no solve attempted")
+    raise error

@@ -1,0 +1,781 @@
+"""Sweepable grasp parameters: a named vector of numbers → a :class:`~pingrasp.Grasp`.
+
+A :class:`Parameterisation` takes a base grasp and a list of parameter names and builds
+the grasp for any values of those parameters (:meth:`Parameterisation.apply`). It works
+for any hand and object; a sweep (:func:`pingrasp.selection.sweep`) or the optimiser
+(:func:`pingrasp.optimise.optimise`) calls it in worker processes, so it is picklable (no
+lambdas, no closures) and keeps a per-process cache of the inverse kinematics.
+
+Names (``<finger>`` is a finger in contact, e.g. ``finger1_tip`` or ``link_15.0_tip``;
+``<joint>`` a joint of the hand, e.g. ``finger1_joint2`` or ``joint_0.0``; names may
+contain dots, the scheme matches them against the grasp's own names):
+
+================================  =========================================  ==========
+name                              what it sets                               unit
+================================  =========================================  ==========
+``gain``                          the servo gain kp of every joint           N·m/rad
+``gain.<finger>``                 kp of every joint of that finger           N·m/rad
+``gain.<joint>``                  kp of that joint                           N·m/rad
+``contact.<finger>.<param>``      a surface parameter of that contact        see shape
+                                  (name from the shape's ``param_names``,
+                                  e.g. ``angle`` on a disc, ``azimuth`` /
+                                  ``elevation`` on a sphere, or its index)
+``compliance``                    fingertip compliance, every contact,       m/N
+                                  isotropic (all components)
+``compliance.<finger>``           the same, one contact                      m/N
+``squeeze``                       size of the internal force φ₀,             N
+                                  ``‖φ₀‖ / √n`` (RMS contact force)
+``mu``                            friction coefficient of every contact      1
+``mu.<finger>``                   the same, one contact                      1
+================================  =========================================  ==========
+
+(prismatic joints take their gain in N/m.) A general and a specific name may be combined:
+``gain`` applies first, then ``gain.<finger>``, then ``gain.<joint>`` (likewise
+``compliance`` and ``mu``). Giving the same quantity twice (e.g. ``contact.f.0`` and
+``contact.f.angle``) is an error; so is an unknown name, whose message lists the valid
+ones (:func:`valid_names`).
+
+How a grasp is built from values:
+
+1. **Contacts** (``contact.*``): the moved contacts' points come from the shape's
+   :meth:`~pingrasp.Shape.surface_point`, the other contacts keep their points on the
+   object; the fingertips are placed by IK from the base grasp's configuration
+   (minimum joint change, :meth:`~pingrasp.Hand.solve_ik`, as in
+   :meth:`~pingrasp.Grasp.from_contact_points` with ``q_start = base.q``). The base
+   internal force, as world forces, is re-expressed in the new contact frames,
+   projected onto the new null(G) and scaled back to the base size ``‖φ₀‖/√n``
+   (for two contacts of a planar grasp null(G) is the line between the contacts, so
+   the force is re-aimed along it, as the paper's Fig. 4 does). An unreachable point
+   raises :class:`~pingrasp.IKError`.
+2. **Gains, compliance, μ** replace the base values.
+3. **Squeeze** scales the internal force to ``‖φ₀‖/√n = squeeze`` (a base grasp without
+   internal force takes the direction of equal normal pushes projected onto null(G)).
+4. If the internal force has left a friction cone (a moved contact, a smaller μ) it is
+   corrected toward the internal force with the largest cone margin
+   (:func:`pingrasp.authoring.internal_forces`), keeping its size; when no internal
+   force fits in the cones, :class:`~pingrasp.InternalForceError`.
+
+The base load (weight), the object pose, the cone model and the name come from the base
+grasp. The IK and step 1 only depend on the ``contact.*`` values, so they are cached per
+process (a grid over gains re-uses them).
+
+:func:`load_task` reads a task file (TOML: waypoints, mass, gravity) into a
+:class:`~pingrasp.task.Task`; :func:`task_base_load` is its weight as a base load.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import tomllib
+from collections import OrderedDict
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .contact import friction_margin
+from .exceptions import (
+    DegenerateGraspError,
+    IKError,
+    InputError,
+    InternalForceError,
+    ModelLoadError,
+    UnknownNameError,
+)
+from .grasp import Contact, Grasp
+from .task import Task
+
+Array = NDArray[np.float64]
+
+#: Parameter kinds, in the order they are applied.
+KINDS: tuple[str, ...] = ("contact", "gain", "compliance", "mu", "squeeze")
+#: Largest number of contact placements cached per process.
+GEOMETRY_CACHE_SIZE = 4096
+#: IK tolerance used to place moved contacts [m] (as :meth:`Grasp.from_contact_points`).
+IK_TOL = 1e-10
+#: A moved contact point closer than this to the base one keeps the base grasp [m].
+SAME_POINT_TOL = 1e-12
+
+_UNITS = {"gain": "N·m/rad", "compliance": "m/N", "squeeze": "N", "mu": "1"}
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One parsed parameter name.
+
+    Attributes:
+        name: the name as given (used as the column name in results).
+        kind: ``"gain"``, ``"contact"``, ``"compliance"``, ``"mu"`` or ``"squeeze"``.
+        scope: ``"all"``, ``"finger"`` or ``"joint"`` (``"finger"`` for contacts).
+        target: the finger or joint name (None for ``"all"``).
+        index: the surface-parameter index (contacts only).
+        unit: unit of the value.
+    """
+
+    name: str
+    kind: str
+    scope: str
+    target: str | None = None
+    index: int | None = None
+    unit: str = ""
+
+    @property
+    def key(self) -> tuple[str, str, str | None, int | None]:
+        """What the parameter sets (two names with the same key are duplicates)."""
+        return (self.kind, self.scope, self.target, self.index)
+
+
+def valid_names(grasp: Grasp) -> list[str]:
+    """Every parameter name the grasp accepts (contact parameters by name).
+
+    Args:
+        grasp: the base grasp.
+
+    Returns:
+        Names in the scheme of the module docstring.
+    """
+    out = ["gain"]
+    out += [f"gain.{f}" for f in grasp.fingers]
+    out += [f"gain.{j}" for j in grasp.hand.joint_names]
+    for f in grasp.fingers:
+        out += [f"contact.{f}.{p}" for p in _continuous_params(grasp)]
+    out += ["compliance", *(f"compliance.{f}" for f in grasp.fingers)]
+    out += ["squeeze", "mu", *(f"mu.{f}" for f in grasp.fingers)]
+    return out
+
+
+def _continuous_params(grasp: Grasp) -> tuple[str, ...]:
+    names = grasp.shape.param_names
+    return tuple(p for p in names if p != "face")  # a box face is discrete
+
+
+def parse_parameter(grasp: Grasp, name: str) -> Parameter:
+    """Parse a parameter name for a grasp.
+
+    Args:
+        grasp: the base grasp.
+        name: a name in the scheme of the module docstring.
+
+    Raises:
+        UnknownNameError: the name does not exist for this grasp (the message lists the
+            valid names).
+        InputError: a name that is not a string, or a discrete surface parameter (a box
+            face).
+    """
+    if not isinstance(name, str) or not name:
+        raise InputError("params", f"expected a parameter name, got {name!r}")
+    fingers = list(grasp.fingers)
+    joints = list(grasp.hand.joint_names)
+    head, _, rest = name.partition(".")
+    if head in ("squeeze",) and not rest:
+        return Parameter(name, "squeeze", "all", unit=_UNITS["squeeze"])
+    if head in ("gain", "compliance", "mu"):
+        unit = _UNITS[head]
+        if not rest:
+            return Parameter(name, head, "all", unit=unit)
+        if rest in fingers:
+            return Parameter(name, head, "finger", rest, unit=unit)
+        if head == "gain" and rest in joints:
+            return Parameter(name, head, "joint", rest, unit=unit)
+    if head == "contact" and rest:
+        for finger in sorted(fingers, key=len, reverse=True):  # longest match first
+            if rest.startswith(finger + "."):
+                return _contact_parameter(grasp, name, finger, rest[len(finger) + 1 :])
+    raise UnknownNameError("params", name, valid_names(grasp), what="parameter")
+
+
+def _contact_parameter(grasp: Grasp, name: str, finger: str, param: str) -> Parameter:
+    shape = grasp.shape
+    names = shape.param_names
+    if param in names:
+        index = names.index(param)
+    elif param.isdigit() and int(param) < len(names):
+        index = int(param)
+    else:
+        valid = [f"contact.{finger}.{p}" for p in _continuous_params(grasp)]
+        raise UnknownNameError("params", name, valid, what="contact parameter")
+    if names[index] == "face":
+        raise InputError(
+            "params",
+            f"{name}: a box face is discrete and cannot be swept; sweep u and v on a face",
+        )
+    unit = "rad" if names[index] in ("angle", "azimuth", "elevation") else "m"
+    return Parameter(name, "contact", "finger", finger, index, unit)
+
+
+# --------------------------------------------------------------------------- building
+def _rms(phi: Array) -> float:
+    """Size of stacked contact forces ``‖φ‖/√n`` [N], phi shape (n, 3)."""
+    return float(np.linalg.norm(phi) / math.sqrt(phi.shape[0]))
+
+
+def _preloads(grasp: Grasp) -> Array:
+    """Preloads of the contacts, shape (n, 3) [N] (contact components)."""
+    return np.array([c.preload for c in grasp.contacts])
+
+
+def _embed(grasp: Grasp, flat: Array) -> Array:
+    """Stacked analysed components (n m,) → full (n, 3) contact components."""
+    comp = list(grasp.space.contact_components)
+    m = len(comp)
+    out = np.zeros((grasp.n_contacts, 3))
+    out[:, comp] = np.asarray(flat, dtype=float).reshape(grasp.n_contacts, m)
+    return out
+
+
+def _stacked(grasp: Grasp, phi: Array) -> Array:
+    """(n, 3) contact components → stacked analysed components (n m,)."""
+    comp = list(grasp.space.contact_components)
+    return np.asarray(phi[:, comp].ravel())
+
+
+def _normal_push(grasp: Grasp) -> Array:
+    """Equal normal pushes projected onto null(G), stacked (n m,) (zero if none)."""
+    m = grasp.space.n_components
+    push = np.zeros((grasp.n_contacts, m))
+    push[:, -1] = 1.0
+    basis = grasp.internal_force_basis()
+    return np.asarray(basis @ (basis.T @ push.ravel()))
+
+
+def reaim_internal_force(base: Grasp, moved: Grasp) -> Array:
+    """The base internal force re-aimed into the moved grasp's null(G), same size.
+
+    Args:
+        base: the grasp whose internal force is kept (as world forces per contact).
+        moved: the same contacts at new points (its own preload is ignored).
+
+    Returns:
+        Preloads in the moved grasp's contact components, shape (n, 3) [N]: the base
+        world forces expressed in the new contact frames, projected onto null(G) and
+        scaled to the base ``‖φ₀‖/√n``. Zero when the base has no internal force.
+
+    Raises:
+        InternalForceError: the projection vanishes or pulls on the contacts (no
+            internal force like the base one exists there).
+    """
+    phi_base = _preloads(base)
+    size = _rms(phi_base)
+    if size == 0.0:
+        return np.zeros((moved.n_contacts, 3))
+    world = np.einsum("kij,kj->ki", base.contact_frames(), phi_base)
+    local = np.einsum("kji,kj->ki", moved.contact_frames(), world)  # Rᵀ f
+    basis = moved.internal_force_basis()
+    flat = basis @ (basis.T @ _stacked(moved, local))
+    phi = _embed(moved, flat)
+    m = moved.space.n_components
+    mean_normal = float(np.mean(flat.reshape(moved.n_contacts, m)[:, -1]))
+    if _rms(phi) <= 1e-9 * size or mean_normal <= 0.0:
+        raise InternalForceError(
+            "squeeze",
+            "the base internal force has no squeezing counterpart at the moved contacts "
+            "(its projection onto null(G) vanishes or pulls); move the contacts less",
+        )
+    return phi * (size / _rms(phi))
+
+
+@dataclass(frozen=True)
+class _Geometry:
+    """A cached contact placement: the grasp, or the error building it raised."""
+
+    grasp: Grasp | None
+    error: Exception | None
+
+
+class Parameterisation:
+    """Builds grasps from the values of named parameters (see the module docstring).
+
+    Picklable (the cache is not pickled); call :meth:`apply` with a vector or the
+    instance itself with a dict (the build function of :func:`pingrasp.selection.sweep`).
+
+    Args:
+        base: the base grasp (values not given keep its values).
+        names: parameter names, e.g. ``["gain", "contact.finger1_tip.angle"]``.
+
+    Attributes:
+        base: the base grasp.
+        names: the names, in order.
+        parameters: the parsed names, in order.
+
+    Raises:
+        UnknownNameError: an unknown name (the message lists the valid ones).
+        InputError: no name, or two names setting the same quantity.
+    """
+
+    def __init__(self, base: Grasp, names: Sequence[str]) -> None:
+        if isinstance(names, str):
+            names = [names]
+        names = list(names)
+        if not names:
+            raise InputError("params", "expected at least one parameter name")
+        params = [parse_parameter(base, n) for n in names]
+        seen: dict[tuple[Any, ...], str] = {}
+        for p in params:
+            if p.key in seen:
+                raise InputError(
+                    "params", f"'{p.name}' and '{seen[p.key]}' set the same quantity; give one"
+                )
+            seen[p.key] = p.name
+        self.base = base
+        self.names: tuple[str, ...] = tuple(names)
+        self.parameters: tuple[Parameter, ...] = tuple(params)
+        self._cache: OrderedDict[tuple[float, ...], _Geometry] = OrderedDict()
+
+    # pickling: the cache stays in its process, the hand travels without its meshes
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        state["_cache"] = OrderedDict()
+        state["base"] = _grasp_state(self.base)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        state = dict(state)
+        state["base"] = _grasp_from_state(state["base"])
+        self.__dict__.update(state)
+
+    def __repr__(self) -> str:
+        return f"Parameterisation({self.base.name!r}, {list(self.names)!r})"
+
+    @property
+    def size(self) -> int:
+        """Number of parameters."""
+        return len(self.names)
+
+    def base_values(self) -> Array:
+        """The base grasp's value of each parameter, shape (p,).
+
+        NaN where the base grasp has no single value (e.g. ``gain`` when its joints have
+        different gains).
+        """
+        base = self.base
+        out = np.full(self.size, np.nan)
+        fingers = list(base.fingers)
+        for i, p in enumerate(self.parameters):
+            if p.kind == "contact":
+                c = base.contacts[fingers.index(str(p.target))]
+                out[i] = float(base.shape.surface_params(c.point)[int(p.index or 0)])
+            elif p.kind == "squeeze":
+                out[i] = _rms(_preloads(base))
+            elif p.kind == "gain":
+                idx = self._gain_indices(p)
+                out[i] = _single(base.gains[idx])
+            elif p.kind == "compliance":
+                comp = list(base.space.contact_components)
+                cs = [base.contacts[k].compliance[comp] for k in self._contact_indices(p)]
+                out[i] = _single(np.concatenate(cs))
+            else:  # mu
+                out[i] = _single(np.array([base.contacts[k].mu for k in self._contact_indices(p)]))
+        return out
+
+    def __call__(self, params: Mapping[str, Any]) -> Grasp:
+        """The grasp for a dict of values (every name, and only those).
+
+        Raises:
+            UnknownNameError: a key that is not one of :attr:`names`.
+            InputError: a missing name, or see :meth:`apply`.
+        """
+        for key in params:
+            if key not in self.names:
+                raise UnknownNameError("params", str(key), self.names, what="parameter")
+        missing = [n for n in self.names if n not in params]
+        if missing:
+            raise InputError("params", f"no value for {missing}")
+        return self.apply([params[n] for n in self.names])
+
+    def apply(self, values: ArrayLike) -> Grasp:
+        """The grasp for the given parameter values (in :attr:`names` order).
+
+        Args:
+            values: one value per parameter, shape (p,), in the units of each.
+
+        Raises:
+            IKError: a moved contact cannot be reached.
+            InternalForceError: no internal force of the requested size stays in the
+                cones.
+            InputError: a value out of range (a gain <= 0, a compliance < 0, ...; the
+                message names the field), wrong number of values.
+            ContactError: the placed fingertips do not touch the object.
+        """
+        try:
+            v = np.asarray(values, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError("values", f"expected {self.size} numbers, got {values!r}") from None
+        if v.shape != (self.size,):
+            raise InputError("values", f"expected {self.size} values {self.names}, got {v.shape}")
+        if not np.all(np.isfinite(v)):
+            bad = [n for n, x in zip(self.names, v, strict=True) if not math.isfinite(x)]
+            raise InputError("values", f"values must be finite, got NaN or inf for {bad}")
+        grasp = self._geometry(v)
+        return self._finish(grasp, v)
+
+    # ---------------------------------------------------------------- steps
+    def _gain_indices(self, p: Parameter) -> list[int]:
+        hand = self.base.hand
+        if p.scope == "all":
+            return list(range(hand.nv))
+        if p.scope == "finger":
+            return list(hand.finger(str(p.target)).v_indices)
+        return [hand.joint_names.index(str(p.target))]
+
+    def _contact_indices(self, p: Parameter) -> list[int]:
+        if p.scope == "all":
+            return list(range(self.base.n_contacts))
+        return [list(self.base.fingers).index(str(p.target))]
+
+    def _geometry(self, v: Array) -> Grasp:
+        """The grasp with the contacts moved (cached by the contact values)."""
+        idx = [i for i, p in enumerate(self.parameters) if p.kind == "contact"]
+        if not idx:
+            return self.base
+        key = tuple(float(v[i]) for i in idx)
+        hit = self._cache.get(key)
+        if hit is None:
+            try:
+                hit = _Geometry(self._place(v), None)
+            except (InputError, IKError, DegenerateGraspError) as exc:
+                hit = _Geometry(None, exc)
+            self._cache[key] = hit
+            if len(self._cache) > GEOMETRY_CACHE_SIZE:
+                self._cache.popitem(last=False)
+        else:
+            self._cache.move_to_end(key)
+        if hit.error is not None:
+            raise hit.error.with_traceback(None)  # cached: no growing traceback
+        if hit.grasp is None:  # pragma: no cover - one of the two is set
+            raise InputError("values", "internal error: empty geometry cache entry")
+        return hit.grasp
+
+    def _place(self, v: Array) -> Grasp:
+        base = self.base
+        hand, shape, pose = base.hand, base.shape, base.pose
+        params = {c.finger: shape.surface_params(c.point) for c in base.contacts}
+        moved: set[str] = set()
+        for p, x in zip(self.parameters, v, strict=True):
+            if p.kind == "contact":
+                name = str(p.target)
+                params[name] = params[name].copy()
+                params[name][int(p.index or 0)] = float(x)
+                moved.add(name)
+        targets: dict[str, Array] = {}
+        changed = False
+        for c in base.contacts:
+            finger = hand.finger(c.finger)
+            if c.finger in moved:
+                p_o, n_o = shape.surface_point(params[c.finger])
+                if np.linalg.norm(p_o - c.point) > SAME_POINT_TOL:
+                    changed = True
+                centre = pose.transform_point(p_o - finger.tip_radius * np.asarray(n_o))
+            else:
+                centre = hand.tip_center(base.q, finger)  # keeps its point
+            targets[c.finger] = centre
+        if not changed:
+            return base
+        q = hand.solve_ik(targets, base.q, tol=IK_TOL)
+        comp = list(base.space.contact_components)
+        kwargs: dict[str, Any] = dict(
+            gains=np.asarray(base.gains),
+            mu=[c.mu for c in base.contacts],
+            compliance=np.array([c.compliance[comp] for c in base.contacts]),
+            planar=base.space.is_planar,
+            mass=base.mass,
+            base_load=np.asarray(base.base_load),
+            cone=base.cone,
+            name=base.name,
+        )
+        if not base.space.is_planar:
+            kwargs["object_dofs"] = base.space.object_dofs
+        grasp = Grasp.from_configuration(hand, q, shape, pose, list(base.fingers), **kwargs)
+        phi = reaim_internal_force(base, grasp)
+        return _with_contacts(grasp, phi=phi)
+
+    def _finish(self, grasp: Grasp, v: Array) -> Grasp:
+        """Gains, compliance, μ and squeeze on top of the placed grasp."""
+        n = grasp.n_contacts
+        comp = list(grasp.space.contact_components)
+        gains = np.array(grasp.gains, dtype=float)
+        cs = np.array([c.compliance for c in grasp.contacts])
+        mu = np.array([c.mu for c in grasp.contacts])
+        phi = _preloads(grasp)
+        size: float | None = None
+        order = {"all": 0, "finger": 1, "joint": 2}
+        ranked = sorted(zip(self.parameters, v, strict=True), key=lambda pv: order[pv[0].scope])
+        for p, x in ranked:
+            if p.kind == "gain":
+                gains[self._gain_indices(p)] = x
+            elif p.kind == "compliance":
+                for k in self._contact_indices(p):
+                    cs[k, comp] = x
+            elif p.kind == "mu":
+                mu[self._contact_indices(p)] = x
+            elif p.kind == "squeeze":
+                if not (x >= 0):
+                    raise InputError("squeeze", f"expected a size >= 0 N, got {x:g}")
+                size = float(x)
+        if size is not None:
+            phi = self._sized(grasp, phi, size)
+        if not any(p.kind in ("gain", "compliance", "mu", "squeeze") for p in self.parameters):
+            return grasp
+        m = grasp.space.n_components
+        margins = friction_margin(_stacked(grasp, phi).reshape(n, m), mu, grasp.cone)
+        if np.any(margins < 0.0) and _rms(phi) > 0.0:
+            draft = _with_contacts(grasp, phi=np.zeros((n, 3)), compliance=cs, mu=mu)
+            phi = _corrected(draft, phi)
+        return _with_contacts(grasp, phi=phi, compliance=cs, mu=mu, gains=gains)
+
+    @staticmethod
+    def _sized(grasp: Grasp, phi: Array, size: float) -> Array:
+        if size == 0.0:
+            return np.zeros_like(phi)
+        current = _rms(phi)
+        if current > 0.0:
+            return phi * (size / current)
+        flat = _normal_push(grasp)
+        out = _embed(grasp, flat)
+        if _rms(out) <= 1e-12:
+            raise InternalForceError(
+                "squeeze", "no internal force pushes on every contact for this contact set"
+            )
+        return out * (size / _rms(out))
+
+
+def _grasp_state(grasp: Grasp) -> dict[str, Any]:
+    """A grasp as picklable fields, its hand without the visual meshes nor its data.
+
+    The visual geometry (meshes, tens of MB for a robot hand) only serves viewers; the
+    Pinocchio data is rebuilt from the model. Every other field is kept as is, so the
+    rebuilt grasp computes exactly the same numbers.
+    """
+    hand = grasp.hand
+    hand_fields = {
+        f.name: getattr(hand, f.name)
+        for f in dataclasses.fields(hand)
+        if f.init and not f.name.startswith("_") and f.name not in ("data", "visual_model")
+    }
+    grasp_fields = {
+        f.name: getattr(grasp, f.name)
+        for f in dataclasses.fields(grasp)
+        if f.init and f.name != "hand"
+    }
+    return {"hand": hand_fields, "grasp": grasp_fields}
+
+
+def _grasp_from_state(state: Mapping[str, Any]) -> Grasp:
+    """The grasp of :func:`_grasp_state` (a fresh hand: new Pinocchio data)."""
+    from .hand import Hand
+
+    fields = dict(state["hand"])
+    hand = Hand(data=fields["model"].createData(), **fields)
+    return Grasp(hand=hand, **state["grasp"])
+
+
+def _corrected(grasp: Grasp, phi: Array) -> Array:
+    """``phi`` moved into the cones (authoring's correction), same size, shape (n, 3)."""
+    from .authoring import internal_forces
+
+    m = grasp.space.n_components
+    mean_normal = float(np.mean(_stacked(grasp, phi).reshape(grasp.n_contacts, m)[:, -1]))
+    if mean_normal <= 0.0:
+        raise InternalForceError("preload", "the internal force pulls on the contacts")
+    force = internal_forces(grasp, mean_normal)
+    out = _embed(grasp, force.phi.ravel())
+    return out * (_rms(phi) / _rms(out))
+
+
+def _with_contacts(
+    grasp: Grasp,
+    *,
+    phi: Array | None = None,
+    compliance: Array | None = None,
+    mu: Array | None = None,
+    gains: Array | None = None,
+) -> Grasp:
+    contacts: list[Contact] = []
+    for k, c in enumerate(grasp.contacts):
+        changes: dict[str, Any] = {}
+        if phi is not None:
+            changes["preload"] = phi[k]
+        if compliance is not None:
+            changes["compliance"] = compliance[k]
+        if mu is not None:
+            changes["mu"] = float(mu[k])
+        contacts.append(dataclasses.replace(c, **changes))
+    if gains is not None:
+        return grasp.replace(contacts=contacts, gains=gains)
+    return grasp.replace(contacts=contacts)
+
+
+def _single(values: Array) -> float:
+    vals = np.asarray(values, dtype=float)
+    return float(vals[0]) if vals.size and np.all(vals == vals[0]) else float("nan")
+
+
+# --------------------------------------------------------------------------- tasks
+_TASK_KEYS = ("name", "mass", "gravity", "waypoints", "threshold")
+_WAYPOINT_KEYS = ("name", "position")
+
+
+@dataclass(frozen=True)
+class TaskFile:
+    """A task file read by :func:`load_task_file`.
+
+    Attributes:
+        task: the task.
+        name: its label (default: the file name).
+        threshold: the required disturbance [N] if the file gives one, else None.
+        path: the file read.
+    """
+
+    task: Task
+    name: str
+    threshold: float | None
+    path: Path | None = None
+
+
+def load_task(path: str | os.PathLike[str]) -> Task:
+    """Read a task file (TOML) into a :class:`~pingrasp.task.Task`.
+
+    Format (``examples/paper_task.toml`` is the paper's pick-and-place task)::
+
+        name = "pick and place"      # optional label
+        mass = 1.0                   # [kg], required
+        gravity = [0.0, -9.81]       # [m/s²], world; 2 components (planar) or 3
+        threshold = 0.7              # optional required disturbance [N]
+        [[waypoints]]                # at least two, visited in order at rest
+        name = "O"                   # optional label
+        position = [0.0, 0.0]        # [m], world; 2 or 3 components like gravity
+
+    Args:
+        path: the file, or the name of a shipped one (``"paper_task"``).
+
+    Raises:
+        ModelLoadError: the file is missing, too large or not valid TOML.
+        UnknownNameError: an unknown key (the message lists the valid ones).
+        InputError: a bad value (the field names the key).
+    """
+    return load_task_file(path).task
+
+
+def load_task_file(path: str | os.PathLike[str]) -> TaskFile:
+    """:func:`load_task` with the file's name and threshold.
+
+    ``path`` may also name a task file shipped in ``pingrasp.examples`` (``"paper_task"``).
+    """
+    file = Path(path).expanduser()
+    if not file.exists() and file.name == os.fspath(path) and file.suffix in ("", ".toml"):
+        from importlib.resources import files
+
+        shipped = Path(str(files("pingrasp.examples").joinpath(f"{file.stem}.toml")))
+        if shipped.is_file():
+            file = shipped
+    try:
+        raw = file.read_bytes()
+    except OSError as exc:
+        raise ModelLoadError(f"task file '{file}' cannot be read: {exc.strerror}") from exc
+    if len(raw) > 1 << 20:
+        raise ModelLoadError(f"task file '{file}' is larger than 1 MiB")
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise ModelLoadError(f"task file '{file}' is not valid TOML: {exc}") from exc
+    try:
+        return task_file_from_dict(data, default_name=file.stem, path=file)
+    except UnknownNameError:
+        raise
+    except InputError as exc:
+        raise InputError(exc.field, f"{str(exc).split(': ', 1)[-1]} (in {file})") from exc
+
+
+def task_file_from_dict(
+    data: Mapping[str, Any], default_name: str = "task", path: Path | None = None
+) -> TaskFile:
+    """Build a :class:`TaskFile` from a parsed task file (see :func:`load_task`)."""
+    for key in data:
+        if key not in _TASK_KEYS:
+            raise UnknownNameError("task", str(key), _TASK_KEYS, what="key")
+    for key in ("mass", "waypoints"):
+        if key not in data:
+            raise InputError(key, "required in a task file")
+    name = data.get("name", default_name)
+    if not isinstance(name, str):
+        raise InputError("name", f"expected a string, got {name!r}")
+    mass = data["mass"]
+    if isinstance(mass, bool) or not isinstance(mass, int | float):
+        raise InputError("mass", f"expected a mass [kg], got {mass!r}")
+    waypoints = data["waypoints"]
+    if not isinstance(waypoints, list) or len(waypoints) < 2:
+        raise InputError("waypoints", "expected at least two [[waypoints]] tables")
+    positions, names = [], []
+    for i, w in enumerate(waypoints):
+        if not isinstance(w, Mapping):
+            raise InputError(f"waypoints[{i}]", "expected a table {name, position}")
+        for key in w:
+            if key not in _WAYPOINT_KEYS:
+                raise UnknownNameError(f"waypoints[{i}]", str(key), _WAYPOINT_KEYS, what="key")
+        if "position" not in w:
+            raise InputError(f"waypoints[{i}].position", "required [m]")
+        positions.append(_numbers(w["position"], f"waypoints[{i}].position"))
+        names.append(str(w.get("name", f"P{i}")))
+    dims = {len(p) for p in positions}
+    if len(dims) != 1:
+        raise InputError("waypoints", "every position needs the same number of components")
+    dim = dims.pop()
+    kwargs: dict[str, Any] = {}
+    if "gravity" in data:
+        g = _numbers(data["gravity"], "gravity")
+        if len(g) != dim:
+            raise InputError("gravity", f"expected {dim} components like the waypoints [m/s²]")
+        kwargs["gravity"] = g
+    elif dim == 3:
+        kwargs["gravity"] = [0.0, 0.0, -9.81]
+    threshold = data.get("threshold")
+    if threshold is not None:
+        if isinstance(threshold, bool) or not isinstance(threshold, int | float):
+            raise InputError("threshold", f"expected a force [N], got {threshold!r}")
+        if not (math.isfinite(threshold) and threshold >= 0):
+            raise InputError("threshold", f"expected a force >= 0 N, got {threshold}")
+        threshold = float(threshold)
+    task = Task(np.array(positions), float(mass), tuple(names), **kwargs)
+    return TaskFile(task, name, threshold, path)
+
+
+def _numbers(value: Any, field: str) -> list[float]:
+    if not isinstance(value, list) or not all(
+        isinstance(x, int | float) and not isinstance(x, bool) for x in value
+    ):
+        raise InputError(field, f"expected a list of numbers, got {value!r}")
+    return [float(x) for x in value]
+
+
+def task_base_load(task: Task) -> Array:
+    """The task's weight ``m g`` as a base load: a world wrench (f, m), shape (6,) [N]."""
+    w = np.zeros(6)
+    weight = task.weight()
+    w[: weight.shape[0]] = weight
+    return w
+
+
+@dataclass(frozen=True)
+class WithBaseLoad:
+    """A build function whose grasps carry a given base load (a task's weight).
+
+    Picklable when ``build`` is.
+
+    Attributes:
+        build: parameters (dict) → grasp.
+        base_load: world wrench (f, m) [N, N·m], shape (6,).
+        mass: object mass [kg].
+    """
+
+    build: Any
+    base_load: tuple[float, ...]
+    mass: float
+
+    def __call__(self, params: Mapping[str, Any]) -> Grasp:
+        """The built grasp with :attr:`base_load` and :attr:`mass`."""
+        grasp: Grasp = self.build(params)
+        return grasp.replace(base_load=np.asarray(self.base_load, dtype=float), mass=self.mass)
