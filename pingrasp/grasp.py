@@ -27,6 +27,22 @@ Array = NDArray[np.float64]
 
 #: Tolerance on the fingertip-to-surface distance when a grasp is given by its configuration [m].
 CONTACT_TOL = 1e-6
+#: Largest force accepted as a base load, weight, preload or squeeze [N]. Beyond it the
+#: solvers' squares and products of forces leave double precision, and no hand grasps it.
+MAX_FORCE = 1e12
+#: Accepted range of joint gains [N·m/rad, N/m] and fingertip compliances [m/N] (the
+#: extremes of a stiff industrial servo and of a sponge are many decades inside).
+GAIN_RANGE = (1e-9, 1e12)
+MAX_COMPLIANCE = 1e6
+#: Smallest non-zero fingertip compliance [m/N]: a stiffer tip (above 1e12 N/m) is 0, rigid.
+#: A tip compliance some 1e10 times below the servos' makes the stability test lose every
+#: digit (a 1e-16 m/N tip made the paper's grasp "unstable at rest").
+MIN_COMPLIANCE = 1e-12
+#: Largest friction coefficient accepted.
+MAX_MU = 1e6
+#: Relative size under which an eigenvalue of the contact compliance counts as zero (a
+#: rigid contact direction), as in :func:`pingrasp.stiffness.contact_stiffness`.
+RIGID_RTOL = 1e-12
 
 
 def _readonly(a: ArrayLike) -> Array:
@@ -77,10 +93,20 @@ class Contact:
             object.__setattr__(self, name, _readonly(getattr(self, name)))
         if not (np.isfinite(self.mu) and self.mu > 0):
             raise InputError(f"contacts[{self.finger}].mu", f"expected μ > 0, got {self.mu}")
-        if np.any(self.compliance < 0) or not np.all(np.isfinite(self.compliance)):
+        if self.mu > MAX_MU:
+            raise InputError(
+                f"contacts[{self.finger}].mu", f"expected μ <= {MAX_MU:g}, got {self.mu:g}"
+            )
+        if (
+            np.any(self.compliance < 0)
+            or not np.all(np.isfinite(self.compliance))
+            or np.any(self.compliance > MAX_COMPLIANCE)
+            or np.any((self.compliance > 0) & (self.compliance < MIN_COMPLIANCE))
+        ):
             raise InputError(
                 f"contacts[{self.finger}].compliance",
-                f"expected finite compliances >= 0 [m/N], got {self.compliance.tolist()}",
+                f"expected finite compliances: 0 (rigid) or in [{MIN_COMPLIANCE:g}, "
+                f"{MAX_COMPLIANCE:g}] m/N, got {self.compliance.tolist()}",
             )
 
     @property
@@ -134,8 +160,18 @@ class Grasp:
         if np.any(gains <= 0):
             bad = [self.hand.joint_names[i] for i in np.flatnonzero(gains <= 0)]
             raise InputError("gains", f"expected positive joint gains, got <= 0 for {bad}")
+        lo, hi = GAIN_RANGE
+        out = (gains < lo) | (gains > hi)
+        if np.any(out):
+            bad = [self.hand.joint_names[i] for i in np.flatnonzero(out)]
+            shown = ", ".join(f"{g:g}" for g in dict.fromkeys(gains[out].tolist()))
+            raise InputError(
+                "gains", f"expected gains in [{lo:g}, {hi:g}] N·m/rad, got {shown} for {bad}"
+            )
         object.__setattr__(self, "gains", _readonly(gains))
-        object.__setattr__(self, "base_load", _readonly(_finite("base_load", self.base_load, (6,))))
+        base_load = _finite("base_load", self.base_load, (6,))
+        _check_force("base_load", base_load, "the base load")
+        object.__setattr__(self, "base_load", _readonly(base_load))
         object.__setattr__(self, "contacts", tuple(self.contacts))
         if self.cone not in ("exact", "pyramid"):
             raise InputError("cone", f"expected 'exact' or 'pyramid', got {self.cone!r}")
@@ -428,6 +464,111 @@ class Grasp:
                 motions=motions,
             )
 
+    def rigid_contact_directions(self) -> Array:
+        """Contact-force directions the grasp cannot comply with: ``null(C)``.
+
+        ``C = Cs + J_c Cq J_cᵀ`` is singular where a fingertip is rigid (``Cs = 0``) and its
+        finger cannot move (a stretched finger, a kinematic singularity, fewer joints than
+        force components). Components that no free object motion loads and no joint moves
+        (the out-of-plane force of a planar hand held in the plane) are left out.
+
+        Returns:
+            Orthonormal directions in stacked contact components, one per row, shape
+            (k, n m); k = 0 when ``Kc = C⁻¹`` exists.
+        """
+        c, active = self.contact_compliance(), self._coupled_components()
+        return _null_rows(c[np.ix_(active, active)], active, c.shape[0])
+
+    def indeterminate_forces(self) -> Array:
+        """Internal forces the model cannot determine: ``null(G) ∩ null(C)``.
+
+        Such a force (e.g. the squeeze between two stretched fingers pushing along their
+        axes with rigid tips) changes neither the object's equilibrium nor any finger's
+        deflection, so no method can tell how large it is.
+
+        Returns:
+            Orthonormal directions in stacked contact components, one per row, shape
+            (k, n m); k = 0 for a well-posed grasp.
+        """
+        c, active = self.contact_compliance(), self._coupled_components()
+        basis = ct.internal_force_basis(self.grasp_map()[:, active])
+        if basis.shape[1] == 0:
+            return np.zeros((0, c.shape[0]))
+        sub = c[np.ix_(active, active)]
+        scale = max(float(np.max(np.abs(np.diag(sub)))), 1e-300)
+        reduced = basis.T @ sub @ basis
+        w, v = np.linalg.eigh(0.5 * (reduced + reduced.T))
+        null = basis @ v[:, w <= RIGID_RTOL * scale]
+        out = np.zeros((null.shape[1], c.shape[0]))
+        out[:, active] = null.T
+        return out
+
+    def check_determinate(self, what: str = "grasp") -> None:
+        """Raise :class:`DegenerateGraspError` when some internal force is indeterminate.
+
+        Args:
+            what: the prefix of the message (the method asking).
+        """
+        self.check_resisted()
+        forces = self.indeterminate_forces()
+        if forces.shape[0]:
+            raise DegenerateGraspError(
+                f"{what}: the contact forces are statically indeterminate: the internal "
+                f"force {self._describe_forces(forces[0])} moves no finger joint and no "
+                "object motion (rigid fingertips, Cs = 0, on fingers that cannot move that "
+                "way: stretched fingers?); give the fingertips a compliance",
+                motions=forces,
+            )
+
+    def check_contact_stiffness(self, what: str) -> None:
+        """Raise :class:`DegenerateGraspError` unless ``Kc = C⁻¹`` exists.
+
+        The first-order models (linear, incremental) need it; it also runs
+        :meth:`check_determinate`.
+
+        Args:
+            what: the method asking (``"linear"``, ``"incremental"``), for the message.
+        """
+        self.check_determinate(what)
+        rigid = self.rigid_contact_directions()
+        if rigid.shape[0]:
+            where = "; ".join(self._describe_forces(v) for v in rigid[:3])
+            raise DegenerateGraspError(
+                f"{what}: the contact compliance Cs + J Cq Jᵀ is singular along {where}: "
+                "the fingertips are rigid there (Cs = 0) and the fingers cannot move that "
+                "way (a stretched finger or a kinematic singularity), so Kc = C⁻¹ does not "
+                "exist and the first-order model does not hold; give the fingertips a "
+                "compliance or use method='equilibrium'",
+                motions=rigid,
+            )
+
+    def _coupled_components(self) -> list[int]:
+        """Stacked contact components that some object motion or some joint moves."""
+        g = self.grasp_map()
+        jc = self.hand_jacobian()
+        cs = np.diag(self.fingertip_compliance())
+        scale_g = max(float(np.max(np.abs(g))), 1e-300)
+        scale_j = max(float(np.max(np.abs(jc))), 1e-300)
+        return [
+            i
+            for i in range(g.shape[1])
+            if np.max(np.abs(g[:, i])) > 1e-12 * scale_g
+            or np.max(np.abs(jc[i])) > 1e-12 * scale_j
+            or cs[i] > 0
+        ]
+
+    def _describe_forces(self, v: Array) -> str:
+        """``"(finger1_tip n = 0.71, finger2_tip n = -0.71)"`` for a stacked force direction."""
+        m = self.space.n_components
+        names = ("t", "n") if m == 2 else ("t1", "t2", "n")
+        big = float(np.max(np.abs(v)))
+        parts = [
+            f"{self.contacts[i // m].finger} {names[i % m]} = {v[i]:.2f}"
+            for i in range(v.size)
+            if abs(v[i]) >= 0.05 * big
+        ]
+        return "(" + ", ".join(parts) + ")"
+
     # ------------------------------------------------------------ forces
     def preload_vector(self) -> Array:
         """Internal forces at rest, stacked contact components, shape (n m,) [N]."""
@@ -453,8 +594,10 @@ class Grasp:
         if preload is not None and squeeze is not None:
             raise InputError("preload", "give either preload or squeeze, not both")
         if squeeze is not None:
-            if not (np.isfinite(squeeze) and squeeze > 0):
-                raise InputError("squeeze", f"expected a squeeze > 0 N, got {squeeze}")
+            if not (np.isfinite(squeeze) and 0 < squeeze <= MAX_FORCE):
+                raise InputError(
+                    "squeeze", f"expected a squeeze in (0, {MAX_FORCE:g}] N, got {squeeze}"
+                )
             push = np.zeros((self.n_contacts, m))
             push[:, -1] = 1.0
             basis = self.internal_force_basis()
@@ -488,6 +631,7 @@ class Grasp:
 
     def _check_preload(self) -> None:
         phi = self.preload_vector()
+        _check_force("preload", phi, "the internal forces")
         res = ct.internal_force_residual(self.grasp_map(), phi, self.lever_arm())
         if res > 1e-9:
             raise InternalForceError(
@@ -515,6 +659,21 @@ class Grasp:
             )
 
 
+def _null_rows(sub: Array, active: list[int], size: int) -> Array:
+    """Eigenvectors of the symmetric ``sub`` with (relatively) zero eigenvalues.
+
+    They are embedded into ``size`` stacked components at ``active``, one per row.
+    """
+    if not active:
+        return np.zeros((0, size))
+    scale = max(float(np.max(np.abs(np.diag(sub)))), 1e-300)
+    w, v = np.linalg.eigh(0.5 * (sub + sub.T))
+    null = v[:, w <= RIGID_RTOL * scale]
+    out = np.zeros((null.shape[1], size))
+    out[:, active] = null.T
+    return out
+
+
 def _planar_frame(normal_o: Array, pose: Pose) -> Array:
     """Contact frame (in o) with t = Rz(+90°) n in the world plane, t2 = +z world."""
     n_w = pose.transform_vector(normal_o)
@@ -538,6 +697,14 @@ def _compliance_per_contact(value: float | ArrayLike, n: int, space: Space) -> l
         )
     if np.any(rows < 0):
         raise InputError("compliance", "fingertip compliances must be >= 0 m/N")
+    if np.any(rows > MAX_COMPLIANCE):
+        raise InputError("compliance", f"fingertip compliances must be <= {MAX_COMPLIANCE:g} m/N")
+    if np.any((rows > 0) & (rows < MIN_COMPLIANCE)):
+        raise InputError(
+            "compliance",
+            f"fingertip compliances must be 0 (rigid) or >= {MIN_COMPLIANCE:g} m/N "
+            f"(got {float(np.min(rows[rows > 0])):g})",
+        )
     out = []
     for r in rows:
         full = np.zeros(3)
@@ -577,7 +744,23 @@ def _base_wrench(mass: float, gravity: ArrayLike | None, base_load: ArrayLike | 
         g = _finite("gravity", gravity, (3,))
         if not (np.isfinite(mass) and mass >= 0):
             raise InputError("object.mass", f"expected a mass >= 0 kg, got {mass}")
-        w[:3] += mass * g
+        _check_force("gravity", g, "the gravity vector [m/s²]")
+        weight = mass * g
+        _check_force("object.mass", weight, "the weight m·g")
+        w[:3] += weight
     if base_load is not None:
-        w += _finite("base_load", base_load, (6,))
+        extra = _finite("base_load", base_load, (6,))
+        _check_force("base_load", extra, "the base load")
+        w += extra
     return w
+
+
+def _check_force(field_name: str, values: Array, what: str) -> None:
+    """Refuse forces (or moments, gravity) larger than :data:`MAX_FORCE` in magnitude."""
+    big = float(np.max(np.abs(values))) if np.size(values) else 0.0
+    if big > MAX_FORCE:
+        raise InputError(
+            field_name,
+            f"{what} has a component of {big:.3g}; the largest accepted is {MAX_FORCE:g} "
+            "(N, N·m): beyond it the analysis leaves double precision",
+        )

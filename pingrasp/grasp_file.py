@@ -80,9 +80,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .exceptions import IKError, InputError, ModelLoadError, UnknownNameError
-from .grasp import CONTACT_TOL, Grasp
+from .grasp import CONTACT_TOL, MAX_COMPLIANCE, MAX_MU, MIN_COMPLIANCE, Grasp
 from .hand import EXAMPLE_ROBOT_DATA_HANDS, HAND_ROOT_LINKS, FingerSpec, Hand, available_hands
 from .objects import SHAPES, Pose, Shape, shape_from_dict
+from .safety import check_urdf_file
 
 Array = NDArray[np.float64]
 
@@ -274,6 +275,8 @@ def resolve_grasp_path(path: str | os.PathLike[str]) -> Path:
     Raises:
         ModelLoadError: neither exists (the message lists the shipped examples).
     """
+    if not os.fspath(path):
+        raise ModelLoadError("grasp file: expected a file path or a shipped example name, got ''")
     given = Path(path).expanduser()
     if given.is_file():
         return given
@@ -367,6 +370,9 @@ def _read_hand(value: Any, base_dir: Path) -> Hand:
     }
     with _labelled(labels):
         if candidate.is_file():
+            # a grasp file may come from anywhere: size cap, no DOCTYPE/ENTITY, a valid
+            # tree, before the C++ URDF parser reads the file
+            check_urdf_file(candidate, field="hand.urdf")
             return Hand.load(candidate, fingers=fingers, root_link=root_link, locked=locked)
         if looks_like_path:
             raise ModelLoadError(
@@ -474,7 +480,7 @@ def _read_contacts(
                 t["preload"], f"{field}.preload", m, what=_components(m) + " [N]"
             )
         if "mu" in t:
-            c["mu"] = _number(t["mu"], f"{field}.mu", positive=True)
+            c["mu"] = _number(t["mu"], f"{field}.mu", positive=True, maximum=MAX_MU)
         if "compliance" in t:
             c["compliance"] = _compliance(t["compliance"], f"{field}.compliance", m)
         if has_q and "surface" in t:
@@ -509,7 +515,7 @@ def _grasp_kwargs(
     n = len(contacts)
     if "q_start" in t and "q" in t:
         raise InputError("grasp.q_start", "only used without grasp.q (as the IK start); remove one")
-    mu = _number(t["mu"], "grasp.mu", positive=True)
+    mu = _number(t["mu"], "grasp.mu", positive=True, maximum=MAX_MU)
     cs = _compliance(t["compliance"], "grasp.compliance", m) if "compliance" in t else np.zeros(m)
     kwargs: dict[str, Any] = {
         "gains": _gains(t["gains"], hand),
@@ -635,6 +641,10 @@ def _read_analysis(
                     opts[key] = _integer(v, f"{field}.{key}", minimum=1)
                 else:
                     opts[key] = _number(v, f"{field}.{key}", positive=True)
+                if key in ("tol", "newton_tol") and opts[key] >= 1:
+                    raise InputError(
+                        f"{field}.{key}", f"expected a relative tolerance below 1, got {v}"
+                    )
             options[name] = types.MappingProxyType(opts)
     return method, directions, types.MappingProxyType(options)
 
@@ -703,9 +713,14 @@ def _is_number(value: Any) -> bool:
 
 
 def _number(
-    value: Any, field: str, *, positive: bool = False, minimum: float | None = None
+    value: Any,
+    field: str,
+    *,
+    positive: bool = False,
+    minimum: float | None = None,
+    maximum: float | None = None,
 ) -> float:
-    """A finite float; ``positive``: > 0; ``minimum``: >= minimum."""
+    """A finite float; ``positive``: > 0; ``minimum``: >= minimum; ``maximum``: <= it."""
     if not _is_number(value):
         raise InputError(field, f"expected a number, got {_kind(value)}")
     x = float(value)
@@ -715,6 +730,8 @@ def _number(
         raise InputError(field, f"expected a number > 0, got {x:g}")
     if minimum is not None and x < minimum:
         raise InputError(field, f"expected a number >= {minimum:g}, got {x:g}")
+    if maximum is not None and x > maximum:
+        raise InputError(field, f"expected a number <= {maximum:g}, got {x:g}")
     return x
 
 
@@ -754,10 +771,24 @@ def _matrix(
 
 def _compliance(value: Any, field: str, m: int) -> Array:
     if _is_number(value):
-        return np.full(m, _number(value, field, minimum=0.0))
+        x = _number(value, field, minimum=0.0, maximum=MAX_COMPLIANCE)
+        if 0 < x < MIN_COMPLIANCE:
+            raise InputError(
+                field, f"expected 0 (rigid) or a compliance >= {MIN_COMPLIANCE:g} m/N, got {x:g}"
+            )
+        return np.full(m, x)
     arr = _vector(value, field, m, what=f"one compliance or {_components(m)} [m/N]")
     if np.any(arr < 0):
         raise InputError(field, f"expected compliances >= 0 m/N, got {arr.tolist()}")
+    if np.any(arr > MAX_COMPLIANCE):
+        raise InputError(
+            field, f"expected compliances <= {MAX_COMPLIANCE:g} m/N, got {arr.tolist()}"
+        )
+    if np.any((arr > 0) & (arr < MIN_COMPLIANCE)):
+        raise InputError(
+            field,
+            f"expected compliances of 0 (rigid) or >= {MIN_COMPLIANCE:g} m/N, got {arr.tolist()}",
+        )
     return arr
 
 

@@ -32,6 +32,16 @@ from .result import StabilityResult
 Array = NDArray[np.float64]
 
 
+#: A corrected point farther than this many arclength steps from its predictor (scaled
+#: units, largest component) is rejected and the step shortened.
+_MAX_JUMP = 0.5
+#: Cone margins (scaled by the force scale) and the stability margin (relative to its
+#: value at the start) may fall by half their value plus this much in one continuation
+#: step; a larger fall shortens the step, so a margin that dips below zero and recovers
+#: within one step (or a fold jumped over) is not missed.
+_CONE_DROP_FLOOR = 1e-3
+
+
 @dataclass(frozen=True)
 class EquilibriumOptions:
     """Options of the equilibrium solver.
@@ -40,6 +50,8 @@ class EquilibriumOptions:
         tol: relative tolerance on ``alpha_max`` (event location).
         newton_tol: Newton stops when the scaled step is below it (quadratic convergence:
             the remaining error is then about its square).
+        path_tol: the same for the points on the way to the limit, which only steer the
+            continuation (the located limit is always corrected to ``newton_tol``).
         max_newton: Newton iterations per corrector.
         step: initial arclength step (scaled units, ~ fraction of the force scale).
         max_step: largest arclength step.
@@ -50,6 +62,7 @@ class EquilibriumOptions:
 
     tol: float = 1e-8
     newton_tol: float = 1e-6
+    path_tol: float = 1e-4
     max_newton: int = 25
     step: float = 0.2
     max_step: float = 1.0
@@ -67,10 +80,26 @@ class EquilibriumOptions:
 
                 raise UnknownNameError("options", key, sorted(valid), what="option")
         opts = cls(**kwargs)
-        for key in ("tol", "newton_tol", "step", "max_step", "alpha_limit"):
+        for key in ("tol", "newton_tol", "path_tol", "step", "max_step", "alpha_limit"):
             value = getattr(opts, key)
+            if isinstance(value, bool) or not isinstance(value, int | float | np.floating):
+                raise InputError(f"options.{key}", f"expected a number, got {value!r}")
             if not (np.isfinite(value) and value > 0):
                 raise InputError(f"options.{key}", f"expected a positive number, got {value}")
+        for key in ("tol", "newton_tol"):
+            if getattr(opts, key) >= 1:
+                raise InputError(
+                    f"options.{key}",
+                    f"expected a relative tolerance below 1, got {getattr(opts, key)}",
+                )
+        for key in ("max_newton", "max_steps"):
+            value = getattr(opts, key)
+            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+                raise InputError(f"options.{key}", f"expected an integer >= 1, got {value!r}")
+        if not isinstance(opts.record_path, bool | np.bool_):
+            raise InputError(
+                "options.record_path", f"expected True or False, got {opts.record_path!r}"
+            )
         return opts
 
 
@@ -176,6 +205,7 @@ class _Path:
         ds: float,
         alpha_fixed: float | None = None,
         guess: Array | None = None,
+        newton_tol: float | None = None,
     ) -> _Point | None:
         """Newton corrector from ``anchor`` along ``tau`` by ``ds`` (or at fixed α).
 
@@ -208,7 +238,7 @@ class _Path:
                 rhs[n] = -(alpha - alpha_fixed)
             step = self._solve(a, rhs)
             y = y + step
-            if float(np.max(np.abs(step / sig))) < self.opts.newton_tol:
+            if float(np.max(np.abs(step / sig))) < (newton_tol or self.opts.newton_tol):
                 state = model.retract(anchor.state, y[:n])
                 pt = self.point(state, anchor.alpha + y[-1], it)
                 pt.y = y
@@ -248,50 +278,84 @@ def _follow(
     ds = min(opts.step, opts.max_step)
     steps = 0
     kappa = np.zeros_like(tau)  # curvature estimate (scaled): quadratic predictor
+    # how much a margin may fall in one step beyond half its value: the cone margins are
+    # scaled by the force scale; the stability margin (an eigenvalue) by its start value
+    n_cones = path.model.n
+    floors = np.full(n_cones + 1, _CONE_DROP_FLOOR)
+    floors[n_cones] = _CONE_DROP_FLOOR * max(abs(float(start.events[n_cones])), 1e-300)
     while steps < opts.max_steps:
         steps += 1
         guess = (ds * tau + 0.5 * ds * ds * kappa) * path.sigma
         if tau[-1] <= 0 and alpha_end is not None:
             # past a fold in the settling phase: the load cannot be held
             return points, anchor, path.model.n, steps
-        if alpha_end is not None:
-            predicted = anchor.alpha + ds * tau[-1] * path.sigma[-1]
-            if predicted >= alpha_end:
-                new = path.correct(anchor, tau, ds, alpha_fixed=alpha_end)
-            else:
-                new = path.correct(anchor, tau, ds, guess=guess)
+        # the end of this phase: the base load (settling) or the search limit
+        target = alpha_end if alpha_end is not None else opts.alpha_limit
+        predicted = anchor.alpha + ds * tau[-1] * path.sigma[-1]
+        ds_used = ds
+        if tau[-1] > 0 and predicted >= target:
+            # stop exactly at the target α; the predictor is shortened to reach it there
+            # (a guess ds long in the state but shorter in α starts Newton far away)
+            ds_used = min(ds, (target - anchor.alpha) / (tau[-1] * path.sigma[-1]))
+            new = path.correct(anchor, tau, ds_used, alpha_fixed=target)
         else:
-            new = path.correct(anchor, tau, ds, guess=guess)
+            new = path.correct(anchor, tau, ds, guess=guess, newton_tol=opts.path_tol)
+            if new is not None and new.y is not None:
+                # a corrector that lands far from its predictor may be on another branch
+                # of solutions (or past an event and back): take a shorter step instead
+                jump = float(np.max(np.abs((new.y - guess) / path.sigma)))
+                if jump > _MAX_JUMP * ds:
+                    new = None
+            if new is not None and new.alpha > target and tau[-1] > 0:
+                # the corrector went past the end of the phase (it used to be accepted:
+                # the settled reference was then at more than the base load): stop there
+                ds_used = min(ds, (target - anchor.alpha) / (tau[-1] * path.sigma[-1]))
+                new = path.correct(anchor, tau, ds_used, alpha_fixed=target)
         if new is None:
             kappa[:] = 0.0
             ds *= 0.3
             if ds < 1e-10:
                 raise SolverError(
                     f"equilibrium: continuation failed at alpha = {anchor.alpha:.6g} N: the "
-                    "Newton corrector does not converge even for tiny steps"
+                    f"Newton corrector does not converge within max_newton = {opts.max_newton} "
+                    "iterations even for tiny steps (a singular tangent, or max_newton too "
+                    "small)"
                 )
             continue
         crossed = np.flatnonzero((anchor.events >= 0) & (new.events < 0))
         if crossed.size:
-            return points, *_locate(path, anchor, tau, ds, new, crossed, alpha_end), steps
+            return points, *_locate(path, anchor, tau, ds_used, new, crossed, alpha_end), steps
+        watched = slice(0, path.model.n + 1)  # the cone margins and the stability margin
+        drop = anchor.events[watched] - new.events[watched]
+        if np.any(drop > 0.5 * anchor.events[watched] + floors):
+            # a margin more than halved in one step: it may have dipped below zero and
+            # come back inside the step (a skipped slip), or the step may have jumped over
+            # a fold onto another branch; take a shorter step
+            kappa[:] = 0.0
+            ds = 0.5 * ds_used
+            continue
         if alpha_end is None and new.alpha < anchor.alpha:
             # α fell: the path went over a fold that the stability test did not flag
             # (it always should: a fold makes the reduced Hessian singular); stop at the
             # top of the fold, found where the tangent's α component vanishes
             return points, _fold_top(path, anchor, tau, ds), path.model.n, steps
         points.append(new)
-        if alpha_end is not None and new.alpha >= alpha_end - 1e-15 * max(1.0, alpha_end):
-            return points, new, None, steps
-        if new.alpha >= opts.alpha_limit:
-            return points, new, -1, steps
+        if new.alpha >= target - 1e-15 * max(1.0, target):
+            return points, new, (None if alpha_end is not None else -1), steps
         tau_new = path.tangent(new, tau)
-        kappa = (tau_new - tau) / ds
+        kappa = (tau_new - tau) / ds_used
         tau = tau_new
         anchor = new
         if new.newton <= 3:
             ds = min(ds * 1.6, opts.max_step)
         elif new.newton >= 7:
             ds *= 0.6
+    if alpha_end is not None:
+        raise SolverError(
+            f"equilibrium: the base load ({alpha_end:.6g} N) was not settled within "
+            f"{opts.max_steps} continuation steps (reached {anchor.alpha:.6g} N); raise "
+            "max_steps or max_step"
+        )
     raise SolverError(
         f"equilibrium: no limit found within {opts.max_steps} continuation steps "
         f"(alpha = {anchor.alpha:.6g} N); raise max_steps or alpha_limit"
@@ -335,7 +399,8 @@ def _locate(
             if pt is None:
                 raise SolverError(
                     f"equilibrium: corrector failed while locating a limit near alpha = "
-                    f"{anchor.alpha:.6g} N"
+                    f"{anchor.alpha:.6g} N: Newton did not converge within max_newton = "
+                    f"{path.opts.max_newton} iterations"
                 )
             cache[s] = pt
         return cache[s]
@@ -474,7 +539,7 @@ class EquilibriumSolver:
         if self._prepared is not None:
             return self._prepared
         grasp, opts = self.grasp, self.opts
-        grasp.check_resisted()
+        grasp.check_determinate("equilibrium")
         model = EquilibriumModel(grasp)
         zero = np.zeros(6)
         diag: dict[str, Any] = {}

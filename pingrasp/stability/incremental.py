@@ -36,6 +36,9 @@ from .result import StabilityResult
 
 Array = NDArray[np.float64]
 
+#: Most load steps one run may take (base load plus disturbance up to ``alpha_limit``).
+MAX_STEPS = 1e8
+
 
 def solve_incremental(
     grasp: Grasp,
@@ -60,9 +63,27 @@ def solve_incremental(
             "options", next(iter(options)), ["step", "alpha_limit", "record_path"], "option"
         )
     for name, value in (("step", step), ("alpha_limit", alpha_limit)):
+        if isinstance(value, bool) or not isinstance(value, int | float | np.floating):
+            raise InputError(f"options.{name}", f"expected a number, got {value!r}")
         if not (np.isfinite(value) and value > 0):
             raise InputError(f"options.{name}", f"expected a positive number, got {value}")
-    grasp.check_resisted()
+    if not isinstance(record_path, bool | np.bool_):
+        raise InputError("options.record_path", f"expected True or False, got {record_path!r}")
+    if step > alpha_limit:
+        raise InputError(
+            "options.step",
+            f"expected a load step <= alpha_limit ({alpha_limit:g} N), got {step:g} N",
+        )
+    w0_total = float(np.linalg.norm(grasp.space.object_basis.T @ grasp.base_load))
+    worst = (w0_total + alpha_limit) / step
+    if worst > MAX_STEPS:
+        raise InputError(
+            "options.step",
+            f"a load step of {step:g} N would take up to {worst:.3g} steps to apply the base "
+            f"load ({w0_total:.3g} N) and reach alpha_limit = {alpha_limit:g} N (at most "
+            f"{MAX_STEPS:g}); give a larger step or a smaller alpha_limit",
+        )
+    grasp.check_contact_stiffness("incremental")
     hand = grasp.hand
     space = grasp.space
     basis = space.object_basis

@@ -30,7 +30,7 @@ def _first_root(a: Array, b: Array, c: Array) -> Array:
     out = np.full(np.broadcast(a, b, c).shape, np.inf)
     a, b, c = np.broadcast_arrays(a, b, c)
     lin = np.abs(c) <= 1e-14 * (np.abs(a) + np.abs(b) + 1e-300)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # inf: no root
         # linear case: a + b α
         root_lin = np.where(b < 0, -a / b, np.inf)
         disc = b * b - 4 * a * c
@@ -93,8 +93,13 @@ def linear_limits(grasp: Grasp, directions: Array) -> dict[str, Array]:
         Dict of arrays: ``alpha`` (k,), ``contact`` (k,) index of the limiting contact,
         ``separation`` (k,) bool, ``phi_base`` (n m,), ``phi_dir`` (k, n m), ``dx_dir``
         (k, mo) displacement per unit α, ``dx_base`` (mo,), ``base_ok`` bool.
+
+    Raises:
+        DegenerateGraspError: an object motion is unresisted, a contact force is
+            indeterminate, or ``Kc`` does not exist (a rigid fingertip on a finger that
+            cannot move that way, e.g. stretched): the first-order model does not hold.
     """
-    grasp.check_resisted()
+    grasp.check_contact_stiffness("linear")
     d = np.atleast_2d(np.asarray(directions, dtype=float))
     basis = grasp.space.object_basis
     w0 = basis.T @ grasp.base_load
@@ -156,6 +161,8 @@ def solve_linear(
         from ..exceptions import UnknownNameError
 
         raise UnknownNameError("options", next(iter(options)), ["alpha_limit"], what="option")
+    if isinstance(alpha_limit, bool) or not isinstance(alpha_limit, int | float | np.floating):
+        raise InputError("options.alpha_limit", f"expected a number, got {alpha_limit!r}")
     if not (np.isfinite(alpha_limit) and alpha_limit > 0):
         raise InputError("options.alpha_limit", f"expected a positive number, got {alpha_limit}")
     basis = grasp.space.object_basis
