@@ -47,7 +47,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .exceptions import InputError, PinGraspError
+from .exceptions import InputError
 
 Array = NDArray[np.float64]
 
@@ -459,25 +459,3 @@ def cmd_optimise(args: argparse.Namespace) -> int:
         dump_grasp(res.grasp, args.save_grasp, directions=res.directions, method=method)
         print(f"wrote {args.save_grasp}")
     return 0
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m pingrasp.cli_select sweep ...``: the commands alone (exit status)."""
-    parser = argparse.ArgumentParser(prog="pingrasp")
-    register(parser.add_subparsers(title="commands", metavar="COMMAND", required=True))
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:
-        return exc.code if isinstance(exc.code, int) else 2
-    try:
-        return int(args.func(args))
-    except PinGraspError as exc:
-        print(f"pingrasp: error: {' '.join(str(exc).split())}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("pingrasp: interrupted", file=sys.stderr)
-        return 130
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -13,8 +13,7 @@ self-contained HTML page (opens from ``file://``, no Python needed); with ``--no
 that is all it does. Without meshcat it says how to install it (``pingrasp[viz]``) and
 exits with status 2, like every other input error.
 
-:func:`register` adds the command to the ``pingrasp`` parser; ``python -m
-pingrasp.cli_view view ...`` runs it alone.
+:func:`register` adds the command to the ``pingrasp`` parser (``pingrasp view ...``).
 """
 
 from __future__ import annotations
@@ -29,7 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .exceptions import InputError, PinGraspError
+from .exceptions import InputError
 
 Array = NDArray[np.float64]
 
@@ -139,24 +138,3 @@ def _directions(from_file: Array | None, given: Sequence[Sequence[float]] | None
     out = [np.asarray(d, dtype=float) for d in from_file] if from_file is not None else []
     out += [np.asarray(d, dtype=float) for d in given or []]
     return out
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m pingrasp.cli_view view ...``: the command alone (exit status)."""
-    parser = argparse.ArgumentParser(prog="pingrasp")
-    register(parser.add_subparsers(title="commands", metavar="COMMAND", required=True))
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:
-        return exc.code if isinstance(exc.code, int) else 2
-    try:
-        return int(args.func(args))
-    except PinGraspError as exc:
-        print(f"pingrasp: error: {' '.join(str(exc).split())}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        return 130
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -136,7 +136,7 @@ def test_errors() -> None:
 
 
 def test_cli_optimise(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from pingrasp.cli_select import main
+    from pingrasp.cli import main
 
     out, grasp_file = tmp_path / "opt.json", tmp_path / "best.toml"
     argv = [

@@ -344,7 +344,7 @@ def test_figures_for_grid_and_sample(tmp_path: Path, serial: selection.SweepResu
 def test_cli_sweep_writes_the_table_and_resumes(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from pingrasp.cli_select import main
+    from pingrasp.cli import main
 
     out = tmp_path / "cli"
     argv = [

@@ -30,6 +30,7 @@ import umsgpack  # a meshcat dependency
 import pingrasp
 from pingrasp import cli_view
 from pingrasp.casestudy import TASK_DIRECTIONS
+from pingrasp.cli import main as cli_main
 from pingrasp.exceptions import InputError, PinGraspError
 from pingrasp.viz import meshcat_view as mv
 
@@ -427,7 +428,7 @@ def test_without_meshcat_the_viewer_says_how_to_install_it(
     with pytest.raises(ImportError):
         mv.static_html(g, results)
     assert issubclass(mv.ViewerUnavailableError, PinGraspError)
-    rc = cli_view.main(["view", "paper_planar", "--no-server", "--html", str(tmp_path / "x.html")])
+    rc = cli_main(["view", "paper_planar", "--no-server", "--html", str(tmp_path / "x.html")])
     err = capsys.readouterr().err
     assert rc == 2 and 'pip install "pingrasp[viz]"' in err
     assert not (tmp_path / "x.html").exists()
@@ -457,7 +458,7 @@ def test_bad_options_and_foreign_results_are_input_errors(paper_case, allegro_ca
 
 def test_cli_writes_static_html_without_a_server(tmp_path, capsys):
     out = tmp_path / "paper.html"
-    rc = cli_view.main(
+    rc = cli_main(
         ["view", "paper_planar", "--no-server", "--html", str(out), "--direction", "0", "1", "0"]
     )
     text = capsys.readouterr().out
@@ -470,7 +471,7 @@ def test_cli_writes_static_html_without_a_server(tmp_path, capsys):
 
 
 def test_cli_no_server_needs_html(capsys):
-    assert cli_view.main(["view", "paper_planar", "--no-server"]) == 2
+    assert cli_main(["view", "paper_planar", "--no-server"]) == 2
     assert "--html" in capsys.readouterr().err
 
 
@@ -488,7 +489,7 @@ def test_cli_registers_view_with_a_handler():
 
 def test_cli_view_serves_until_ctrl_c_and_exits_cleanly():
     proc = subprocess.Popen(
-        [sys.executable, "-m", "pingrasp.cli_view", "view", "paper_planar"],
+        [sys.executable, "-m", "pingrasp", "view", "paper_planar"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
