@@ -38,6 +38,8 @@ MAX_COMPLIANCE = 1e6
 #: A tip compliance some 1e10 times below the servos' makes the stability test lose every
 #: digit (a 1e-16 m/N tip made the paper's grasp "unstable at rest").
 MIN_COMPLIANCE = 1e-12
+#: Largest distance accepted for the object and its contact points from the origin [m].
+MAX_LENGTH = 1e6
 #: Largest friction coefficient accepted.
 MAX_MU = 1e6
 #: Relative size under which an eigenvalue of the contact compliance counts as zero (a
@@ -259,6 +261,7 @@ class Grasp:
             InputError: any other invalid value (the message names the field).
         """
         qa = hand.check_configuration(q)
+        _check_length("object.position", pose.position, "the object's position")
         is_planar = shape.planar if planar is None else bool(planar)
         if is_planar and object_dofs is not None:
             raise InputError("object_dofs", "planar grasps always use (x, y, rz)")
@@ -351,10 +354,12 @@ class Grasp:
             IKError: a point cannot be reached (the message gives the residual).
         """
         q0 = hand.neutral() if q_start is None else hand.check_configuration(q_start, "q_start")
+        _check_length("object.position", pose.position, "the object's position")
         targets = {}
         for fname, params in contacts.items():
             finger = hand.finger(fname)
             p_o, n_o = shape.surface_point(params)
+            _check_length("object", p_o, f"the contact point of {fname} (object frame)")
             centre_o = p_o - finger.tip_radius * np.asarray(n_o)
             targets[fname] = pose.transform_point(centre_o)
         q = hand.solve_ik(targets, q0, tol=ik_tol)
@@ -753,6 +758,16 @@ def _base_wrench(mass: float, gravity: ArrayLike | None, base_load: ArrayLike | 
         _check_force("base_load", extra, "the base load")
         w += extra
     return w
+
+
+def _check_length(field_name: str, point: ArrayLike, what: str) -> None:
+    """Refuse positions farther than :data:`MAX_LENGTH` from the origin (IK would overflow)."""
+    dist = float(np.max(np.abs(np.asarray(point, dtype=float))))  # no square: no overflow
+    if not dist <= MAX_LENGTH:
+        raise InputError(
+            field_name,
+            f"{what} has a coordinate of {dist:.3g} m; the largest accepted is {MAX_LENGTH:g} m",
+        )
 
 
 def _check_force(field_name: str, values: Array, what: str) -> None:

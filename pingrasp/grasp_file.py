@@ -79,7 +79,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .exceptions import IKError, InputError, ModelLoadError, UnknownNameError
+from .exceptions import IKError, InputError, ModelLoadError, PinGraspError, UnknownNameError
 from .grasp import CONTACT_TOL, MAX_COMPLIANCE, MAX_MU, MIN_COMPLIANCE, Grasp
 from .hand import EXAMPLE_ROBOT_DATA_HANDS, HAND_ROOT_LINKS, FingerSpec, Hand, available_hands
 from .objects import SHAPES, Pose, Shape, shape_from_dict
@@ -373,7 +373,13 @@ def _read_hand(value: Any, base_dir: Path) -> Hand:
             # a grasp file may come from anywhere: size cap, no DOCTYPE/ENTITY, a valid
             # tree, before the C++ URDF parser reads the file
             check_urdf_file(candidate, field="hand.urdf")
-            return Hand.load(candidate, fingers=fingers, root_link=root_link, locked=locked)
+            try:
+                return Hand.load(candidate, fingers=fingers, root_link=root_link, locked=locked)
+            except ValueError as exc:  # Pinocchio's, e.g. a joint and a link of one name
+                if isinstance(exc, PinGraspError):
+                    raise
+                detail = " ".join(str(exc).split())
+                raise ModelLoadError(f"hand.urdf: cannot load '{candidate}': {detail}") from exc
         if looks_like_path:
             raise ModelLoadError(
                 f"hand.urdf: URDF file '{candidate}' not found (a relative path is read from "
@@ -559,7 +565,8 @@ def _gains(value: Any, hand: Hand) -> float | Array | dict[str, float]:
         out: dict[str, float] = {}
         for key, kp in value.items():
             if key not in valid:
-                raise UnknownNameError(f"{field}.{key}", str(key), valid, what="joint")
+                shown = _key_text(str(key))
+                raise UnknownNameError(f"{field}.{shown}", shown, valid, what="joint")
             out[key] = _number(kp, f"{field}.{key}", positive=True)
         missing = [j for j in hand.joint_names if j not in out]
         if missing and "default" not in out:
@@ -670,6 +677,14 @@ def _join(prefix: str, key: str) -> str:
     return f"{prefix}.{key}" if prefix else key
 
 
+def _key_text(key: str) -> str:
+    """A key as it is written in TOML: bare, or quoted and escaped.
+
+    A key from a file may hold a newline, which must not split a one-line error message.
+    """
+    return key if _BARE_KEY.fullmatch(key) else _toml_string(key)
+
+
 def _table(
     value: Any, field: str, valid: Sequence[str], required: Sequence[str] = ()
 ) -> dict[str, Any]:
@@ -679,7 +694,8 @@ def _table(
         raise InputError(field or "file", f"expected a table {what}, got {_kind(value)}")
     for key in value:
         if key not in valid:
-            raise UnknownNameError(_join(field, str(key)), str(key), valid, what="key")
+            shown = _key_text(str(key))
+            raise UnknownNameError(_join(field, shown), shown, valid, what="key")
     for key in required:
         if key not in value:
             what = "table" if key in _TABLES else "key"
@@ -698,6 +714,8 @@ def _string(value: Any, field: str) -> str:
         raise InputError(field, f"expected a string, got {_kind(value)}")
     if not value:
         raise InputError(field, "expected a non-empty string")
+    if any(ord(ch) < 0x20 or ord(ch) == 0x7F for ch in value):
+        raise InputError(field, f"expected a string without control characters, got {value!r}")
     return value
 
 

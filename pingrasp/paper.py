@@ -106,7 +106,7 @@ class Settings:
     table_step: float = 0.01
     fig4_grid: tuple[int, int] = (60, 60)
     fig4_no_weight_grid: tuple[int, int] = (50, 50)
-    fig4_incremental_grid: tuple[int, int] = (24, 24)
+    fig4_incremental_grid: tuple[int, int] = (60, 60)
     fig4_incremental_step: float = 0.05
     fig4_incremental_alpha_limit: float = 1.5
     ring: int = 72

@@ -76,6 +76,7 @@ from .exceptions import (
 from .grasp import Grasp
 from .stability import METHODS, StabilityResult, direction_6d, max_disturbance
 from .stability.equilibrium import EquilibriumSolver
+from .stability.incremental import solve_incremental
 from .task import Task
 
 Array = NDArray[np.float64]
@@ -897,7 +898,7 @@ def _run_chunk(
 
 
 def _solver(grasp: Grasp, method: str, opts: Mapping[str, Any]) -> Callable[[Array], Any]:
-    """A function direction → result; the equilibrium method settles the base load once.
+    """A function direction → result; the base load is settled once per grasp.
 
     Raises:
         SolverError: the equilibrium method cannot settle the base load.
@@ -906,6 +907,9 @@ def _solver(grasp: Grasp, method: str, opts: Mapping[str, Any]) -> Callable[[Arr
         solver = EquilibriumSolver(grasp, **opts)
         solver.prepare()
         return lambda d: solver.solve(direction_6d(grasp, d))
+    if method == "incremental":
+        settled: dict[float, Any] = {}  # Algorithm 1 settles the base load once too
+        return lambda d: solve_incremental(grasp, direction_6d(grasp, d), settled=settled, **opts)
     return lambda d: max_disturbance(grasp, d, method, **opts)
 
 

@@ -310,6 +310,10 @@ CASES: list[Case] = [
     Case("urdf-cycle", urdf(sub('<parent link="palm"/>\n    <child link="finger1_link1"/>',
                                 '<parent link="finger1_tip"/>\n    <child link="finger1_link1"/>')),
          ("hand.urdf:", "not connected to the root", "cycle")),
+    # found by tests/test_fuzz.py: Pinocchio's ValueError reached the command line
+    Case("urdf-joint-named-like-a-link",
+         urdf(sub('<joint name="finger2_joint1"', '<joint name="finger1_tip"')),
+         ("hand.urdf:", "Several frames match", "finger1_tip")),
     Case("urdf-planar-joint", urdf(sub('type="revolute"', 'type="planar"')),
          ("hand:", "1-DoF joints")),
     Case("urdf-doctype", urdf(XXE), ("hand.urdf:", "DOCTYPE", "refuses")),

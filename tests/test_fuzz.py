@@ -151,7 +151,9 @@ def folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @given(data=mutated_documents())
 def test_fuzz_toml_documents(folder: Path, data: dict[str, Any]) -> None:
     try:
-        gf = grasp_file_from_dict(data, folder)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", RuntimeWarning)  # overflow, invalid value: a crash
+            gf = grasp_file_from_dict(data, folder)
     except PinGraspError as exc:
         assert "\n" not in str(exc)  # one line, for the command line
         event(f"refused: {type(exc).__name__}")
@@ -177,7 +179,9 @@ def test_fuzz_toml_text(folder: Path, edits: list[tuple[int, int, str]]) -> None
     path = folder / "edited.toml"
     path.write_bytes(text.encode("utf-8", "surrogatepass"))
     try:
-        load_grasp_file(path)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", RuntimeWarning)
+            load_grasp_file(path)
     except PinGraspError as exc:
         assert "\n" not in str(exc)
         event(f"refused: {type(exc).__name__}")
@@ -261,6 +265,7 @@ def test_fuzz_urdf_through_a_grasp_file(folder: Path, text: str) -> None:
     )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # a mesh that cannot be found
+        warnings.simplefilter("error", RuntimeWarning)
         try:
             gf = load_grasp_file(grasp_file)
         except PinGraspError as exc:

@@ -8,7 +8,7 @@ from canonical import paper
 from scipy.spatial.transform import Rotation
 
 from pingrasp.casestudy import TASK_DIRECTIONS
-from pingrasp.stability import StabilityResult, max_disturbance
+from pingrasp.stability import StabilityResult, analyse, max_disturbance
 from pingrasp.stability.energy import work_along_path
 
 D_DOWN_LEFT, D_UP_RIGHT, D_LEFT, D_RIGHT, D_UP_LEFT, D_DOWN_RIGHT = TASK_DIRECTIONS
@@ -136,3 +136,12 @@ def test_incremental_options_are_validated() -> None:
         max_disturbance(grasp, D_LEFT, method="incremental", step=0.0)
     with pytest.raises(Exception, match="tol"):
         max_disturbance(grasp, D_LEFT, method="incremental", tol=1e-3)
+
+
+def test_analyse_settles_the_weight_once_and_changes_no_result():
+    # analyse() keeps Algorithm 1's state settled under the weight between directions;
+    # every result (path included) must equal a fresh max_disturbance call, bit for bit.
+    grasp = paper(weight=True)
+    shared = analyse(grasp, TASK_DIRECTIONS, "incremental", step=0.05)
+    fresh = [max_disturbance(grasp, d, "incremental", step=0.05) for d in TASK_DIRECTIONS]
+    assert [r.to_json(path=True) for r in shared] == [r.to_json(path=True) for r in fresh]

@@ -127,6 +127,12 @@ def analyse(
     if method == "equilibrium":
         solver = EquilibriumSolver(grasp, **options)  # settles the base load once
         return [solver.solve(direction_6d(grasp, d)) for d in dirs]
+    if method == "incremental":
+        settled: dict[float, Any] = {}  # Algorithm 1 also settles the base load once
+        return [
+            solve_incremental(grasp, direction_6d(grasp, d), settled=settled, **options)
+            for d in dirs
+        ]
     return [max_disturbance(grasp, d, method, **options) for d in dirs]
 
 

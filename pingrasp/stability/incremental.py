@@ -46,6 +46,7 @@ def solve_incremental(
     step: float = 0.01,
     alpha_limit: float = 1e3,
     record_path: bool = True,
+    settled: dict[float, Any] | None = None,
     **options: Any,
 ) -> StabilityResult:
     """Algorithm 1 along one direction (6D world wrench direction).
@@ -56,6 +57,9 @@ def solve_incremental(
         step: load step ``δα`` [N].
         alpha_limit: largest α searched [N].
         record_path: keep the path in the result.
+        settled: a dict the caller keeps between directions of the same grasp: the state
+            settled under the base load (which does not depend on the direction) is stored
+            there on the first call and reused by the next ones (see ``analyse``).
         **options: none other (unknown names raise).
     """
     if options:
@@ -140,14 +144,28 @@ def solve_incremental(
             return mode, grasp.contacts[k].finger, dx
         return None, None, dx
 
-    # the base load, in steps of the same size
+    # the base load, in steps of the same size (once per grasp and step when cached)
     w0_norm = float(np.linalg.norm(w0))
-    if w0_norm > 0:
+    cached = settled.get(step) if settled is not None else None
+    if cached is not None:
+        cmat, g, pose, q, phi_r, steps, failure = cached
+        phi_r = phi_r.copy()
+        if failure is not None:
+            return _pack(
+                grasp, d, 0.0, "base_load_not_held", failure[1], grasp.pose, pose, q,
+                phi_r + phi_i, 0.0, 0.0, steps, {"base_load_failure": failure[0]},
+                path_alpha, path_q, path_pose, path_forces, record_path,
+            )  # fmt: skip
+        reference_pose = pose
+        path_q[0], path_pose[0], path_forces[0] = q, pose.matrix(), phi_r + phi_i
+    elif w0_norm > 0:
         k_base = max(1, int(np.ceil(w0_norm / step)))
         for _ in range(k_base):
             steps += 1
             mode, contact, _ = advance(w0 / k_base)
             if mode is not None:
+                if settled is not None:
+                    settled[step] = (cmat, g, pose, q, phi_r.copy(), steps, (mode, contact))
                 return _pack(
                     grasp,
                     d,
@@ -171,6 +189,8 @@ def solve_incremental(
         reference_pose = pose
         # the path starts at the settled reference state, like the equilibrium solver's
         path_q[0], path_pose[0], path_forces[0] = q, pose.matrix(), phi_r + phi_i
+    if settled is not None and cached is None:
+        settled[step] = (cmat, g, pose, q, phi_r.copy(), steps, None)
     mode = None
     contact = None
     while mode is None:
