@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import __version__
+from .cli_common import add_direction_argument, positive_int
 from .exceptions import InputError, PinGraspError
 from .grasp import Grasp
 from .grasp_file import GraspFile, _relabel, load_grasp_file
@@ -149,15 +150,7 @@ def _parser() -> argparse.ArgumentParser:
         help="stability method (default: the file's [analysis] method, else equilibrium); "
         "all: the three side by side",
     )
-    p.add_argument(
-        "--direction",
-        action="append",
-        nargs="+",
-        type=float,
-        metavar="C",
-        help="a disturbance direction, e.g. --direction -1 0 0 for (Fx, Fy, Mz) "
-        "(planar) or 6 components (spatial); repeatable; added to the file's",
-    )
+    add_direction_argument(p)
     p.add_argument("--json", metavar="OUT", help="write every result as JSON to OUT ('-': stdout)")
     p.add_argument("--step", type=float, help="load step [N] of the incremental method")
     p.add_argument(
@@ -168,7 +161,7 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("paper", help="reproduce the paper's tables and figures")
     p.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
     p.add_argument("--quick", action="store_true", help="coarse grids (a fast check)")
-    p.add_argument("--jobs", type=_positive_int, metavar="N", help="worker processes")
+    p.add_argument("--jobs", type=positive_int, metavar="N", help="worker processes")
     p.set_defaults(func=_cmd_paper)
 
     from .cli_hands import register as register_hands
@@ -180,16 +173,6 @@ def _parser() -> argparse.ArgumentParser:
     register_hands(sub)
     register_view(sub)
     return parser
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
-    return value
 
 
 # ------------------------------------------------------------------------- commands

@@ -47,6 +47,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .cli_common import positive_int
 from .exceptions import InputError
 
 Array = NDArray[np.float64]
@@ -84,10 +85,10 @@ def register(subparsers: Any) -> list[argparse.ArgumentParser]:
         "NAME=LO:HI (sampled design); repeatable",
     )
     sweep.add_argument("--design", choices=_DESIGNS, default="grid", help="default: grid")
-    sweep.add_argument("--samples", type=_positive_int, metavar="K", help="sampled points")
+    sweep.add_argument("--samples", type=positive_int, metavar="K", help="sampled points")
     sweep.add_argument("--seed", type=_seed, default=0, metavar="S", help="default: 0")
     sweep.add_argument(
-        "--chunksize", type=_positive_int, metavar="C", help="points per task (default: auto)"
+        "--chunksize", type=positive_int, metavar="C", help="points per task (default: auto)"
     )
     sweep.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
     sweep.add_argument("--resume", action="store_true", help="continue the sweep in DIR")
@@ -115,14 +116,14 @@ def register(subparsers: Any) -> list[argparse.ArgumentParser]:
     opt.add_argument(
         "--objective", choices=("worst", "margin", "energy"), default="worst", help="default: worst"
     )
-    opt.add_argument("--samples", type=_positive_int, default=32, help="design points (32)")
+    opt.add_argument("--samples", type=positive_int, default=32, help="design points (32)")
     opt.add_argument("--seed", type=_seed, default=0, help="design seed (0)")
-    opt.add_argument("--starts", type=_positive_int, default=2, help="local searches (2)")
+    opt.add_argument("--starts", type=positive_int, default=2, help="local searches (2)")
     opt.add_argument(
         "--local", choices=("nelder-mead", "powell"), default="nelder-mead", help="local method"
     )
     opt.add_argument(
-        "--maxfev", type=_positive_int, default=120, help="evaluations per local search (120)"
+        "--maxfev", type=positive_int, default=120, help="evaluations per local search (120)"
     )
     opt.add_argument("--out", type=Path, metavar="FILE", help="write the result as JSON")
     opt.add_argument(
@@ -157,19 +158,9 @@ def _common(p: argparse.ArgumentParser) -> None:
         choices=_METHODS,
         help="stability method (default: the file's, else equilibrium)",
     )
-    p.add_argument("--jobs", type=_positive_int, metavar="N", help="worker processes (1: serial)")
+    p.add_argument("--jobs", type=positive_int, metavar="N", help="worker processes (1: serial)")
     p.add_argument("--dask", metavar="ADDRESS", help="run on the Dask scheduler at ADDRESS")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
-    return value
 
 
 def _seed(text: str) -> int:

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .cli_common import add_direction_argument
 from .exceptions import InputError
 
 Array = NDArray[np.float64]
@@ -61,15 +62,7 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
         choices=["equilibrium", "incremental", "linear"],
         help="stability method (default: the file's [analysis] method, else equilibrium)",
     )
-    p.add_argument(
-        "--direction",
-        action="append",
-        nargs="+",
-        type=float,
-        metavar="C",
-        help="a disturbance direction, e.g. --direction -1 0 0 for (Fx, Fy, Mz) "
-        "(planar) or 6 components (spatial); repeatable; added to the file's",
-    )
+    add_direction_argument(p)
     p.add_argument(
         "--html", type=Path, metavar="FILE", help="write the scene as a static HTML page"
     )
