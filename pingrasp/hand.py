@@ -365,6 +365,11 @@ class Hand:
         path = Path(path).expanduser()
         if not path.is_file():
             raise ModelLoadError(f"hand: URDF file '{path}' not found")
+        # a URDF may come from anywhere: size cap, no DOCTYPE/ENTITY, a valid tree, before
+        # the C++ URDF parser reads it (pingrasp.safety)
+        from .safety import check_urdf_file
+
+        check_urdf_file(path, field="hand")
         dirs = [str(p) for p in (package_dirs or [])]
         if not dirs:
             dirs = [str(path.parent)]
