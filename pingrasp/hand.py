@@ -1537,12 +1537,19 @@ def _detect_fingertips(
     return [FingerSpec(frame=model.frames[i].name) for i in tips]
 
 
+def _frame_id(model: pin.Model, name: str) -> int:
+    """Id of frame ``name``, preferring the link (BODY) frame when a joint has the same name."""
+    if model.existFrame(name, pin.FrameType.BODY):
+        return int(model.getFrameId(name, pin.FrameType.BODY))
+    return int(model.getFrameId(name))
+
+
 def _make_finger(model: pin.Model, collision: pin.GeometryModel | None, spec: FingerSpec) -> Finger:
     if not model.existFrame(spec.frame):
         raise UnknownNameError(
             "fingers", spec.frame, [f.name for f in model.frames], what="fingertip frame"
         )
-    fid = int(model.getFrameId(spec.frame))
+    fid = int(_frame_id(model, spec.frame))
     joints = chain_joints(model, fid)
     if not joints:
         raise FingerDetectionError(

@@ -310,10 +310,6 @@ CASES: list[Case] = [
     Case("urdf-cycle", urdf(sub('<parent link="palm"/>\n    <child link="finger1_link1"/>',
                                 '<parent link="finger1_tip"/>\n    <child link="finger1_link1"/>')),
          ("hand.urdf:", "not connected to the root", "cycle")),
-    # found by tests/test_fuzz.py: Pinocchio's ValueError reached the command line
-    Case("urdf-joint-named-like-a-link",
-         urdf(sub('<joint name="finger2_joint1"', '<joint name="finger1_tip"')),
-         ("hand.urdf:", "Several frames match", "finger1_tip")),
     Case("urdf-planar-joint", urdf(sub('type="revolute"', 'type="planar"')),
          ("hand:", "1-DoF joints")),
     Case("urdf-doctype", urdf(XXE), ("hand.urdf:", "DOCTYPE", "refuses")),
@@ -605,3 +601,19 @@ def test_the_scanner_finds_what_it_looks_for(tmp_path: Path) -> None:
     )
     names = [t.string for t in _code_tokens(path) if t.type == tokenize.NAME]
     assert names == ["import", "pickle", "x", "eval"]
+
+
+def test_a_joint_named_like_a_link_is_legal_urdf(tmp_path):
+    # found by tests/test_fuzz.py (Pinocchio's "Several frames match" reached the command
+    # line); URDF allows a joint and a link of one name: the fingertip is the link's frame
+    import pinocchio as pin
+
+    from pingrasp import Hand
+
+    text = (ROOT / "urdf" / "planar_two_finger.urdf").read_text(encoding="utf-8")
+    path = tmp_path / "same_names.urdf"
+    path.write_text(text.replace('<joint name="finger2_joint1"', '<joint name="finger1_tip"'))
+    hand = Hand.from_urdf(path)
+    tip = hand.finger("finger1_tip")
+    assert hand.model.frames[tip.tip_frame_id].name == "finger1_tip"
+    assert hand.model.frames[tip.tip_frame_id].type == pin.FrameType.BODY
