@@ -23,10 +23,10 @@ import math
 
 import numpy as np
 
-from pingrasp.casestudy import paper_grasp
+from pingrasp.casestudy import PAPER_CENTRE, PAPER_FINGERS, PAPER_Q, paper_grasp
 from pingrasp.grasp import Grasp
 from pingrasp.hand import Hand
-from pingrasp.objects import Pose, Sphere
+from pingrasp.objects import Disc, Pose, Sphere
 
 PLANAR = "planar_two_finger"
 ALLEGRO = "allegro_right_hand"
@@ -141,4 +141,26 @@ def allegro(
         mass=ALLEGRO_MASS,
         gravity=list(ALLEGRO_GRAVITY) if weight else None,
         name=f"allegro-{n_fingers}",
+    )
+
+
+@functools.cache
+def paper_in_3d(weight: bool = False, object_dofs: tuple[int, ...] | None = (0, 1, 5)) -> Grasp:
+    """The paper's planar grasp analysed as a spatial one (3D contacts, kp = 5, φ₀ = 5 N).
+
+    ``object_dofs=(0, 1, 5)`` holds the object in the plane; ``None`` frees all six motions
+    (then two point contacts leave the rotation about their line unresisted).
+    """
+    return Grasp.from_configuration(
+        planar_hand(),
+        PAPER_Q,
+        Disc(0.1),
+        Pose(PAPER_CENTRE, np.eye(3)),
+        PAPER_FINGERS,
+        planar=False,
+        object_dofs=object_dofs,
+        preload=[[0, 0, 5], [0, 0, 5]],
+        gains=5.0,
+        mass=1.0,
+        gravity=[0.0, -9.81, 0.0] if weight else None,
     )

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from canonical import FINGER1, FINGER2, allegro, paper, planar_hand
+from canonical import FINGER1, FINGER2, allegro, paper, paper_in_3d
 
-from pingrasp.casestudy import PAPER_CENTRE, PAPER_FINGERS, PAPER_Q, TASK_DIRECTIONS
+from pingrasp.casestudy import TASK_DIRECTIONS
 from pingrasp.grasp import Grasp
-from pingrasp.objects import Disc, Pose
 from pingrasp.stability import linear_limits, max_disturbance
 
 D_DOWN_LEFT, D_UP_RIGHT, D_LEFT, D_RIGHT, D_UP_LEFT, D_DOWN_RIGHT = TASK_DIRECTIONS
@@ -140,16 +139,7 @@ def test_apex_of_the_3d_cone_is_a_separation_at_the_exact_load() -> None:
     """The planar hand in 3D, pushed sideways: the far contact's force goes to the cone's
     apex (φ_t = 0 and φ_n = 0 together) at exactly 10 N. The squared cone condition has a
     double root there, accurate only to √ε ~ 1e-8 unless polished (regression)."""
-    grasp = Grasp.from_configuration(
-        planar_hand(),
-        PAPER_Q,
-        Disc(0.1),
-        Pose(PAPER_CENTRE, np.eye(3)),
-        PAPER_FINGERS,
-        planar=False,
-        object_dofs=(0, 1, 5),
-        preload=[[0, 0, 5], [0, 0, 5]],
-    )
+    grasp = paper_in_3d()
     for d, contact in ((D_LEFT, FINGER1), (D_RIGHT, FINGER2)):
         res = max_disturbance(grasp, d, method="linear")
         assert res.alpha_max == pytest.approx(10.0, rel=1e-12)

@@ -4,12 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from canonical import allegro, paper, planar_hand
+from canonical import allegro, paper, paper_in_3d
 from scipy.optimize import brentq
 
-from pingrasp.casestudy import PAPER_CENTRE, PAPER_FINGERS, PAPER_Q
 from pingrasp.grasp import Grasp
-from pingrasp.objects import Disc, Pose
 from pingrasp.stability.model import EquilibriumModel, State
 
 # Central differences with h = 1e-6 on residuals of size ≲ 10 (forces ≲ 5 N, gains ≲ 5):
@@ -74,16 +72,7 @@ def test_tangent_of_embedded_planar_grasp_on_its_active_components() -> None:
     """Planar hand in 3D with the object held in the plane: the out-of-plane tangential
     forces are statically indeterminate and kept at their preload (identity rows); the
     rest of the tangent is the exact derivative."""
-    grasp = Grasp.from_configuration(
-        planar_hand(),
-        PAPER_Q,
-        Disc(0.1),
-        Pose(PAPER_CENTRE, np.eye(3)),
-        PAPER_FINGERS,
-        planar=False,
-        object_dofs=(0, 1, 5),
-        preload=[[0, 0, 5], [0, 0, 5]],
-    )
+    grasp = paper_in_3d()
     model = EquilibriumModel(grasp)
     assert int(np.sum(model.inactive)) == 2  # the t2 (= z) component at each contact
     rng = np.random.default_rng(3)

@@ -7,14 +7,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from canonical import allegro, allegro_hand, paper, planar_hand
+from canonical import allegro, allegro_hand, paper, paper_in_3d
 from scipy.spatial.transform import Rotation
 
-from pingrasp.casestudy import PAPER_CENTRE, PAPER_FINGERS, PAPER_Q, TASK_DIRECTIONS
+from pingrasp.casestudy import TASK_DIRECTIONS
 from pingrasp.exceptions import DegenerateGraspError
 from pingrasp.grasp import Grasp
 from pingrasp.hand import Hand, example_robot_data_share
-from pingrasp.objects import Disc, Pose
+from pingrasp.objects import Pose
 from pingrasp.stability import MODE_DESCRIPTIONS, StabilityResult, max_disturbance
 from pingrasp.stability.model import EquilibriumModel, State
 
@@ -159,29 +159,13 @@ def test_results_are_invariant_under_a_rigid_motion_of_the_scene(
 
 
 # ------------------------------------------------------------------ planar embedded
-def _embedded(weight: bool, object_dofs: tuple[int, ...] | None = (0, 1, 5)) -> Grasp:
-    return Grasp.from_configuration(
-        planar_hand(),
-        PAPER_Q,
-        Disc(0.1),
-        Pose(PAPER_CENTRE, np.eye(3)),
-        PAPER_FINGERS,
-        planar=False,
-        object_dofs=object_dofs,
-        preload=[[0, 0, 5], [0, 0, 5]],
-        gains=5.0,
-        mass=1.0,
-        gravity=[0.0, -9.81, 0.0] if weight else None,
-    )
-
-
 @pytest.mark.parametrize("weight", [False, True])
 @pytest.mark.parametrize("method", ["equilibrium", "linear"])
 def test_planar_is_the_spatial_analysis_restricted_to_the_plane(weight: bool, method: str) -> None:
     """The planar hand in 3D with the object held in the plane (x, y, θz free) gives the
     planar results: α, mode, energy, displacement to 1e-6 (measured ≤ 1e-13), forces."""
     planar = paper(weight=weight)
-    spatial = _embedded(weight)
+    spatial = paper_in_3d(weight)
     assert spatial.space.contact_components == (0, 1, 2)
     for d in TASK_DIRECTIONS:
         a = max_disturbance(planar, d, method)
@@ -200,7 +184,7 @@ def test_planar_is_the_spatial_analysis_restricted_to_the_plane(weight: bool, me
 def test_unrestricted_embedding_is_degenerate(method: str) -> None:
     """Two point contacts cannot resist a rotation about the line through them: the
     analysis refuses with that motion in words instead of inverting a singular matrix."""
-    grasp = _embedded(False, object_dofs=None)
+    grasp = paper_in_3d(False, object_dofs=None)
     with pytest.raises(DegenerateGraspError) as info:
         max_disturbance(grasp, np.eye(6)[0], method)
     message = str(info.value)
