@@ -28,6 +28,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from .contact import skew
 from .exceptions import (
     FingerDetectionError,
     IKError,
@@ -689,7 +690,7 @@ class Hand:
         p = oMf.translation + arm
         jw = jac[3:, :]
         # v_p = v_f + w x arm = v_f - [arm]x w
-        jv = jac[:3, :] - _skew(arm) @ jw
+        jv = jac[:3, :] - skew(arm) @ jw
         return p, jv, jw
 
     def extended_point_jacobians(
@@ -728,7 +729,7 @@ class Hand:
         # data.J: world-frame spatial columns (velocity of the point at the world origin),
         # coupled columns already multiplied by their multiplier: divide it back out
         jw[:, cols] = full[3:, cols] / scale
-        jv[:, cols] = (full[:3, cols] - _skew(p) @ full[3:, cols]) / scale
+        jv[:, cols] = (full[:3, cols] - skew(p) @ full[3:, cols]) / scale
         return p, jv, jw
 
     def strict_ancestors(self) -> NDArray[np.bool_]:
@@ -768,7 +769,7 @@ class Hand:
             The symmetric matrix, shape (nv, nv) [N·m/rad].
         """
         _, jv, jw = self.extended_point_jacobians(q, finger, local_point)
-        m1 = jv.T @ _skew(np.asarray(lam, dtype=float)) @ jw
+        m1 = jv.T @ skew(np.asarray(lam, dtype=float)) @ jw
         h = np.where(self._anc_ext_t, m1, m1.T)
         s = self._coupling
         return np.asarray(s.T @ h @ s)
@@ -1099,10 +1100,6 @@ def _bounded_step(
 
 
 # ============================================================================ model helpers
-def _skew(v: Array) -> Array:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
 def _is_mimic(joint: pin.JointModel) -> bool:
     return bool(joint.shortname() == "JointModelMimic")
 
