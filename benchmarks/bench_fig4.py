@@ -23,9 +23,11 @@ import platform
 import pstats
 import time
 
-from pingrasp import casestudy as cs
-from pingrasp.parameters import Parameterisation
-from pingrasp.selection import Design, SerialExecutor, sweep
+from pingrasp.design.designs import Design
+from pingrasp.design.executors import SerialExecutor
+from pingrasp.design.parameters import Parameterisation
+from pingrasp.design.sweep import sweep
+from pingrasp.paper import casestudy as cs
 
 #: Options tried when the continuation does not converge (as the paper reproduction).
 FALLBACKS = ({"tol": 1e-6}, {"step": 0.05}, {"tol": 1e-6, "step": 0.05})

@@ -23,7 +23,7 @@ from functools import partial
 import numpy as np
 
 from pingrasp import Grasp, Hand, Pose, Sphere, analyse, max_disturbance
-from pingrasp.casestudy import TASK_DIRECTIONS, paper_grasp
+from pingrasp.paper.casestudy import TASK_DIRECTIONS, paper_grasp
 from pingrasp.stability import linear_limits
 
 ALLEGRO_4 = {

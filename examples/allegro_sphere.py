@@ -22,7 +22,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from pingrasp import Grasp, Hand, Pose, Sphere, analyse
-from pingrasp.authoring import author_grasp
+from pingrasp.model.authoring import author_grasp
 from pingrasp.stability import default_directions
 
 THUMB, INDEX, MIDDLE = "link_15.0_tip", "link_3.0_tip", "link_7.0_tip"

@@ -5,7 +5,6 @@ compliant multi-fingered hands* (ECC 2019), generalised to any hand given as a U
 solved on the exact large-displacement model. Physics, frames and signs: MODEL.md.
 """
 
-from .contact import Space
 from .exceptions import (
     ContactError,
     DegenerateGraspError,
@@ -18,10 +17,13 @@ from .exceptions import (
     SolverError,
     UnknownNameError,
 )
-from .grasp import Contact, Grasp
-from .grasp_file import GraspFile, dump_grasp, load_grasp, load_grasp_file
-from .hand import Finger, FingerSpec, Hand
-from .objects import Box, Cylinder, Disc, Pose, Shape, Sphere
+from .io.grasp_reader import GraspFile, load_grasp, load_grasp_file
+from .io.grasp_writer import dump_grasp
+from .model.contact import Space
+from .model.fingers import Finger, FingerSpec
+from .model.grasp import Contact, Grasp
+from .model.hand import Hand
+from .model.objects import Box, Cylinder, Disc, Pose, Shape, Sphere
 from .stability import StabilityResult, analyse, max_disturbance
 
 __all__ = [

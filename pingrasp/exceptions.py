@@ -93,3 +93,7 @@ class DegenerateGraspError(PinGraspError):
 
 class SolverError(PinGraspError):
     """A solver could not converge; the message says where (α) and why."""
+
+
+class ViewerUnavailableError(PinGraspError, ImportError):
+    """The viewer's optional dependency (meshcat) is not installed."""

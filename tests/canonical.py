@@ -23,10 +23,10 @@ import math
 
 import numpy as np
 
-from pingrasp.casestudy import PAPER_CENTRE, PAPER_FINGERS, PAPER_Q, paper_grasp
-from pingrasp.grasp import Grasp
-from pingrasp.hand import Hand
-from pingrasp.objects import Disc, Pose, Sphere
+from pingrasp.model.grasp import Grasp
+from pingrasp.model.hand import Hand
+from pingrasp.model.objects import Disc, Pose, Sphere
+from pingrasp.paper.casestudy import PAPER_CENTRE, PAPER_FINGERS, PAPER_Q, paper_grasp
 
 PLANAR = "planar_two_finger"
 ALLEGRO = "allegro_right_hand"

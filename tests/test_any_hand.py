@@ -17,10 +17,10 @@ import pinocchio as pin
 import pytest
 
 from pingrasp import Disc, Grasp, Hand, Pose, Sphere, analyse
-from pingrasp.authoring import author_grasp
 from pingrasp.exceptions import FingerDetectionError, UnknownNameError
-from pingrasp.grasp_file import load_grasp
-from pingrasp.robots import discover_hands, robot_urdfs
+from pingrasp.io.grasp_reader import load_grasp
+from pingrasp.model.authoring import author_grasp
+from pingrasp.model.catalogue import discover_hands, robot_urdfs
 
 G1 = "g1_with_hands:right"
 PSYONIC = "alex_psyonic_hands:right"
@@ -367,9 +367,13 @@ def test_example_grasp_files_match_authoring(example: str, case: str) -> None:
         gravity=[0.0, 0.0, -9.81],
         compliance=compliance,
     )
-    # 1e-9: the file stores the authored floats (the IK is deterministic)
-    np.testing.assert_allclose(grasp.q, again.q, atol=1e-9)
-    np.testing.assert_allclose(grasp.preload_vector(), again.preload_vector(), atol=1e-9)
+    # 1e-7 rad: the file stores the floats authored on the machine that wrote it; the IK
+    # stops at a tip-position tolerance of 1e-9 m, so q is only determined to about
+    # tol / sigma_min(J) (J the fingers' point Jacobian, sigma_min ~ 1e-2 m/rad here), and
+    # another BLAS reaches a different point of that set (8.9e-9 rad measured); the preload
+    # (3 N per contact) turns with the contact frames: 3 N x 1e-8 rad ~ 3e-8 N, so 1e-7 N
+    np.testing.assert_allclose(grasp.q, again.q, atol=1e-7)
+    np.testing.assert_allclose(grasp.preload_vector(), again.preload_vector(), atol=1e-7)
     np.testing.assert_allclose(grasp.base_load, [0, 0, -0.05 * 9.81, 0, 0, 0], atol=1e-12)
     res = analyse(grasp, [np.array([0.0, 0.0, -1.0, 0, 0, 0])])[0]
     assert res.mode in LIMIT_MODES and res.alpha_max > 0.5

@@ -11,15 +11,15 @@ import numpy as np
 import pytest
 
 from pingrasp import Grasp, Hand, Pose, Sphere
-from pingrasp.authoring import (
+from pingrasp.cli.hands import cmd_grasp, cmd_hands, cmd_inspect, register, resolve_finger
+from pingrasp.exceptions import IKError, InputError, InternalForceError, UnknownNameError
+from pingrasp.io.grasp_reader import load_grasp
+from pingrasp.model.authoring import (
     author_grasp,
     close_fingers,
     internal_forces,
     open_configuration,
 )
-from pingrasp.cli_hands import cmd_grasp, cmd_hands, cmd_inspect, register, resolve_finger
-from pingrasp.exceptions import IKError, InputError, InternalForceError, UnknownNameError
-from pingrasp.grasp_file import load_grasp
 
 THUMB, INDEX, MIDDLE = "link_15.0_tip", "link_3.0_tip", "link_7.0_tip"
 FINGERS = [THUMB, INDEX, MIDDLE]
@@ -251,7 +251,7 @@ def test_cli_grasp_writes_an_analysable_file(allegro: Hand, tmp_path: Path) -> N
 
 
 def test_cli_grasp_to_stdout_and_hand_root(tmp_path: Path) -> None:
-    from pingrasp.robots import robot_urdfs
+    from pingrasp.model.catalogue import robot_urdfs
 
     urdf = robot_urdfs()["g1_with_hands"]
     argv = ["grasp", str(urdf), "--hand-root", "right_hand_palm_link", "--radius", "0.025"]

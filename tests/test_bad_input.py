@@ -29,7 +29,8 @@ from canonical import paper
 import pingrasp
 from pingrasp.cli import main
 from pingrasp.exceptions import InputError, ModelLoadError
-from pingrasp.grasp_file import MAX_FILE_BYTES, dumps_toml
+from pingrasp.io.grasp_reader import MAX_FILE_BYTES
+from pingrasp.io.toml_writer import dumps_toml
 from pingrasp.safety import MAX_URDF_BYTES, check_urdf_file, check_urdf_text, read_capped
 from pingrasp.stability import max_disturbance
 
@@ -416,9 +417,9 @@ def test_missing_mesh_warns_and_still_analyses(
 
 
 def _grasp_kwargs_build(**kwargs: Any) -> Callable[[], object]:
-    from pingrasp.casestudy import PAPER_CENTRE, PAPER_FINGERS, PAPER_Q
-    from pingrasp.grasp import Grasp
-    from pingrasp.objects import Disc, Pose
+    from pingrasp.model.grasp import Grasp
+    from pingrasp.model.objects import Disc, Pose
+    from pingrasp.paper.casestudy import PAPER_CENTRE, PAPER_FINGERS, PAPER_Q
 
     hand = paper().hand
     defaults: dict[str, Any] = {"gains": 5.0, "preload": [[0.0, 5.0], [0.0, 5.0]]}
@@ -529,7 +530,7 @@ def test_urdf_doctype_and_entities_are_refused(text: str | bytes) -> None:
 def test_shipped_and_example_robot_data_urdfs_pass_the_check() -> None:
     """No false alarms on real URDFs: the shipped hand and every example-robot-data
     URDF with links pass (ur3.urdf there is an empty <robot/> xacro leftover)."""
-    from pingrasp.hand import example_robot_data_share
+    from pingrasp.model.catalogue import example_robot_data_share
 
     root = check_urdf_file(ROOT / "urdf" / "planar_two_finger.urdf")
     assert root.tag == "robot" and len(root.findall("joint")) == 8
@@ -559,10 +560,10 @@ FORBIDDEN_MODULES = ("pickle", "cPickle", "dill", "cloudpickle", "marshal", "she
 ALLOWED = {
     # sweep() pickles its own build function to ship it to worker threads/processes and
     # unpickles that payload; no file and no user data is ever unpickled.
-    ("selection.py", "pickle"),
+    ("design/sweep.py", "pickle"),
     # the same for the design-of-experiments sweep: dumps its own build function (a hash
     # token and the payload selection's workers unpickle)
-    ("optimise.py", "pickle"),
+    ("design/optimise.py", "pickle"),
 }
 
 

@@ -87,7 +87,7 @@ _JS_VERTEX_COUNTS = f"""
 def paper_scene():
     """The paper's grasp and its six task directions (Eq. 22), equilibrium method."""
     import pingrasp
-    from pingrasp.casestudy import TASK_DIRECTIONS, paper_grasp
+    from pingrasp.paper.casestudy import TASK_DIRECTIONS, paper_grasp
 
     g = paper_grasp()
     return g, pingrasp.analyse(g, TASK_DIRECTIONS)
@@ -163,7 +163,7 @@ def open_scene(context, html_path, paths):
 
 def render_html(context, grasp, results, html_path, png_path):
     """Write the scene's static HTML, render it, save the screenshot; returns the page."""
-    from pingrasp.viz import meshcat_view as mv
+    from pingrasp.viz import meshcat as mv
 
     view = mv.scene(grasp, results)
     view.save_html(html_path)

@@ -14,9 +14,9 @@ import pytest
 from canonical import paper
 
 import pingrasp.cli as cli
-from pingrasp.casestudy import TASK_DIRECTIONS
 from pingrasp.cli import main
-from pingrasp.grasp_file import dumps_toml
+from pingrasp.io.toml_writer import dumps_toml
+from pingrasp.paper.casestudy import TASK_DIRECTIONS
 from pingrasp.stability import linear_limits, max_disturbance
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -225,7 +225,7 @@ def test_keyboard_interrupt_exit_130(
     def interrupted(path: object) -> None:
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cli, "load_grasp_file", interrupted)
+    monkeypatch.setattr(cli.analyse, "load_grasp_file", interrupted)
     assert main(["analyse", "paper_planar"]) == 130
     err = capsys.readouterr().err.splitlines()
     assert err == ["pingrasp: interrupted"]

@@ -7,9 +7,10 @@ import pytest
 from canonical import paper
 from scipy.spatial.transform import Rotation
 
-from pingrasp import contact as ct
-from pingrasp.contact import Space
 from pingrasp.exceptions import InputError
+from pingrasp.model import contact as ct
+from pingrasp.model.contact import Space
+from pingrasp.model.spatial import skew
 
 RZ90 = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
 # Round-off bound for sums of a few products of O(1) numbers (forces ≲ 10 N, arms ≲ 1 m).
@@ -49,8 +50,8 @@ def test_skew_is_the_cross_product() -> None:
     rng = np.random.default_rng(0)
     for _ in range(5):
         a, b = rng.normal(size=(2, 3))
-        np.testing.assert_allclose(ct.skew(a) @ b, np.cross(a, b), atol=EXACT)
-        np.testing.assert_array_equal(ct.skew(a), -ct.skew(a).T)
+        np.testing.assert_allclose(skew(a) @ b, np.cross(a, b), atol=EXACT)
+        np.testing.assert_array_equal(skew(a), -skew(a).T)
 
 
 # ----------------------------------------------------------------------- contact frames
@@ -121,9 +122,7 @@ def test_spatial_grasp_map_is_the_net_wrench(seed: int) -> None:
     blocks = ct.grasp_map_blocks(points, frames, origin)
     for k in range(n):
         np.testing.assert_allclose(blocks[k][:3], frames[k], atol=0)
-        np.testing.assert_allclose(
-            blocks[k][3:], ct.skew(points[k] - origin) @ frames[k], atol=EXACT
-        )
+        np.testing.assert_allclose(blocks[k][3:], skew(points[k] - origin) @ frames[k], atol=EXACT)
 
 
 def test_held_object_dofs_select_rows() -> None:

@@ -8,9 +8,11 @@ from typing import Any
 
 import pytest
 
-from pingrasp import casestudy as cs
-from pingrasp.parameters import Parameterisation
-from pingrasp.selection import DEFAULT_FALLBACKS, Design, SerialExecutor, executor_workers, sweep
+from pingrasp.design.designs import Design
+from pingrasp.design.executors import SerialExecutor, executor_workers
+from pingrasp.design.parameters import Parameterisation
+from pingrasp.design.sweep import DEFAULT_FALLBACKS, sweep
+from pingrasp.paper import casestudy as cs
 
 distributed = pytest.importorskip(
     "distributed",

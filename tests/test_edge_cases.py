@@ -17,10 +17,10 @@ import numpy as np
 import pytest
 from canonical import FINGER1, FINGER2, paper, planar_hand
 
-from pingrasp.casestudy import PAPER_CENTRE, PAPER_Q, TASK_DIRECTIONS
 from pingrasp.exceptions import DegenerateGraspError, SolverError
-from pingrasp.grasp import Grasp
-from pingrasp.objects import Disc, Pose
+from pingrasp.model.grasp import Grasp
+from pingrasp.model.objects import Disc, Pose
+from pingrasp.paper.casestudy import PAPER_CENTRE, PAPER_Q, TASK_DIRECTIONS
 from pingrasp.stability import EquilibriumSolver, max_disturbance
 
 METHODS = ("equilibrium", "linear", "incremental")

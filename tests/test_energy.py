@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from canonical import allegro, paper
 
-from pingrasp.casestudy import TASK_DIRECTIONS
 from pingrasp.exceptions import InputError, SolverError, UnknownNameError
+from pingrasp.paper.casestudy import TASK_DIRECTIONS
 from pingrasp.stability import max_disturbance
 from pingrasp.stability.energy import MinEnergyResult, min_destabilising_energy, work_along_path
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from canonical import FINGER1, FINGER2, paper
 
-from pingrasp.casestudy import TASK_DIRECTIONS
 from pingrasp.exceptions import InputError, UnknownNameError
-from pingrasp.grasp import Grasp
+from pingrasp.model.grasp import Grasp
+from pingrasp.paper.casestudy import TASK_DIRECTIONS
 from pingrasp.stability import StabilityResult, max_disturbance
 from pingrasp.stability.model import EquilibriumModel, State
 

@@ -31,7 +31,7 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from pingrasp.exceptions import PinGraspError
-from pingrasp.grasp_file import GraspFile, grasp_file_from_dict, load_grasp_file
+from pingrasp.io.grasp_reader import GraspFile, grasp_file_from_dict, load_grasp_file
 from pingrasp.stability import analyse
 
 ROOT = Path(__file__).resolve().parents[1]

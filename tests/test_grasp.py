@@ -24,8 +24,6 @@ from canonical import (
     unit,
 )
 
-from pingrasp import contact as ct
-from pingrasp.casestudy import PAPER_CENTRE, PAPER_FINGERS, PAPER_Q, PAPER_RADIUS
 from pingrasp.exceptions import (
     ContactError,
     IKError,
@@ -34,9 +32,11 @@ from pingrasp.exceptions import (
     PinGraspError,
     UnknownNameError,
 )
-from pingrasp.grasp import Contact, Grasp
-from pingrasp.hand import Hand
-from pingrasp.objects import Disc, Pose, Sphere
+from pingrasp.model import contact as ct
+from pingrasp.model.grasp import Contact, Grasp
+from pingrasp.model.hand import Hand
+from pingrasp.model.objects import Disc, Pose, Sphere
+from pingrasp.paper.casestudy import PAPER_CENTRE, PAPER_FINGERS, PAPER_Q, PAPER_RADIUS
 
 DISC = Disc(PAPER_RADIUS)
 POSE = Pose(PAPER_CENTRE, np.eye(3))

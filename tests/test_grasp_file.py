@@ -24,8 +24,6 @@ from canonical import (
     unit,
 )
 
-from pingrasp.casestudy import PAPER_Q, TASK_DIRECTIONS
-from pingrasp.contact import Space
 from pingrasp.exceptions import (
     ContactError,
     InputError,
@@ -34,20 +32,22 @@ from pingrasp.exceptions import (
     PinGraspError,
     UnknownNameError,
 )
-from pingrasp.grasp import Grasp
-from pingrasp.grasp_file import (
+from pingrasp.io.grasp_reader import (
     MAX_FILE_BYTES,
-    dump_grasp,
-    dumps_toml,
     grasp_file_from_dict,
     grasp_from_dict,
-    grasp_to_dict,
     load_grasp,
     load_grasp_file,
     shipped_examples,
 )
-from pingrasp.hand import Hand, shipped_urdf
-from pingrasp.objects import Pose, Sphere
+from pingrasp.io.grasp_writer import dump_grasp, grasp_to_dict
+from pingrasp.io.toml_writer import dumps_toml
+from pingrasp.model.catalogue import shipped_urdf
+from pingrasp.model.contact import Space
+from pingrasp.model.grasp import Grasp
+from pingrasp.model.hand import Hand
+from pingrasp.model.objects import Pose, Sphere
+from pingrasp.paper.casestudy import PAPER_Q, TASK_DIRECTIONS
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "paper_planar.toml"

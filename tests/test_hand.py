@@ -16,7 +16,8 @@ from pingrasp.exceptions import (
     ModelLoadError,
     UnknownNameError,
 )
-from pingrasp.hand import Finger, FingerSpec, Hand
+from pingrasp.model.fingers import Finger, FingerSpec
+from pingrasp.model.hand import Hand
 
 PLANAR = "planar_two_finger"
 ALLEGRO = "allegro_right_hand"

@@ -7,7 +7,7 @@ import pytest
 from canonical import paper
 from scipy.spatial.transform import Rotation
 
-from pingrasp.casestudy import TASK_DIRECTIONS
+from pingrasp.paper.casestudy import TASK_DIRECTIONS
 from pingrasp.stability import StabilityResult, analyse, max_disturbance
 from pingrasp.stability.energy import work_along_path
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from canonical import FINGER1, FINGER2, allegro, paper, paper_in_3d
 
-from pingrasp.casestudy import TASK_DIRECTIONS
-from pingrasp.grasp import Grasp
+from pingrasp.model.grasp import Grasp
+from pingrasp.paper.casestudy import TASK_DIRECTIONS
 from pingrasp.stability import linear_limits, max_disturbance
 
 D_DOWN_LEFT, D_UP_RIGHT, D_LEFT, D_RIGHT, D_UP_LEFT, D_DOWN_RIGHT = TASK_DIRECTIONS

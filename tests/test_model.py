@@ -7,7 +7,7 @@ import pytest
 from canonical import allegro, paper, paper_in_3d
 from scipy.optimize import brentq
 
-from pingrasp.grasp import Grasp
+from pingrasp.model.grasp import Grasp
 from pingrasp.stability.model import EquilibriumModel, State
 
 # Central differences with h = 1e-6 on residuals of size ≲ 10 (forces ≲ 5 N, gains ≲ 5):

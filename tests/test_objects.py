@@ -11,9 +11,9 @@ import pytest
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from pingrasp import objects
 from pingrasp.exceptions import InputError, UnknownNameError
-from pingrasp.objects import SHAPES, Box, Cylinder, Disc, Pose, Shape, Sphere, shape_from_dict
+from pingrasp.model import objects
+from pingrasp.model.objects import SHAPES, Box, Cylinder, Disc, Pose, Shape, Sphere, shape_from_dict
 
 # All sizes are ~0.1 m and every computation is a handful of trig/arithmetic operations, so
 # the round-off is ~1e-17 m; 1e-12 (m, or dimensionless for unit vectors and rotations)

@@ -9,12 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pingrasp import casestudy as cs
 from pingrasp import load_grasp, max_disturbance
+from pingrasp.design.executors import SerialExecutor
+from pingrasp.design.optimise import OptimisationResult, optimise
+from pingrasp.design.parameters import Parameterisation
 from pingrasp.exceptions import InputError, UnknownNameError
-from pingrasp.optimise import OptimisationResult, optimise
-from pingrasp.parameters import Parameterisation
-from pingrasp.selection import SerialExecutor
+from pingrasp.paper import casestudy as cs
 from pingrasp.stability import min_destabilising_energy
 
 #: The paper's grasp (kp = 5, α_Xc1 = 0, 5 N squeeze, weight): worst-direction α_max with

@@ -13,14 +13,16 @@ ROOT = Path(__file__).resolve().parents[1]
 CHECK = """
 import sys
 import pingrasp
-from pingrasp.hand import shipped_urdfs
+from pingrasp.model.catalogue import shipped_urdfs
+# every sub-package ships
+import pingrasp.cli, pingrasp.paper, pingrasp.design.sweep, pingrasp.viz.meshcat.server
 assert 'site-packages' not in pingrasp.__file__ or True
 print(pingrasp.__file__)
 print(shipped_urdfs())
 h = pingrasp.Hand.load('planar_two_finger')
 print(len(h.fingers))
 try:
-    from pingrasp.grasp_file import load_grasp
+    from pingrasp.io.grasp_reader import load_grasp
 except ImportError:
     print('no-grasp-file')
 else:
@@ -33,16 +35,35 @@ else:
 def test_wheel_ships_hands_and_examples(tmp_path: Path) -> None:
     wheel_dir = tmp_path / "wheel"
     subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
-         "-w", str(wheel_dir), str(ROOT)],
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--no-build-isolation",
+            "-q",
+            "-w",
+            str(wheel_dir),
+            str(ROOT),
+        ],
         check=True,
     )
     wheels = list(wheel_dir.glob("pingrasp-*.whl"))
     assert len(wheels) == 1
     target = tmp_path / "site"
     subprocess.run(
-        [sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(target),
-         str(wheels[0])],
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--no-deps",
+            "-q",
+            "--target",
+            str(target),
+            str(wheels[0]),
+        ],
         check=True,
     )
     # run from an empty folder with only the installed copy first on the path

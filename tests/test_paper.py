@@ -10,8 +10,10 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
-from pingrasp import casestudy as cs
 from pingrasp import max_disturbance, paper
+from pingrasp.paper import casestudy as cs
+from pingrasp.paper import experiments
+from pingrasp.paper import report as paper_report
 
 
 @pytest.fixture(scope="module")
@@ -79,7 +81,7 @@ def test_table_ii_follows_table_i(run: tuple[Path, dict[str, Any]]) -> None:
     t1, t2 = results["table_I"], results["table_II"]
     alpha = {(r["method"], r["weight"], r["direction_index"]): r["alpha_max"] for r in t1["rows"]}
     for i, k in enumerate(t2["table_I_index"]):
-        for method in paper.METHODS:
+        for method in experiments.METHODS:
             limit = t2["ours"][method]["weight"][i]
             assert limit == pytest.approx(alpha[(method, True, k)] / t2["mass"], rel=1e-15)
     # the phase's disturbance is minus its acceleration
@@ -103,8 +105,8 @@ def test_report_is_generated_from_results_json(run: tuple[Path, dict[str, Any]])
     out, results = run
     # the report, discussion included, is a function of results.json alone: every number
     # in its sentences is one of the stored values
-    assert paper.discussion(results) == results["discussion"]
-    assert paper.render_report(results) == (out / "report.md").read_text()
+    assert paper_report.discussion(results) == results["discussion"]
+    assert paper_report.render_report(results) == (out / "report.md").read_text()
     report = (out / "report.md").read_text()
     row = next(
         r for r in results["table_I"]["rows"] if r["method"] == "equilibrium" and r["weight"]

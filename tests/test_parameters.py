@@ -11,18 +11,18 @@ import numpy as np
 import pytest
 from canonical import FINGER1, FINGER2, INDEX, THUMB, allegro, paper
 
-from pingrasp import casestudy as cs
-from pingrasp.exceptions import IKError, InputError, InternalForceError, UnknownNameError
-from pingrasp.paper import build_paper_grasp
-from pingrasp.parameters import (
+from pingrasp.design.parameters import (
     Parameterisation,
     WithBaseLoad,
-    load_task,
     parse_parameter,
     task_base_load,
     valid_names,
 )
-from pingrasp.task import Task
+from pingrasp.design.task import Task
+from pingrasp.design.task_file import load_task
+from pingrasp.exceptions import IKError, InputError, InternalForceError, UnknownNameError
+from pingrasp.paper import build_paper_grasp
+from pingrasp.paper import casestudy as cs
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 ANGLE1 = f"contact.{FINGER1}.angle"

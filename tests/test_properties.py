@@ -34,9 +34,9 @@ from hypothesis import strategies as st
 from hypothesis.control import currently_in_test_context
 
 from pingrasp.exceptions import InternalForceError
-from pingrasp.grasp import Grasp
-from pingrasp.hand import Hand
-from pingrasp.objects import Disc, Pose
+from pingrasp.model.grasp import Grasp
+from pingrasp.model.hand import Hand
+from pingrasp.model.objects import Disc, Pose
 from pingrasp.stability import StabilityResult, max_disturbance, work_along_path
 
 # Tolerances. The equilibrium solver locates α_max to 1e-8 relative (its tol); scenes that

@@ -12,21 +12,17 @@ from typing import Any
 import numpy as np
 import pytest
 
-import pingrasp.selection as selection
-from pingrasp import casestudy as cs
+import pingrasp.design.sweep as selection
 from pingrasp import max_disturbance
+from pingrasp.design.designs import Design
+from pingrasp.design.executors import SerialExecutor
+from pingrasp.design.parameters import Parameterisation
+from pingrasp.design.sweep import SweepInterrupted, sweep
+from pingrasp.design.task import Task
 from pingrasp.exceptions import InputError, SolverError, UnknownNameError
+from pingrasp.io.sweep_store import read_rows, write_rows
 from pingrasp.paper import build_paper_grasp
-from pingrasp.parameters import Parameterisation
-from pingrasp.selection import (
-    Design,
-    SerialExecutor,
-    SweepInterrupted,
-    read_rows,
-    sweep,
-    write_rows,
-)
-from pingrasp.task import Task
+from pingrasp.paper import casestudy as cs
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 

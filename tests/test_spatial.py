@@ -10,11 +10,12 @@ import pytest
 from canonical import allegro, allegro_hand, paper, paper_in_3d
 from scipy.spatial.transform import Rotation
 
-from pingrasp.casestudy import TASK_DIRECTIONS
 from pingrasp.exceptions import DegenerateGraspError
-from pingrasp.grasp import Grasp
-from pingrasp.hand import Hand, example_robot_data_share
-from pingrasp.objects import Pose
+from pingrasp.model.catalogue import example_robot_data_share
+from pingrasp.model.grasp import Grasp
+from pingrasp.model.hand import Hand
+from pingrasp.model.objects import Pose
+from pingrasp.paper.casestudy import TASK_DIRECTIONS
 from pingrasp.stability import MODE_DESCRIPTIONS, StabilityResult, max_disturbance
 from pingrasp.stability.model import EquilibriumModel, State
 

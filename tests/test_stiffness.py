@@ -19,12 +19,13 @@ from canonical import (
     planar_hand,
 )
 
-from pingrasp import stiffness as st
-from pingrasp.casestudy import PAPER_CENTRE, PAPER_Q, PAPER_RADIUS
 from pingrasp.exceptions import DegenerateGraspError, InputError
-from pingrasp.grasp import Grasp
-from pingrasp.hand import Hand, example_robot_data_share, shipped_urdf
-from pingrasp.objects import Disc, Pose, Sphere
+from pingrasp.model import stiffness as st
+from pingrasp.model.catalogue import example_robot_data_share, shipped_urdf
+from pingrasp.model.grasp import Grasp
+from pingrasp.model.hand import Hand
+from pingrasp.model.objects import Disc, Pose, Sphere
+from pingrasp.paper.casestudy import PAPER_CENTRE, PAPER_Q, PAPER_RADIUS
 
 LINK = 0.1  # link length of the paper's planar hand [m]
 BASES = {FINGER1: np.array([0.1, 0.0]), FINGER2: np.array([-0.1, 0.0])}

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from pingrasp import casestudy as cs
+from pingrasp.design.task import PROFILES, Task
 from pingrasp.exceptions import InputError, UnknownNameError
 from pingrasp.paper import PAPER_TABLE_II
-from pingrasp.task import PROFILES, Task
+from pingrasp.paper import casestudy as cs
 
 S = math.sqrt(0.5)
 

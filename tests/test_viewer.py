@@ -28,11 +28,11 @@ pytest.importorskip("meshcat", reason="meshcat (pingrasp[viz]) is not installed"
 import umsgpack  # a meshcat dependency
 
 import pingrasp
-from pingrasp import cli_view
-from pingrasp.casestudy import TASK_DIRECTIONS
 from pingrasp.cli import main as cli_main
+from pingrasp.cli import view as cli_view
 from pingrasp.exceptions import InputError, PinGraspError
-from pingrasp.viz import meshcat_view as mv
+from pingrasp.paper.casestudy import TASK_DIRECTIONS
+from pingrasp.viz import meshcat as mv
 
 # Geometry is composed from float64 transforms: 1e-9 m is round-off on 0.1-1 m scenes.
 TOL = 1e-9

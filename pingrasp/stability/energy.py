@@ -23,8 +23,10 @@ from scipy.optimize import minimize, minimize_scalar
 from scipy.spatial.transform import Rotation
 
 from ..exceptions import InputError, SolverError, UnknownNameError
-from ..grasp import Grasp
+from ..model.grasp import Grasp
+from .equilibrium import EquilibriumSolver
 from .result import StabilityResult
+from .solver import METHODS, direction_6d, max_disturbance
 
 Array = NDArray[np.float64]
 
@@ -183,9 +185,6 @@ class _Sampler:
         wrench_space: str,
         options: dict[str, Any],
     ) -> None:
-        from . import direction_6d, max_disturbance
-        from .equilibrium import EquilibriumSolver
-
         if method == "equilibrium":
             # one solver: the rest check and the settling under the base load are shared
             solver = EquilibriumSolver(grasp, **options)
@@ -311,8 +310,6 @@ def min_destabilising_energy(
         DegenerateGraspError: some object motion is unresisted.
         SolverError: every sampled direction failed (the first error is raised).
     """
-    from . import METHODS
-
     if method not in METHODS:
         raise UnknownNameError("method", method, list(METHODS), what="method")
     if wrench_space not in ("force", "wrench"):

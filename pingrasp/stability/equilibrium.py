@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 from scipy.optimize import brentq
 
 from ..exceptions import InputError, SolverError
-from ..grasp import Grasp
+from ..model.grasp import Grasp
 from .model import EquilibriumModel, Evaluation, State
 from .result import StabilityResult
 

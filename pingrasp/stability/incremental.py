@@ -26,12 +26,13 @@ import pinocchio as pin
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from ..contact import grasp_map
 from ..exceptions import InputError, UnknownNameError
-from ..grasp import Grasp
-from ..hand import Finger, Hand
-from ..objects import Pose
-from ..stiffness import contact_compliance, saddle_solve
+from ..model.contact import grasp_map
+from ..model.fingers import Finger
+from ..model.grasp import Grasp
+from ..model.hand import Hand
+from ..model.objects import Pose
+from ..model.stiffness import contact_compliance, saddle_solve
 from .result import StabilityResult
 
 Array = NDArray[np.float64]

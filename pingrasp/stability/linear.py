@@ -15,8 +15,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..exceptions import InputError
-from ..grasp import Grasp
-from ..stiffness import saddle_solve
+from ..model.grasp import Grasp
+from ..model.stiffness import saddle_solve
 from .result import StabilityResult
 
 Array = NDArray[np.float64]

@@ -37,8 +37,8 @@ import pinocchio as pin
 from numpy.typing import NDArray
 from scipy.linalg import null_space
 
-from ..grasp import Grasp
-from ..objects import Pose
+from ..model.grasp import Grasp
+from ..model.objects import Pose
 
 Array = NDArray[np.float64]
 

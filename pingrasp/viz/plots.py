@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import InputError
-from ..hand import Hand
+from ..model.hand import Hand
 
 try:
     from matplotlib.axes import Axes

@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..design.sweep import SweepResult
 from ..exceptions import InputError
-from ..selection import SweepResult
 from . import plots
 
 try:

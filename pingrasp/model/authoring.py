@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linprog, minimize
 
-from .exceptions import IKError, InputError, InternalForceError
+from ..exceptions import IKError, InputError, InternalForceError
 from .grasp import Grasp
 from .hand import Hand
 from .objects import Pose, Shape

@@ -67,27 +67,23 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
-import tomllib
 from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .contact import friction_margin
-from .exceptions import (
+from ..exceptions import (
     DegenerateGraspError,
     IKError,
     InputError,
     InternalForceError,
-    ModelLoadError,
     UnknownNameError,
 )
-from .grasp import Contact, Grasp
+from ..model.contact import friction_margin
+from ..model.grasp import Contact, Grasp
 from .task import Task
 
 Array = NDArray[np.float64]
@@ -566,7 +562,7 @@ def _grasp_state(grasp: Grasp) -> dict[str, Any]:
 
 def _grasp_from_state(state: Mapping[str, Any]) -> Grasp:
     """The grasp of :func:`_grasp_state` (a fresh hand: new Pinocchio data)."""
-    from .hand import Hand
+    from ..model.hand import Hand
 
     fields = dict(state["hand"])
     hand = Hand(data=fields["model"].createData(), **fields)
@@ -575,7 +571,7 @@ def _grasp_from_state(state: Mapping[str, Any]) -> Grasp:
 
 def _corrected(grasp: Grasp, phi: Array) -> Array:
     """``phi`` moved into the cones (authoring's correction), same size, shape (n, 3)."""
-    from .authoring import internal_forces
+    from ..model.authoring import internal_forces
 
     m = grasp.space.n_components
     mean_normal = float(np.mean(_stacked(grasp, phi).reshape(grasp.n_contacts, m)[:, -1]))
@@ -612,143 +608,6 @@ def _with_contacts(
 def _single(values: Array) -> float:
     vals = np.asarray(values, dtype=float)
     return float(vals[0]) if vals.size and np.all(vals == vals[0]) else float("nan")
-
-
-# --------------------------------------------------------------------------- tasks
-_TASK_KEYS = ("name", "mass", "gravity", "waypoints", "threshold")
-_WAYPOINT_KEYS = ("name", "position")
-
-
-@dataclass(frozen=True)
-class TaskFile:
-    """A task file read by :func:`load_task_file`.
-
-    Attributes:
-        task: the task.
-        name: its label (default: the file name).
-        threshold: the required disturbance [N] if the file gives one, else None.
-        path: the file read.
-    """
-
-    task: Task
-    name: str
-    threshold: float | None
-    path: Path | None = None
-
-
-def load_task(path: str | os.PathLike[str]) -> Task:
-    """Read a task file (TOML) into a :class:`~pingrasp.task.Task`.
-
-    Format (``examples/paper_task.toml`` is the paper's pick-and-place task)::
-
-        name = "pick and place"      # optional label
-        mass = 1.0                   # [kg], required
-        gravity = [0.0, -9.81]       # [m/s²], world; 2 components (planar) or 3
-        threshold = 0.7              # optional required disturbance [N]
-        [[waypoints]]                # at least two, visited in order at rest
-        name = "O"                   # optional label
-        position = [0.0, 0.0]        # [m], world; 2 or 3 components like gravity
-
-    Args:
-        path: the file, or the name of a shipped one (``"paper_task"``).
-
-    Raises:
-        ModelLoadError: the file is missing, too large or not valid TOML.
-        UnknownNameError: an unknown key (the message lists the valid ones).
-        InputError: a bad value (the field names the key).
-    """
-    return load_task_file(path).task
-
-
-def load_task_file(path: str | os.PathLike[str]) -> TaskFile:
-    """:func:`load_task` with the file's name and threshold.
-
-    ``path`` may also name a task file shipped in ``pingrasp.examples`` (``"paper_task"``).
-    """
-    file = Path(path).expanduser()
-    if not file.exists() and file.name == os.fspath(path) and file.suffix in ("", ".toml"):
-        from importlib.resources import files
-
-        shipped = Path(str(files("pingrasp.examples").joinpath(f"{file.stem}.toml")))
-        if shipped.is_file():
-            file = shipped
-    try:
-        raw = file.read_bytes()
-    except OSError as exc:
-        raise ModelLoadError(f"task file '{file}' cannot be read: {exc.strerror}") from exc
-    if len(raw) > 1 << 20:
-        raise ModelLoadError(f"task file '{file}' is larger than 1 MiB")
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise ModelLoadError(f"task file '{file}' is not valid TOML: {exc}") from exc
-    try:
-        return task_file_from_dict(data, default_name=file.stem, path=file)
-    except UnknownNameError:
-        raise
-    except InputError as exc:
-        raise InputError(exc.field, f"{str(exc).split(': ', 1)[-1]} (in {file})") from exc
-
-
-def task_file_from_dict(
-    data: Mapping[str, Any], default_name: str = "task", path: Path | None = None
-) -> TaskFile:
-    """Build a :class:`TaskFile` from a parsed task file (see :func:`load_task`)."""
-    for key in data:
-        if key not in _TASK_KEYS:
-            raise UnknownNameError("task", str(key), _TASK_KEYS, what="key")
-    for key in ("mass", "waypoints"):
-        if key not in data:
-            raise InputError(key, "required in a task file")
-    name = data.get("name", default_name)
-    if not isinstance(name, str):
-        raise InputError("name", f"expected a string, got {name!r}")
-    mass = data["mass"]
-    if isinstance(mass, bool) or not isinstance(mass, int | float):
-        raise InputError("mass", f"expected a mass [kg], got {mass!r}")
-    waypoints = data["waypoints"]
-    if not isinstance(waypoints, list) or len(waypoints) < 2:
-        raise InputError("waypoints", "expected at least two [[waypoints]] tables")
-    positions, names = [], []
-    for i, w in enumerate(waypoints):
-        if not isinstance(w, Mapping):
-            raise InputError(f"waypoints[{i}]", "expected a table {name, position}")
-        for key in w:
-            if key not in _WAYPOINT_KEYS:
-                raise UnknownNameError(f"waypoints[{i}]", str(key), _WAYPOINT_KEYS, what="key")
-        if "position" not in w:
-            raise InputError(f"waypoints[{i}].position", "required [m]")
-        positions.append(_numbers(w["position"], f"waypoints[{i}].position"))
-        names.append(str(w.get("name", f"P{i}")))
-    dims = {len(p) for p in positions}
-    if len(dims) != 1:
-        raise InputError("waypoints", "every position needs the same number of components")
-    dim = dims.pop()
-    kwargs: dict[str, Any] = {}
-    if "gravity" in data:
-        g = _numbers(data["gravity"], "gravity")
-        if len(g) != dim:
-            raise InputError("gravity", f"expected {dim} components like the waypoints [m/s²]")
-        kwargs["gravity"] = g
-    elif dim == 3:
-        kwargs["gravity"] = [0.0, 0.0, -9.81]
-    threshold = data.get("threshold")
-    if threshold is not None:
-        if isinstance(threshold, bool) or not isinstance(threshold, int | float):
-            raise InputError("threshold", f"expected a force [N], got {threshold!r}")
-        if not (math.isfinite(threshold) and threshold >= 0):
-            raise InputError("threshold", f"expected a force >= 0 N, got {threshold}")
-        threshold = float(threshold)
-    task = Task(np.array(positions), float(mass), tuple(names), **kwargs)
-    return TaskFile(task, name, threshold, path)
-
-
-def _numbers(value: Any, field: str) -> list[float]:
-    if not isinstance(value, list) or not all(
-        isinstance(x, int | float) and not isinstance(x, bool) for x in value
-    ):
-        raise InputError(field, f"expected a list of numbers, got {value!r}")
-    return [float(x) for x in value]
 
 
 def task_base_load(task: Task) -> Array:

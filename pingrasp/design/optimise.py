@@ -38,21 +38,21 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import minimize
 
-from .exceptions import DegenerateGraspError, InputError, SolverError, UnknownNameError
-from .grasp import Grasp
-from .selection import (
-    FAILED_AT_REST,
-    Design,
-    SweepRow,
+from ..constants import FAILED_AT_REST
+from ..exceptions import DegenerateGraspError, InputError, SolverError, UnknownNameError
+from ..io.sweep_store import SweepRow
+from ..model.grasp import Grasp
+from ..stability import METHODS, StabilityResult, analyse, min_destabilising_energy
+from .designs import Design
+from .executors import executor_workers
+from .sweep import (
     _cached_build,
     _directions_and_build,
     _progress,
     build_grasp,
     build_payload,
     evaluate_points,
-    executor_workers,
 )
-from .stability import METHODS, StabilityResult, analyse, min_destabilising_energy
 from .task import Task
 
 Array = NDArray[np.float64]

@@ -65,7 +65,6 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
-import math
 import os
 import re
 import tomllib
@@ -77,13 +76,16 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
-from .exceptions import IKError, InputError, ModelLoadError, PinGraspError, UnknownNameError
-from .grasp import CONTACT_TOL, MAX_COMPLIANCE, MAX_MU, MIN_COMPLIANCE, Grasp
-from .hand import EXAMPLE_ROBOT_DATA_HANDS, HAND_ROOT_LINKS, FingerSpec, Hand, available_hands
-from .objects import SHAPES, Pose, Shape, shape_from_dict
-from .safety import check_urdf_file
+from ..exceptions import IKError, InputError, ModelLoadError, PinGraspError, UnknownNameError
+from ..model.fingers import FingerSpec
+from ..model.grasp import MAX_COMPLIANCE, MAX_MU, MIN_COMPLIANCE, Grasp
+from ..model.hand import Hand
+from ..model.objects import SHAPES, Pose, Shape, shape_from_dict
+from ..safety import check_urdf_file
+from .fields import _choice, _integer, _is_number, _kind, _list, _matrix, _number, _string, _vector
+from .toml_writer import _join, _key_text
 
 Array = NDArray[np.float64]
 
@@ -659,134 +661,6 @@ def _read_analysis(
 # --------------------------------------------------------------------------- primitives
 
 
-def _kind(value: Any) -> str:
-    if isinstance(value, bool):
-        return f"a boolean ({str(value).lower()})"
-    if isinstance(value, str):
-        return f"a string ({value!r})"
-    if isinstance(value, Mapping):
-        return "a table"
-    if isinstance(value, list):
-        return f"a list of {len(value)}"
-    if isinstance(value, int | float):
-        return f"a number ({value!r})"
-    return type(value).__name__
-
-
-def _join(prefix: str, key: str) -> str:
-    return f"{prefix}.{key}" if prefix else key
-
-
-def _key_text(key: str) -> str:
-    """A key as it is written in TOML: bare, or quoted and escaped.
-
-    A key from a file may hold a newline, which must not split a one-line error message.
-    """
-    return key if _BARE_KEY.fullmatch(key) else _toml_string(key)
-
-
-def _table(
-    value: Any, field: str, valid: Sequence[str], required: Sequence[str] = ()
-) -> dict[str, Any]:
-    """``value`` as a dict with keys among ``valid`` and every ``required`` key."""
-    if not isinstance(value, Mapping):
-        what = f"[{field}]" if field else "a TOML document"
-        raise InputError(field or "file", f"expected a table {what}, got {_kind(value)}")
-    for key in value:
-        if key not in valid:
-            shown = _key_text(str(key))
-            raise UnknownNameError(_join(field, shown), shown, valid, what="key")
-    for key in required:
-        if key not in value:
-            what = "table" if key in _TABLES else "key"
-            raise InputError(_join(field, key), f"missing required {what}")
-    return dict(value)
-
-
-def _list(value: Any, field: str) -> list[Any]:
-    if not isinstance(value, list):
-        raise InputError(field, f"expected a list, got {_kind(value)}")
-    return value
-
-
-def _string(value: Any, field: str) -> str:
-    if not isinstance(value, str):
-        raise InputError(field, f"expected a string, got {_kind(value)}")
-    if not value:
-        raise InputError(field, "expected a non-empty string")
-    if any(ord(ch) < 0x20 or ord(ch) == 0x7F for ch in value):
-        raise InputError(field, f"expected a string without control characters, got {value!r}")
-    return value
-
-
-def _choice(value: Any, field: str, valid: Sequence[str], what: str) -> str:
-    text = _string(value, field)
-    if text not in valid:
-        raise UnknownNameError(field, text, valid, what=what)
-    return text
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool)
-
-
-def _number(
-    value: Any,
-    field: str,
-    *,
-    positive: bool = False,
-    minimum: float | None = None,
-    maximum: float | None = None,
-) -> float:
-    """A finite float; ``positive``: > 0; ``minimum``: >= minimum; ``maximum``: <= it."""
-    if not _is_number(value):
-        raise InputError(field, f"expected a number, got {_kind(value)}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise InputError(field, f"expected a finite number, got {x}")
-    if positive and x <= 0:
-        raise InputError(field, f"expected a number > 0, got {x:g}")
-    if minimum is not None and x < minimum:
-        raise InputError(field, f"expected a number >= {minimum:g}, got {x:g}")
-    if maximum is not None and x > maximum:
-        raise InputError(field, f"expected a number <= {maximum:g}, got {x:g}")
-    return x
-
-
-def _integer(value: Any, field: str, minimum: int | None = None) -> int:
-    if not isinstance(value, int) or isinstance(value, bool):
-        raise InputError(field, f"expected an integer, got {_kind(value)}")
-    if minimum is not None and value < minimum:
-        raise InputError(field, f"expected an integer >= {minimum}, got {value}")
-    return value
-
-
-def _vector(value: Any, field: str, size: int | Sequence[int], what: str | None = None) -> Array:
-    """A finite 1D float array whose length is ``size`` (or one of them)."""
-    sizes = (size,) if isinstance(size, int) else tuple(size)
-    want = what or " or ".join(str(s) for s in sizes) + " numbers"
-    if not isinstance(value, list):
-        raise InputError(field, f"expected a list of {want}, got {_kind(value)}")
-    if len(value) not in sizes:
-        raise InputError(field, f"expected {want}, got a list of {len(value)}")
-    for i, v in enumerate(value):
-        if not _is_number(v):
-            raise InputError(f"{field}[{i}]", f"expected a number, got {_kind(v)}")
-        if not math.isfinite(float(v)):
-            raise InputError(f"{field}[{i}]", f"expected a finite number, got {float(v)}")
-    return np.array(value, dtype=float)
-
-
-def _matrix(
-    value: Any, field: str, cols: int, rows: int | None = None, what: str | None = None
-) -> Array:
-    items = _list(value, field)
-    if rows is not None and len(items) != rows:
-        raise InputError(field, f"expected {rows} rows of {cols} numbers, got {len(items)} rows")
-    out = [_vector(v, f"{field}[{i}]", cols, what=what) for i, v in enumerate(items)]
-    return np.array(out, dtype=float).reshape(len(out), cols)
-
-
 def _compliance(value: Any, field: str, m: int) -> Array:
     if _is_number(value):
         x = _number(value, field, minimum=0.0, maximum=MAX_COMPLIANCE)
@@ -894,305 +768,22 @@ def _library_labels(fingers: Sequence[str], squeeze: bool) -> dict[str, str]:
 # ======================================================================================
 
 
-def grasp_to_dict(
-    grasp: Grasp,
-    *,
-    base_dir: str | os.PathLike[str] | None = None,
-    directions: ArrayLike | None = None,
-    method: str | None = None,
-    options: Mapping[str, Mapping[str, float | int]] | None = None,
-) -> dict[str, Any]:
-    """The grasp as a grasp-file dict (TOML-ready: str, float, int, list, dict).
-
-    The grasp is written by its configuration ``q`` (never by surface parameters), with
-    each contact's preload, μ and compliance, so that :func:`grasp_from_dict` rebuilds it.
-
-    Args:
-        grasp: the grasp.
-        base_dir: folder the file will be in; a URDF path is written relative to it
-            (default: absolute). Hands loaded by name are written by name.
-        directions: ``[analysis].directions`` to write, shape (k, n_object).
-        method: ``[analysis].method`` to write.
-        options: ``[analysis.<method>]`` solver options to write.
-
-    Raises:
-        InputError: (field ``"hand"``) the hand was not read from a URDF file, or a
-            direction has the wrong size.
-    """
-    hand = grasp.hand
-    space = grasp.space
-    comp = list(space.contact_components)
-    out: dict[str, Any] = {"name": grasp.name, "space": "planar" if space.is_planar else "spatial"}
-    out["hand"] = {
-        "urdf": _hand_spec(hand, base_dir),
-        "fingers": [_finger_dict(f) for f in hand.fingers],
-    }
-    if hand.root_link is not None and HAND_ROOT_LINKS.get(out["hand"]["urdf"]) != hand.root_link:
-        out["hand"]["root_link"] = hand.root_link
-    if hand.locked:
-        out["hand"]["locked"] = {k: float(v) for k, v in hand.locked.items()}
-
-    obj: dict[str, Any] = dict(grasp.shape.to_dict())
-    obj["shape"] = obj.pop("type")
-    obj = {"shape": obj["shape"], **{k: v for k, v in obj.items() if k != "shape"}}
-    obj["position"] = _floats(grasp.pose.position)
-    rot = np.asarray(grasp.pose.rotation)
-    if np.array_equal(rot, np.eye(3)):
-        obj["rpy"] = [0.0, 0.0, 0.0]
-    else:
-        obj["rotation"] = [_floats(r) for r in rot]
-    obj["mass"] = float(grasp.mass)
-    out["object"] = obj
-
-    mus = [float(c.mu) for c in grasp.contacts]
-    cs = [np.asarray(c.compliance)[comp] for c in grasp.contacts]
-    g: dict[str, Any] = {"q": _floats(grasp.q), "gains": _gains_value(grasp)}
-    g["mu"] = mus[0]
-    g["compliance"] = _compliance_value(cs[0])
-    g["cone"] = grasp.cone
-    if not space.is_planar and tuple(space.object_dofs) != tuple(range(6)):
-        g["object_dofs"] = [int(d) for d in space.object_dofs]
-    gap = _max_gap(grasp)
-    if gap > CONTACT_TOL:
-        g["contact_tol"] = float(2.0 * gap)
-    out["grasp"] = g
-
-    contacts = []
-    for k, c in enumerate(grasp.contacts):
-        entry: dict[str, Any] = {
-            "finger": c.finger,
-            "preload": _floats(np.asarray(c.preload)[comp]),
-        }
-        if mus[k] != mus[0]:
-            entry["mu"] = mus[k]
-        if not np.array_equal(cs[k], cs[0]):
-            entry["compliance"] = _compliance_value(cs[k])
-        contacts.append(entry)
-    out["contacts"] = contacts
-
-    load = _load_dict(grasp)
-    if load:
-        out["load"] = load
-
-    analysis: dict[str, Any] = {}
-    if method is not None:
-        analysis["method"] = method
-    if directions is not None:
-        d = np.asarray(directions, dtype=float)
-        if d.ndim != 2 or d.shape[1] != space.n_object:
-            raise InputError(
-                "directions",
-                f"expected shape (k, {space.n_object}) {_wrench_names(space.dof_names)}, "
-                f"got {d.shape}",
-            )
-        analysis["directions"] = [_floats(r) for r in d]
-    for name, opts in (options or {}).items():
-        analysis[name] = dict(opts)
-    if analysis:
-        out["analysis"] = analysis
-    return out
-
-
-def dump_grasp(
-    grasp: Grasp,
-    path: str | os.PathLike[str],
-    *,
-    directions: ArrayLike | None = None,
-    method: str | None = None,
-    options: Mapping[str, Mapping[str, float | int]] | None = None,
-) -> Path:
-    """Write the grasp as a TOML grasp file that :func:`load_grasp` reads back.
-
-    Args:
-        grasp: the grasp.
-        path: the file to write (a URDF path in it is made relative to its folder).
-        directions: ``[analysis].directions`` to write, shape (k, n_object).
-        method: ``[analysis].method`` to write.
-        options: ``[analysis.<method>]`` solver options to write.
-
-    Returns:
-        The path written.
-
-    Raises:
-        InputError: see :func:`grasp_to_dict`.
-        OSError: the file cannot be written.
-    """
-    file = Path(path)
-    data = grasp_to_dict(
-        grasp, base_dir=file.parent, directions=directions, method=method, options=options
-    )
-    header = (
-        "# pingrasp grasp file (written by pingrasp.grasp_file.dump_grasp).\n"
-        "# Units: m, rad, N, N*m, kg; frames: world = hand base. Schema: docs/grasp_file.md\n"
-    )
-    file.write_text(header + dumps_toml(data), encoding="utf-8")
-    return file
-
-
-def _hand_spec(hand: Hand, base_dir: str | os.PathLike[str] | None) -> str:
-    if hand.urdf_path is None:
-        raise InputError("hand", "this hand was not read from a URDF file; it cannot be written")
-    urdf = Path(hand.urdf_path).resolve()
-    if hand.name in available_hands():
-        try:
-            from .hand import example_robot_data_share, shipped_urdf
-
-            if hand.name in EXAMPLE_ROBOT_DATA_HANDS:
-                known = (
-                    example_robot_data_share()
-                    / "example-robot-data"
-                    / "robots"
-                    / EXAMPLE_ROBOT_DATA_HANDS[hand.name]
-                )
-            else:
-                known = shipped_urdf(hand.name)
-            if known.resolve() == urdf:
-                return hand.name
-        except ModelLoadError:  # pragma: no cover - example-robot-data vanished
-            pass
-    if base_dir is None:
-        return str(urdf)
-    try:
-        return Path(os.path.relpath(urdf, Path(base_dir).resolve())).as_posix()
-    except ValueError:  # another drive (Windows)
-        return str(urdf)
-
-
-def _finger_dict(finger: Any) -> dict[str, Any]:
-    d: dict[str, Any] = {"frame": finger.tip_frame}
-    if finger.name != finger.tip_frame:
-        d["name"] = finger.name
-    d["tip_radius"] = float(finger.tip_radius)
-    d["tip_center"] = [float(c) for c in finger.tip_center]
-    return d
-
-
-def _gains_value(grasp: Grasp) -> float | dict[str, float]:
-    gains = np.asarray(grasp.gains, dtype=float)
-    if np.all(gains == gains[0]):
-        return float(gains[0])
-    return {name: float(kp) for name, kp in zip(grasp.hand.joint_names, gains, strict=True)}
-
-
-def _compliance_value(cs: Array) -> float | list[float]:
-    return float(cs[0]) if np.all(cs == cs[0]) else _floats(cs)
-
-
-def _max_gap(grasp: Grasp) -> float:
-    """Largest |tip sphere to surface| gap of the grasp's contacts [m]."""
-    worst = 0.0
-    for c in grasp.contacts:
-        finger = grasp.hand.finger(c.finger)
-        centre = grasp.pose.inverse_point(grasp.hand.tip_center(grasp.q, finger))
-        worst = max(worst, abs(grasp.shape.closest_point(centre)[2] - finger.tip_radius))
-    return worst
-
-
-def _load_dict(grasp: Grasp) -> dict[str, Any]:
-    w = np.asarray(grasp.base_load, dtype=float)
-    if not np.any(w):
-        return {}
-    if grasp.mass > 0 and not np.any(w[3:]):
-        g = w[:3] / grasp.mass
-        if abs(
-            float(np.linalg.norm(g)) - STANDARD_GRAVITY
-        ) <= 1e-9 * STANDARD_GRAVITY and np.array_equal(grasp.mass * g, w[:3]):
-            return {"gravity": _floats(g)}
-    if grasp.space.is_planar:
-        return {"wrench": [float(w[0]), float(w[1]), float(w[5])]}
-    return {"wrench": _floats(w)}
-
-
-def _floats(a: ArrayLike) -> list[float]:
-    return [float(x) + 0.0 for x in np.asarray(a, dtype=float).ravel()]
-
-
 # --------------------------------------------------------------------------- TOML writer
 
-_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
 
-
-def dumps_toml(data: Mapping[str, Any]) -> str:
-    """A TOML document for a dict of str, bool, int, float, list and dict values.
-
-    Top-level lists of tables become arrays of tables (``[[key]]``); nested dicts become
-    ``[a.b]`` sections; dicts inside lists are inline tables.
-
-    Raises:
-        InputError: a value TOML cannot hold (None, NaN, inf, another type).
-    """
-    lines: list[str] = []
-    _emit_table(lines, "", data)
-    return "\n".join(lines).strip("\n") + "\n"
-
-
-def _emit_table(lines: list[str], prefix: str, table: Mapping[str, Any]) -> None:
-    sections: list[tuple[str, Any]] = []
-    for key, value in table.items():
-        is_array = (
-            not prefix
-            and isinstance(value, list)
-            and bool(value)
-            and all(isinstance(v, Mapping) for v in value)
-        )
-        if isinstance(value, Mapping) or is_array:
-            sections.append((key, value))
-        else:  # plain values must come before the first [section]
-            lines.append(_toml_assignment(key, value, _join(prefix, key)))
-    for key, value in sections:
-        name = _join(prefix, _toml_key(key))
-        if isinstance(value, Mapping):
-            lines.extend(["", f"[{name}]"])
-            _emit_table(lines, name, value)
-        else:
-            for item in value:
-                lines.extend(["", f"[[{name}]]"])
-                _emit_table(lines, name, item)
-
-
-def _toml_assignment(key: str, value: Any, field: str) -> str:
-    """``key = value``; a list too long for one line gets one element per line."""
-    line = f"{_toml_key(key)} = {_toml_value(value, field)}"
-    if len(line) <= 100 or not isinstance(value, list | tuple | np.ndarray):
-        return line
-    items = [f"    {_toml_value(v, f'{field}[{i}]')}," for i, v in enumerate(value)]
-    return "\n".join([f"{_toml_key(key)} = [", *items, "]"])
-
-
-def _toml_key(key: str) -> str:
-    return key if _BARE_KEY.fullmatch(key) else _toml_string(key)
-
-
-def _toml_string(text: str) -> str:
-    out = ['"']
-    for ch in text:
-        if ch in '"\\':
-            out.append("\\" + ch)
-        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
-            out.append(f"\\u{ord(ch):04x}")
-        else:
-            out.append(ch)
-    out.append('"')
-    return "".join(out)
-
-
-def _toml_value(value: Any, field: str) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int | np.integer):
-        return str(int(value))
-    if isinstance(value, float | np.floating):
-        x = float(value)
-        if not math.isfinite(x):
-            raise InputError(field, f"cannot write a non-finite number ({x}) to TOML")
-        return repr(x)
-    if isinstance(value, str):
-        return _toml_string(value)
-    if isinstance(value, list | tuple | np.ndarray):
-        return "[" + ", ".join(_toml_value(v, f"{field}[{i}]") for i, v in enumerate(value)) + "]"
-    if isinstance(value, Mapping):
-        inner = ", ".join(
-            f"{_toml_key(k)} = {_toml_value(v, _join(field, k))}" for k, v in value.items()
-        )
-        return "{ " + inner + " }" if inner else "{}"
-    raise InputError(field, f"cannot write {type(value).__name__} to TOML")
+def _table(
+    value: Any, field: str, valid: Sequence[str], required: Sequence[str] = ()
+) -> dict[str, Any]:
+    """``value`` as a dict with keys among ``valid`` and every ``required`` key."""
+    if not isinstance(value, Mapping):
+        what = f"[{field}]" if field else "a TOML document"
+        raise InputError(field or "file", f"expected a table {what}, got {_kind(value)}")
+    for key in value:
+        if key not in valid:
+            shown = _key_text(str(key))
+            raise UnknownNameError(_join(field, shown), shown, valid, what="key")
+    for key in required:
+        if key not in value:
+            what = "table" if key in _TABLES else "key"
+            raise InputError(_join(field, key), f"missing required {what}")
+    return dict(value)

@@ -28,8 +28,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .cli_common import add_direction_argument
-from .exceptions import InputError
+from ..exceptions import InputError
+from .common import add_direction_argument
 
 Array = NDArray[np.float64]
 
@@ -85,9 +85,9 @@ def run(args: argparse.Namespace) -> int:
             message gives the install command); the ``pingrasp`` command prints it and
             exits with status 2.
     """
-    from .grasp_file import load_grasp_file
-    from .stability import analyse, default_directions
-    from .viz import meshcat_view
+    from ..io.grasp_reader import load_grasp_file
+    from ..stability import analyse, default_directions
+    from ..viz import meshcat as meshcat_view
 
     if args.no_server and args.html is None:
         raise InputError("--no-server", "nothing to show: add --html FILE, or drop --no-server")

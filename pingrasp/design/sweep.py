@@ -39,19 +39,15 @@ the points already there, after checking that ``DIR/sweep.json`` describes the s
 
 from __future__ import annotations
 
-import csv
 import hashlib
-import inspect
-import itertools
 import json
 import math
 import os
 import pickle
 import threading
 import time
-import warnings
 from collections import OrderedDict
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import (
     FIRST_COMPLETED,
     Executor,
@@ -61,33 +57,37 @@ from concurrent.futures import (
 )
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .exceptions import (
-    DegenerateGraspError,
-    IKError,
-    InputError,
-    SolverError,
-    UnknownNameError,
+from ..constants import FAILED_AT_REST
+from ..exceptions import DegenerateGraspError, IKError, InputError, SolverError, UnknownNameError
+from ..io.sweep_store import (
+    FILE_FORMAT,
+    JSON_FILE,
+    META_FILE,
+    NPZ_FILE,
+    ROWS_FILE,
+    SweepRow,
+    _comparable,
+    _plain,
+    _RowWriter,
+    _write_meta,
+    read_rows,
+    write_rows,
 )
-from .grasp import Grasp
-from .stability import METHODS, StabilityResult, direction_6d, max_disturbance
-from .stability.equilibrium import EquilibriumSolver
-from .stability.incremental import solve_incremental
+from ..model.grasp import Grasp
+from ..stability import METHODS, StabilityResult, direction_6d, max_disturbance
+from ..stability.equilibrium import EquilibriumSolver
+from ..stability.incremental import solve_incremental
+from .designs import Design
+from .executors import CHUNKS_PER_WORKER, MAX_CHUNK, SerialExecutor, T, executor_workers
 from .task import Task
 
 Array = NDArray[np.float64]
-T = TypeVar("T")
 
-#: Row modes that mean the point was not analysed.
-ERROR_MODES: tuple[str, ...] = ("unreachable", "invalid_grasp", "solver_error")
-#: Solver modes where the grasp fails before any disturbance (``alpha_max`` is 0).
-FAILED_AT_REST: tuple[str, ...] = ("unstable_at_rest", "base_load_not_held")
-#: Kinds of :class:`Design`.
-DESIGNS: tuple[str, ...] = ("grid", "sobol", "halton", "random")
 #: Options tried in turn when a solver does not converge, per method (as the paper's
 #: reproduction uses them; the CLI passes them as ``fallback_options``).
 DEFAULT_FALLBACKS: dict[str, tuple[dict[str, float], ...]] = {
@@ -95,63 +95,16 @@ DEFAULT_FALLBACKS: dict[str, tuple[dict[str, float], ...]] = {
     "incremental": (),
     "linear": (),
 }
-#: Version of the files :func:`sweep` writes (``sweep.json``).
-FILE_FORMAT = 1
-#: Default chunk size bounds: about this many chunks per worker, at most this many points.
-CHUNKS_PER_WORKER = 4
-MAX_CHUNK = 64
-#: File names inside a sweep's output folder.
-ROWS_FILE = "rows.csv"
-META_FILE = "sweep.json"
-NPZ_FILE = "results.npz"
-JSON_FILE = "results.json"
 
 __all__ = [
     "DEFAULT_FALLBACKS",
-    "DESIGNS",
-    "ERROR_MODES",
-    "FAILED_AT_REST",
-    "Design",
-    "SerialExecutor",
     "SweepInterrupted",
     "SweepResult",
-    "SweepRow",
     "build_grasp",
     "build_payload",
     "evaluate_points",
-    "executor_workers",
-    "grid_points",
-    "read_rows",
     "sweep",
-    "write_rows",
 ]
-
-
-class SerialExecutor(Executor):
-    """An executor that runs every task at once in the calling thread (no parallelism).
-
-    Useful for debugging and for comparing with a pool: ``submit`` returns an already
-    completed :class:`~concurrent.futures.Future` (holding the result or the exception).
-    A :class:`KeyboardInterrupt` (Ctrl-C) is not captured: it propagates from ``submit``.
-    """
-
-    def __init__(self) -> None:
-        self._shutdown = False
-
-    def submit(self, fn: Callable[..., T], /, *args: Any, **kwargs: Any) -> Future[T]:
-        """Run ``fn(*args, **kwargs)`` now; its outcome in a completed future."""
-        if self._shutdown:
-            raise RuntimeError("cannot schedule new futures after shutdown")
-        future: Future[T] = Future()
-        try:
-            future.set_result(fn(*args, **kwargs))
-        except Exception as exc:  # handed to the future, as a pool does
-            future.set_exception(exc)
-        return future
-
-    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
-        """Refuse new tasks (nothing is ever pending)."""
-        self._shutdown = True
 
 
 class SweepInterrupted(KeyboardInterrupt):
@@ -174,395 +127,6 @@ class SweepInterrupted(KeyboardInterrupt):
             f"sweep interrupted: kept {self.rows_kept} of {rows_total} rows{where}"
             + ("; continue with resume=True (--resume)" if path is not None else "")
         )
-
-
-# ====================================================================== designs
-@dataclass(frozen=True)
-class Design:
-    """The points of a sweep: parameter names and one value per name at each point.
-
-    Build with :meth:`grid` (given axis values), :meth:`from_bounds` (a grid of ``n``
-    values per bound, or ``samples`` Sobol / Halton / uniform random points, seeded) or
-    :meth:`from_points` (explicit points). The same arguments always give the same points.
-
-    Attributes:
-        names: parameter names, in order.
-        points: one dict ``name → value`` per point, in order (C order over the axes for
-            a grid: the last axis fastest).
-        kind: ``"grid"``, ``"sobol"``, ``"halton"``, ``"random"`` or ``"points"``.
-        axes: grid values per parameter, one 1D array each (grids only, else empty).
-        bounds: ``(low, high)`` per parameter (empty for a grid given by its values or
-            for explicit points).
-        seed: seed of a sampled design (None otherwise).
-    """
-
-    names: tuple[str, ...]
-    points: tuple[dict[str, Any], ...]
-    kind: str = "grid"
-    axes: tuple[NDArray[Any], ...] = ()
-    bounds: tuple[tuple[float, float], ...] = ()
-    seed: int | None = None
-
-    @classmethod
-    def grid(cls, axes: Mapping[str, ArrayLike]) -> Design:
-        """The Cartesian product of the given axis values (C order).
-
-        Raises:
-            InputError: an empty grid, or an axis that is not a non-empty 1D sequence.
-        """
-        names, arrays, points = grid_points(axes)
-        return cls(names, tuple(points), "grid", arrays)
-
-    @classmethod
-    def from_bounds(
-        cls,
-        bounds: Mapping[str, Sequence[float]],
-        kind: str = "grid",
-        samples: int | None = None,
-        seed: int | None = 0,
-    ) -> Design:
-        """A grid or a sample within bounds.
-
-        Args:
-            bounds: name → ``(low, high, n)`` for a grid (``n`` values, ends included),
-                or ``(low, high)`` for a sampled design.
-            kind: ``"grid"``, ``"sobol"`` (scrambled, seeded; ``samples`` a power of two
-                balances best), ``"halton"`` (scrambled, seeded) or ``"random"``
-                (uniform, seeded).
-            samples: number of points of a sampled design.
-            seed: seed of a sampled design.
-
-        Raises:
-            InputError: bad bounds, sample count or seed.
-            UnknownNameError: an unknown kind.
-        """
-        if kind not in DESIGNS:
-            raise UnknownNameError("design", kind, DESIGNS, what="design")
-        if not bounds:
-            raise InputError("bounds", "expected at least one parameter")
-        names = tuple(str(k) for k in bounds)
-        lows, highs, counts = [], [], []
-        for name in names:
-            spec = tuple(bounds[name])
-            want = 3 if kind == "grid" else 2
-            if len(spec) != want:
-                form = "(low, high, n)" if kind == "grid" else "(low, high)"
-                raise InputError(f"bounds.{name}", f"expected {form} for a {kind} design")
-            lo, hi = float(spec[0]), float(spec[1])
-            if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
-                raise InputError(f"bounds.{name}", f"expected finite low <= high, got {spec}")
-            if kind != "grid" and lo == hi:
-                raise InputError(f"bounds.{name}", "a sampled parameter needs low < high")
-            lows.append(lo)
-            highs.append(hi)
-            if kind == "grid":
-                n = spec[2]
-                if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
-                    raise InputError(f"bounds.{name}", f"expected n >= 1 values, got {n!r}")
-                if n == 1 and lo != hi:
-                    raise InputError(f"bounds.{name}", "one value needs low == high")
-                counts.append(int(n))
-        box = tuple(zip(lows, highs, strict=True))
-        if kind == "grid":
-            if samples is not None:
-                raise InputError("samples", "a grid takes n per parameter, not samples")
-            axes = {
-                n: np.linspace(lo, hi, c)
-                for n, lo, hi, c in zip(names, lows, highs, counts, strict=True)
-            }
-            _, arrays, points = grid_points(axes)
-            return cls(names, tuple(points), "grid", arrays, box)
-        if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
-            raise InputError("samples", f"expected a positive number of points, got {samples!r}")
-        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
-            raise InputError("seed", f"expected a non-negative integer, got {seed!r}")
-        unit = _unit_sample(kind, len(names), samples, seed)
-        values = np.asarray(lows) + unit * (np.asarray(highs) - np.asarray(lows))
-        pts = tuple({n: float(v) for n, v in zip(names, row, strict=True)} for row in values)
-        return cls(names, pts, kind, (), box, seed)
-
-    @classmethod
-    def from_points(cls, names: Sequence[str], values: ArrayLike) -> Design:
-        """Explicit points, shape (N, p) in ``names`` order.
-
-        Raises:
-            InputError: wrong shape or non-finite values.
-        """
-        arr = np.atleast_2d(np.asarray(values, dtype=float))
-        names_t = tuple(str(n) for n in names)
-        if arr.ndim != 2 or arr.shape[1] != len(names_t) or arr.shape[0] == 0:
-            raise InputError("points", f"expected shape (N, {len(names_t)}), got {arr.shape}")
-        if not np.all(np.isfinite(arr)):
-            raise InputError("points", "values must be finite")
-        pts = tuple({n: float(v) for n, v in zip(names_t, row, strict=True)} for row in arr)
-        return cls(names_t, pts, "points")
-
-    @property
-    def shape(self) -> tuple[int, ...]:
-        """Grid shape (one length per axis), or ``(N,)`` for a sample."""
-        return tuple(len(a) for a in self.axes) if self.axes else (len(self.points),)
-
-    def values(self) -> Array:
-        """The points as numbers, shape (N, p) (booleans as 0/1)."""
-        return np.array([[float(p[n]) for n in self.names] for p in self.points], dtype=float)
-
-    def fingerprint(self) -> str:
-        """SHA-256 of the points (exact values), to recognise the same design."""
-        text = json.dumps([[_plain(p[n]) for n in self.names] for p in self.points])
-        return hashlib.sha256(text.encode()).hexdigest()
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-friendly description (no points; with their fingerprint)."""
-        return {
-            "kind": self.kind,
-            "names": list(self.names),
-            "points": len(self.points),
-            "axes": [[_plain(v) for v in a] for a in self.axes],
-            "bounds": [list(b) for b in self.bounds],
-            "seed": self.seed,
-            "fingerprint": self.fingerprint(),
-        }
-
-
-def _unit_sample(kind: str, d: int, n: int, seed: int | None) -> Array:
-    """``n`` points in the unit cube [0, 1)^d, shape (n, d)."""
-    if kind == "random":
-        return np.asarray(np.random.default_rng(seed).random((n, d)))
-    from scipy.stats import qmc
-
-    cls = qmc.Sobol if kind == "sobol" else qmc.Halton
-    key = "rng" if "rng" in inspect.signature(cls.__init__).parameters else "seed"
-    engine = cls(d, scramble=True, **{key: seed})
-    with warnings.catch_warnings():  # Sobol warns when n is not a power of two
-        warnings.simplefilter("ignore", UserWarning)
-        return np.asarray(engine.random(n))
-
-
-def grid_points(
-    grid: Mapping[str, ArrayLike],
-) -> tuple[tuple[str, ...], tuple[NDArray[Any], ...], list[dict[str, Any]]]:
-    """Names, axes and the parameter dicts of a Cartesian grid (C order: last axis fastest).
-
-    Raises:
-        InputError: an empty grid, or an axis that is not a non-empty 1D sequence.
-    """
-    if not grid:
-        raise InputError("grid", "expected at least one parameter axis")
-    names = tuple(str(k) for k in grid)
-    axes: list[NDArray[Any]] = []
-    for name in names:
-        arr = np.asarray(grid[name])
-        if arr.ndim != 1 or arr.size == 0:
-            raise InputError(
-                f"grid.{name}", f"expected a non-empty 1D sequence, got shape {arr.shape}"
-            )
-        axes.append(arr)
-    points = [
-        {n: _plain(v) for n, v in zip(names, combo, strict=True)}
-        for combo in itertools.product(*axes)
-    ]
-    return names, tuple(axes), points
-
-
-# ====================================================================== rows
-def _num(x: float) -> float | None:
-    return None if not math.isfinite(x) else float(x)
-
-
-def _unnum(x: Any) -> float:
-    return float("nan") if x is None or x == "" else float(x)
-
-
-@dataclass(frozen=True)
-class SweepRow:
-    """One point and one direction.
-
-    Attributes:
-        point: index of the point in the design (C order over the grid axes).
-        params: the point's parameters, ``(name, value)`` in design order.
-        direction_index: index of the direction in the sweep's directions.
-        direction: the direction as given (normalised by the solver), shape (w,).
-        alpha_max: largest disturbance held [N]; 0 when the grasp fails before any
-            disturbance (:data:`FAILED_AT_REST`), NaN when not analysed
-            (:data:`ERROR_MODES`); a lower bound when the mode is ``"search_limit"``.
-        mode: the solver's mode, or one of :data:`ERROR_MODES`.
-        limiting_contact: finger of the limiting contact, if any.
-        energy: energy stored at the limit [J] (NaN when not analysed).
-        position: object origin at the limit, world axes [m] (NaN when not analysed).
-        displacement: object displacement at the limit from the settled reference state,
-            reduced components [m, rad] (empty when not analysed).
-        energy_paper: Algorithm 1's line-16 energy [J] (NaN for the other methods).
-        attempt: 0 when the primary options succeeded, ``i`` when the i-th fallback did.
-        message: the error message for error modes, else ``""``.
-    """
-
-    point: int
-    params: tuple[tuple[str, Any], ...]
-    direction_index: int
-    direction: tuple[float, ...]
-    alpha_max: float
-    mode: str
-    limiting_contact: str | None
-    energy: float
-    position: tuple[float, float, float]
-    displacement: tuple[float, ...] = ()
-    energy_paper: float = float("nan")
-    attempt: int = 0
-    message: str = ""
-
-    @property
-    def param_dict(self) -> dict[str, Any]:
-        """The parameters as a dict."""
-        return dict(self.params)
-
-    @property
-    def analysed(self) -> bool:
-        """True when the solver gave an answer for this row."""
-        return self.mode not in ERROR_MODES
-
-    def admissible(self, threshold: float) -> bool:
-        """``alpha_max >= threshold`` with a grasp that holds at rest [N]."""
-        return (
-            self.analysed and self.mode not in FAILED_AT_REST and bool(self.alpha_max >= threshold)
-        )
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-friendly dict (NaN as None)."""
-        return {
-            "point": self.point,
-            **{k: _plain(v) for k, v in self.params},
-            "direction_index": self.direction_index,
-            "direction": [float(x) for x in self.direction],
-            "alpha_max": _num(self.alpha_max),
-            "mode": self.mode,
-            "limiting_contact": self.limiting_contact,
-            "energy": _num(self.energy),
-            "position": [_num(x) for x in self.position],
-            "displacement": [_num(x) for x in self.displacement],
-            "energy_paper": _num(self.energy_paper),
-            "attempt": self.attempt,
-            "message": self.message,
-        }
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any], names: Sequence[str]) -> SweepRow:
-        """The row of :meth:`to_dict` (the parameters are the keys in ``names``)."""
-        pos = [_unnum(x) for x in data["position"]]
-        return cls(
-            point=int(data["point"]),
-            params=tuple((n, data[n]) for n in names),
-            direction_index=int(data["direction_index"]),
-            direction=tuple(float(x) for x in data["direction"]),
-            alpha_max=_unnum(data["alpha_max"]),
-            mode=str(data["mode"]),
-            limiting_contact=data["limiting_contact"] or None,
-            energy=_unnum(data["energy"]),
-            position=(pos[0], pos[1], pos[2]),
-            displacement=tuple(_unnum(x) for x in data["displacement"]),
-            energy_paper=_unnum(data["energy_paper"]),
-            attempt=int(data["attempt"]),
-            message=str(data["message"] or ""),
-        )
-
-
-_ROW_FIELDS = (
-    "direction_index",
-    "direction",
-    "alpha_max",
-    "mode",
-    "limiting_contact",
-    "energy",
-    "position",
-    "displacement",
-    "energy_paper",
-    "attempt",
-    "message",
-)
-_JSON_FIELDS = ("direction", "position", "displacement")
-
-
-def _csv_header(names: Sequence[str]) -> list[str]:
-    return ["point", *names, *_ROW_FIELDS]
-
-
-def _csv_cells(row: SweepRow) -> list[str]:
-    d = row.to_dict()
-    cells = [str(row.point)] + [json.dumps(_plain(v)) for _, v in row.params]
-    for key in _ROW_FIELDS:
-        v = d[key]
-        if key in _JSON_FIELDS:
-            cells.append(json.dumps(v))
-        elif v is None:
-            cells.append("")
-        else:
-            cells.append(repr(v) if isinstance(v, float) else str(v))
-    return cells
-
-
-def write_rows(
-    path: str | os.PathLike[str], names: Sequence[str], rows: Iterable[SweepRow]
-) -> Path:
-    """Write rows as CSV (one per point and direction; floats exact, NaN empty).
-
-    Lists (direction, position, displacement) and parameter values are JSON.
-
-    Returns:
-        The path written.
-    """
-    file = Path(path)
-    file.parent.mkdir(parents=True, exist_ok=True)
-    tmp = file.with_name(file.name + ".tmp")
-    with tmp.open("w", newline="", encoding="utf-8") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(_csv_header(names))
-        for r in rows:
-            writer.writerow(_csv_cells(r))
-    tmp.replace(file)
-    return file
-
-
-def read_rows(path: str | os.PathLike[str], names: Sequence[str] | None = None) -> list[SweepRow]:
-    """Read the rows of :func:`write_rows` (or of an interrupted sweep) back, exactly.
-
-    Args:
-        path: the CSV file.
-        names: the expected parameter columns (default: those of the header).
-
-    Raises:
-        InputError: the header does not match, or a row cannot be read (a row cut by an
-            interrupt at the very end of the file is dropped).
-    """
-    file = Path(path)
-    with file.open(newline="", encoding="utf-8") as fh:
-        reader = csv.reader(fh)
-        try:
-            header = next(reader)
-        except StopIteration:
-            return []
-        given = header[1 : len(header) - len(_ROW_FIELDS)]
-        if names is None:
-            names = given
-        if header != _csv_header(names):
-            raise InputError(
-                "rows", f"{file}: expected the columns {_csv_header(names)}, got {header}"
-            )
-        lines = list(reader)
-    rows: list[SweepRow] = []
-    for i, cells in enumerate(lines):
-        try:
-            if len(cells) != len(header):
-                raise ValueError(f"{len(cells)} cells")
-            data: dict[str, Any] = dict(zip(header, cells, strict=True))
-            for n in names:
-                data[n] = json.loads(data[n])
-            for key in _JSON_FIELDS:
-                data[key] = json.loads(data[key])
-            rows.append(SweepRow.from_dict(data, names))
-        except (ValueError, KeyError, IndexError) as exc:
-            if i == len(lines) - 1:  # the last line may be cut by the interrupt
-                break
-            raise InputError("rows", f"{file} line {i + 2}: cannot read the row ({exc})") from None
-    return rows
 
 
 # ====================================================================== result
@@ -760,19 +324,6 @@ class SweepResult:
             json.dumps(self.to_dict(), indent=1, allow_nan=False) + "\n", encoding="utf-8"
         )
         return paths
-
-
-def _plain(v: Any) -> Any:
-    """A numpy scalar or container as plain Python (for JSON and stable params)."""
-    if isinstance(v, np.generic):
-        return v.item()
-    if isinstance(v, np.ndarray):
-        return [_plain(x) for x in v.tolist()]
-    if isinstance(v, list | tuple):
-        return [_plain(x) for x in v]
-    if isinstance(v, dict):
-        return {str(k): _plain(x) for k, x in v.items()}
-    return v
 
 
 # ====================================================================== the worker
@@ -987,26 +538,6 @@ def _row(
 def _chunks(items: Sequence[T], size: int) -> Iterator[Sequence[T]]:
     for start in range(0, len(items), size):
         yield items[start : start + size]
-
-
-def executor_workers(executor: Executor) -> int:
-    """How many tasks the executor runs at once (1 when it does not say).
-
-    Knows :class:`~concurrent.futures.ProcessPoolExecutor` /
-    :class:`~concurrent.futures.ThreadPoolExecutor` and Dask's ``ClientExecutor``.
-    """
-    n = getattr(executor, "_max_workers", None)
-    if isinstance(n, int) and n > 0:
-        return n
-    client = getattr(executor, "_client", None)
-    if client is not None:
-        try:
-            total = sum(int(v) for v in client.nthreads().values())
-        except Exception:  # a client that cannot answer: fall back to one
-            total = 0
-        if total > 0:
-            return total
-    return 1
 
 
 def _directions_and_build(
@@ -1234,30 +765,14 @@ def build_payload(build: Any, executor: Executor) -> tuple[str, Any]:
     return hashlib.sha256(payload).hexdigest(), payload
 
 
-class _RowWriter:
-    """Appends rows to a CSV file as they come, flushing after each chunk."""
-
-    def __init__(self, path: Path, names: Sequence[str]) -> None:
-        new = not path.exists() or path.stat().st_size == 0
-        self._fh = path.open("a", newline="", encoding="utf-8")
-        self._csv = csv.writer(self._fh)
-        if new:
-            self._csv.writerow(_csv_header(names))
-            self._fh.flush()
-
-    def write(self, rows: Iterable[SweepRow]) -> None:
-        for r in rows:
-            self._csv.writerow(_csv_cells(r))
-        self._fh.flush()
-
-    def close(self) -> None:
-        self._fh.close()
-
-
-def _comparable(meta: Mapping[str, Any]) -> dict[str, Any]:
-    """The metadata that decides the rows (the status, counts and time do not)."""
-    skip = ("status", "rows", "elapsed_s", "threshold")
-    return {k: v for k, v in meta.items() if k not in skip}
+def _progress(total: int, desc: str, enabled: bool, initial: int = 0) -> Any:
+    if not enabled:
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:  # progress bars are optional
+        return None
+    return tqdm(total=total, initial=initial, desc=desc, unit="grasp", smoothing=0.1)
 
 
 def _prepare_folder(
@@ -1315,19 +830,3 @@ def _finish_folder(folder: Path, meta: dict[str, Any], result: SweepResult) -> N
         folder / META_FILE,
         {**meta, "status": status, "rows": len(result.rows), "threshold": result.threshold},
     )
-
-
-def _write_meta(path: Path, meta: Mapping[str, Any]) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(meta, indent=1, allow_nan=False) + "\n", encoding="utf-8")
-    tmp.replace(path)
-
-
-def _progress(total: int, desc: str, enabled: bool, initial: int = 0) -> Any:
-    if not enabled:
-        return None
-    try:
-        from tqdm import tqdm
-    except ImportError:  # progress bars are optional
-        return None
-    return tqdm(total=total, initial=initial, desc=desc, unit="grasp", smoothing=0.1)

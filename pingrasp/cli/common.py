@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 
 def positive_int(text: str) -> int:
@@ -27,3 +28,10 @@ def add_direction_argument(parser: argparse.ArgumentParser) -> None:
         help="a disturbance direction, e.g. --direction -1 0 0 for (Fx, Fy, Mz) "
         "(planar) or 6 components (spatial); repeatable; added to the file's",
     )
+
+
+def fail(message: str) -> int:
+    """Print ``pingrasp: error: <message>`` (one line) on stderr; returns the exit status 2."""
+    one_line = " ".join(message.split())
+    print(f"pingrasp: error: {one_line}", file=sys.stderr)
+    return 2

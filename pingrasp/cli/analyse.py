@@ -1,4 +1,4 @@
-"""The ``pingrasp`` command: stiffness and stability of a grasp file, the paper's figures.
+"""``pingrasp stiffness``, ``pingrasp analyse`` and the bare ``pingrasp``: stiffness, limits.
 
 Usage::
 
@@ -6,179 +6,48 @@ Usage::
     pingrasp stiffness GRASP [--json]
     pingrasp analyse GRASP [--method equilibrium|incremental|linear|all]
                            [--direction Fx Fy Mz ...] [--json OUT] [--step N] [--no-weight]
-    pingrasp paper --out DIR [--quick] [--jobs N]
-
-``GRASP`` is a TOML grasp file (:mod:`pingrasp.grasp_file`) or the name of a shipped
-example (``paper_planar``). Errors in the input print one line,
-``pingrasp: error: <message>``, and exit with status 2; an interrupt exits with 130.
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import math
-import os
 import sys
-import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, NoReturn, TextIO
+from typing import Any, TextIO
 
 import numpy as np
 from numpy.typing import NDArray
 
-from . import __version__
-from .cli_common import add_direction_argument, positive_int
-from .exceptions import InputError, PinGraspError
-from .grasp import Grasp
-from .grasp_file import GraspFile, _relabel, load_grasp_file
+from ..exceptions import InputError
+from ..io.grasp_reader import GraspFile, _relabel, load_grasp_file
+from ..model.grasp import Grasp
+from .common import add_direction_argument
 
 Array = NDArray[np.float64]
 
+
 #: The grasp the bare ``pingrasp`` command shows (a shipped example).
 DEFAULT_GRASP = "paper_planar"
+
+
 #: Methods ``--method all`` runs, in the order of the columns.
 ALL_METHODS = ("equilibrium", "incremental", "linear")
+
+
 _ROTATIONS = ("rx", "ry", "rz")
+
+
 _HINT = (
     "more: `pingrasp analyse GRASP.toml` (largest disturbances), "
     "`pingrasp stiffness GRASP.toml`, `pingrasp paper --out DIR`; see `pingrasp --help`"
 )
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line.
-
-    Args:
-        argv: the arguments without the program name (default: ``sys.argv[1:]``).
-
-    Returns:
-        The exit status: 0 on success, 2 for bad input (any :class:`PinGraspError` or a
-        usage error), 130 when interrupted.
-    """
-    parser = _parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:  # --help, --version, usage errors (argparse exits 2)
-        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
-    func: Callable[[argparse.Namespace], int] = args.func
-    with warnings.catch_warnings():
-        warnings.showwarning = _show_warning  # restored on exit
-        return _run(func, args)
-
-
-def _run(func: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> int:
-    try:
-        return func(args)
-    except PinGraspError as exc:
-        return _fail(str(exc))
-    except BrokenPipeError:  # stdout closed early (`pingrasp analyse ... | head`)
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-        return 1
-    except OSError as exc:  # e.g. --json OUT in a missing folder
-        where = f"{exc.filename}: " if exc.filename else ""
-        return _fail(f"{where}{exc.strerror or exc}")
-    except KeyboardInterrupt:
-        print("pingrasp: interrupted", file=sys.stderr)
-        return 130
-
-
-def _fail(message: str) -> int:
-    one_line = " ".join(message.split())
-    print(f"pingrasp: error: {one_line}", file=sys.stderr)
-    return 2
-
-
-def _show_warning(
-    message: Warning | str,
-    category: type[Warning],
-    filename: str,
-    lineno: int,
-    file: TextIO | None = None,
-    line: str | None = None,
-) -> None:
-    """Warnings (e.g. a mesh that cannot be found) as one line each on stderr."""
-    text = " ".join(str(message).split())
-    print(f"pingrasp: warning: {text}", file=file or sys.stderr)
-
-
-class _Parser(argparse.ArgumentParser):
-    """An argument parser whose usage errors are one line: ``pingrasp: error: ...``."""
-
-    def error(self, message: str) -> NoReturn:
-        one_line = " ".join(message.split())
-        command = self.prog.partition(" ")[2]  # "analyse" in "pingrasp analyse"
-        where = f"{command}: " if command else ""
-        self.exit(2, f"pingrasp: error: {where}{one_line} (see '{self.prog} --help')\n")
-
-
-def _parser() -> argparse.ArgumentParser:
-    parser = _Parser(
-        prog="pingrasp",
-        description=(
-            "Energy-based stability analysis of compliant grasps (Vollhardt et al., ECC "
-            "2019). Without a command: the object stiffness of the paper's hand."
-        ),
-    )
-    parser.add_argument("--version", action="version", version=f"pingrasp {__version__}")
-    parser.set_defaults(func=_cmd_default)
-    sub = parser.add_subparsers(title="commands", metavar="COMMAND")
-
-    grasp_help = "a TOML grasp file, or a shipped example name (paper_planar)"
-    p = sub.add_parser("stiffness", help="print the object stiffness Ko of a grasp")
-    p.add_argument("grasp", metavar="GRASP", help=grasp_help)
-    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    p.set_defaults(func=_cmd_stiffness)
-
-    p = sub.add_parser(
-        "analyse",
-        aliases=["analyze"],
-        help="largest disturbance along each direction",
-        description=(
-            "Largest disturbance wrench alpha_max [N] the grasp holds along each direction "
-            "(the file's [analysis] directions plus --direction; without any, the default "
-            "directions: 8 in-plane forces, or +-x, +-y, +-z forces for a spatial grasp)."
-        ),
-    )
-    p.add_argument("grasp", metavar="GRASP", help=grasp_help)
-    p.add_argument(
-        "--method",
-        choices=[*ALL_METHODS, "all"],
-        help="stability method (default: the file's [analysis] method, else equilibrium); "
-        "all: the three side by side",
-    )
-    add_direction_argument(p)
-    p.add_argument("--json", metavar="OUT", help="write every result as JSON to OUT ('-': stdout)")
-    p.add_argument("--step", type=float, help="load step [N] of the incremental method")
-    p.add_argument(
-        "--no-weight", action="store_true", help="drop the base load (weight and load.wrench)"
-    )
-    p.set_defaults(func=_cmd_analyse)
-
-    p = sub.add_parser("paper", help="reproduce the paper's tables and figures")
-    p.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
-    p.add_argument("--quick", action="store_true", help="coarse grids (a fast check)")
-    p.add_argument("--jobs", type=positive_int, metavar="N", help="worker processes")
-    p.set_defaults(func=_cmd_paper)
-
-    from .cli_hands import register as register_hands
-    from .cli_select import register as register_select
-    from .cli_view import register as register_view
-
-    register_select(sub)
-
-    register_hands(sub)
-    register_view(sub)
-    return parser
-
-
-# ------------------------------------------------------------------------- commands
-
-
-def _cmd_default(args: argparse.Namespace) -> int:
+def cmd_default(args: argparse.Namespace) -> int:
+    """The bare ``pingrasp``: the object stiffness of the paper's hand, and what to try next."""
     gf = load_grasp_file(DEFAULT_GRASP)
     out = sys.stdout
     print(f"pingrasp: the paper's planar two-finger hand ({DEFAULT_GRASP}.toml)", file=out)
@@ -207,7 +76,7 @@ def _cmd_stiffness(args: argparse.Namespace) -> int:
 
 
 def _cmd_analyse(args: argparse.Namespace) -> int:
-    from .stability import analyse, default_directions
+    from ..stability import analyse, default_directions
 
     gf = load_grasp_file(args.grasp)
     grasp = gf.grasp
@@ -263,21 +132,8 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_paper(args: argparse.Namespace) -> int:
-    try:
-        paper = importlib.import_module("pingrasp.paper")
-    except ModuleNotFoundError as exc:
-        if exc.name == "pingrasp.paper":
-            return _fail("the paper reproduction is not available (pingrasp.paper is missing)")
-        return _fail(f"the paper reproduction is not available: {exc}")
-    return int(paper.main(out=args.out, quick=args.quick, jobs=args.jobs))
-
-
-# ------------------------------------------------------------------------- directions
-
-
 def _directions(gf: GraspFile, grasp: Grasp, given: list[list[float]] | None) -> list[Array]:
-    from .stability import direction_6d
+    from ..stability import direction_6d
 
     out = [np.asarray(d, dtype=float) for d in gf.directions] if gf.directions is not None else []
     space = grasp.space
@@ -294,9 +150,6 @@ def _directions(gf: GraspFile, grasp: Grasp, given: list[list[float]] | None) ->
         direction_6d(grasp, d, field)  # 6 components: none outside the free motions
         out.append(d)
     return out
-
-
-# ------------------------------------------------------------------------- printing
 
 
 def _dof_labels(grasp: Grasp, size: int) -> tuple[str, ...]:
@@ -421,3 +274,37 @@ def _print_side_by_side(
         rows.append(row)
     right = {1 + 3 * i + j for i in range(len(methods)) for j in (0, 1)}
     _table(header, rows, out, right=right)
+
+
+def register(sub: Any) -> None:
+    """Add the ``stiffness`` and ``analyse`` commands to the subparsers ``sub``."""
+    grasp_help = "a TOML grasp file, or a shipped example name (paper_planar)"
+    p = sub.add_parser("stiffness", help="print the object stiffness Ko of a grasp")
+    p.add_argument("grasp", metavar="GRASP", help=grasp_help)
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.set_defaults(func=_cmd_stiffness)
+
+    p = sub.add_parser(
+        "analyse",
+        aliases=["analyze"],
+        help="largest disturbance along each direction",
+        description=(
+            "Largest disturbance wrench alpha_max [N] the grasp holds along each direction "
+            "(the file's [analysis] directions plus --direction; without any, the default "
+            "directions: 8 in-plane forces, or +-x, +-y, +-z forces for a spatial grasp)."
+        ),
+    )
+    p.add_argument("grasp", metavar="GRASP", help=grasp_help)
+    p.add_argument(
+        "--method",
+        choices=[*ALL_METHODS, "all"],
+        help="stability method (default: the file's [analysis] method, else equilibrium); "
+        "all: the three side by side",
+    )
+    add_direction_argument(p)
+    p.add_argument("--json", metavar="OUT", help="write every result as JSON to OUT ('-': stdout)")
+    p.add_argument("--step", type=float, help="load step [N] of the incremental method")
+    p.add_argument(
+        "--no-weight", action="store_true", help="drop the base load (weight and load.wrench)"
+    )
+    p.set_defaults(func=_cmd_analyse)

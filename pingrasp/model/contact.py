@@ -19,19 +19,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import null_space
 
-from .exceptions import InputError
+from ..exceptions import InputError
 
 Array = NDArray[np.float64]
 ConeModel = Literal["exact", "pyramid"]
 
 #: Names of the six object motion / wrench components, in order.
 DOF_NAMES = ("x", "y", "z", "rx", "ry", "rz")
-
-
-def skew(v: Array) -> Array:
-    """Cross-product matrix ``[v]×`` of a 3-vector, shape (3, 3)."""
-    x, y, z = float(v[0]), float(v[1]), float(v[2])
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
 def contact_frame(normal: ArrayLike) -> Array:

@@ -43,7 +43,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .exceptions import InputError, UnknownNameError
+from ..exceptions import InputError, UnknownNameError
 
 Array = NDArray[np.float64]
 Profile = Literal["bang-bang", "sine"]

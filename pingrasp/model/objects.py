@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
-from .exceptions import InputError, UnknownNameError
+from ..exceptions import InputError, UnknownNameError
 
 Array = NDArray[np.float64]
 

@@ -16,10 +16,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..exceptions import ContactError, DegenerateGraspError, InputError, InternalForceError
 from . import contact as ct
 from . import stiffness as st
 from .contact import ConeModel, Space
-from .exceptions import ContactError, DegenerateGraspError, InputError, InternalForceError
 from .hand import Hand
 from .objects import Pose, Shape
 
@@ -727,7 +727,7 @@ def _gains_vector(hand: Hand, gains: float | ArrayLike | Mapping[str, float]) ->
             if key == "default":
                 continue
             if key not in names:
-                from .exceptions import UnknownNameError
+                from ..exceptions import UnknownNameError
 
                 raise UnknownNameError("gains", key, names, what="joint")
             out[names.index(key)] = float(val)

@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import LinAlgError, cho_factor, cho_solve, null_space
 
-from .exceptions import DegenerateGraspError, InputError
+from ..exceptions import DegenerateGraspError, InputError
 
 Array = NDArray[np.float64]
 

@@ -14,9 +14,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .grasp import Contact, Grasp
-from .hand import Hand
-from .objects import Disc, Pose
+from ..model.grasp import Contact, Grasp
+from ..model.hand import Hand
+from ..model.objects import Disc, Pose
 
 Array = NDArray[np.float64]
 

@@ -33,9 +33,9 @@ from typing import Any, TextIO
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import InputError, UnknownNameError
-from .hand import Hand
-from .objects import Box, Cylinder, Pose, Shape, Sphere
+from ..exceptions import InputError, UnknownNameError
+from ..model.hand import Hand
+from ..model.objects import Box, Cylinder, Pose, Shape, Sphere
 
 #: Object shapes ``pingrasp grasp --object`` accepts.
 OBJECTS = ("sphere", "cylinder", "box")
@@ -126,7 +126,7 @@ def _hand_arguments(p: argparse.ArgumentParser) -> None:
 # ------------------------------------------------------------------------------ handlers
 def cmd_hands(args: argparse.Namespace, out: TextIO | None = None) -> int:
     """``pingrasp hands``: the hands of example-robot-data."""
-    from .robots import discover_hands
+    from ..model.catalogue import discover_hands
 
     stream = out or sys.stdout
     entries = discover_hands(args.robot)
@@ -191,8 +191,9 @@ def cmd_inspect(args: argparse.Namespace, out: TextIO | None = None) -> int:
 
 def cmd_grasp(args: argparse.Namespace, out: TextIO | None = None) -> int:
     """``pingrasp grasp``: close fingertips on an object, write the grasp file."""
-    from .authoring import author_grasp
-    from .grasp_file import dumps_toml, grasp_to_dict
+    from ..io.grasp_writer import grasp_to_dict
+    from ..io.toml_writer import dumps_toml
+    from ..model.authoring import author_grasp
 
     stream = out or sys.stdout
     hand = load_hand(args.hand, args.hand_root)
@@ -270,7 +271,7 @@ def hand_table(hand: Hand, table: dict[str, Any]) -> dict[str, Any]:
     written by that name alone; a hand cut from a URDF path also needs ``root_link``, and
     joints the user locked are written as ``locked = {joint = value}``.
     """
-    from .hand import HAND_ROOT_LINKS
+    from ..model.catalogue import HAND_ROOT_LINKS
 
     out = dict(table)
     urdf = str(out.get("urdf", ""))
@@ -380,7 +381,7 @@ def _table(header: list[str], rows: list[list[str]], out: TextIO) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one of these commands alone (``python -m pingrasp.cli_hands hands``)."""
-    from .exceptions import PinGraspError
+    from ..exceptions import PinGraspError
 
     parser = argparse.ArgumentParser(prog="pingrasp")
     register(parser.add_subparsers(title="commands", metavar="COMMAND", required=True))

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import importlib.metadata
 import os
 import re
 import sys
@@ -27,20 +28,10 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import pinocchio as pin
 
-from .exceptions import ModelLoadError, UnknownNameError
-from .hand import (
-    MAX_FINGER_JOINTS,
-    chain_joints,
-    example_robot_data_share,
-    tip_frames,
-)
-
-#: A hand's fingers are short: the joint-to-joint lengths of each chain below the hand's
-#: first joint (plus the tip offset) add up to at most this [m]; legs and arms are longer.
-MAX_FINGER_LENGTH = 0.25
+from ..exceptions import ModelLoadError, UnknownNameError
+from .fingers import _frame_below, hand_roots
 
 #: Robot names for URDFs whose file stem is not the usual robot name: name -> URDF path
 #: relative to ``example-robot-data/robots``.
@@ -53,23 +44,6 @@ ROBOT_ALIASES: dict[str, str] = {
     "talos_full": "talos_data/robots/talos_full_v2.urdf",
     "talos": "talos_data/robots/talos_reduced.urdf",
 }
-
-
-@dataclass(frozen=True)
-class HandRoot:
-    """A hand found in a kinematic model.
-
-    Attributes:
-        link: the root link (the hand's world frame once cut out).
-        tips: the fingertip frames below it.
-        n_joints: number of joints below it (coupled ones included).
-        whole: True when every joint of the model is below it (the model is a hand).
-    """
-
-    link: str
-    tips: tuple[str, ...]
-    n_joints: int
-    whole: bool
 
 
 @dataclass(frozen=True)
@@ -143,49 +117,6 @@ def robot_urdfs() -> dict[str, Path]:
     return dict(sorted(out.items()))
 
 
-def hand_roots(model: pin.Model) -> list[HandRoot]:
-    """The hands in a kinematic model (see the module docstring for the rule).
-
-    Args:
-        model: a Pinocchio model (kinematics only is enough).
-
-    Returns:
-        The hands, in frame order.
-    """
-    tips = tip_frames(model)
-    ancestors = {t: _frame_chain(model, t) for t in tips}
-    tip_joints = {t: set(chain_joints(model, t)) for t in tips}
-    candidates: list[int] = []
-    for b, frame in enumerate(model.frames):
-        if frame.type != pin.FrameType.BODY:
-            continue
-        below = [t for t in tips if b in ancestors[t]]
-        if len(below) < 2:
-            continue
-        above = set(chain_joints(model, b)) if b > 0 else set()
-        counts = [len(tip_joints[t] - above) for t in below]
-        if min(counts) < 1 or max(counts) > MAX_FINGER_JOINTS:
-            continue
-        branches = {ancestors[t][ancestors[t].index(b) - 1] for t in below}
-        if len(branches) >= 2 and all(_finger_like(model, t, above) for t in below):
-            candidates.append(b)
-    out = []
-    for b in candidates:
-        if any(c != b and c in _frame_chain(model, b) for c in candidates):
-            continue  # nested in a higher hand
-        below = [t for t in tips if b in ancestors[t]]
-        joints = [j for j in range(1, model.njoints) if _frame_below(model, j, b)]
-        out.append(
-            HandRoot(
-                link=model.frames[b].name,
-                tips=tuple(model.frames[t].name for t in below),
-                n_joints=len(joints),
-                whole=len(joints) == model.njoints - 1,
-            )
-        )
-    return out
-
-
 def discover_hands(robots: Iterable[str] | None = None) -> list[HandEntry]:
     """The hands of example-robot-data robots.
 
@@ -245,36 +176,6 @@ def resolve_hand(spec: str) -> HandEntry | None:
     raise UnknownNameError("hand", spec, valid, what=f"hand or link of '{robot}'")
 
 
-# ------------------------------------------------------------------------------- helpers
-def _finger_like(model: pin.Model, tip: int, above: set[int]) -> bool:
-    """A chain below the hand root that is short and has a joint with limits (not a rotor)."""
-    joints = [j for j in chain_joints(model, tip) if j not in above]
-    length = sum(float(np.linalg.norm(model.jointPlacements[j].translation)) for j in joints[1:])
-    length += float(np.linalg.norm(model.frames[tip].placement.translation))
-    limited = False
-    for j in joints:
-        if model.joints[j].nq == 1:
-            lo = float(model.lowerPositionLimit[model.joints[j].idx_q])
-            hi = float(model.upperPositionLimit[model.joints[j].idx_q])
-            limited |= -1e10 < lo < hi < 1e10
-    return length <= MAX_FINGER_LENGTH and limited and not _SENSOR.search(model.frames[tip].name)
-
-
-def _frame_chain(model: pin.Model, fid: int) -> list[int]:
-    out = [fid]
-    while fid != 0 and len(out) <= len(model.frames):
-        fid = int(model.frames[fid].parentFrame)
-        out.append(fid)
-    return out
-
-
-def _frame_below(model: pin.Model, jid: int, root_fid: int) -> bool:
-    for i, f in enumerate(model.frames):
-        if f.type == pin.FrameType.JOINT and f.parentJoint == jid:
-            return root_fid in _frame_chain(model, i)
-    return False
-
-
 @contextlib.contextmanager
 def _quiet_stderr() -> Iterator[None]:
     """Silence the C++ parser's messages on file descriptor 2 (restored after)."""
@@ -313,9 +214,6 @@ def _mimic_joints(path: str) -> frozenset[str]:
         el.get("name", "") for el in root.iter("joint") if el.find("mimic") is not None
     )
 
-
-#: Leaf links that are sensors or propulsion, not fingertips.
-_SENSOR = re.compile(r"camera|velodyne|lidar|laser|imu|rotor|propeller|wheel|kinect|sensor", re.I)
 
 _SIDE_TOKENS = {"right": "right", "r": "right", "left": "left", "l": "left"}
 
@@ -361,3 +259,81 @@ def _robot_hands_cached(robot: str, path: str) -> tuple[HandEntry, ...]:
 
 def _robot_hands(robot: str) -> list[HandEntry]:
     return list(_robot_hands_cached(robot, str(robot_urdfs()[robot])))
+
+
+#: Hands of example-robot-data that :meth:`Hand.load` knows by name: name -> URDF path
+#: relative to the ``example-robot-data/robots`` folder. Hands inside a bigger robot are
+#: named ``robot:side``; their root link is in :data:`HAND_ROOT_LINKS`.
+EXAMPLE_ROBOT_DATA_HANDS: dict[str, str] = {
+    "allegro_right_hand": "allegro_hand_description/urdf/allegro_right_hand.urdf",
+    "allegro_left_hand": "allegro_hand_description/urdf/allegro_left_hand.urdf",
+    "g1_with_hands:right": "g1_description/urdf/g1_29dof_with_hand_rev_1_0.urdf",
+    "g1_with_hands:left": "g1_description/urdf/g1_29dof_with_hand_rev_1_0.urdf",
+    "alex_psyonic_hands:right": "alex_description/urdf/alex_psyonic_hands.urdf",
+    "alex_psyonic_hands:left": "alex_description/urdf/alex_psyonic_hands.urdf",
+}
+
+
+#: Root link (the hand's world frame) of the named hands that sit inside a bigger robot.
+HAND_ROOT_LINKS: dict[str, str] = {
+    "g1_with_hands:right": "right_hand_palm_link",
+    "g1_with_hands:left": "left_hand_palm_link",
+    "alex_psyonic_hands:right": "Right_thumb_base",
+    "alex_psyonic_hands:left": "Left_thumb_base",
+}
+
+
+def example_robot_data_share() -> Path:
+    """Folder that holds ``example-robot-data/robots`` (the ``package://`` root).
+
+    Raises:
+        ModelLoadError: example-robot-data is not installed.
+    """
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError as exc:
+        raise ModelLoadError(
+            "example-robot-data is not installed; install it with `pip install example-robot-data`"
+        ) from exc
+    return Path(str(dist.locate_file("cmeel.prefix/share")))
+
+
+def shipped_urdf(name: str) -> Path:
+    """Path of a URDF shipped with pingrasp (package data), e.g. ``planar_two_finger``."""
+    from importlib.resources import files
+
+    stem = name.removesuffix(".urdf")
+    path = Path(str(files("pingrasp.urdf").joinpath(f"{stem}.urdf")))
+    if not path.is_file():
+        raise UnknownNameError("hand", name, available_hands(), what="hand")
+    return path
+
+
+def shipped_urdfs() -> list[str]:
+    """Names of the URDF hands shipped with pingrasp."""
+    from importlib.resources import files
+
+    folder = files("pingrasp.urdf")
+    return sorted(
+        p.name.removesuffix(".urdf") for p in folder.iterdir() if p.name.endswith(".urdf")
+    )
+
+
+def _hand_name(name: str, root_link: str | None) -> str:
+    """The name of hand ``name`` cut at ``root_link``: a known name when there is one."""
+    robot = name.partition(":")[0]
+    if HAND_ROOT_LINKS.get(name) == root_link or (":" not in name and root_link is None):
+        return name
+    for known, link in HAND_ROOT_LINKS.items():
+        if known.partition(":")[0] == robot and link == root_link:
+            return known
+    return robot if root_link is None else f"{robot}:{root_link}"
+
+
+def available_hands() -> list[str]:
+    """Names :meth:`Hand.load` accepts: shipped URDFs and example-robot-data hands.
+
+    :meth:`Hand.load` also accepts ``robot:LINK`` for any example-robot-data robot (see
+    :func:`pingrasp.robots.discover_hands` and ``pingrasp hands``).
+    """
+    return shipped_urdfs() + sorted(EXAMPLE_ROBOT_DATA_HANDS)

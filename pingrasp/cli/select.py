@@ -47,8 +47,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .cli_common import positive_int
-from .exceptions import InputError
+from ..exceptions import InputError
+from .common import positive_int
 
 Array = NDArray[np.float64]
 
@@ -213,7 +213,7 @@ def build_design(specs: Sequence[str], kind: str, samples: int | None, seed: int
     Raises:
         InputError: a parameter twice, a form that does not fit the design kind.
     """
-    from .selection import Design
+    from ..design.designs import Design
 
     parsed = [parse_param(s) for s in specs]
     names = [n for n, _ in parsed]
@@ -256,9 +256,9 @@ def _sha256(path: Path) -> str:
 
 def _inputs(args: argparse.Namespace) -> tuple[Any, Any, Array | Any, float, str, dict[str, Any]]:
     """(grasp file, task file or None, directions or Task, threshold, method, metadata)."""
-    from .grasp_file import load_grasp_file, resolve_grasp_path
-    from .parameters import load_task_file
-    from .stability import default_directions
+    from ..design.task_file import load_task_file
+    from ..io.grasp_reader import load_grasp_file, resolve_grasp_path
+    from ..stability import default_directions
 
     gf = load_grasp_file(args.grasp)
     meta: dict[str, Any] = {"grasp_sha256": _sha256(resolve_grasp_path(args.grasp))}
@@ -297,7 +297,7 @@ def _inputs(args: argparse.Namespace) -> tuple[Any, Any, Array | Any, float, str
 @contextmanager
 def _executor(args: argparse.Namespace) -> Iterator[Executor | None]:
     """The executor of ``--jobs`` / ``--dask`` (None: the library's default pool)."""
-    from .selection import SerialExecutor
+    from ..design.executors import SerialExecutor
 
     if args.dask is not None:
         if args.jobs is not None:
@@ -334,8 +334,8 @@ def _executor(args: argparse.Namespace) -> Iterator[Executor | None]:
 # ------------------------------------------------------------------------- commands
 def cmd_sweep(args: argparse.Namespace) -> int:
     """``pingrasp sweep``: run (or resume) a sweep into ``--out``."""
-    from .parameters import Parameterisation
-    from .selection import DEFAULT_FALLBACKS, SweepInterrupted, sweep
+    from ..design.parameters import Parameterisation
+    from ..design.sweep import DEFAULT_FALLBACKS, SweepInterrupted, sweep
 
     gf, _, directions, threshold, method, meta = _inputs(args)
     design = build_design(args.param, args.design, args.samples, args.seed)
@@ -386,7 +386,7 @@ def _print_sweep(res: Any, out: Path) -> None:
     files = ["rows.csv", "results.npz", "results.json"]
     if len(res.names) == 2:
         try:
-            from .viz.selection_plots import save_figures
+            from ..viz.selection_plots import save_figures
         except ImportError:
             print('figures skipped: matplotlib is missing (pip install "pingrasp[plots]")')
         else:
@@ -396,10 +396,10 @@ def _print_sweep(res: Any, out: Path) -> None:
 
 def cmd_optimise(args: argparse.Namespace) -> int:
     """``pingrasp optimise``: the best grasp parameters within bounds."""
-    from .grasp_file import dump_grasp
-    from .optimise import optimise
-    from .parameters import Parameterisation
-    from .selection import DEFAULT_FALLBACKS
+    from ..design.optimise import optimise
+    from ..design.parameters import Parameterisation
+    from ..design.sweep import DEFAULT_FALLBACKS
+    from ..io.grasp_writer import dump_grasp
 
     gf, _, directions, threshold, method, _ = _inputs(args)
     bounds: dict[str, tuple[float, float]] = {}

@@ -1,0 +1,21 @@
+"""Constants shared across pingrasp: one home for each number and name used in two places.
+
+Physics: :data:`STANDARD_GRAVITY`. Names: the stability methods (:data:`METHODS`), the
+failure modes a solver reports (:data:`MODES`), those that fail before any disturbance
+(:data:`FAILED_AT_REST`) and the row modes of a sweep point that was not analysed
+(:data:`ERROR_MODES`). This module imports nothing from pingrasp (the base layer).
+"""
+
+from __future__ import annotations
+
+#: Standard gravity [m/s²] (the magnitude of the default gravity vector).
+STANDARD_GRAVITY = 9.81
+
+#: The stability methods, by name (``make_solver(grasp, method)``).
+METHODS: tuple[str, ...] = ("equilibrium", "incremental", "linear")
+
+#: Solver modes where the grasp fails before any disturbance (``alpha_max`` is 0).
+FAILED_AT_REST: tuple[str, ...] = ("unstable_at_rest", "base_load_not_held")
+
+#: Row modes of a sweep point that was not analysed (not solver modes).
+ERROR_MODES: tuple[str, ...] = ("unreachable", "invalid_grasp", "solver_error")

@@ -1,0 +1,164 @@
+"""Task files: a manipulation task (mass, gravity, waypoints, threshold) as a small TOML file.
+
+:func:`load_task` reads a file into a :class:`~pingrasp.design.task.Task`;
+:func:`load_task_file` also returns its name and required threshold (:class:`TaskFile`).
+The reader lives next to :class:`Task` (the design layer) because it builds one; it uses
+the shared field readers of :mod:`pingrasp.io.fields`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import (
+    InputError,
+    ModelLoadError,
+    UnknownNameError,
+)
+from .task import Task
+
+# --------------------------------------------------------------------------- tasks
+_TASK_KEYS = ("name", "mass", "gravity", "waypoints", "threshold")
+
+
+_WAYPOINT_KEYS = ("name", "position")
+
+
+@dataclass(frozen=True)
+class TaskFile:
+    """A task file read by :func:`load_task_file`.
+
+    Attributes:
+        task: the task.
+        name: its label (default: the file name).
+        threshold: the required disturbance [N] if the file gives one, else None.
+        path: the file read.
+    """
+
+    task: Task
+    name: str
+    threshold: float | None
+    path: Path | None = None
+
+
+def load_task(path: str | os.PathLike[str]) -> Task:
+    """Read a task file (TOML) into a :class:`~pingrasp.task.Task`.
+
+    Format (``examples/paper_task.toml`` is the paper's pick-and-place task)::
+
+        name = "pick and place"      # optional label
+        mass = 1.0                   # [kg], required
+        gravity = [0.0, -9.81]       # [m/s²], world; 2 components (planar) or 3
+        threshold = 0.7              # optional required disturbance [N]
+        [[waypoints]]                # at least two, visited in order at rest
+        name = "O"                   # optional label
+        position = [0.0, 0.0]        # [m], world; 2 or 3 components like gravity
+
+    Args:
+        path: the file, or the name of a shipped one (``"paper_task"``).
+
+    Raises:
+        ModelLoadError: the file is missing, too large or not valid TOML.
+        UnknownNameError: an unknown key (the message lists the valid ones).
+        InputError: a bad value (the field names the key).
+    """
+    return load_task_file(path).task
+
+
+def load_task_file(path: str | os.PathLike[str]) -> TaskFile:
+    """:func:`load_task` with the file's name and threshold.
+
+    ``path`` may also name a task file shipped in ``pingrasp.examples`` (``"paper_task"``).
+    """
+    file = Path(path).expanduser()
+    if not file.exists() and file.name == os.fspath(path) and file.suffix in ("", ".toml"):
+        from importlib.resources import files
+
+        shipped = Path(str(files("pingrasp.examples").joinpath(f"{file.stem}.toml")))
+        if shipped.is_file():
+            file = shipped
+    try:
+        raw = file.read_bytes()
+    except OSError as exc:
+        raise ModelLoadError(f"task file '{file}' cannot be read: {exc.strerror}") from exc
+    if len(raw) > 1 << 20:
+        raise ModelLoadError(f"task file '{file}' is larger than 1 MiB")
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise ModelLoadError(f"task file '{file}' is not valid TOML: {exc}") from exc
+    try:
+        return task_file_from_dict(data, default_name=file.stem, path=file)
+    except UnknownNameError:
+        raise
+    except InputError as exc:
+        raise InputError(exc.field, f"{str(exc).split(': ', 1)[-1]} (in {file})") from exc
+
+
+def task_file_from_dict(
+    data: Mapping[str, Any], default_name: str = "task", path: Path | None = None
+) -> TaskFile:
+    """Build a :class:`TaskFile` from a parsed task file (see :func:`load_task`)."""
+    for key in data:
+        if key not in _TASK_KEYS:
+            raise UnknownNameError("task", str(key), _TASK_KEYS, what="key")
+    for key in ("mass", "waypoints"):
+        if key not in data:
+            raise InputError(key, "required in a task file")
+    name = data.get("name", default_name)
+    if not isinstance(name, str):
+        raise InputError("name", f"expected a string, got {name!r}")
+    mass = data["mass"]
+    if isinstance(mass, bool) or not isinstance(mass, int | float):
+        raise InputError("mass", f"expected a mass [kg], got {mass!r}")
+    waypoints = data["waypoints"]
+    if not isinstance(waypoints, list) or len(waypoints) < 2:
+        raise InputError("waypoints", "expected at least two [[waypoints]] tables")
+    positions, names = [], []
+    for i, w in enumerate(waypoints):
+        if not isinstance(w, Mapping):
+            raise InputError(f"waypoints[{i}]", "expected a table {name, position}")
+        for key in w:
+            if key not in _WAYPOINT_KEYS:
+                raise UnknownNameError(f"waypoints[{i}]", str(key), _WAYPOINT_KEYS, what="key")
+        if "position" not in w:
+            raise InputError(f"waypoints[{i}].position", "required [m]")
+        positions.append(_numbers(w["position"], f"waypoints[{i}].position"))
+        names.append(str(w.get("name", f"P{i}")))
+    dims = {len(p) for p in positions}
+    if len(dims) != 1:
+        raise InputError("waypoints", "every position needs the same number of components")
+    dim = dims.pop()
+    kwargs: dict[str, Any] = {}
+    if "gravity" in data:
+        g = _numbers(data["gravity"], "gravity")
+        if len(g) != dim:
+            raise InputError("gravity", f"expected {dim} components like the waypoints [m/s²]")
+        kwargs["gravity"] = g
+    elif dim == 3:
+        kwargs["gravity"] = [0.0, 0.0, -9.81]
+    threshold = data.get("threshold")
+    if threshold is not None:
+        if isinstance(threshold, bool) or not isinstance(threshold, int | float):
+            raise InputError("threshold", f"expected a force [N], got {threshold!r}")
+        if not (math.isfinite(threshold) and threshold >= 0):
+            raise InputError("threshold", f"expected a force >= 0 N, got {threshold}")
+        threshold = float(threshold)
+    task = Task(np.array(positions), float(mass), tuple(names), **kwargs)
+    return TaskFile(task, name, threshold, path)
+
+
+def _numbers(value: Any, field: str) -> list[float]:
+    if not isinstance(value, list) or not all(
+        isinstance(x, int | float) and not isinstance(x, bool) for x in value
+    ):
+        raise InputError(field, f"expected a list of numbers, got {value!r}")
+    return [float(x) for x in value]

@@ -1,0 +1,117 @@
+"""Typed readers of parsed TOML values, shared by the grasp and task file readers.
+
+Each reader checks one value and raises :class:`~pingrasp.exceptions.InputError` (or
+:class:`~pingrasp.exceptions.UnknownNameError` for a key) whose field is the value's TOML
+path, e.g. ``contacts[1].preload``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..exceptions import InputError, UnknownNameError
+
+Array = NDArray[np.float64]
+
+
+def _kind(value: Any) -> str:
+    if isinstance(value, bool):
+        return f"a boolean ({str(value).lower()})"
+    if isinstance(value, str):
+        return f"a string ({value!r})"
+    if isinstance(value, Mapping):
+        return "a table"
+    if isinstance(value, list):
+        return f"a list of {len(value)}"
+    if isinstance(value, int | float):
+        return f"a number ({value!r})"
+    return type(value).__name__
+
+
+def _list(value: Any, field: str) -> list[Any]:
+    if not isinstance(value, list):
+        raise InputError(field, f"expected a list, got {_kind(value)}")
+    return value
+
+
+def _string(value: Any, field: str) -> str:
+    if not isinstance(value, str):
+        raise InputError(field, f"expected a string, got {_kind(value)}")
+    if not value:
+        raise InputError(field, "expected a non-empty string")
+    if any(ord(ch) < 0x20 or ord(ch) == 0x7F for ch in value):
+        raise InputError(field, f"expected a string without control characters, got {value!r}")
+    return value
+
+
+def _choice(value: Any, field: str, valid: Sequence[str], what: str) -> str:
+    text = _string(value, field)
+    if text not in valid:
+        raise UnknownNameError(field, text, valid, what=what)
+    return text
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _number(
+    value: Any,
+    field: str,
+    *,
+    positive: bool = False,
+    minimum: float | None = None,
+    maximum: float | None = None,
+) -> float:
+    """A finite float; ``positive``: > 0; ``minimum``: >= minimum; ``maximum``: <= it."""
+    if not _is_number(value):
+        raise InputError(field, f"expected a number, got {_kind(value)}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise InputError(field, f"expected a finite number, got {x}")
+    if positive and x <= 0:
+        raise InputError(field, f"expected a number > 0, got {x:g}")
+    if minimum is not None and x < minimum:
+        raise InputError(field, f"expected a number >= {minimum:g}, got {x:g}")
+    if maximum is not None and x > maximum:
+        raise InputError(field, f"expected a number <= {maximum:g}, got {x:g}")
+    return x
+
+
+def _integer(value: Any, field: str, minimum: int | None = None) -> int:
+    if not isinstance(value, int) or isinstance(value, bool):
+        raise InputError(field, f"expected an integer, got {_kind(value)}")
+    if minimum is not None and value < minimum:
+        raise InputError(field, f"expected an integer >= {minimum}, got {value}")
+    return value
+
+
+def _vector(value: Any, field: str, size: int | Sequence[int], what: str | None = None) -> Array:
+    """A finite 1D float array whose length is ``size`` (or one of them)."""
+    sizes = (size,) if isinstance(size, int) else tuple(size)
+    want = what or " or ".join(str(s) for s in sizes) + " numbers"
+    if not isinstance(value, list):
+        raise InputError(field, f"expected a list of {want}, got {_kind(value)}")
+    if len(value) not in sizes:
+        raise InputError(field, f"expected {want}, got a list of {len(value)}")
+    for i, v in enumerate(value):
+        if not _is_number(v):
+            raise InputError(f"{field}[{i}]", f"expected a number, got {_kind(v)}")
+        if not math.isfinite(float(v)):
+            raise InputError(f"{field}[{i}]", f"expected a finite number, got {float(v)}")
+    return np.array(value, dtype=float)
+
+
+def _matrix(
+    value: Any, field: str, cols: int, rows: int | None = None, what: str | None = None
+) -> Array:
+    items = _list(value, field)
+    if rows is not None and len(items) != rows:
+        raise InputError(field, f"expected {rows} rows of {cols} numbers, got {len(items)} rows")
+    out = [_vector(v, f"{field}[{i}]", cols, what=what) for i, v in enumerate(items)]
+    return np.array(out, dtype=float).reshape(len(out), cols)

@@ -1,0 +1,238 @@
+"""Writing a grasp file: a grasp back to the dict and TOML text that read it again.
+
+:func:`dump_grasp` writes a grasp so that :func:`~pingrasp.io.grasp_reader.load_grasp` gives
+the same grasp (q, contacts, preload, gains, base load) to round-off; :func:`grasp_to_dict`
+does the same on the dict. See ``docs/grasp_file.md``.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..exceptions import InputError, ModelLoadError
+from ..model.catalogue import EXAMPLE_ROBOT_DATA_HANDS, HAND_ROOT_LINKS, available_hands
+from ..model.grasp import CONTACT_TOL, Grasp
+from ..model.hand import Hand
+from .grasp_reader import STANDARD_GRAVITY, _wrench_names
+from .toml_writer import dumps_toml
+
+Array = NDArray[np.float64]
+
+
+def grasp_to_dict(
+    grasp: Grasp,
+    *,
+    base_dir: str | os.PathLike[str] | None = None,
+    directions: ArrayLike | None = None,
+    method: str | None = None,
+    options: Mapping[str, Mapping[str, float | int]] | None = None,
+) -> dict[str, Any]:
+    """The grasp as a grasp-file dict (TOML-ready: str, float, int, list, dict).
+
+    The grasp is written by its configuration ``q`` (never by surface parameters), with
+    each contact's preload, μ and compliance, so that :func:`grasp_from_dict` rebuilds it.
+
+    Args:
+        grasp: the grasp.
+        base_dir: folder the file will be in; a URDF path is written relative to it
+            (default: absolute). Hands loaded by name are written by name.
+        directions: ``[analysis].directions`` to write, shape (k, n_object).
+        method: ``[analysis].method`` to write.
+        options: ``[analysis.<method>]`` solver options to write.
+
+    Raises:
+        InputError: (field ``"hand"``) the hand was not read from a URDF file, or a
+            direction has the wrong size.
+    """
+    hand = grasp.hand
+    space = grasp.space
+    comp = list(space.contact_components)
+    out: dict[str, Any] = {"name": grasp.name, "space": "planar" if space.is_planar else "spatial"}
+    out["hand"] = {
+        "urdf": _hand_spec(hand, base_dir),
+        "fingers": [_finger_dict(f) for f in hand.fingers],
+    }
+    if hand.root_link is not None and HAND_ROOT_LINKS.get(out["hand"]["urdf"]) != hand.root_link:
+        out["hand"]["root_link"] = hand.root_link
+    if hand.locked:
+        out["hand"]["locked"] = {k: float(v) for k, v in hand.locked.items()}
+
+    obj: dict[str, Any] = dict(grasp.shape.to_dict())
+    obj["shape"] = obj.pop("type")
+    obj = {"shape": obj["shape"], **{k: v for k, v in obj.items() if k != "shape"}}
+    obj["position"] = _floats(grasp.pose.position)
+    rot = np.asarray(grasp.pose.rotation)
+    if np.array_equal(rot, np.eye(3)):
+        obj["rpy"] = [0.0, 0.0, 0.0]
+    else:
+        obj["rotation"] = [_floats(r) for r in rot]
+    obj["mass"] = float(grasp.mass)
+    out["object"] = obj
+
+    mus = [float(c.mu) for c in grasp.contacts]
+    cs = [np.asarray(c.compliance)[comp] for c in grasp.contacts]
+    g: dict[str, Any] = {"q": _floats(grasp.q), "gains": _gains_value(grasp)}
+    g["mu"] = mus[0]
+    g["compliance"] = _compliance_value(cs[0])
+    g["cone"] = grasp.cone
+    if not space.is_planar and tuple(space.object_dofs) != tuple(range(6)):
+        g["object_dofs"] = [int(d) for d in space.object_dofs]
+    gap = _max_gap(grasp)
+    if gap > CONTACT_TOL:
+        g["contact_tol"] = float(2.0 * gap)
+    out["grasp"] = g
+
+    contacts = []
+    for k, c in enumerate(grasp.contacts):
+        entry: dict[str, Any] = {
+            "finger": c.finger,
+            "preload": _floats(np.asarray(c.preload)[comp]),
+        }
+        if mus[k] != mus[0]:
+            entry["mu"] = mus[k]
+        if not np.array_equal(cs[k], cs[0]):
+            entry["compliance"] = _compliance_value(cs[k])
+        contacts.append(entry)
+    out["contacts"] = contacts
+
+    load = _load_dict(grasp)
+    if load:
+        out["load"] = load
+
+    analysis: dict[str, Any] = {}
+    if method is not None:
+        analysis["method"] = method
+    if directions is not None:
+        d = np.asarray(directions, dtype=float)
+        if d.ndim != 2 or d.shape[1] != space.n_object:
+            raise InputError(
+                "directions",
+                f"expected shape (k, {space.n_object}) {_wrench_names(space.dof_names)}, "
+                f"got {d.shape}",
+            )
+        analysis["directions"] = [_floats(r) for r in d]
+    for name, opts in (options or {}).items():
+        analysis[name] = dict(opts)
+    if analysis:
+        out["analysis"] = analysis
+    return out
+
+
+def dump_grasp(
+    grasp: Grasp,
+    path: str | os.PathLike[str],
+    *,
+    directions: ArrayLike | None = None,
+    method: str | None = None,
+    options: Mapping[str, Mapping[str, float | int]] | None = None,
+) -> Path:
+    """Write the grasp as a TOML grasp file that :func:`load_grasp` reads back.
+
+    Args:
+        grasp: the grasp.
+        path: the file to write (a URDF path in it is made relative to its folder).
+        directions: ``[analysis].directions`` to write, shape (k, n_object).
+        method: ``[analysis].method`` to write.
+        options: ``[analysis.<method>]`` solver options to write.
+
+    Returns:
+        The path written.
+
+    Raises:
+        InputError: see :func:`grasp_to_dict`.
+        OSError: the file cannot be written.
+    """
+    file = Path(path)
+    data = grasp_to_dict(
+        grasp, base_dir=file.parent, directions=directions, method=method, options=options
+    )
+    header = (
+        "# pingrasp grasp file (written by pingrasp.grasp_file.dump_grasp).\n"
+        "# Units: m, rad, N, N*m, kg; frames: world = hand base. Schema: docs/grasp_file.md\n"
+    )
+    file.write_text(header + dumps_toml(data), encoding="utf-8")
+    return file
+
+
+def _hand_spec(hand: Hand, base_dir: str | os.PathLike[str] | None) -> str:
+    if hand.urdf_path is None:
+        raise InputError("hand", "this hand was not read from a URDF file; it cannot be written")
+    urdf = Path(hand.urdf_path).resolve()
+    if hand.name in available_hands():
+        try:
+            from ..model.catalogue import example_robot_data_share, shipped_urdf
+
+            if hand.name in EXAMPLE_ROBOT_DATA_HANDS:
+                known = (
+                    example_robot_data_share()
+                    / "example-robot-data"
+                    / "robots"
+                    / EXAMPLE_ROBOT_DATA_HANDS[hand.name]
+                )
+            else:
+                known = shipped_urdf(hand.name)
+            if known.resolve() == urdf:
+                return hand.name
+        except ModelLoadError:  # pragma: no cover - example-robot-data vanished
+            pass
+    if base_dir is None:
+        return str(urdf)
+    try:
+        return Path(os.path.relpath(urdf, Path(base_dir).resolve())).as_posix()
+    except ValueError:  # another drive (Windows)
+        return str(urdf)
+
+
+def _finger_dict(finger: Any) -> dict[str, Any]:
+    d: dict[str, Any] = {"frame": finger.tip_frame}
+    if finger.name != finger.tip_frame:
+        d["name"] = finger.name
+    d["tip_radius"] = float(finger.tip_radius)
+    d["tip_center"] = [float(c) for c in finger.tip_center]
+    return d
+
+
+def _gains_value(grasp: Grasp) -> float | dict[str, float]:
+    gains = np.asarray(grasp.gains, dtype=float)
+    if np.all(gains == gains[0]):
+        return float(gains[0])
+    return {name: float(kp) for name, kp in zip(grasp.hand.joint_names, gains, strict=True)}
+
+
+def _compliance_value(cs: Array) -> float | list[float]:
+    return float(cs[0]) if np.all(cs == cs[0]) else _floats(cs)
+
+
+def _max_gap(grasp: Grasp) -> float:
+    """Largest |tip sphere to surface| gap of the grasp's contacts [m]."""
+    worst = 0.0
+    for c in grasp.contacts:
+        finger = grasp.hand.finger(c.finger)
+        centre = grasp.pose.inverse_point(grasp.hand.tip_center(grasp.q, finger))
+        worst = max(worst, abs(grasp.shape.closest_point(centre)[2] - finger.tip_radius))
+    return worst
+
+
+def _load_dict(grasp: Grasp) -> dict[str, Any]:
+    w = np.asarray(grasp.base_load, dtype=float)
+    if not np.any(w):
+        return {}
+    if grasp.mass > 0 and not np.any(w[3:]):
+        g = w[:3] / grasp.mass
+        if abs(
+            float(np.linalg.norm(g)) - STANDARD_GRAVITY
+        ) <= 1e-9 * STANDARD_GRAVITY and np.array_equal(grasp.mass * g, w[:3]):
+            return {"gravity": _floats(g)}
+    if grasp.space.is_planar:
+        return {"wrench": [float(w[0]), float(w[1]), float(w[5])]}
+    return {"wrench": _floats(w)}
+
+
+def _floats(a: ArrayLike) -> list[float]:
+    return [float(x) + 0.0 for x in np.asarray(a, dtype=float).ravel()]

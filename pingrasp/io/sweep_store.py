@@ -1,0 +1,291 @@
+"""The files of a sweep: rows as CSV, the metadata that makes a sweep resumable.
+
+A sweep with ``out=DIR`` appends its rows to ``DIR/rows.csv`` (:func:`write_rows`,
+:func:`read_rows`: one :class:`SweepRow` per point and direction), describes itself in
+``DIR/sweep.json`` (checked on resume: the same sweep, the same inputs) and ends with
+``DIR/results.npz`` and ``DIR/results.json``. See ``docs/selection.md``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..constants import ERROR_MODES, FAILED_AT_REST
+from ..exceptions import InputError
+
+Array = NDArray[np.float64]
+
+
+#: Version of the files :func:`sweep` writes (``sweep.json``).
+FILE_FORMAT = 1
+
+
+#: File names inside a sweep's output folder.
+ROWS_FILE = "rows.csv"
+
+
+META_FILE = "sweep.json"
+
+
+NPZ_FILE = "results.npz"
+
+
+JSON_FILE = "results.json"
+
+
+# ====================================================================== rows
+def _num(x: float) -> float | None:
+    return None if not math.isfinite(x) else float(x)
+
+
+def _unnum(x: Any) -> float:
+    return float("nan") if x is None or x == "" else float(x)
+
+
+@dataclass(frozen=True)
+class SweepRow:
+    """One point and one direction.
+
+    Attributes:
+        point: index of the point in the design (C order over the grid axes).
+        params: the point's parameters, ``(name, value)`` in design order.
+        direction_index: index of the direction in the sweep's directions.
+        direction: the direction as given (normalised by the solver), shape (w,).
+        alpha_max: largest disturbance held [N]; 0 when the grasp fails before any
+            disturbance (:data:`FAILED_AT_REST`), NaN when not analysed
+            (:data:`ERROR_MODES`); a lower bound when the mode is ``"search_limit"``.
+        mode: the solver's mode, or one of :data:`ERROR_MODES`.
+        limiting_contact: finger of the limiting contact, if any.
+        energy: energy stored at the limit [J] (NaN when not analysed).
+        position: object origin at the limit, world axes [m] (NaN when not analysed).
+        displacement: object displacement at the limit from the settled reference state,
+            reduced components [m, rad] (empty when not analysed).
+        energy_paper: Algorithm 1's line-16 energy [J] (NaN for the other methods).
+        attempt: 0 when the primary options succeeded, ``i`` when the i-th fallback did.
+        message: the error message for error modes, else ``""``.
+    """
+
+    point: int
+    params: tuple[tuple[str, Any], ...]
+    direction_index: int
+    direction: tuple[float, ...]
+    alpha_max: float
+    mode: str
+    limiting_contact: str | None
+    energy: float
+    position: tuple[float, float, float]
+    displacement: tuple[float, ...] = ()
+    energy_paper: float = float("nan")
+    attempt: int = 0
+    message: str = ""
+
+    @property
+    def param_dict(self) -> dict[str, Any]:
+        """The parameters as a dict."""
+        return dict(self.params)
+
+    @property
+    def analysed(self) -> bool:
+        """True when the solver gave an answer for this row."""
+        return self.mode not in ERROR_MODES
+
+    def admissible(self, threshold: float) -> bool:
+        """``alpha_max >= threshold`` with a grasp that holds at rest [N]."""
+        return (
+            self.analysed and self.mode not in FAILED_AT_REST and bool(self.alpha_max >= threshold)
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly dict (NaN as None)."""
+        return {
+            "point": self.point,
+            **{k: _plain(v) for k, v in self.params},
+            "direction_index": self.direction_index,
+            "direction": [float(x) for x in self.direction],
+            "alpha_max": _num(self.alpha_max),
+            "mode": self.mode,
+            "limiting_contact": self.limiting_contact,
+            "energy": _num(self.energy),
+            "position": [_num(x) for x in self.position],
+            "displacement": [_num(x) for x in self.displacement],
+            "energy_paper": _num(self.energy_paper),
+            "attempt": self.attempt,
+            "message": self.message,
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], names: Sequence[str]) -> SweepRow:
+        """The row of :meth:`to_dict` (the parameters are the keys in ``names``)."""
+        pos = [_unnum(x) for x in data["position"]]
+        return cls(
+            point=int(data["point"]),
+            params=tuple((n, data[n]) for n in names),
+            direction_index=int(data["direction_index"]),
+            direction=tuple(float(x) for x in data["direction"]),
+            alpha_max=_unnum(data["alpha_max"]),
+            mode=str(data["mode"]),
+            limiting_contact=data["limiting_contact"] or None,
+            energy=_unnum(data["energy"]),
+            position=(pos[0], pos[1], pos[2]),
+            displacement=tuple(_unnum(x) for x in data["displacement"]),
+            energy_paper=_unnum(data["energy_paper"]),
+            attempt=int(data["attempt"]),
+            message=str(data["message"] or ""),
+        )
+
+
+_ROW_FIELDS = (
+    "direction_index",
+    "direction",
+    "alpha_max",
+    "mode",
+    "limiting_contact",
+    "energy",
+    "position",
+    "displacement",
+    "energy_paper",
+    "attempt",
+    "message",
+)
+
+
+_JSON_FIELDS = ("direction", "position", "displacement")
+
+
+def _csv_header(names: Sequence[str]) -> list[str]:
+    return ["point", *names, *_ROW_FIELDS]
+
+
+def _csv_cells(row: SweepRow) -> list[str]:
+    d = row.to_dict()
+    cells = [str(row.point)] + [json.dumps(_plain(v)) for _, v in row.params]
+    for key in _ROW_FIELDS:
+        v = d[key]
+        if key in _JSON_FIELDS:
+            cells.append(json.dumps(v))
+        elif v is None:
+            cells.append("")
+        else:
+            cells.append(repr(v) if isinstance(v, float) else str(v))
+    return cells
+
+
+def write_rows(
+    path: str | os.PathLike[str], names: Sequence[str], rows: Iterable[SweepRow]
+) -> Path:
+    """Write rows as CSV (one per point and direction; floats exact, NaN empty).
+
+    Lists (direction, position, displacement) and parameter values are JSON.
+
+    Returns:
+        The path written.
+    """
+    file = Path(path)
+    file.parent.mkdir(parents=True, exist_ok=True)
+    tmp = file.with_name(file.name + ".tmp")
+    with tmp.open("w", newline="", encoding="utf-8") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(_csv_header(names))
+        for r in rows:
+            writer.writerow(_csv_cells(r))
+    tmp.replace(file)
+    return file
+
+
+def read_rows(path: str | os.PathLike[str], names: Sequence[str] | None = None) -> list[SweepRow]:
+    """Read the rows of :func:`write_rows` (or of an interrupted sweep) back, exactly.
+
+    Args:
+        path: the CSV file.
+        names: the expected parameter columns (default: those of the header).
+
+    Raises:
+        InputError: the header does not match, or a row cannot be read (a row cut by an
+            interrupt at the very end of the file is dropped).
+    """
+    file = Path(path)
+    with file.open(newline="", encoding="utf-8") as fh:
+        reader = csv.reader(fh)
+        try:
+            header = next(reader)
+        except StopIteration:
+            return []
+        given = header[1 : len(header) - len(_ROW_FIELDS)]
+        if names is None:
+            names = given
+        if header != _csv_header(names):
+            raise InputError(
+                "rows", f"{file}: expected the columns {_csv_header(names)}, got {header}"
+            )
+        lines = list(reader)
+    rows: list[SweepRow] = []
+    for i, cells in enumerate(lines):
+        try:
+            if len(cells) != len(header):
+                raise ValueError(f"{len(cells)} cells")
+            data: dict[str, Any] = dict(zip(header, cells, strict=True))
+            for n in names:
+                data[n] = json.loads(data[n])
+            for key in _JSON_FIELDS:
+                data[key] = json.loads(data[key])
+            rows.append(SweepRow.from_dict(data, names))
+        except (ValueError, KeyError, IndexError) as exc:
+            if i == len(lines) - 1:  # the last line may be cut by the interrupt
+                break
+            raise InputError("rows", f"{file} line {i + 2}: cannot read the row ({exc})") from None
+    return rows
+
+
+class _RowWriter:
+    """Appends rows to a CSV file as they come, flushing after each chunk."""
+
+    def __init__(self, path: Path, names: Sequence[str]) -> None:
+        new = not path.exists() or path.stat().st_size == 0
+        self._fh = path.open("a", newline="", encoding="utf-8")
+        self._csv = csv.writer(self._fh)
+        if new:
+            self._csv.writerow(_csv_header(names))
+            self._fh.flush()
+
+    def write(self, rows: Iterable[SweepRow]) -> None:
+        for r in rows:
+            self._csv.writerow(_csv_cells(r))
+        self._fh.flush()
+
+    def close(self) -> None:
+        self._fh.close()
+
+
+def _comparable(meta: Mapping[str, Any]) -> dict[str, Any]:
+    """The metadata that decides the rows (the status, counts and time do not)."""
+    skip = ("status", "rows", "elapsed_s", "threshold")
+    return {k: v for k, v in meta.items() if k not in skip}
+
+
+def _write_meta(path: Path, meta: Mapping[str, Any]) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(meta, indent=1, allow_nan=False) + "\n", encoding="utf-8")
+    tmp.replace(path)
+
+
+def _plain(v: Any) -> Any:
+    """A numpy scalar or container as plain Python (for JSON and stable params)."""
+    if isinstance(v, np.generic):
+        return v.item()
+    if isinstance(v, np.ndarray):
+        return [_plain(x) for x in v.tolist()]
+    if isinstance(v, list | tuple):
+        return [_plain(x) for x in v]
+    if isinstance(v, dict):
+        return {str(k): _plain(x) for k, x in v.items()}
+    return v
