@@ -2,9 +2,20 @@
 
 The method of Vollhardt et al., *Energy-based stability analysis for grasp selection with
 compliant multi-fingered hands* (ECC 2019), generalised to any hand given as a URDF and
-solved on the exact large-displacement model. Physics, frames and signs: MODEL.md.
+solved on the exact large-displacement model. Physics, frames and signs: docs/model.md;
+where each part lives: docs/architecture.md.
+
+The public API: hands, objects and grasps (:class:`Hand`, :class:`Grasp`, the shapes),
+grasp files (:func:`load_grasp`, :func:`dump_grasp`), the solvers (:func:`make_solver`,
+:func:`analyse`, :func:`max_disturbance`, :class:`StabilityResult`), the selection layer
+(:class:`Task`, :class:`Parameterisation`, :func:`sweep`, :func:`optimise`) and the
+exceptions.
 """
 
+from .design.optimise import optimise
+from .design.parameters import Parameterisation
+from .design.sweep import sweep
+from .design.task import Task
 from .exceptions import (
     ContactError,
     DegenerateGraspError,
@@ -24,7 +35,7 @@ from .model.fingers import Finger, FingerSpec
 from .model.grasp import Contact, Grasp
 from .model.hand import Hand
 from .model.objects import Box, Cylinder, Disc, Pose, Shape, Sphere
-from .stability import StabilityResult, analyse, max_disturbance
+from .stability import StabilityResult, analyse, make_solver, max_disturbance
 
 __all__ = [
     "Box",
@@ -43,6 +54,7 @@ __all__ = [
     "InputError",
     "InternalForceError",
     "ModelLoadError",
+    "Parameterisation",
     "PinGraspError",
     "Pose",
     "Shape",
@@ -50,11 +62,15 @@ __all__ = [
     "Space",
     "Sphere",
     "StabilityResult",
+    "Task",
     "UnknownNameError",
     "analyse",
     "dump_grasp",
     "load_grasp",
     "load_grasp_file",
+    "make_solver",
     "max_disturbance",
+    "optimise",
+    "sweep",
 ]
 __version__ = "0.1.0"

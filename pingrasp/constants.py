@@ -11,6 +11,10 @@ from __future__ import annotations
 #: Standard gravity [m/s²] (the magnitude of the default gravity vector).
 STANDARD_GRAVITY = 9.81
 
+#: Default search bound of every solver [N]: the largest disturbance ``alpha`` searched;
+#: beyond it a result's mode is ``search_limit`` (``alpha_limit`` option of each method).
+ALPHA_LIMIT = 1e3
+
 #: The stability methods, by name (``make_solver(grasp, method)``).
 METHODS: tuple[str, ...] = ("equilibrium", "incremental", "linear")
 

@@ -115,7 +115,8 @@ def test_the_graph_is_read() -> None:
     # the reader sees relative, absolute, nested and lazy imports
     assert "pingrasp.model.grasp" in GRAPH["pingrasp.model.authoring"]
     assert "pingrasp.exceptions" in GRAPH["pingrasp.model.hand"]
-    assert "pingrasp.stability" in GRAPH["pingrasp.cli.analyse"]
+    assert "pingrasp.stability" in GRAPH["pingrasp.cli.common"]
+    assert "pingrasp.cli.hands" in GRAPH["pingrasp.cli"]  # inside a function
     assert "pingrasp.model.hand" not in GRAPH["pingrasp.model.ik"]  # TYPE_CHECKING only
 
 

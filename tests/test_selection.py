@@ -109,14 +109,21 @@ def test_thresholds_and_table(serial: selection.SweepResult) -> None:
 
 
 def test_fallback_options_retry_a_solver_error(monkeypatch: pytest.MonkeyPatch) -> None:
-    real = selection.max_disturbance
+    real = selection.make_solver
 
-    def flaky(grasp: Any, d: Any, method: str, **opts: Any) -> Any:
-        if "alpha_limit" not in opts:
+    class Failing:
+        def prepare(self) -> None:
+            pass
+
+        def solve(self, d: Any) -> Any:
             raise SolverError("equilibrium: continuation failed (test)")
-        return real(grasp, d, method, **opts)
 
-    monkeypatch.setattr(selection, "max_disturbance", flaky)
+    def flaky(grasp: Any, method: str, **opts: Any) -> Any:
+        if "alpha_limit" not in opts:
+            return Failing()
+        return real(grasp, method, **opts)
+
+    monkeypatch.setattr(selection, "make_solver", flaky)
     grid = {"kp": [5.0]}
     res = sweep(
         BUILD,
@@ -129,7 +136,7 @@ def test_fallback_options_retry_a_solver_error(monkeypatch: pytest.MonkeyPatch) 
         fallback_options=[{"alpha_limit": 50.0}],
     )
     assert [r.attempt for r in res.rows] == [1, 1]
-    direct = real(cs.paper_grasp(weight=False), DIRS[0], "linear", alpha_limit=50.0)
+    direct = max_disturbance(cs.paper_grasp(weight=False), DIRS[0], "linear", alpha_limit=50.0)
     assert res.rows[0].alpha_max == pytest.approx(direct.alpha_max, abs=1e-12)
     failed = sweep(BUILD, grid, DIRS, "linear", 0.7, SerialExecutor(), progress=False)
     assert [r.mode for r in failed.rows] == ["solver_error"] * 2

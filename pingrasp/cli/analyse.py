@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -22,9 +21,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..exceptions import InputError
-from ..io.grasp_reader import GraspFile, _relabel, load_grasp_file
+from ..io.grasp_reader import GraspFile, load_grasp_file
 from ..model.grasp import Grasp
-from .common import add_direction_argument
+from .common import (
+    add_direction_argument,
+    format_number,
+    format_vector,
+    print_table,
+    request_directions,
+    request_solver,
+)
 
 Array = NDArray[np.float64]
 
@@ -76,8 +82,6 @@ def _cmd_stiffness(args: argparse.Namespace) -> int:
 
 
 def _cmd_analyse(args: argparse.Namespace) -> int:
-    from ..stability import analyse, default_directions
-
     gf = load_grasp_file(args.grasp)
     grasp = gf.grasp
     if args.no_weight:
@@ -88,24 +92,13 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
         raise InputError(
             "--step", "is the load step of the incremental method; add --method incremental"
         )
-    if args.step is not None and not (math.isfinite(args.step) and args.step > 0):
-        raise InputError("--step", f"expected a load step > 0 N, got {args.step}")
-    directions = _directions(gf, grasp, args.direction)
-    if not directions:
-        directions = [np.asarray(d, dtype=float) for d in default_directions(grasp)]
-    results: dict[str, list[Any]] = {}
-    for name in methods:
-        opts: dict[str, Any] = gf.options_for(name)
-        if name == "incremental" and args.step is not None:
-            opts["step"] = args.step
-        try:
-            results[name] = analyse(grasp, directions, method=name, **opts)
-        except InputError as exc:  # a solver option: name where it came from
-            if not exc.field.startswith("options."):
-                raise
-            key = exc.field.removeprefix("options.")
-            given = name == "incremental" and key == "step" and args.step is not None
-            raise _relabel(exc, "--step" if given else f"analysis.{name}.{key}") from exc
+    directions = request_directions(grasp, gf.directions, args.direction)
+    step = {"step": args.step} if args.step is not None else {}
+    solvers = {  # every option checked before any solve
+        name: request_solver(gf, grasp, name, step if name == "incremental" else {})
+        for name in methods
+    }
+    results = {name: [solver.solve(d) for d in directions] for name, solver in solvers.items()}
     to_stdout = args.json == "-"
     if args.json is not None:
         payload = {
@@ -132,26 +125,6 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
     return 0
 
 
-def _directions(gf: GraspFile, grasp: Grasp, given: list[list[float]] | None) -> list[Array]:
-    from ..stability import direction_6d
-
-    out = [np.asarray(d, dtype=float) for d in gf.directions] if gf.directions is not None else []
-    space = grasp.space
-    for i, comps in enumerate(given or []):
-        field = f"--direction[{i}]" if given and len(given) > 1 else "--direction"
-        if len(comps) not in (space.n_object, 6):
-            raise InputError(
-                field,
-                f"expected {space.n_object} components {space.dof_names}, got {len(comps)}",
-            )
-        d = np.asarray(comps, dtype=float)
-        if not np.all(np.isfinite(d)) or float(np.linalg.norm(d)) < 1e-12:
-            raise InputError(field, "expected finite components with a non-zero norm")
-        direction_6d(grasp, d, field)  # 6 components: none outside the free motions
-        out.append(d)
-    return out
-
-
 def _dof_labels(grasp: Grasp, size: int) -> tuple[str, ...]:
     names = grasp.space.dof_names
     return names if len(names) == size else ("x", "y", "z", "rx", "ry", "rz")[:size]
@@ -166,11 +139,6 @@ def _stiffness_units() -> dict[str, str]:
     }
 
 
-def _fix(value: float, digits: int) -> str:
-    """``value`` with ``digits`` decimals, never ``-0.000``."""
-    return f"{round(float(value), digits) + 0.0:.{digits}f}"
-
-
 def _print_stiffness(grasp: Grasp, out: TextIO) -> None:
     ko = grasp.object_stiffness()
     labels = _dof_labels(grasp, ko.shape[0])
@@ -179,7 +147,7 @@ def _print_stiffness(grasp: Grasp, out: TextIO) -> None:
         f"world axes, about the object origin, ordering ({', '.join(labels)}):",
         file=out,
     )
-    cells = [[_fix(v, 4) for v in row] for row in ko]
+    cells = [[format_number(v, 4) for v in row] for row in ko]
     width = max(12, *(len(c) + 2 for row in cells for c in row))
     print("      " + "".join(f"{name:>{width}}" for name in labels), file=out)
     for name, row in zip(labels, cells, strict=True):
@@ -191,13 +159,9 @@ def _print_stiffness(grasp: Grasp, out: TextIO) -> None:
     )
 
 
-def _vec(values: Array, digits: int = 3) -> str:
-    return "(" + ", ".join(_fix(v, digits) for v in values) + ")"
-
-
 def _displacement(grasp: Grasp, dx: Array) -> str:
     """Translations in mm, rotations in mrad."""
-    return _vec(np.asarray(dx, dtype=float) * 1e3, 3)
+    return format_vector(np.asarray(dx, dtype=float) * 1e3, 3)
 
 
 def _units_line(grasp: Grasp) -> tuple[str, str]:
@@ -210,23 +174,12 @@ def _units_line(grasp: Grasp) -> tuple[str, str]:
 def _print_header(grasp: Grasp, gf: GraspFile, methods: Sequence[str]) -> None:
     forces, _ = _units_line(grasp)
     base = np.asarray(grasp.base_load)[list(grasp.space.object_dofs)]
-    load = f"base load ({forces}) = {_vec(base, 3)} [N, N*m]" if np.any(base) else "no base load"
+    load = (
+        f"base load ({forces}) = {format_vector(base, 3)} [N, N*m]"
+        if np.any(base)
+        else "no base load"
+    )
     print(f"grasp '{grasp.name}' ({gf.path}); {load}; method: {', '.join(methods)}")
-
-
-def _table(header: list[str], rows: list[list[str]], out: TextIO, right: set[int]) -> None:
-    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
-
-    def line(cells: list[str]) -> str:
-        return "  ".join(
-            c.rjust(w) if i in right else c.ljust(w)
-            for i, (c, w) in enumerate(zip(cells, widths, strict=True))
-        ).rstrip()
-
-    print(line(header), file=out)
-    print(line(["-" * w for w in widths]), file=out)
-    for r in rows:
-        print(line(r), file=out)
 
 
 def _print_results(grasp: Grasp, results: Sequence[Any], out: TextIO) -> None:
@@ -242,9 +195,9 @@ def _print_results(grasp: Grasp, results: Sequence[Any], out: TextIO) -> None:
     ]
     rows = [
         [
-            _vec(r.direction),
+            format_vector(r.direction),
             f"{r.alpha_max:.6f}",
-            _vec(r.wrench),
+            format_vector(r.wrench),
             f"{r.energy * 1e3:.4f}",
             _displacement(grasp, r.displacement),
             r.limiting_contact or r.limiting_joint or "-",
@@ -252,7 +205,7 @@ def _print_results(grasp: Grasp, results: Sequence[Any], out: TextIO) -> None:
         ]
         for r in results
     ]
-    _table(header, rows, out, right={1, 3})
+    print_table(header, rows, out, right={1, 3})
     print(
         "displacement: of the object origin, from the state settled under the base load", file=out
     )
@@ -267,13 +220,13 @@ def _print_side_by_side(
         header += [f"{name} alpha [N]", "energy [mJ]", "mode"]
     rows = []
     for k, first in enumerate(results[methods[0]]):
-        row = [_vec(first.direction)]
+        row = [format_vector(first.direction)]
         for name in methods:
             r = results[name][k]
             row += [f"{r.alpha_max:.6f}", f"{r.energy * 1e3:.4f}", r.mode]
         rows.append(row)
     right = {1 + 3 * i + j for i in range(len(methods)) for j in (0, 1)}
-    _table(header, rows, out, right=right)
+    print_table(header, rows, out, right=right)
 
 
 def register(sub: Any) -> None:

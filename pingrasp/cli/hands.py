@@ -33,9 +33,11 @@ from typing import Any, TextIO
 import numpy as np
 import pinocchio as pin
 
+from ..constants import STANDARD_GRAVITY
 from ..exceptions import InputError, UnknownNameError
 from ..model.hand import Hand
 from ..model.objects import Box, Cylinder, Pose, Shape, Sphere
+from .common import format_vector, print_table
 
 #: Object shapes ``pingrasp grasp --object`` accepts.
 OBJECTS = ("sphere", "cylinder", "box")
@@ -109,8 +111,9 @@ def register(subparsers: Any) -> list[argparse.ArgumentParser]:
     grasp.add_argument("--compliance", type=float, default=0.0, help="fingertip compliance [m/N]")
     grasp.add_argument("--mass", type=float, default=0.0, help="object mass [kg]")
     grasp.add_argument(
-        "--gravity", type=float, nargs=3, default=(0.0, 0.0, -9.81), metavar=("X", "Y", "Z"),
-        help="gravity in the hand's frame [m/s²] (default: 0 0 -9.81)",
+        "--gravity", type=float, nargs=3, default=(0.0, 0.0, -STANDARD_GRAVITY),
+        metavar=("X", "Y", "Z"),
+        help=f"gravity in the hand's frame [m/s²] (default: 0 0 -{STANDARD_GRAVITY:g})",
     )  # fmt: skip
     grasp.add_argument("--name", help="grasp name (default: the output file stem)")
     grasp.add_argument("-o", "--output", type=Path, metavar="FILE", help="grasp file to write")
@@ -143,7 +146,7 @@ def cmd_hands(args: argparse.Namespace, out: TextIO | None = None) -> int:
         ]
         for e in entries
     ]
-    _table(["hand", "root link", "joints", "fingertips"], rows, stream)
+    print_table(["hand", "root link", "joints", "fingertips"], rows, stream, rule=False)
     plural = "s" if len(entries) != 1 else ""
     stream.write(
         f"{len(entries)} hand{plural}; see one with `pingrasp inspect NAME`; cut a robot "
@@ -172,18 +175,20 @@ def cmd_inspect(args: argparse.Namespace, out: TextIO | None = None) -> int:
             f["name"],
             f["tip_frame"] if f["tip_frame"] != f["name"] else "",
             f"{1000 * f['tip_radius']:.1f}",
-            _vec(1000 * np.asarray(f["tip_center"]), 1),
+            format_vector(1000 * np.asarray(f["tip_center"]), 1),
             ", ".join(f["joints"]),
         ]
         for f in info["fingers"]
     ]
-    _table(["finger", "tip frame", "radius [mm]", "centre [mm]", "joints"], rows, stream)
+    print_table(
+        ["finger", "tip frame", "radius [mm]", "centre [mm]", "joints"], rows, stream, rule=False
+    )
     stream.write("\n")
     rows = []
     for j in info["joints"]:
         coupling = f"= {j['multiplier']:g} {j['mimics']} {j['offset']:+g}" if j["mimics"] else ""
         rows.append([j["name"], j["type"], _limit(j["lower"]), _limit(j["upper"]), coupling])
-    _table(["joint", "type", "lower", "upper", "coupling"], rows, stream)
+    print_table(["joint", "type", "lower", "upper", "coupling"], rows, stream, rule=False)
     for note in info["notes"]:
         stream.write(f"note: {note}\n")
     return 0
@@ -358,25 +363,25 @@ def _summary(grasp: Any, out: TextIO) -> None:
     phi = grasp.preload_vector().reshape(grasp.n_contacts, -1)
     margins = grasp.cone_margins(grasp.preload_vector())
     rows = [
-        [c.finger, _vec(1000 * p, 1), f"{f[-1]:.3f}", f"{np.linalg.norm(f[:-1]):.3f}", f"{mg:.3f}"]
+        [
+            c.finger,
+            format_vector(1000 * p, 1),
+            f"{f[-1]:.3f}",
+            f"{np.linalg.norm(f[:-1]):.3f}",
+            f"{mg:.3f}",
+        ]
         for c, p, f, mg in zip(grasp.contacts, grasp.contact_points(), phi, margins, strict=True)
     ]
-    _table(["finger", "contact [mm]", "normal [N]", "tangential [N]", "cone margin [N]"], rows, out)
-
-
-def _vec(values: Sequence[float] | np.ndarray, digits: int = 3) -> str:
-    return "(" + ", ".join(f"{float(v):.{digits}f}" for v in values) + ")"
+    print_table(
+        ["finger", "contact [mm]", "normal [N]", "tangential [N]", "cone margin [N]"],
+        rows,
+        out,
+        rule=False,
+    )
 
 
 def _limit(value: float | None) -> str:
     return "-" if value is None else f"{value:.4g}"
-
-
-def _table(header: list[str], rows: list[list[str]], out: TextIO) -> None:
-    widths = [max(len(str(r[i])) for r in [header, *rows]) for i in range(len(header))]
-    for r in [header, *rows]:
-        out.write("  ".join(str(c).ljust(w) for c, w in zip(r, widths, strict=True)).rstrip())
-        out.write("\n")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

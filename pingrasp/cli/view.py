@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..exceptions import InputError
-from .common import add_direction_argument
+from .common import add_direction_argument, request_directions, request_solver
 
 Array = NDArray[np.float64]
 
@@ -86,7 +85,6 @@ def run(args: argparse.Namespace) -> int:
             exits with status 2.
     """
     from ..io.grasp_reader import load_grasp_file
-    from ..stability import analyse, default_directions
     from ..viz import meshcat as meshcat_view
 
     if args.no_server and args.html is None:
@@ -97,10 +95,9 @@ def run(args: argparse.Namespace) -> int:
     if args.no_weight:
         grasp = grasp.replace(base_load=np.zeros(6))
     method = args.method or gf.method
-    directions = _directions(gf.directions, args.direction)
-    if not directions:
-        directions = [np.asarray(d, dtype=float) for d in default_directions(grasp)]
-    results = analyse(grasp, directions, method=method, **gf.options_for(method))
+    directions = request_directions(grasp, gf.directions, args.direction)
+    solver = request_solver(gf, grasp, method)
+    results = [solver.solve(d) for d in directions]
     print(f"grasp '{grasp.name}': {len(results)} direction(s), method {method}")
     for k, r in enumerate(results):
         line1, line2 = meshcat_view.direction_label(r, k)
@@ -125,9 +122,3 @@ def run(args: argparse.Namespace) -> int:
         return 0
     finally:
         view.close()
-
-
-def _directions(from_file: Array | None, given: Sequence[Sequence[float]] | None) -> list[Array]:
-    out = [np.asarray(d, dtype=float) for d in from_file] if from_file is not None else []
-    out += [np.asarray(d, dtype=float) for d in given or []]
-    return out

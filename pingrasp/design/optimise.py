@@ -68,10 +68,10 @@ __all__ = [
     "LOCAL_METHODS",
     "OBJECTIVES",
     "PENALTY",
-    "Evaluation",
     "LocalSearch",
     "Objective",
     "OptimisationResult",
+    "Trial",
     "optimise",
 ]
 
@@ -100,8 +100,8 @@ class Objective:
 
 
 @dataclass(frozen=True)
-class Evaluation:
-    """One evaluated point.
+class Trial:
+    """One evaluated point of the optimiser (a trial).
 
     Attributes:
         values: parameter values, shape (p,).
@@ -147,26 +147,26 @@ def _evaluate(
     options: Mapping[str, Any],
     fallbacks: Sequence[Mapping[str, Any]],
     objective: Objective,
-) -> Evaluation:
+) -> Trial:
     params = {n: float(v) for n, v in zip(names, values, strict=True)}
     vals = tuple(float(v) for v in values)
     if objective.kind != "energy":
         rows = evaluate_points(build, [(0, params)], directions, method, options, fallbacks)
         value, worst, modes, solves, message = _score(rows, objective)
-        return Evaluation(vals, value, worst, modes, solves, message)
+        return Trial(vals, value, worst, modes, solves, message)
     grasp, mode, message = build_grasp(build, params)  # energy: ΔEmin over force directions
     if grasp is None:
-        return Evaluation(vals, objective.penalty, float("nan"), (mode,), 0, message)
+        return Trial(vals, objective.penalty, float("nan"), (mode,), 0, message)
     try:
         res = min_destabilising_energy(
             grasp, method, **dict(objective.energy_options), **dict(options)
         )
     except (SolverError, DegenerateGraspError) as exc:
-        return Evaluation(vals, objective.penalty, float("nan"), ("solver_error",), 0, str(exc))
+        return Trial(vals, objective.penalty, float("nan"), ("solver_error",), 0, str(exc))
     value = 0.0 if res.mode in FAILED_AT_REST else float(res.energy)
     if not math.isfinite(value):
-        return Evaluation(vals, objective.penalty, float("nan"), (res.mode,), res.solves)
-    return Evaluation(vals, value, float("nan"), (res.mode,), res.solves)
+        return Trial(vals, objective.penalty, float("nan"), (res.mode,), res.solves)
+    return Trial(vals, value, float("nan"), (res.mode,), res.solves)
 
 
 def _design_chunk(
@@ -179,7 +179,7 @@ def _design_chunk(
     options: Mapping[str, Any],
     fallbacks: Sequence[Mapping[str, Any]],
     objective: Objective,
-) -> list[Evaluation]:
+) -> list[Trial]:
     """A task: evaluate design points (the build function cached per worker)."""
     build = _cached_build(token, payload)
     return [
@@ -209,7 +209,7 @@ class LocalSearch:
     evaluations: int
     solves: int
     message: str
-    best_evaluation: Evaluation | None = field(default=None, compare=False)
+    best_evaluation: Trial | None = field(default=None, compare=False)
 
 
 def _local_search(
@@ -218,7 +218,7 @@ def _local_search(
     names: Sequence[str],
     lows: Sequence[float],
     highs: Sequence[float],
-    start: Evaluation,
+    start: Trial,
     directions: Array,
     method: str,
     options: Mapping[str, Any],
@@ -233,7 +233,7 @@ def _local_search(
     build = _cached_build(token, payload)
     lo, hi = np.asarray(lows, dtype=float), np.asarray(highs, dtype=float)
     span = np.where(hi > lo, hi - lo, 1.0)
-    seen: dict[tuple[float, ...], Evaluation] = {start.values: start}
+    seen: dict[tuple[float, ...], Trial] = {start.values: start}
     solves = 0
 
     def to_values(u: Array) -> tuple[float, ...]:
@@ -323,7 +323,7 @@ class OptimisationResult:
     directions: Array
     results: tuple[StabilityResult, ...]
     base_value: float | None
-    design_best: Evaluation
+    design_best: Trial
     searches: tuple[LocalSearch, ...]
     evaluations: int
     solves: int
@@ -407,15 +407,15 @@ def _bounds(
 
 
 def _distinct_best(
-    evals: Sequence[Evaluation], n: int, lo: Array, hi: Array, min_gap: float, penalty: float
-) -> list[Evaluation]:
+    evals: Sequence[Trial], n: int, lo: Array, hi: Array, min_gap: float, penalty: float
+) -> list[Trial]:
     """Up to ``n`` best analysed evaluations, at least ``min_gap`` apart (unit box)."""
     span = np.where(hi > lo, hi - lo, 1.0)
     order = sorted(
         (e for e in evals if e.value > penalty and math.isfinite(e.value)),
         key=lambda e: -e.value,
     )
-    chosen: list[Evaluation] = []
+    chosen: list[Trial] = []
     for e in order:
         u = (np.asarray(e.values) - lo) / span
         if all(np.linalg.norm(u - (np.asarray(c.values) - lo) / span) >= min_gap for c in chosen):
@@ -618,13 +618,13 @@ def _run_design(
     fallbacks: tuple[dict[str, Any], ...],
     obj: Objective,
     progress: bool,
-) -> list[Evaluation]:
+) -> list[Trial]:
     workers = executor_workers(pool)
     size = max(1, min(16, math.ceil(len(points) / (4 * workers))))
     bar = _progress(len(points), "optimise: design", progress)
-    out: dict[int, list[Evaluation]] = {}
+    out: dict[int, list[Trial]] = {}
     try:
-        futures: dict[Future[list[Evaluation]], tuple[int, int]] = {}
+        futures: dict[Future[list[Trial]], tuple[int, int]] = {}
         for start in range(0, len(points), size):
             chunk = points[start : start + size]
             fut = pool.submit(
@@ -656,7 +656,7 @@ def _run_searches(
     names: tuple[str, ...],
     lo: Array,
     hi: Array,
-    chosen: list[Evaluation],
+    chosen: list[Trial],
     dirs: Array,
     method: str,
     opts: dict[str, Any],

@@ -24,10 +24,10 @@ worker process (thread) unpickles it once per sweep and keeps it, with its cache
 hand, the IK of contact placements), for every chunk it runs. The build function must be
 picklable for a process pool or a Dask cluster (a module-level function, a
 :func:`functools.partial` of one, a :class:`~pingrasp.parameters.Parameterisation`; never
-a lambda or a closure). With the equilibrium method one
-:class:`~pingrasp.stability.EquilibriumSolver` per grasp checks the rest state and settles
-the base load once for all directions. Rows come back sorted by point and direction, so
-the result does not depend on the executor or the chunking.
+a lambda or a closure). One solver per grasp (:func:`~pingrasp.stability.make_solver`)
+checks the rest state and settles the base load once for all directions. Rows come back
+sorted by point and direction, so the result does not depend on the executor or the
+chunking.
 
 Output and interruption. With ``out=DIR``, rows are appended to ``DIR/rows.csv`` as chunks
 complete (``DIR/sweep.json`` holds the sweep's metadata); at the end the file is rewritten
@@ -79,9 +79,7 @@ from ..io.sweep_store import (
     write_rows,
 )
 from ..model.grasp import Grasp
-from ..stability import METHODS, StabilityResult, direction_6d, max_disturbance
-from ..stability.equilibrium import EquilibriumSolver
-from ..stability.incremental import solve_incremental
+from ..stability import METHODS, StabilityResult, make_solver
 from .designs import Design
 from .executors import CHUNKS_PER_WORKER, MAX_CHUNK, SerialExecutor, T, executor_workers
 from .task import Task
@@ -454,14 +452,9 @@ def _solver(grasp: Grasp, method: str, opts: Mapping[str, Any]) -> Callable[[Arr
     Raises:
         SolverError: the equilibrium method cannot settle the base load.
     """
-    if method == "equilibrium":
-        solver = EquilibriumSolver(grasp, **opts)
-        solver.prepare()
-        return lambda d: solver.solve(direction_6d(grasp, d))
-    if method == "incremental":
-        settled: dict[float, Any] = {}  # Algorithm 1 settles the base load once too
-        return lambda d: solve_incremental(grasp, direction_6d(grasp, d), settled=settled, **opts)
-    return lambda d: max_disturbance(grasp, d, method, **opts)
+    solver = make_solver(grasp, method, **opts)
+    solver.prepare()  # a base load it cannot settle fails here, for every direction at once
+    return solver.solve
 
 
 def _analyse_point(

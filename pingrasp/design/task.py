@@ -43,6 +43,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..constants import STANDARD_GRAVITY
 from ..exceptions import InputError, UnknownNameError
 
 Array = NDArray[np.float64]
@@ -107,7 +108,7 @@ class Task:
     waypoints: Array
     mass: float
     names: tuple[str, ...] = ()
-    gravity: Array = field(default_factory=lambda: _readonly([0.0, -9.81]))
+    gravity: Array = field(default_factory=lambda: _readonly([0.0, -STANDARD_GRAVITY]))
 
     def __post_init__(self) -> None:
         try:
@@ -142,7 +143,10 @@ class Task:
     # ---------------------------------------------------------------- builders
     @classmethod
     def paper(
-        cls, lengths: Sequence[float] = (0.2, 0.3, 0.2), mass: float = 1.0, g: float = 9.81
+        cls,
+        lengths: Sequence[float] = (0.2, 0.3, 0.2),
+        mass: float = 1.0,
+        g: float = STANDARD_GRAVITY,
     ) -> Task:
         """The pick-and-place task of the paper's Fig. 3 (see the module docstring).
 

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from ..constants import STANDARD_GRAVITY
 from ..exceptions import (
     InputError,
     ModelLoadError,
@@ -144,7 +145,7 @@ def task_file_from_dict(
             raise InputError("gravity", f"expected {dim} components like the waypoints [m/s²]")
         kwargs["gravity"] = g
     elif dim == 3:
-        kwargs["gravity"] = [0.0, 0.0, -9.81]
+        kwargs["gravity"] = [0.0, 0.0, -STANDARD_GRAVITY]
     threshold = data.get("threshold")
     if threshold is not None:
         if isinstance(threshold, bool) or not isinstance(threshold, int | float):

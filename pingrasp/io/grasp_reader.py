@@ -84,6 +84,8 @@ from ..model.grasp import MAX_COMPLIANCE, MAX_MU, MIN_COMPLIANCE, Grasp
 from ..model.hand import Hand
 from ..model.objects import SHAPES, Pose, Shape, shape_from_dict
 from ..safety import check_urdf_file
+from ..stability.options import SolverOptions
+from ..stability.solver import OPTIONS, parse_options
 from .fields import _choice, _integer, _is_number, _kind, _list, _matrix, _number, _string, _vector
 from .toml_writer import _join, _key_text
 
@@ -91,24 +93,8 @@ Array = NDArray[np.float64]
 
 #: Largest grasp file read [bytes] (1 MiB); a grasp file is a few hundred lines at most.
 MAX_FILE_BYTES = 1 << 20
-#: Standard gravity [m/s²]; :func:`grasp_to_dict` writes a base load that is exactly a
-#: weight of this magnitude as ``load.gravity``.
-STANDARD_GRAVITY = 9.81
-#: Solver options each ``[analysis.<method>]`` table accepts.
-METHOD_OPTIONS: dict[str, tuple[str, ...]] = {
-    "equilibrium": (
-        "tol",
-        "newton_tol",
-        "max_newton",
-        "step",
-        "max_step",
-        "max_steps",
-        "alpha_limit",
-    ),
-    "incremental": ("step", "alpha_limit"),
-    "linear": ("alpha_limit",),
-}
-_INT_OPTIONS = ("max_newton", "max_steps")
+#: Solver options each ``[analysis.<method>]`` table accepts (every option of the method).
+METHOD_OPTIONS: dict[str, tuple[str, ...]] = {m: o.names() for m, o in OPTIONS.items()}
 
 _TOP_KEYS = ("name", "space", "hand", "object", "grasp", "contacts", "load", "analysis")
 _HAND_KEYS = ("urdf", "fingers", "root_link", "locked")
@@ -148,12 +134,20 @@ class GraspFile:
     grasp: Grasp
     directions: Array | None
     method: str
-    options: Mapping[str, Mapping[str, float | int]]
+    options: Mapping[str, Mapping[str, float | int | bool]]
     path: Path | None = None
 
-    def options_for(self, method: str) -> dict[str, float | int]:
+    def options_for(self, method: str) -> dict[str, float | int | bool]:
         """The file's options for ``method`` (an empty dict if none), as a new dict."""
         return dict(self.options.get(method, {}))
+
+    def solver_options(self, method: str) -> SolverOptions:
+        """The validated options of ``method``: the file's values over the defaults.
+
+        Errors found later (e.g. a load step too small for this grasp) name the TOML path
+        of the value, ``analysis.<method>.<option>``.
+        """
+        return parse_options(method, self.options_for(method), prefix=f"analysis.{method}.")
 
 
 # ======================================================================================
@@ -611,7 +605,7 @@ def _read_load(value: Any, is_planar: bool, has_mass: bool) -> tuple[Array | Non
 
 def _read_analysis(
     value: Any, grasp: Grasp
-) -> tuple[str, Array | None, Mapping[str, Mapping[str, float | int]]]:
+) -> tuple[str, Array | None, Mapping[str, Mapping[str, float | int | bool]]]:
     if value is None:
         return "equilibrium", None, types.MappingProxyType({})
     t = _table(value, "analysis", _ANALYSIS_KEYS)
@@ -639,22 +633,13 @@ def _read_analysis(
                     f"analysis.directions[{i}]", "a direction must have a non-zero norm"
                 )
         directions.setflags(write=False)
-    options: dict[str, Mapping[str, float | int]] = {}
-    for name, valid in METHOD_OPTIONS.items():
+    options: dict[str, Mapping[str, float | int | bool]] = {}
+    for name in METHOD_OPTIONS:
         if name in t:
             field = f"analysis.{name}"
-            sub = _table(t[name], field, valid)
-            opts: dict[str, float | int] = {}
-            for key, v in sub.items():
-                if key in _INT_OPTIONS:
-                    opts[key] = _integer(v, f"{field}.{key}", minimum=1)
-                else:
-                    opts[key] = _number(v, f"{field}.{key}", positive=True)
-                if key in ("tol", "newton_tol") and opts[key] >= 1:
-                    raise InputError(
-                        f"{field}.{key}", f"expected a relative tolerance below 1, got {v}"
-                    )
-            options[name] = types.MappingProxyType(opts)
+            sub = _table(t[name], field, METHOD_OPTIONS[name])  # keys as TOML writes them
+            given = parse_options(name, sub, prefix=f"{field}.").to_dict()
+            options[name] = types.MappingProxyType({k: given[k] for k in sub})
     return method, directions, types.MappingProxyType(options)
 
 

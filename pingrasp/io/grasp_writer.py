@@ -15,11 +15,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..constants import STANDARD_GRAVITY
 from ..exceptions import InputError, ModelLoadError
 from ..model.catalogue import EXAMPLE_ROBOT_DATA_HANDS, HAND_ROOT_LINKS, available_hands
 from ..model.grasp import CONTACT_TOL, Grasp
 from ..model.hand import Hand
-from .grasp_reader import STANDARD_GRAVITY, _wrench_names
+from .grasp_reader import _wrench_names
 from .toml_writer import dumps_toml
 
 Array = NDArray[np.float64]

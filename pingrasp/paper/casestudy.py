@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..constants import STANDARD_GRAVITY
 from ..model.grasp import Contact, Grasp
 from ..model.hand import Hand
 from ..model.objects import Disc, Pose
@@ -28,7 +29,7 @@ PAPER_Q = np.array(
 PAPER_CENTRE = np.array([0.0, 0.1 + 0.1 * math.sqrt(3.0), 0.0])
 PAPER_RADIUS = 0.1
 PAPER_MASS = 1.0
-GRAVITY = 9.81
+GRAVITY = STANDARD_GRAVITY
 #: Fingers in contact: contact 1 = right finger, contact 2 = left finger.
 PAPER_FINGERS = ("finger1_tip", "finger2_tip")
 _S = math.sqrt(0.5)

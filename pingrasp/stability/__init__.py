@@ -15,24 +15,43 @@ from __future__ import annotations
 
 from .energy import MinEnergyResult, min_destabilising_energy, work_along_path
 from .equilibrium import EquilibriumOptions, EquilibriumSolver
-from .linear import linear_limits
+from .incremental import IncrementalOptions
+from .linear import LinearOptions, linear_limits
+from .options import SolverOptions
 from .result import MODE_DESCRIPTIONS, Method, Mode, StabilityResult
-from .solver import METHODS, analyse, default_directions, direction_6d, max_disturbance
+from .solver import (
+    METHODS,
+    OPTIONS,
+    Solver,
+    analyse,
+    default_directions,
+    direction_6d,
+    make_solver,
+    max_disturbance,
+    parse_options,
+)
 
 __all__ = [
     "METHODS",
     "MODE_DESCRIPTIONS",
+    "OPTIONS",
     "EquilibriumOptions",
     "EquilibriumSolver",
+    "IncrementalOptions",
+    "LinearOptions",
     "Method",
     "MinEnergyResult",
     "Mode",
+    "Solver",
+    "SolverOptions",
     "StabilityResult",
     "analyse",
     "default_directions",
     "direction_6d",
     "linear_limits",
+    "make_solver",
     "max_disturbance",
     "min_destabilising_energy",
+    "parse_options",
     "work_along_path",
 ]

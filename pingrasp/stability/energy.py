@@ -22,16 +22,14 @@ from scipy.interpolate import CubicSpline
 from scipy.optimize import minimize, minimize_scalar
 from scipy.spatial.transform import Rotation
 
+from ..constants import FAILED_AT_REST
 from ..exceptions import InputError, SolverError, UnknownNameError
 from ..model.grasp import Grasp
-from .equilibrium import EquilibriumSolver
 from .result import StabilityResult
-from .solver import METHODS, direction_6d, max_disturbance
+from .solver import METHODS, make_solver
 
 Array = NDArray[np.float64]
 
-#: Modes that do not depend on the direction: the grasp fails before any disturbance.
-FAIL_AT_REST = ("unstable_at_rest", "base_load_not_held")
 
 # 4-point Gauss-Legendre rule on [0, 1]: exact for the degree-5 integrand α(t)·X'(t) of
 # two cubic splines (the position part); the rotation part adds a smooth factor.
@@ -185,14 +183,10 @@ class _Sampler:
         wrench_space: str,
         options: dict[str, Any],
     ) -> None:
-        if method == "equilibrium":
-            # one solver: the rest check and the settling under the base load are shared
-            solver = EquilibriumSolver(grasp, **options)
-            self.solve_fn: Callable[[Array], StabilityResult] = lambda d: solver.solve(
-                direction_6d(grasp, d)
-            )
-        else:
-            self.solve_fn = lambda d: max_disturbance(grasp, d, method, **options)
+        # one solver: the rest check and the settling under the base load are shared
+        self.solve_fn: Callable[[Array], StabilityResult] = make_solver(
+            grasp, method, **options
+        ).solve
         self.grasp = grasp
         self.method = method
         self.options = options
@@ -327,7 +321,7 @@ def min_destabilising_energy(
         res = sampler.solve(v)
         if res is None:
             continue  # energy NaN, listed in the diagnostics
-        if res.mode in FAIL_AT_REST:
+        if res.mode in FAILED_AT_REST:
             out = _pack(sampler, v, res, vectors[: i + 1], [*energies[:i], 0.0], 0.0, wrench_space)
             out.diagnostics.update(refined_starts=0, spacing=0.0, failed=_failed(sampler))
             return out
@@ -379,7 +373,7 @@ def _pack(
     sampled_min: float,
     wrench_space: str,
 ) -> MinEnergyResult:
-    energy = 0.0 if res.mode in FAIL_AT_REST else float(res.energy)
+    energy = 0.0 if res.mode in FAILED_AT_REST else float(res.energy)
     dirs = np.array([sampler.direction(u) for u in vectors]).reshape(len(vectors), sampler.mo)
     return MinEnergyResult(
         energy=energy,

@@ -18,15 +18,17 @@ Path following on the exact model (:mod:`pingrasp.stability.model`):
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq
 
-from ..exceptions import InputError, SolverError
+from ..constants import ALPHA_LIMIT
+from ..exceptions import SolverError
 from ..model.grasp import Grasp
 from .model import EquilibriumModel, Evaluation, State
+from .options import SolverOptions, option
 from .result import StabilityResult
 
 Array = NDArray[np.float64]
@@ -43,8 +45,8 @@ _CONE_DROP_FLOOR = 1e-3
 
 
 @dataclass(frozen=True)
-class EquilibriumOptions:
-    """Options of the equilibrium solver.
+class EquilibriumOptions(SolverOptions):
+    """Options of the equilibrium solver (validated by :meth:`SolverOptions.parse`).
 
     Attributes:
         tol: relative tolerance on ``alpha_max`` (event location).
@@ -60,47 +62,22 @@ class EquilibriumOptions:
         record_path: keep the solution path in the result.
     """
 
-    tol: float = 1e-8
-    newton_tol: float = 1e-6
-    path_tol: float = 1e-4
-    max_newton: int = 25
-    step: float = 0.2
-    max_step: float = 1.0
-    max_steps: int = 2000
-    alpha_limit: float = 1e4
-    record_path: bool = True
+    method: ClassVar[str] = "equilibrium"
+
+    tol: float = option(1e-8, "relative tolerance on alpha_max", above=0, below=1)
+    newton_tol: float = option(1e-6, "Newton step tolerance (scaled)", above=0, below=1)
+    path_tol: float = option(1e-4, "Newton tolerance on the path points (scaled)", above=0)
+    max_newton: int = option(25, "Newton iterations per corrector", kind=int, minimum=1)
+    step: float = option(0.2, "initial arclength step (scaled units)", above=0)
+    max_step: float = option(1.0, "largest arclength step (scaled units)", above=0)
+    max_steps: int = option(2000, "continuation steps at most", kind=int, minimum=1)
+    alpha_limit: float = option(ALPHA_LIMIT, "largest alpha searched [N]", above=0)
+    record_path: bool = option(True, "keep the solution path in the result", kind=bool)
 
     @classmethod
     def from_kwargs(cls, **kwargs: Any) -> EquilibriumOptions:
-        """Options from keyword arguments; unknown names raise :class:`InputError`."""
-        valid = set(cls.__dataclass_fields__)
-        for key in kwargs:
-            if key not in valid:
-                from ..exceptions import UnknownNameError
-
-                raise UnknownNameError("options", key, sorted(valid), what="option")
-        opts = cls(**kwargs)
-        for key in ("tol", "newton_tol", "path_tol", "step", "max_step", "alpha_limit"):
-            value = getattr(opts, key)
-            if isinstance(value, bool) or not isinstance(value, int | float | np.floating):
-                raise InputError(f"options.{key}", f"expected a number, got {value!r}")
-            if not (np.isfinite(value) and value > 0):
-                raise InputError(f"options.{key}", f"expected a positive number, got {value}")
-        for key in ("tol", "newton_tol"):
-            if getattr(opts, key) >= 1:
-                raise InputError(
-                    f"options.{key}",
-                    f"expected a relative tolerance below 1, got {getattr(opts, key)}",
-                )
-        for key in ("max_newton", "max_steps"):
-            value = getattr(opts, key)
-            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-                raise InputError(f"options.{key}", f"expected an integer >= 1, got {value!r}")
-        if not isinstance(opts.record_path, bool | np.bool_):
-            raise InputError(
-                "options.record_path", f"expected True or False, got {opts.record_path!r}"
-            )
-        return opts
+        """Options from keyword arguments (:meth:`SolverOptions.parse`, fields ``options.*``)."""
+        return cls.parse(kwargs)
 
 
 @dataclass
@@ -526,12 +503,19 @@ class EquilibriumSolver:
 
     Args:
         grasp: the grasp.
-        **options: fields of :class:`EquilibriumOptions`.
+        options: validated options (:meth:`EquilibriumOptions.parse`); None: the defaults.
+        **kwargs: option values on top of ``options`` (fields ``options.*``).
     """
 
-    def __init__(self, grasp: Grasp, **options: Any) -> None:
+    def __init__(
+        self, grasp: Grasp, options: EquilibriumOptions | None = None, **kwargs: Any
+    ) -> None:
         self.grasp = grasp
-        self.opts = EquilibriumOptions.from_kwargs(**options)
+        self.opts = (
+            options
+            if options is not None and not kwargs
+            else EquilibriumOptions.parse(kwargs, base=options)
+        )
         self._prepared: _Prepared | None = None
 
     def prepare(self) -> _Prepared:

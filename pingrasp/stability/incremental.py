@@ -19,20 +19,23 @@ is ``Σ Xoᵀ δW``.
 
 from __future__ import annotations
 
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from ..exceptions import InputError, UnknownNameError
+from ..constants import ALPHA_LIMIT
+from ..exceptions import InputError
 from ..model.contact import grasp_map
 from ..model.fingers import Finger
 from ..model.grasp import Grasp
 from ..model.hand import Hand
 from ..model.objects import Pose
 from ..model.stiffness import contact_compliance, saddle_solve
+from .options import SolverOptions, option
 from .result import StabilityResult
 
 Array = NDArray[np.float64]
@@ -41,53 +44,90 @@ Array = NDArray[np.float64]
 MAX_STEPS = 1e8
 
 
-def solve_incremental(
-    grasp: Grasp,
-    direction: Array,
-    step: float = 0.01,
-    alpha_limit: float = 1e3,
-    record_path: bool = True,
-    settled: dict[float, Any] | None = None,
-    **options: Any,
-) -> StabilityResult:
+@dataclass(frozen=True)
+class IncrementalOptions(SolverOptions):
+    """Options of Algorithm 1 (validated by :meth:`SolverOptions.parse`).
+
+    Attributes:
+        step: load step ``δα`` [N]; at most ``alpha_limit``.
+        alpha_limit: largest α searched [N]; beyond it the mode is ``search_limit``.
+        record_path: keep the path in the result.
+    """
+
+    method: ClassVar[str] = "incremental"
+
+    step: float = option(0.01, "load step [N]", above=0)
+    alpha_limit: float = option(ALPHA_LIMIT, "largest alpha searched [N]", above=0)
+    record_path: bool = option(True, "keep the path in the result", kind=bool)
+
+    def check(self) -> None:
+        """The step is at most ``alpha_limit``."""
+        if self.step > self.alpha_limit:
+            raise InputError(
+                self.where("step"),
+                f"expected a load step <= alpha_limit ({self.alpha_limit:g} N), "
+                f"got {self.step:g} N",
+            )
+
+
+class IncrementalSolver:
+    """Algorithm 1 for one grasp, reusable across directions.
+
+    The state settled under the base load (which does not depend on the direction) is
+    computed on the first :meth:`solve` and reused by the next ones.
+
+    Args:
+        grasp: the grasp.
+        options: validated options.
+
+    Raises:
+        InputError: the step would need more than :data:`MAX_STEPS` steps.
+    """
+
+    def __init__(self, grasp: Grasp, options: IncrementalOptions) -> None:
+        w0_total = float(np.linalg.norm(grasp.space.object_basis.T @ grasp.base_load))
+        worst = (w0_total + options.alpha_limit) / options.step
+        if worst > MAX_STEPS:
+            raise InputError(
+                options.where("step"),
+                f"a load step of {options.step:g} N would take up to {worst:.3g} steps to "
+                f"apply the base load ({w0_total:.3g} N) and reach alpha_limit = "
+                f"{options.alpha_limit:g} N (at most {MAX_STEPS:g}); give a larger step or "
+                "a smaller alpha_limit",
+            )
+        self.grasp = grasp
+        self.options = options
+        self._settled: dict[float, Any] = {}
+
+    def solve(self, direction: Array) -> StabilityResult:
+        """Largest disturbance along a unit world wrench direction ``(f, m)``, shape (6,)."""
+        opts = self.options
+        return _algorithm_1(
+            self.grasp, direction, opts.step, opts.alpha_limit, opts.record_path, self._settled
+        )
+
+
+def solve_incremental(grasp: Grasp, direction: Array, **options: Any) -> StabilityResult:
     """Algorithm 1 along one direction (6D world wrench direction).
 
     Args:
         grasp: the grasp.
         direction: unit world wrench direction ``(f, m)``, shape (6,).
-        step: load step ``δα`` [N].
-        alpha_limit: largest α searched [N].
-        record_path: keep the path in the result.
-        settled: a dict the caller keeps between directions of the same grasp: the state
-            settled under the base load (which does not depend on the direction) is stored
-            there on the first call and reused by the next ones (see ``analyse``).
-        **options: none other (unknown names raise).
+        **options: fields of :class:`IncrementalOptions` (``step`` [N], ``alpha_limit``
+            [N], ``record_path``).
     """
-    if options:
-        raise UnknownNameError(
-            "options", next(iter(options)), ["step", "alpha_limit", "record_path"], "option"
-        )
-    for name, value in (("step", step), ("alpha_limit", alpha_limit)):
-        if isinstance(value, bool) or not isinstance(value, int | float | np.floating):
-            raise InputError(f"options.{name}", f"expected a number, got {value!r}")
-        if not (np.isfinite(value) and value > 0):
-            raise InputError(f"options.{name}", f"expected a positive number, got {value}")
-    if not isinstance(record_path, bool | np.bool_):
-        raise InputError("options.record_path", f"expected True or False, got {record_path!r}")
-    if step > alpha_limit:
-        raise InputError(
-            "options.step",
-            f"expected a load step <= alpha_limit ({alpha_limit:g} N), got {step:g} N",
-        )
-    w0_total = float(np.linalg.norm(grasp.space.object_basis.T @ grasp.base_load))
-    worst = (w0_total + alpha_limit) / step
-    if worst > MAX_STEPS:
-        raise InputError(
-            "options.step",
-            f"a load step of {step:g} N would take up to {worst:.3g} steps to apply the base "
-            f"load ({w0_total:.3g} N) and reach alpha_limit = {alpha_limit:g} N (at most "
-            f"{MAX_STEPS:g}); give a larger step or a smaller alpha_limit",
-        )
+    return IncrementalSolver(grasp, IncrementalOptions.parse(options)).solve(direction)
+
+
+def _algorithm_1(
+    grasp: Grasp,
+    direction: Array,
+    step: float,
+    alpha_limit: float,
+    record_path: bool,
+    settled: dict[float, Any] | None,
+) -> StabilityResult:
+    """Algorithm 1 with validated options; ``settled`` caches the base-load state by step."""
     grasp.check_contact_stiffness("incremental")
     hand = grasp.hand
     space = grasp.space

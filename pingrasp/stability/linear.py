@@ -9,14 +9,16 @@ plane (and for pyramid faces), a quadratic per contact for the exact 3D cone.
 
 from __future__ import annotations
 
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..exceptions import InputError
+from ..constants import ALPHA_LIMIT
 from ..model.grasp import Grasp
 from ..model.stiffness import saddle_solve
+from .options import SolverOptions, option
 from .result import StabilityResult
 
 Array = NDArray[np.float64]
@@ -153,18 +155,48 @@ def linear_limits(grasp: Grasp, directions: Array) -> dict[str, Array]:
     }
 
 
-def solve_linear(
-    grasp: Grasp, direction: Array, alpha_limit: float = 1e4, **options: Any
-) -> StabilityResult:
-    """Linear-model limit along one direction (6D world wrench direction ``(f, m)``)."""
-    if options:
-        from ..exceptions import UnknownNameError
+@dataclass(frozen=True)
+class LinearOptions(SolverOptions):
+    """Options of the linear model (validated by :meth:`SolverOptions.parse`).
 
-        raise UnknownNameError("options", next(iter(options)), ["alpha_limit"], what="option")
-    if isinstance(alpha_limit, bool) or not isinstance(alpha_limit, int | float | np.floating):
-        raise InputError("options.alpha_limit", f"expected a number, got {alpha_limit!r}")
-    if not (np.isfinite(alpha_limit) and alpha_limit > 0):
-        raise InputError("options.alpha_limit", f"expected a positive number, got {alpha_limit}")
+    Attributes:
+        alpha_limit: largest α searched [N]; beyond it the mode is ``search_limit``.
+    """
+
+    method: ClassVar[str] = "linear"
+
+    alpha_limit: float = option(ALPHA_LIMIT, "largest alpha searched [N]", above=0)
+
+
+class LinearSolver:
+    """The linear model for one grasp (closed form; nothing to share between directions).
+
+    Args:
+        grasp: the grasp.
+        options: validated options.
+    """
+
+    def __init__(self, grasp: Grasp, options: LinearOptions) -> None:
+        self.grasp = grasp
+        self.options = options
+
+    def solve(self, direction: Array) -> StabilityResult:
+        """Largest disturbance along a unit world wrench direction ``(f, m)``, shape (6,)."""
+        return _linear_limit(self.grasp, direction, self.options.alpha_limit)
+
+
+def solve_linear(grasp: Grasp, direction: Array, **options: Any) -> StabilityResult:
+    """Linear-model limit along one direction (6D world wrench direction ``(f, m)``).
+
+    Args:
+        grasp: the grasp.
+        direction: unit world wrench direction ``(f, m)``, shape (6,).
+        **options: fields of :class:`LinearOptions` (``alpha_limit`` [N]).
+    """
+    return LinearSolver(grasp, LinearOptions.parse(options)).solve(direction)
+
+
+def _linear_limit(grasp: Grasp, direction: Array, alpha_limit: float) -> StabilityResult:
     basis = grasp.space.object_basis
     d = basis.T @ np.asarray(direction, dtype=float)
     lim = linear_limits(grasp, d[None, :])

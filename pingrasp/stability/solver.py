@@ -1,34 +1,161 @@
-"""The solvers behind one entry point: a method name and a grasp → the largest disturbances.
+"""The one solver protocol: a grasp and a method name → a solver of ``solve(direction)``.
 
-:func:`max_disturbance` (one direction) and :func:`analyse` (several, the base load settled
-once) dispatch on the method name (:data:`METHODS`); :func:`direction_6d` reads a user
-direction and :func:`default_directions` gives the default ones.
+:func:`make_solver` validates the options once (one options class per method, see
+:mod:`pingrasp.stability.options`) and returns a :class:`Solver` for one grasp. Its
+:meth:`Solver.solve` takes any user direction and returns the largest disturbance along
+it; the work that does not depend on the direction (the rest-state check and the settling
+under the base load) is done on the first call and shared by the next ones.
+:func:`max_disturbance` (one direction) and :func:`analyse` (several) are the same in one
+call. :func:`direction_6d` reads a user direction, :func:`default_directions` gives the
+default ones. Every caller (sweeps, the optimiser, the energies, the viewer, the CLI) goes
+through :func:`make_solver`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Sequence
-from typing import Any
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..exceptions import InputError
+from ..constants import METHODS
+from ..exceptions import InputError, UnknownNameError
 from ..model.grasp import Grasp
-from .equilibrium import EquilibriumSolver, solve_equilibrium
-from .incremental import solve_incremental
-from .linear import solve_linear
+from .equilibrium import EquilibriumOptions, EquilibriumSolver
+from .incremental import IncrementalOptions, IncrementalSolver
+from .linear import LinearOptions, LinearSolver
+from .options import SolverOptions
 from .result import StabilityResult
 
 Array = NDArray[np.float64]
 
-METHODS: dict[str, Callable[..., StabilityResult]] = {
-    "equilibrium": solve_equilibrium,
-    "incremental": solve_incremental,
-    "linear": solve_linear,
-}
+__all__ = [
+    "METHODS",
+    "OPTIONS",
+    "Solver",
+    "analyse",
+    "default_directions",
+    "direction_6d",
+    "make_solver",
+    "max_disturbance",
+    "parse_options",
+]
 
-__all__ = ["METHODS", "analyse", "default_directions", "direction_6d", "max_disturbance"]
+
+class _Engine(Protocol):
+    """What each method implements: one grasp, unit 6D directions."""
+
+    def solve(self, direction: Array) -> StabilityResult: ...
+
+
+@dataclass(frozen=True)
+class _Method:
+    options: type[SolverOptions]
+    engine: Callable[[Grasp, Any], _Engine]
+
+
+_METHODS: dict[str, _Method] = {
+    "equilibrium": _Method(EquilibriumOptions, EquilibriumSolver),
+    "incremental": _Method(IncrementalOptions, IncrementalSolver),
+    "linear": _Method(LinearOptions, LinearSolver),
+}
+assert tuple(_METHODS) == METHODS
+
+#: The options class of each method: method name -> :class:`SolverOptions` subclass.
+OPTIONS: Mapping[str, type[SolverOptions]] = {m: spec.options for m, spec in _METHODS.items()}
+
+
+def _method(method: str) -> _Method:
+    if method not in _METHODS:
+        raise UnknownNameError("method", method, list(_METHODS), what="method")
+    return _METHODS[method]
+
+
+def parse_options(
+    method: str,
+    values: Mapping[str, Any],
+    prefix: str = "options.",
+    base: SolverOptions | None = None,
+) -> SolverOptions:
+    """The validated options of ``method`` (see :meth:`SolverOptions.parse`).
+
+    Raises:
+        UnknownNameError: an unknown method or option.
+        InputError: a bad value (the field is ``prefix + name``).
+    """
+    return _method(method).options.parse(values, prefix=prefix, base=base)
+
+
+class Solver:
+    """A stability solver for one grasp and one method (build it with :func:`make_solver`).
+
+    Attributes:
+        grasp: the grasp.
+        method: ``"equilibrium"``, ``"incremental"`` or ``"linear"``.
+        options: the validated options.
+    """
+
+    def __init__(self, grasp: Grasp, method: str, options: SolverOptions) -> None:
+        self.grasp = grasp
+        self.method = method
+        self.options = options
+        self._engine = _method(method).engine(grasp, options)
+
+    def prepare(self) -> None:
+        """Do now what does not depend on the direction (the first :meth:`solve` does it).
+
+        Raises:
+            SolverError: the equilibrium method cannot settle the base load.
+        """
+        prepare = getattr(self._engine, "prepare", None)
+        if prepare is not None:
+            prepare()
+
+    def solve(self, direction: ArrayLike, field: str = "direction") -> StabilityResult:
+        """Largest disturbance along ``direction`` (see :func:`direction_6d`).
+
+        Raises:
+            InputError: a bad direction (named ``field``).
+            DegenerateGraspError: some object motion is unresisted.
+            SolverError: the continuation could not converge (the message says where).
+        """
+        return self._engine.solve(direction_6d(self.grasp, direction, field))
+
+
+def make_solver(
+    grasp: Grasp,
+    method: str = "equilibrium",
+    options: SolverOptions | None = None,
+    **kwargs: Any,
+) -> Solver:
+    """The solver of ``method`` for ``grasp``, its options validated once.
+
+    Args:
+        grasp: the grasp.
+        method: ``"equilibrium"`` (default), ``"incremental"`` or ``"linear"``.
+        options: validated options of that method (e.g. a grasp file's
+            :meth:`~pingrasp.io.grasp_reader.GraspFile.solver_options`); None: the defaults.
+        **kwargs: option values on top of ``options`` (names and ranges: the fields of
+            :class:`~pingrasp.stability.equilibrium.EquilibriumOptions`,
+            :class:`~pingrasp.stability.incremental.IncrementalOptions`,
+            :class:`~pingrasp.stability.linear.LinearOptions`).
+
+    Raises:
+        UnknownNameError: an unknown method or option.
+        InputError: a bad option value (the field says where it was given).
+    """
+    spec = _method(method)
+    if options is not None and not isinstance(options, spec.options):
+        raise InputError(
+            "options",
+            f"expected {spec.options.__name__} for method '{method}', got {type(options).__name__}",
+        )
+    opts = (
+        options if options is not None and not kwargs else spec.options.parse(kwargs, base=options)
+    )
+    return Solver(grasp, method, opts)
 
 
 def direction_6d(grasp: Grasp, direction: ArrayLike, field: str = "direction") -> Array:
@@ -73,25 +200,21 @@ def max_disturbance(
     The base load (weight) acts first and the grasp settles under it; then the external
     wrench ``W₀ + α d`` grows from α = 0. The result gives ``alpha_max`` [N], the wrench,
     the displacement and energy from the settled state, the state at the limit and why it
-    is the limit (MODEL.md, "Loading and the limit").
+    is the limit (docs/model.md, "Loading and the limit"). ``make_solver(grasp, method,
+    **options).solve(direction)``.
 
     Args:
         grasp: the grasp.
         direction: wrench direction (see :func:`direction_6d`), normalised.
         method: ``"equilibrium"`` (default), ``"incremental"`` or ``"linear"``.
-        **options: solver options (equilibrium: :class:`EquilibriumOptions`; incremental:
-            ``step`` [N], ``alpha_limit``; linear: ``alpha_limit``).
+        **options: solver options (see :func:`make_solver`).
 
     Raises:
         InputError: bad direction, method or option.
         DegenerateGraspError: some object motion is unresisted.
         SolverError: the continuation could not converge (the message says where).
     """
-    if method not in METHODS:
-        from ..exceptions import UnknownNameError
-
-        raise UnknownNameError("method", method, list(METHODS), what="method")
-    return METHODS[method](grasp, direction_6d(grasp, direction), **options)
+    return make_solver(grasp, method, **options).solve(direction)
 
 
 def analyse(
@@ -100,20 +223,15 @@ def analyse(
     method: str = "equilibrium",
     **options: Any,
 ) -> list[StabilityResult]:
-    """:func:`max_disturbance` for each direction (default: :func:`default_directions`)."""
+    """:func:`max_disturbance` for each direction (default: :func:`default_directions`).
+
+    One solver serves every direction: the base load is settled once.
+    """
     dirs: Sequence[ArrayLike] = (
         list(directions) if directions is not None else default_directions(grasp)
     )
-    if method == "equilibrium":
-        solver = EquilibriumSolver(grasp, **options)  # settles the base load once
-        return [solver.solve(direction_6d(grasp, d)) for d in dirs]
-    if method == "incremental":
-        settled: dict[float, Any] = {}  # Algorithm 1 also settles the base load once
-        return [
-            solve_incremental(grasp, direction_6d(grasp, d), settled=settled, **options)
-            for d in dirs
-        ]
-    return [max_disturbance(grasp, d, method, **options) for d in dirs]
+    solver = make_solver(grasp, method, **options)
+    return [solver.solve(d) for d in dirs]
 
 
 def default_directions(grasp: Grasp) -> list[Array]:

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..constants import FAILED_AT_REST
 from ..design.sweep import SweepResult
 from ..exceptions import InputError
 from . import plots
@@ -96,7 +97,7 @@ def _scatter_sets(ax: Axes, result: SweepResult, thr: float, labels: list[str], 
     adm = result.admissible(thr).reshape(x.size, -1)
     star = np.all(adm, axis=-1)
     unreach = np.any(modes == "unreachable", axis=-1)
-    rest = np.any(np.isin(modes, ("unstable_at_rest", "base_load_not_held")), axis=-1)
+    rest = np.any(np.isin(modes, FAILED_AT_REST), axis=-1)
     other = ~(star | unreach | rest)
     handles: list[Any] = []
     for mask, style, label in (
