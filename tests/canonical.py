@@ -93,7 +93,7 @@ def paper(
     compliance: float | tuple[float, float] = 0.0,
     weight: bool = True,
     contact_angle: float = 0.0,
-    squeeze: float = 5.0,
+    internal_force: float = 5.0,
     mu: float = 1.0,
 ) -> Grasp:
     """The paper's case-study grasp or a variant (see ``pingrasp.casestudy.paper_grasp``)."""
@@ -102,7 +102,7 @@ def paper(
         compliance=compliance,
         weight=weight,
         contact_angle=contact_angle,
-        squeeze=squeeze,
+        internal_force=internal_force,
         mu=mu,
         hand=planar_hand(),
     )

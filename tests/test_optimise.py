@@ -20,8 +20,8 @@ from pingrasp.stability import min_destabilising_energy
 #: The paper's grasp (kp = 5, α_Xc1 = 0, 5 N squeeze, weight): worst-direction α_max with
 #: the equilibrium method (MODEL.md), direction (−1, −1)/√2, slip.
 PAPER_WORST = 2.022456
-NAMES = ["gain", "contact.finger1_tip.angle", "squeeze"]
-BOUNDS = {"gain": (0.5, 20.0), "contact.finger1_tip.angle": (-0.6, 0.3), "squeeze": (1.0, 10.0)}
+NAMES = ["gain", "contact.finger1_tip.angle", "rms_force"]
+BOUNDS = {"gain": (0.5, 20.0), "contact.finger1_tip.angle": (-0.6, 0.3), "rms_force": (1.0, 10.0)}
 BUILD = Parameterisation(cs.paper_grasp(kp=5.0, weight=True), NAMES)
 SETTINGS = dict(samples=8, starts=1, maxfev=40, seed=0, progress=False)
 
@@ -94,10 +94,10 @@ def test_margin_with_per_direction_thresholds() -> None:
 
 
 def test_energy_objective_is_tsujis_minimum() -> None:
-    build = Parameterisation(cs.paper_grasp(kp=5.0, weight=False), ["squeeze"])
+    build = Parameterisation(cs.paper_grasp(kp=5.0, weight=False), ["rms_force"])
     res = optimise(
         build,
-        {"squeeze": (2.0, 8.0)},
+        {"rms_force": (2.0, 8.0)},
         cs.TASK_DIRECTIONS,
         "energy",
         executor=SerialExecutor(),

@@ -21,6 +21,7 @@ from pingrasp.design.parameters import (
 from pingrasp.design.task import Task
 from pingrasp.design.task_file import load_task
 from pingrasp.exceptions import IKError, InputError, InternalForceError, UnknownNameError
+from pingrasp.io.grasp_reader import load_grasp
 from pingrasp.paper import build_paper_grasp
 from pingrasp.paper import casestudy as cs
 
@@ -30,19 +31,19 @@ ANGLE1 = f"contact.{FINGER1}.angle"
 
 @pytest.fixture(scope="module")
 def fig4() -> Parameterisation:
-    return Parameterisation(paper(weight=True), ["gain", ANGLE1, "squeeze"])
+    return Parameterisation(paper(weight=True), ["gain", ANGLE1, "rms_force"])
 
 
 @pytest.mark.parametrize(
-    "kp, angle, squeeze", [(5.0, 0.0, 5.0), (2.0, 0.2, 5.0), (1.0, -0.4, 3.0), (8.0, 0.1, 9.0)]
+    "kp, angle, force", [(5.0, 0.0, 5.0), (2.0, 0.2, 5.0), (1.0, -0.4, 3.0), (8.0, 0.1, 9.0)]
 )
 def test_reproduces_the_paper_builder(
-    fig4: Parameterisation, kp: float, angle: float, squeeze: float
+    fig4: Parameterisation, kp: float, angle: float, force: float
 ) -> None:
     # casestudy.paper_grasp moves contact 1 by IK from q1 and aims φ₀ along the chord with
     # the same magnitude: the general scheme must give the same grasp
-    ours = fig4.apply([kp, angle, squeeze])
-    ref = cs.paper_grasp(kp=kp, contact_angle=angle, squeeze=squeeze, hand=fig4.base.hand)
+    ours = fig4.apply([kp, angle, force])
+    ref = cs.paper_grasp(kp=kp, contact_angle=angle, internal_force=force, hand=fig4.base.hand)
     # the same IK from the same start to the same targets (up to the round-off of the
     # other contact's target): equal to far below the IK tolerance (1e-10 m)
     np.testing.assert_allclose(ours.q, ref.q, atol=1e-12)
@@ -113,6 +114,27 @@ def test_squeeze_scales_the_internal_force() -> None:
         par.apply([-1.0])
 
 
+def test_squeeze_is_the_mean_normal_force_as_in_grasp_files() -> None:
+    """`squeeze` means the mean normal force everywhere; the RMS force is `rms_force`.
+
+    allegro_sphere.toml is authored with squeeze = 3 N (three contacts whose internal force
+    has tangential parts): its mean normal force is 3 N, its RMS contact force another."""
+    base = load_grasp("allegro_sphere")
+    par = Parameterisation(base, ["squeeze"])
+    normals = np.array([c.preload[2] for c in base.contacts])
+    # 1e-12 N: the file stores the authored floats (3 N = mean of three normal forces)
+    assert par.base_values()[0] == pytest.approx(3.0, abs=1e-12)
+    assert float(np.mean(normals)) == pytest.approx(3.0, abs=1e-12)
+    rms = Parameterisation(base, ["rms_force"]).base_values()[0]
+    assert abs(rms - 3.0) > 0.1  # ‖φ₀‖/√n of the same force (3.17 N): another number
+    g = par.apply([6.0])
+    # the same force, doubled: mean normal 6 N (round-off of a rescale of 3 N forces)
+    assert np.mean([c.preload[2] for c in g.contacts]) == pytest.approx(6.0, abs=1e-12)
+    np.testing.assert_allclose(g.preload_vector(), 2.0 * base.preload_vector(), atol=1e-12)
+    with pytest.raises(InputError, match="squeeze"):  # one quantity, two measures
+        Parameterisation(base, ["squeeze", "rms_force"])
+
+
 def test_internal_force_outside_every_cone_is_an_error() -> None:
     # two contacts: null(G) is the chord; at α_Xc1 = 0.2 rad it makes ~0.1 rad with the
     # normal at contact 1, beyond a cone of μ = 0.05: no internal force fits
@@ -142,7 +164,7 @@ def test_picklable_without_its_cache(fig4: Parameterisation) -> None:
     assert len(copy._cache) == 0 and copy.names == fig4.names
     a, b = copy.apply([5.0, 0.1, 5.0]), fig4.apply([5.0, 0.1, 5.0])
     np.testing.assert_array_equal(a.q, b.q)  # deterministic IK from the same start
-    assert copy({"gain": 5.0, ANGLE1: 0.1, "squeeze": 5.0}).q.tolist() == a.q.tolist()
+    assert copy({"gain": 5.0, ANGLE1: 0.1, "rms_force": 5.0}).q.tolist() == a.q.tolist()
 
 
 def test_pickle_leaves_the_meshes_home() -> None:

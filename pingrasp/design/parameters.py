@@ -23,8 +23,11 @@ name                              what it sets                               uni
 ``compliance``                    fingertip compliance, every contact,       m/N
                                   isotropic (all components)
 ``compliance.<finger>``           the same, one contact                      m/N
-``squeeze``                       size of the internal force φ₀,             N
-                                  ``‖φ₀‖ / √n`` (RMS contact force)
+``squeeze``                       the internal force φ₀ scaled to this mean  N
+                                  normal force (as :class:`~pingrasp.Grasp`
+                                  and authoring mean it)
+``rms_force``                     the internal force φ₀ scaled to this RMS   N
+                                  contact force ``‖φ₀‖ / √n``
 ``mu``                            friction coefficient of every contact      1
 ``mu.<finger>``                   the same, one contact                      1
 ================================  =========================================  ==========
@@ -48,8 +51,10 @@ How a grasp is built from values:
    the force is re-aimed along it, as the paper's Fig. 4 does). An unreachable point
    raises :class:`~pingrasp.IKError`.
 2. **Gains, compliance, μ** replace the base values.
-3. **Squeeze** scales the internal force to ``‖φ₀‖/√n = squeeze`` (a base grasp without
-   internal force takes the direction of equal normal pushes projected onto null(G)).
+3. **Squeeze** scales the internal force to a mean normal force ``squeeze``;
+   **rms_force** scales it to ``‖φ₀‖/√n = rms_force`` (a base grasp without internal force
+   takes the direction of equal normal pushes projected onto null(G)). Only one of the two
+   may be given.
 4. If the internal force has left a friction cone (a moved contact, a smaller μ) it is
    corrected toward the internal force with the largest cone margin
    (:func:`pingrasp.authoring.internal_forces`), keeping its size; when no internal
@@ -89,7 +94,7 @@ from .task import Task
 Array = NDArray[np.float64]
 
 #: Parameter kinds, in the order they are applied.
-KINDS: tuple[str, ...] = ("contact", "gain", "compliance", "mu", "squeeze")
+KINDS: tuple[str, ...] = ("contact", "gain", "compliance", "mu", "squeeze", "rms_force")
 #: Largest number of contact placements cached per process.
 GEOMETRY_CACHE_SIZE = 4096
 #: IK tolerance used to place moved contacts [m] (as :meth:`Grasp.from_contact_points`).
@@ -97,7 +102,9 @@ IK_TOL = 1e-10
 #: A moved contact point closer than this to the base one keeps the base grasp [m].
 SAME_POINT_TOL = 1e-12
 
-_UNITS = {"gain": "N·m/rad", "compliance": "m/N", "squeeze": "N", "mu": "1"}
+_UNITS = {"gain": "N·m/rad", "compliance": "m/N", "squeeze": "N", "rms_force": "N", "mu": "1"}
+#: Parameter kinds that set the size of the internal force (one measure each).
+_SIZES = ("squeeze", "rms_force")
 
 
 @dataclass(frozen=True)
@@ -106,7 +113,8 @@ class Parameter:
 
     Attributes:
         name: the name as given (used as the column name in results).
-        kind: ``"gain"``, ``"contact"``, ``"compliance"``, ``"mu"`` or ``"squeeze"``.
+        kind: ``"gain"``, ``"contact"``, ``"compliance"``, ``"mu"``, ``"squeeze"`` or
+            ``"rms_force"``.
         scope: ``"all"``, ``"finger"`` or ``"joint"`` (``"finger"`` for contacts).
         target: the finger or joint name (None for ``"all"``).
         index: the surface-parameter index (contacts only).
@@ -123,7 +131,8 @@ class Parameter:
     @property
     def key(self) -> tuple[str, str, str | None, int | None]:
         """What the parameter sets (two names with the same key are duplicates)."""
-        return (self.kind, self.scope, self.target, self.index)
+        kind = "size" if self.kind in _SIZES else self.kind  # two measures, one quantity
+        return (kind, self.scope, self.target, self.index)
 
 
 def valid_names(grasp: Grasp) -> list[str]:
@@ -141,7 +150,7 @@ def valid_names(grasp: Grasp) -> list[str]:
     for f in grasp.fingers:
         out += [f"contact.{f}.{p}" for p in _continuous_params(grasp)]
     out += ["compliance", *(f"compliance.{f}" for f in grasp.fingers)]
-    out += ["squeeze", "mu", *(f"mu.{f}" for f in grasp.fingers)]
+    out += ["squeeze", "rms_force", "mu", *(f"mu.{f}" for f in grasp.fingers)]
     return out
 
 
@@ -168,8 +177,8 @@ def parse_parameter(grasp: Grasp, name: str) -> Parameter:
     fingers = list(grasp.fingers)
     joints = list(grasp.hand.joint_names)
     head, _, rest = name.partition(".")
-    if head in ("squeeze",) and not rest:
-        return Parameter(name, "squeeze", "all", unit=_UNITS["squeeze"])
+    if head in _SIZES and not rest:
+        return Parameter(name, head, "all", unit=_UNITS[head])
     if head in ("gain", "compliance", "mu"):
         unit = _UNITS[head]
         if not rest:
@@ -208,6 +217,15 @@ def _contact_parameter(grasp: Grasp, name: str, finger: str, param: str) -> Para
 def _rms(phi: Array) -> float:
     """Size of stacked contact forces ``‖φ‖/√n`` [N], phi shape (n, 3)."""
     return float(np.linalg.norm(phi) / math.sqrt(phi.shape[0]))
+
+
+def _mean_normal(phi: Array) -> float:
+    """Mean normal force of contact forces ``phi`` [N], shape (n, 3) (contact components)."""
+    return float(np.mean(phi[:, 2]))
+
+
+#: The two measures of an internal force's size, by parameter kind.
+_MEASURES = {"squeeze": _mean_normal, "rms_force": _rms}
 
 
 def _preloads(grasp: Grasp) -> Array:
@@ -322,17 +340,11 @@ class Parameterisation:
         self.parameters: tuple[Parameter, ...] = tuple(params)
         self._cache: OrderedDict[tuple[float, ...], _Geometry] = OrderedDict()
 
-    # pickling: the cache stays in its process, the hand travels without its meshes
+    # pickling: the cache stays in its process (the hand pickles without its meshes)
     def __getstate__(self) -> dict[str, Any]:
         state = dict(self.__dict__)
         state["_cache"] = OrderedDict()
-        state["base"] = _grasp_state(self.base)
         return state
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        state = dict(state)
-        state["base"] = _grasp_from_state(state["base"])
-        self.__dict__.update(state)
 
     def __repr__(self) -> str:
         return f"Parameterisation({self.base.name!r}, {list(self.names)!r})"
@@ -356,6 +368,8 @@ class Parameterisation:
                 c = base.contacts[fingers.index(str(p.target))]
                 out[i] = float(base.shape.surface_params(c.point)[int(p.index or 0)])
             elif p.kind == "squeeze":
+                out[i] = _mean_normal(_preloads(base))
+            elif p.kind == "rms_force":
                 out[i] = _rms(_preloads(base))
             elif p.kind == "gain":
                 idx = self._gain_indices(p)
@@ -497,7 +511,7 @@ class Parameterisation:
         cs = np.array([c.compliance for c in grasp.contacts])
         mu = np.array([c.mu for c in grasp.contacts])
         phi = _preloads(grasp)
-        size: float | None = None
+        size: tuple[str, float] | None = None  # (measure, value)
         order = {"all": 0, "finger": 1, "joint": 2}
         ranked = sorted(zip(self.parameters, v, strict=True), key=lambda pv: order[pv[0].scope])
         for p, x in ranked:
@@ -508,69 +522,46 @@ class Parameterisation:
                     cs[k, comp] = x
             elif p.kind == "mu":
                 mu[self._contact_indices(p)] = x
-            elif p.kind == "squeeze":
+            elif p.kind in _SIZES:
                 if not (x >= 0):
-                    raise InputError("squeeze", f"expected a size >= 0 N, got {x:g}")
-                size = float(x)
+                    raise InputError(p.kind, f"expected a size >= 0 N, got {x:g}")
+                size = (p.kind, float(x))
         if size is not None:
-            phi = self._sized(grasp, phi, size)
-        if not any(p.kind in ("gain", "compliance", "mu", "squeeze") for p in self.parameters):
+            phi = self._sized(grasp, phi, *size)
+        if not any(p.kind in ("gain", "compliance", "mu", *_SIZES) for p in self.parameters):
             return grasp
         m = grasp.space.n_components
         margins = friction_margin(_stacked(grasp, phi).reshape(n, m), mu, grasp.cone)
         if np.any(margins < 0.0) and _rms(phi) > 0.0:
             draft = _with_contacts(grasp, phi=np.zeros((n, 3)), compliance=cs, mu=mu)
-            phi = _corrected(draft, phi)
+            phi = _corrected(draft, phi, keep=size[0] if size is not None else "rms_force")
         return _with_contacts(grasp, phi=phi, compliance=cs, mu=mu, gains=gains)
 
     @staticmethod
-    def _sized(grasp: Grasp, phi: Array, size: float) -> Array:
+    def _sized(grasp: Grasp, phi: Array, measure: str, size: float) -> Array:
+        """``phi`` scaled to ``size`` [N] in ``measure`` (``squeeze`` or ``rms_force``)."""
+        of = _MEASURES[measure]
         if size == 0.0:
             return np.zeros_like(phi)
-        current = _rms(phi)
+        current = of(phi)
         if current > 0.0:
             return phi * (size / current)
         flat = _normal_push(grasp)
         out = _embed(grasp, flat)
-        if _rms(out) <= 1e-12:
+        if _rms(out) <= 1e-12 or of(out) <= 0.0:
             raise InternalForceError(
-                "squeeze", "no internal force pushes on every contact for this contact set"
+                measure, "no internal force pushes on every contact for this contact set"
             )
-        return out * (size / _rms(out))
+        return out * (size / of(out))
 
 
-def _grasp_state(grasp: Grasp) -> dict[str, Any]:
-    """A grasp as picklable fields, its hand without the visual meshes nor its data.
+def _corrected(grasp: Grasp, phi: Array, keep: str = "rms_force") -> Array:
+    """``phi`` moved into the cones (authoring's correction), shape (n, 3).
 
-    The visual geometry (meshes, tens of MB for a robot hand) only serves viewers; the
-    Pinocchio data is rebuilt from the model. Every other field is kept as is, so the
-    rebuilt grasp computes exactly the same numbers.
+    The corrected force keeps the size of ``phi`` in the measure ``keep``: its RMS contact
+    force (``"rms_force"``) or its mean normal force (``"squeeze"``, which the correction
+    keeps by construction).
     """
-    hand = grasp.hand
-    hand_fields = {
-        f.name: getattr(hand, f.name)
-        for f in dataclasses.fields(hand)
-        if f.init and not f.name.startswith("_") and f.name not in ("data", "visual_model")
-    }
-    grasp_fields = {
-        f.name: getattr(grasp, f.name)
-        for f in dataclasses.fields(grasp)
-        if f.init and f.name != "hand"
-    }
-    return {"hand": hand_fields, "grasp": grasp_fields}
-
-
-def _grasp_from_state(state: Mapping[str, Any]) -> Grasp:
-    """The grasp of :func:`_grasp_state` (a fresh hand: new Pinocchio data)."""
-    from ..model.hand import Hand
-
-    fields = dict(state["hand"])
-    hand = Hand(data=fields["model"].createData(), **fields)
-    return Grasp(hand=hand, **state["grasp"])
-
-
-def _corrected(grasp: Grasp, phi: Array) -> Array:
-    """``phi`` moved into the cones (authoring's correction), same size, shape (n, 3)."""
     from ..model.authoring import internal_forces
 
     m = grasp.space.n_components
@@ -579,6 +570,8 @@ def _corrected(grasp: Grasp, phi: Array) -> Array:
         raise InternalForceError("preload", "the internal force pulls on the contacts")
     force = internal_forces(grasp, mean_normal)
     out = _embed(grasp, force.phi.ravel())
+    if keep == "squeeze":
+        return out
     return out * (_rms(phi) / _rms(out))
 
 

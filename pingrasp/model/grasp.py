@@ -65,7 +65,11 @@ def _finite(field_name: str, a: ArrayLike, shape: tuple[int, ...] | None = None)
     return arr
 
 
-@dataclass(frozen=True)
+#: The array fields of a :class:`Contact`.
+_ARRAYS = ("point", "frame", "local_point", "compliance", "preload")
+
+
+@dataclass(frozen=True, eq=False)
 class Contact:
     """One point contact with friction between a fingertip and the object.
 
@@ -80,6 +84,9 @@ class Contact:
         compliance: fingertip compliance ``(cs_t1, cs_t2, cs_n)`` in the contact frame
             [m/N], shape (3,); zeros = rigid fingertip.
         preload: internal contact force at rest ``φ₀ = (t1, t2, n)`` [N], shape (3,).
+
+    A contact is an immutable value: two contacts are equal when every field is (arrays
+    element by element), and equal contacts hash alike.
     """
 
     finger: str
@@ -91,7 +98,7 @@ class Contact:
     preload: Array
 
     def __post_init__(self) -> None:
-        for name in ("point", "frame", "local_point", "compliance", "preload"):
+        for name in _ARRAYS:
             object.__setattr__(self, name, _readonly(getattr(self, name)))
         if not (np.isfinite(self.mu) and self.mu > 0):
             raise InputError(f"contacts[{self.finger}].mu", f"expected μ > 0, got {self.mu}")
@@ -111,13 +118,25 @@ class Contact:
                 f"{MAX_COMPLIANCE:g}] m/N, got {self.compliance.tolist()}",
             )
 
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Contact):
+            return NotImplemented
+        return (
+            self.finger == other.finger
+            and self.mu == other.mu
+            and all(np.array_equal(getattr(self, n), getattr(other, n)) for n in _ARRAYS)
+        )
+
+    def __hash__(self) -> int:
+        return hash((self.finger, self.mu, *(getattr(self, n).tobytes() for n in _ARRAYS)))
+
     @property
     def normal(self) -> Array:
         """Inward normal in the object frame, shape (3,)."""
         return np.asarray(self.frame[:, 2])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Grasp:
     """A compliant grasp at rest, validated.
 
@@ -128,6 +147,10 @@ class Grasp:
     finger (``local_point`` on the tip link at ``q``) must coincide with its point on the
     object (``point`` at ``pose``) to ``CONTACT_TOL``, so changing ``q`` or ``pose`` alone
     raises :class:`ContactError`.
+
+    A grasp is immutable (read-only arrays) and compares by identity, like its
+    :class:`Hand`: ``grasp.replace()`` is another grasp (``!=``), and grasps can be dict
+    keys and set members.
 
     Attributes:
         hand: the hand.

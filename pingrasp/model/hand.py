@@ -17,10 +17,13 @@ See ``docs/hands.md``.
 
 from __future__ import annotations
 
+import dataclasses
+import types
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -62,7 +65,7 @@ from .urdf import (
 Array = NDArray[np.float64]
 
 
-@dataclass
+@dataclass(frozen=True, eq=False)
 class Hand:
     """A hand model: Pinocchio model + data, fingers and tip geometry.
 
@@ -82,7 +85,11 @@ class Hand:
         mimics: the coupled joints (read from the model's mimic joints).
         notes: remarks made while loading (e.g. a repaired ``<mimic>`` reference).
         locked: the joint values the user locked when loading (joint name -> value [rad or
-            m]); the joints outside the hand are locked too but are not listed.
+            m], read-only); the joints outside the hand are locked too but are not listed.
+
+    A hand is immutable (its Pinocchio data is a scratch space for the kinematics, and its
+    caches are not fields) and compares by identity: two loads of the same URDF are two
+    hands. It pickles without its Pinocchio data (rebuilt) and its visual meshes.
     """
 
     model: pin.Model
@@ -96,19 +103,46 @@ class Hand:
     root_link: str | None = None
     mimics: tuple[Mimic, ...] = ()
     notes: tuple[str, ...] = ()
-    locked: dict[str, float] = field(default_factory=dict)
-    _cache_q: bytes = field(default=b"", repr=False)
-    _coupling: Array = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
-    _anc_ext_t: NDArray[np.bool_] = field(
-        default_factory=lambda: np.zeros((0, 0), dtype=bool), repr=False
-    )
-    _ext_cols: dict[int, NDArray[np.int_]] = field(default_factory=dict, repr=False)
-    _ext_scale: Array = field(default_factory=lambda: np.zeros(0), repr=False)
+    locked: Mapping[str, float] = field(default_factory=dict)
+    # kinematics caches (not constructor parameters, not compared, not pickled)
+    _cache_q: bytes = field(default=b"", init=False, repr=False)
+    _coupling: Array = field(init=False, repr=False)
+    _anc_ext_t: NDArray[np.bool_] = field(init=False, repr=False)
+    _ext_cols: dict[int, NDArray[np.int_]] = field(init=False, repr=False)
+    _ext_scale: Array = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        self._coupling, self._ext_scale = _coupling_matrix(self.model)
-        self._anc_ext_t = _extended_ancestors(self.model).T
-        self._ext_cols = {}
+        self._init_caches()
+        locked = {str(k): float(v) for k, v in self.locked.items()}
+        object.__setattr__(self, "locked", types.MappingProxyType(locked))
+
+    def _init_caches(self) -> None:
+        coupling, ext_scale = _coupling_matrix(self.model)
+        object.__setattr__(self, "_cache_q", b"")
+        object.__setattr__(self, "_coupling", coupling)
+        object.__setattr__(self, "_ext_scale", ext_scale)
+        object.__setattr__(self, "_anc_ext_t", _extended_ancestors(self.model).T)
+        object.__setattr__(self, "_ext_cols", {})
+
+    # pickling: the model, fingers and collision geometry travel; the Pinocchio data is
+    # rebuilt from the model and the caches recomputed; the visual meshes (tens of MB for
+    # a robot hand, only viewers need them) stay behind
+    def __getstate__(self) -> dict[str, Any]:
+        state = {
+            f.name: getattr(self, f.name)
+            for f in dataclasses.fields(self)
+            if f.init and f.name not in ("data", "visual_model")
+        }
+        state["locked"] = dict(self.locked)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        for name, value in state.items():
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "data", self.model.createData())
+        object.__setattr__(self, "visual_model", None)
+        object.__setattr__(self, "locked", types.MappingProxyType(dict(state["locked"])))
+        self._init_caches()
 
     # ------------------------------------------------------------------ loading
     @classmethod
@@ -298,8 +332,7 @@ class Hand:
             root_link=root_link,
             notes=tuple(notes),
         )
-        hand.locked = {str(k): float(v) for k, v in (locked or {}).items()}
-        return hand
+        return dataclasses.replace(hand, locked=dict(locked or {}))
 
     @classmethod
     def from_model(
@@ -504,7 +537,7 @@ class Hand:
                 raise InputError("q", "joint values must be finite (no NaN or inf)")
             pin.computeJointJacobians(self.model, self.data, q)  # includes the placements
             pin.updateFramePlacements(self.model, self.data)
-            self._cache_q = key
+            object.__setattr__(self, "_cache_q", key)
 
     def frame_placement(self, q: ArrayLike, frame: str | int) -> pin.SE3:
         """Placement of a frame in the world for configuration q."""
@@ -611,10 +644,6 @@ class Hand:
         s = self._coupling != 0.0
         anc_ext = self._anc_ext_t.T
         return np.asarray((s.T.astype(int) @ anc_ext.astype(int) @ s.astype(int)) > 0)
-
-    def extended_strict_ancestors(self) -> NDArray[np.bool_]:
-        """:meth:`strict_ancestors` over every joint (rows of :meth:`coupling_matrix`)."""
-        return np.asarray(self._anc_ext_t.T.copy())
 
     def contact_hessian_term(
         self, q: ArrayLike, finger: Finger, local_point: ArrayLike, lam: ArrayLike

@@ -67,7 +67,7 @@ def paper_grasp(
     compliance: float | tuple[float, float] = 0.0,
     weight: bool = True,
     contact_angle: float = 0.0,
-    squeeze: float = 5.0,
+    internal_force: float = 5.0,
     mu: float = 1.0,
     hand: Hand | None = None,
 ) -> Grasp:
@@ -81,7 +81,8 @@ def paper_grasp(
             through the centre, counter-clockwise positive [rad]; 0 is the paper's grasp.
             Finger 1 is re-solved by IK from q₁ (minimum joint change) and the internal
             force is re-aimed along the line between the contacts with the same magnitude.
-        squeeze: magnitude of the internal force [N].
+        internal_force: magnitude of each contact's internal force [N] (the paper's
+            φ₀ = (0, 5) N per contact: 5 N).
         mu: friction coefficient.
         hand: reuse an already loaded hand.
 
@@ -105,7 +106,7 @@ def paper_grasp(
             disc,
             pose,
             PAPER_FINGERS,
-            preload=[[0.0, squeeze], [0.0, squeeze]],
+            preload=[[0.0, internal_force], [0.0, internal_force]],
             name="paper",
             **common,
         )
@@ -117,11 +118,11 @@ def paper_grasp(
         q_start=PAPER_Q,
         **common,
     )
-    return grasp.replace(contacts=_aim_along_chord(grasp, squeeze), name="paper")
+    return grasp.replace(contacts=_aim_along_chord(grasp, internal_force), name="paper")
 
 
-def _aim_along_chord(grasp: Grasp, squeeze: float) -> list[Contact]:
-    """Contacts with internal forces of size ``squeeze`` along the line between them."""
+def _aim_along_chord(grasp: Grasp, force: float) -> list[Contact]:
+    """Contacts with internal forces of magnitude ``force`` [N] along the line between them."""
     import dataclasses
 
     points = grasp.contact_points()
@@ -130,6 +131,6 @@ def _aim_along_chord(grasp: Grasp, squeeze: float) -> list[Contact]:
     u /= np.linalg.norm(u)
     pushes = (u, -u)
     return [
-        dataclasses.replace(c, preload=squeeze * (frames[k].T @ pushes[k]))
+        dataclasses.replace(c, preload=force * (frames[k].T @ pushes[k]))
         for k, c in enumerate(grasp.contacts)
     ]

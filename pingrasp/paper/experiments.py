@@ -137,7 +137,7 @@ class Settings:
 
 # ---------------------------------------------------------------------- grasp builder
 _LOCAL = threading.local()
-_BUILD_KEYS = ("kp", "contact_angle", "compliance", "weight", "squeeze", "mu")
+_BUILD_KEYS = ("kp", "contact_angle", "compliance", "weight", "internal_force", "mu")
 
 
 def _hand() -> Hand:
@@ -158,8 +158,8 @@ def build_paper_grasp(params: Mapping[str, Any], **fixed: Any) -> Grasp:
     Args:
         params: any of ``kp`` [N·m/rad], ``contact_angle`` (α_Xc1) [rad],
             ``compliance`` (fingertip, isotropic) [m/N], ``weight`` (bool),
-            ``squeeze`` [N], ``mu``; the others keep :func:`casestudy.paper_grasp`'s
-            defaults (kp = 5, weight on).
+            ``internal_force`` (per contact) [N], ``mu``; the others keep
+            :func:`casestudy.paper_grasp`'s defaults (kp = 5, weight on).
         **fixed: the same names, overridden by ``params``.
 
     Raises:

@@ -34,13 +34,27 @@ MODE_DESCRIPTIONS: dict[str, str] = {
 }
 
 
+class ReadOnlyDict(dict[str, Any]):
+    """A dict that cannot be changed after it is built (picklable, JSON-friendly)."""
+
+    def _read_only(self, *args: Any, **kwargs: Any) -> None:
+        raise TypeError("the diagnostics of a result are read-only")
+
+    __setitem__ = __delitem__ = _read_only
+    clear = pop = popitem = setdefault = update = _read_only  # type: ignore[assignment]
+    __ior__ = _read_only  # type: ignore[assignment]
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (type(self), (dict(self),))
+
+
 def _frozen(a: Any) -> Array:
     arr = np.array(a, dtype=float)
     arr.setflags(write=False)
     return arr
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class StabilityResult:
     """Largest disturbance a grasp tolerates along one direction, and the state there.
 
@@ -70,6 +84,9 @@ class StabilityResult:
         path_q: joint configurations along the path, shape (p, nq).
         path_pose: object poses along the path, shape (p, 4, 4).
         path_forces: contact forces along the path [N], shape (p, n, m).
+
+    A result is immutable (read-only arrays, read-only diagnostics) and compares by
+    identity (two solves give two results; compare their fields, or :meth:`to_dict`).
     """
 
     alpha_max: float
@@ -107,6 +124,7 @@ class StabilityResult:
                 object.__setattr__(self, f.name, _frozen(value))
         object.__setattr__(self, "alpha_max", float(self.alpha_max))
         object.__setattr__(self, "energy", float(self.energy))
+        object.__setattr__(self, "diagnostics", ReadOnlyDict(self.diagnostics))
 
     @property
     def position(self) -> Array:
