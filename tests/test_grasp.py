@@ -211,7 +211,7 @@ def test_palm_joint_jacobian_is_coupled(palm_grasp: Grasp) -> None:
     hand = g.hand
     assert hand.finger("fa_tip").joint_names == ("palm_joint", "fa_j1", "fa_j2")
     assert hand.finger("fb_tip").joint_names == ("palm_joint", "fb_j1", "fb_j2")
-    jac = g.point_jacobians()  # (2, 3, 5)
+    jac = g.point_jacobians().linear  # (2, 3, 5)
     # central differences of the contact points (fixed on the tip links), h = 1e-6 rad:
     # truncation ~ h² · 0.2 m ≈ 1e-13, round-off ~ 1e-16 · 0.2 / h ≈ 1e-11
     h = 1e-6
@@ -236,7 +236,7 @@ def test_palm_joint_jacobian_is_coupled(palm_grasp: Grasp) -> None:
 def test_palm_joint_stiffness_is_the_naive_formula(palm_grasp: Grasp) -> None:
     g = palm_grasp
     frames = g.contact_frames()
-    jac = g.point_jacobians()
+    jac = g.point_jacobians().linear
     jc = np.vstack([frames[k][:, [0, 2]].T @ jac[k] for k in range(2)])
     gm = g.grasp_map()
     cs = np.diag([1e-3, 5e-4, 1e-3, 5e-4])

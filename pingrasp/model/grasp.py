@@ -20,7 +20,7 @@ from ..exceptions import ContactError, DegenerateGraspError, InputError, Interna
 from . import contact as ct
 from . import stiffness as st
 from .contact import ConeModel, Space
-from .hand import Hand
+from .hand import Hand, PointJacobians
 from .objects import Pose, Shape
 
 Array = NDArray[np.float64]
@@ -417,20 +417,27 @@ class Grasp:
             self.contact_points(), self.contact_frames(), self.pose.position, self.space
         )
 
-    def point_jacobians(self) -> Array:
-        """World-axis linear-velocity Jacobians of the finger contact points, shape (n, 3, nv)."""
-        out = np.zeros((self.n_contacts, 3, self.hand.nv))
+    def point_jacobians(self) -> PointJacobians:
+        """:meth:`Hand.point_jacobians` of every finger contact point, stacked.
+
+        Returns:
+            World positions (n, 3) [m], linear-velocity Jacobians (n, 3, nv) and tip
+            angular-velocity Jacobians (n, 3, nv), world axes, at the rest configuration.
+        """
+        n, nv = self.n_contacts, self.hand.nv
+        p, jv, jw = np.zeros((n, 3)), np.zeros((n, 3, nv)), np.zeros((n, 3, nv))
         for k, c in enumerate(self.contacts):
-            _, jv, _ = self.hand.point_jacobians(self.q, self.hand.finger(c.finger), c.local_point)
-            out[k] = jv
-        return out
+            p[k], jv[k], jw[k] = self.hand.point_jacobians(
+                self.q, self.hand.finger(c.finger), c.local_point
+            )
+        return PointJacobians(p, jv, jw)
 
     def hand_jacobian(self) -> Array:
         """Hand Jacobian in contact components ``J_c = blockdiag(Sᵀ R_kᵀ) J``, (n m, nv)."""
         sel = self.space.component_basis
         rows = [
             sel.T @ r.T @ j
-            for r, j in zip(self.contact_frames(), self.point_jacobians(), strict=True)
+            for r, j in zip(self.contact_frames(), self.point_jacobians().linear, strict=True)
         ]
         return np.vstack(rows)
 

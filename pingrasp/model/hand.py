@@ -23,7 +23,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -63,6 +63,25 @@ from .urdf import (
 )
 
 Array = NDArray[np.float64]
+
+
+class PointJacobians(NamedTuple):
+    """Position and Jacobians of points fixed on fingertip links (world axes).
+
+    For one point (:meth:`Hand.point_jacobians`) the shapes are (3,), (3, nv), (3, nv);
+    for the n contacts of a grasp (:meth:`pingrasp.model.grasp.Grasp.point_jacobians`)
+    they are stacked: (n, 3), (n, 3, nv), (n, 3, nv).
+
+    Attributes:
+        position: world position of the point [m].
+        linear: Jacobian of its world-axis linear velocity w.r.t. the actuated joint
+            velocities (``J_full S`` with coupled joints) [m/rad or 1].
+        angular: angular-velocity Jacobian of the tip link in world axes [1 or rad/m].
+    """
+
+    position: Array
+    linear: Array
+    angular: Array
 
 
 @dataclass(frozen=True, eq=False)
@@ -565,7 +584,7 @@ class Hand:
 
     def point_jacobians(
         self, q: ArrayLike, finger: Finger, local_point: ArrayLike
-    ) -> tuple[Array, Array, Array]:
+    ) -> PointJacobians:
         """Position and Jacobians of a point fixed on the fingertip link.
 
         Args:
@@ -574,7 +593,7 @@ class Hand:
             local_point: the point in the tip frame [m], shape (3,).
 
         Returns:
-            ``(p, Jv, Jw)``: the point's world position [m] (3,); the Jacobian of its
+            ``PointJacobians(p, Jv, Jw)``: the point's world position [m] (3,); the Jacobian of its
             world-axis linear velocity with respect to the actuated joint velocities
             (``J_full S`` with coupled joints), shape (3, nv); and the angular-velocity
             Jacobian of the tip link in world axes, shape (3, nv) (Pinocchio
@@ -592,7 +611,7 @@ class Hand:
         jw = jac[3:, :]
         # v_p = v_f + w x arm = v_f - [arm]x w
         jv = jac[:3, :] - skew(arm) @ jw
-        return p, jv, jw
+        return PointJacobians(p, jv, jw)
 
     def extended_point_jacobians(
         self, q: ArrayLike, finger: Finger, local_point: ArrayLike
