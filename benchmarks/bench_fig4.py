@@ -1,10 +1,10 @@
 """The paper's Fig. 4 grid through the general sweep: wall time and mode counts.
 
-The paper's hand with its weight (MODEL.md's case study), the equilibrium method, the six
+The paper's hand with its weight (docs/model.md's case study), the equilibrium method, the six
 task directions of Eq. 22, a grid over the gain kp of every joint in [0.02, 2] N·m/rad and
 the contact-1 angle α_Xc1 in [-0.6, 1.0] rad, built by
-:class:`pingrasp.parameters.Parameterisation` (``gain``, ``contact.finger1_tip.angle``) and
-run by :func:`pingrasp.selection.sweep` on its default process pool. Run from the
+:class:`pingrasp.design.parameters.Parameterisation` (``gain``, ``contact.finger1_tip.angle``) and
+run by :func:`pingrasp.design.sweep.sweep` on its default process pool. Run from the
 repository root:
 
     python benchmarks/bench_fig4.py              # 100 x 100 points x 6 directions

@@ -32,7 +32,7 @@ CENTRE = (0.08, 0.04, 0.05)
 RADIUS = 0.035  # [m]
 SQUEEZE = 3.0  # [N], mean normal internal force
 MASS = 0.05  # [kg]: 0.49 N along -z
-# Gains: MODEL.md notes that an Allegro thumb-index-middle grasp of a 35 mm sphere squeezed
+# Gains: docs/model.md notes that an Allegro thumb-index-middle grasp of a 35 mm sphere squeezed
 # with 3 N is unstable at rest below kp ≈ 1.5 N·m/rad: the squeeze itself softens the grasp
 # (the preload's geometric stiffness is negative) and weak servos cannot hold it. This grasp
 # is unstable at rest for kp <= 1.5 and stable from kp = 2 (where one direction still folds

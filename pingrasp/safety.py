@@ -17,7 +17,7 @@ what is wrong, before the C++ parsers (urdfdom, TinyXML2) see it:
 Nothing here follows a ``package://`` or ``file://`` reference: meshes are looked up by
 Pinocchio in local folders only, and a mesh that cannot be found is a warning, not an
 error (see :meth:`pingrasp.Hand.from_urdf`). Grasp files are TOML, capped at 1 MiB by
-:mod:`pingrasp.grasp_file`; no user file is ever passed to ``eval``, ``exec``, ``pickle``
+:mod:`pingrasp.io.grasp_reader`; no user file is ever passed to ``eval``, ``exec``, ``pickle``
 or a YAML loader (a test scans the package source for them).
 """
 

@@ -12,7 +12,7 @@ Allegro right hand (example-robot-data): the palm faces +x, the fingers point +z
 sits on the +y side. The sphere grasps below were found by optimisation near mid-range
 joints: each fingertip sphere (radius 0.012 m) touches a sphere of radius 0.035 m centred
 at C along the unit direction u, i.e. the contact point is C + 0.035 u and the tip centre
-C + 0.047 u. With kp = 3 N·m/rad and a 3 N squeeze they are stable at rest (MODEL.md: the
+C + 0.047 u. With kp = 3 N·m/rad and a 3 N squeeze they are stable at rest (docs/model.md: the
 thumb-index-middle grasp is unstable at rest below kp ≈ 1.5 N·m/rad).
 """
 
@@ -96,7 +96,7 @@ def paper(
     internal_force: float = 5.0,
     mu: float = 1.0,
 ) -> Grasp:
-    """The paper's case-study grasp or a variant (see ``pingrasp.casestudy.paper_grasp``)."""
+    """The paper's case-study grasp or a variant (see ``pingrasp.paper.casestudy.paper_grasp``)."""
     return paper_grasp(
         kp=kp,
         compliance=compliance,

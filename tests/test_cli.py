@@ -22,7 +22,7 @@ from pingrasp.stability import linear_limits, max_disturbance
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "paper_planar.toml"
 
-# MODEL.md's cross-check of Ko for the paper's hand (kp = 5 N·m/rad, Cs = 0), given to 4
+# docs/model.md's cross-check of Ko for the paper's hand (kp = 5 N·m/rad, Cs = 0), given to 4
 # decimals; the CLI prints 4 decimals, so the two differ by at most 5e-5 + 5e-5.
 MODEL_KO = np.array([[125.5634, 0.0, -34.3046], [0.0, 2937.2183, 0.0], [-34.3046, 0.0, 29.3722]])
 KO_PRINT_TOL = 1e-4
@@ -54,7 +54,7 @@ def test_default_command_prints_paper_stiffness(capsys: pytest.CaptureFixture[st
     out = capsys.readouterr().out
     ko = ko_from_output(out)
     assert ko.shape == (3, 3)
-    # Ko does not depend on the weight, so the example (with gravity) matches MODEL.md's
+    # Ko does not depend on the weight, so the example (with gravity) matches docs/model.md's
     # weightless cross-check
     np.testing.assert_allclose(ko, MODEL_KO, rtol=0, atol=KO_PRINT_TOL)
     assert "(x, y, rz)" in out and "N/m" in out and "N*m/rad" in out
@@ -82,7 +82,7 @@ def test_analyse_linear_rows(capsys: pytest.CaptureFixture[str]) -> None:
     assert len(rows) == 6
     expected = linear_limits(paper(), TASK_DIRECTIONS)["alpha"]
     # with the weight (1 kg): the left/right pairs are mirror images, and the down-left
-    # direction slips first (MODEL.md, linear model with weight)
+    # direction slips first (docs/model.md, linear model with weight)
     assert expected[0] == pytest.approx(expected[5]) and expected[2] == pytest.approx(expected[3])
     for row, alpha, d in zip(rows, expected, TASK_DIRECTIONS, strict=True):
         cells = re.split(r"\s{2,}", row.strip())
@@ -119,7 +119,7 @@ def test_analyse_json_file_direction_and_no_weight(
     assert len(table_rows(capsys.readouterr().out)) == 7  # the file's 6 + 1
     data = json.loads(out.read_text())
     last = data["results"][-1]
-    # MODEL.md: the linear model without the weight gives 10.000 N for (1, 0, 0)
+    # docs/model.md: the linear model without the weight gives 10.000 N for (1, 0, 0)
     assert last["alpha_max"] == pytest.approx(10.0, abs=1e-3)
     np.testing.assert_allclose(last["base_load"], [0.0, 0.0, 0.0], atol=0)
 
@@ -151,7 +151,7 @@ def test_analyse_all_methods_side_by_side(
     assert len(rows) == 1
     cells = re.split(r"\s{2,}", rows[0].strip())
     assert len(cells) == 1 + 3 * 3
-    # MODEL.md, exact model with the weight: 2.0225 N (slip) for (-1, -1, 0)/sqrt2
+    # docs/model.md, exact model with the weight: 2.0225 N (slip) for (-1, -1, 0)/sqrt2
     assert float(cells[1]) == pytest.approx(2.0225, abs=1e-4) and cells[3] == "slip"
     # Algorithm 1 stops at the first load step past the linear-ish limit (~1.0 N): a
     # multiple of the 0.05 N step

@@ -1,4 +1,4 @@
-"""Tests of pingrasp.contact: contact frames, grasp maps, friction cones, internal forces."""
+"""Tests of pingrasp.model.contact: contact frames, grasp maps, friction cones, internal forces."""
 
 from __future__ import annotations
 
@@ -71,7 +71,7 @@ def test_contact_frame_is_right_handed_with_normal_last() -> None:
 
 
 def test_contact_frame_planar_normal() -> None:
-    """In-plane normal: t1 = Rz(+90°) n and t2 = +z (MODEL.md's planar (t, n))."""
+    """In-plane normal: t1 = Rz(+90°) n and t2 = +z (docs/model.md's planar (t, n))."""
     for a in np.linspace(-np.pi, np.pi, 37):
         n = np.array([np.cos(a), np.sin(a), 0.0])
         r = ct.contact_frame(n)
@@ -144,7 +144,7 @@ def test_planar_grasp_map_is_restriction_of_spatial() -> None:
     np.testing.assert_array_equal(gp, gs[[0, 1, 5]][:, cols])
     # in-plane forces at in-plane points make no out-of-plane wrench: the restriction is exact
     np.testing.assert_allclose(gs[[2, 3, 4]][:, cols], 0.0, atol=EXACT)
-    # MODEL.md's planar formula: G_k = [R_k ; r⊥ᵀ R_k], R_k = [t n] (2x2), r⊥ = (-r_y, r_x)
+    # docs/model.md's planar formula: G_k = [R_k ; r⊥ᵀ R_k], R_k = [t n] (2x2), r⊥ = (-r_y, r_x)
     for k in range(n):
         r2 = frames[k][:2][:, [0, 2]]
         arm = points[k, :2] - origin[:2]

@@ -204,7 +204,7 @@ def test_large_continuation_steps_do_not_skip_the_slip(size: float) -> None:
     and report an 'instability' at 4.335 N; huge steps failed or jumped branches."""
     res = max_disturbance(paper(), D_DOWN_LEFT, step=size, max_step=max(size, 1.0))
     assert res.mode == "slip" and res.limiting_contact == FINGER1
-    assert res.alpha_max == pytest.approx(2.022456, abs=1e-6)  # MODEL.md's reference
+    assert res.alpha_max == pytest.approx(2.022456, abs=1e-6)  # docs/model.md's reference
 
 
 @pytest.mark.parametrize("method", ["equilibrium", "linear"])
@@ -241,7 +241,7 @@ def test_gain_sweep_results_are_finite_and_sensible(weight: bool) -> None:
                 assert np.all(np.isfinite(arr)), (kp, method)
         eq = max_disturbance(grasp, D_DOWN_LEFT)
         if kp <= 0.5:
-            # the 5 N squeeze destabilises soft servos (MODEL.md: below kp ≈ 0.89)
+            # the 5 N squeeze destabilises soft servos (docs/model.md: below kp ≈ 0.89)
             assert eq.mode == "unstable_at_rest" and eq.alpha_max == 0.0 and eq.energy == 0.0
         if kp >= 1e2:
             lin = max_disturbance(grasp, D_DOWN_LEFT, "linear")

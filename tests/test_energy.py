@@ -22,7 +22,7 @@ WORK_REL = 1e-6
 @pytest.mark.parametrize("d", list(TASK_DIRECTIONS[:4]), ids=["dl", "ur", "l", "r"])
 def test_work_along_the_path_equals_the_energy(weight: bool, d: np.ndarray) -> None:
     """∫ α d·dX = rise of the total potential (servo + springs − W₀·ΔX) for the exact
-    model, with and without the weight (MODEL.md, "Energy")."""
+    model, with and without the weight (docs/model.md, "Energy")."""
     grasp = paper(weight=weight)
     res = max_disturbance(grasp, d, **DENSE)
     assert res.path_alpha.size > 30

@@ -15,8 +15,8 @@ from pingrasp.stability.model import EquilibriumModel, State
 S = np.sqrt(0.5)
 D_DOWN_LEFT, D_UP_RIGHT, D_LEFT, D_RIGHT, D_UP_LEFT, D_DOWN_RIGHT = TASK_DIRECTIONS
 
-# (kp, weight, direction, MODEL.md value, our 7-digit value, mode, limiting contact).
-# MODEL.md gives 4 significant digits; our values are the solver's at tol = 1e-8 (they
+# (kp, weight, direction, docs/model.md value, our 7-digit value, mode, limiting contact).
+# docs/model.md gives 4 significant digits; our values are the solver's at tol = 1e-8 (they
 # agree with tol = 1e-11 to ~1e-11, see test_alpha_is_located_to_the_tolerance).
 CASES = [
     (5.0, False, D_DOWN_LEFT, 8.269, 8.268793, "slip", FINGER1),
@@ -64,7 +64,7 @@ def test_paper_values(
 ) -> None:
     res = max_disturbance(paper(kp=kp, weight=weight), d)
     decimals = len(str(ref).split(".")[1])
-    assert abs(res.alpha_max - ref) <= 0.5 * 10.0**-decimals  # MODEL.md's rounding
+    assert abs(res.alpha_max - ref) <= 0.5 * 10.0**-decimals  # docs/model.md's rounding
     assert res.alpha_max == pytest.approx(ours, rel=1e-6)  # regression (7 digits)
     assert res.mode == mode
     assert res.limiting_contact == contact

@@ -1,4 +1,4 @@
-"""Tests of pingrasp.grasp: building, validating and deriving grasps; the hand Jacobian."""
+"""Tests of pingrasp.model.grasp: building, validating and deriving grasps; the hand Jacobian."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Tests for pingrasp.grasp_file: reading, validating and writing TOML grasp files."""
+"""Tests for pingrasp.io.grasp_reader: reading, validating and writing TOML grasp files."""
 
 from __future__ import annotations
 

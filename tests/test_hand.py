@@ -1,4 +1,4 @@
-"""Tests of pingrasp.hand: loading, finger detection, kinematics, second derivatives and IK."""
+"""Tests of pingrasp.model.hand: loading, finger detection, kinematics, 2nd derivatives, IK."""
 
 from __future__ import annotations
 

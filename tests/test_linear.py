@@ -14,7 +14,7 @@ D_DOWN_LEFT, D_UP_RIGHT, D_LEFT, D_RIGHT, D_UP_LEFT, D_DOWN_RIGHT = TASK_DIRECTI
 
 
 def _independent_limit(grasp: Grasp, d: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-    """α_max of MODEL.md's linear model, computed from scratch.
+    """α_max of docs/model.md's linear model, computed from scratch.
 
     ``dX = Ko⁻¹ W``, ``φ = φ₀ − Kc Gᵀ dX`` with ``W = W₀ + α d``; the cone margins are
     concave in α (μ φ_n affine minus a norm of an affine map), so the admissible α form an
@@ -60,14 +60,14 @@ def _independent_limit(grasp: Grasp, d: np.ndarray) -> tuple[float, np.ndarray, 
 def test_paper_linear_values(
     d: np.ndarray, ref: float, ours: float, mode: str, contact: str
 ) -> None:
-    """MODEL.md: 7.510 / 6.681 / 10.000 N (no weight, kp = 5).
+    """docs/model.md: 7.510 / 6.681 / 10.000 N (no weight, kp = 5).
 
     Horizontally the tangential forces stay 0 and the far contact's normal force falls to
     0 at exactly 10 N: a separation (statics alone fixes it, whatever the gains).
     """
     grasp = paper(weight=False)
     res = max_disturbance(grasp, d, method="linear")
-    assert abs(res.alpha_max - ref) <= 5e-4  # MODEL.md's 3 decimals
+    assert abs(res.alpha_max - ref) <= 5e-4  # docs/model.md's 3 decimals
     assert res.alpha_max == pytest.approx(ours, rel=1e-6)  # regression (7 digits)
     assert res.mode == mode
     assert res.limiting_contact == contact

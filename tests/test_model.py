@@ -99,7 +99,7 @@ def test_rest_state_is_an_equilibrium_with_a_symmetric_tangent(name: str) -> Non
 
 
 def test_critical_gain_of_the_paper_grasp() -> None:
-    """MODEL.md: below kp ≈ 0.89 N·m/rad the paper's grasp is unstable with no load."""
+    """docs/model.md: below kp ≈ 0.89 N·m/rad the paper's grasp is unstable with no load."""
 
     def margin(kp: float) -> float:
         model = EquilibriumModel(paper(kp=kp, weight=False))
@@ -108,7 +108,7 @@ def test_critical_gain_of_the_paper_grasp() -> None:
     assert margin(5.0) > 0
     assert margin(0.5) < 0
     kp_crit = brentq(margin, 0.5, 5.0, xtol=1e-6)
-    # MODEL.md quotes 2 significant digits (0.89); ours is 0.8904
+    # docs/model.md quotes 2 significant digits (0.89); ours is 0.8904
     assert abs(kp_crit - 0.89) < 0.005
 
 

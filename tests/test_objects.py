@@ -1,4 +1,4 @@
-"""Tests for pingrasp.objects: shapes (surface maps, projections) and poses."""
+"""Tests for pingrasp.model.objects: shapes (surface maps, projections) and poses."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Tests of pingrasp.optimise: a better grasp than the paper's, checked by the solver."""
+"""Tests of pingrasp.design.optimise: a better grasp than the paper's, checked by the solver."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from pingrasp.paper import casestudy as cs
 from pingrasp.stability import min_destabilising_energy
 
 #: The paper's grasp (kp = 5, α_Xc1 = 0, 5 N squeeze, weight): worst-direction α_max with
-#: the equilibrium method (MODEL.md), direction (−1, −1)/√2, slip.
+#: the equilibrium method (docs/model.md), direction (−1, −1)/√2, slip.
 PAPER_WORST = 2.022456
 NAMES = ["gain", "contact.finger1_tip.angle", "rms_force"]
 BOUNDS = {"gain": (0.5, 20.0), "contact.finger1_tip.angle": (-0.6, 0.3), "rms_force": (1.0, 10.0)}
@@ -32,7 +32,7 @@ def best() -> OptimisationResult:
 
 
 def test_beats_the_papers_grasp_checked_by_the_solver(best: OptimisationResult) -> None:
-    # the paper's grasp is in the design (the base point): its worst direction is MODEL.md's
+    # the paper's grasp is in the design (the base point): its worst direction is docs/model.md's
     assert best.base_value == pytest.approx(PAPER_WORST, abs=1e-6)
     grasp = best.grasp
     # the solver called directly on the returned grasp

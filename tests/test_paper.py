@@ -65,7 +65,7 @@ def test_table_i_equals_the_solver_called_directly(run: tuple[Path, dict[str, An
         if row["method"] == "incremental":
             assert row["options"] == {"step": 0.01}  # the paper's-method step of Table I
             assert row["energy_paper_mJ"] == pytest.approx(1e3 * direct.energy_paper, abs=1e-9)
-    # MODEL.md's reference values (kp = 5, Cs = 0), to their printed digits
+    # docs/model.md's reference values (kp = 5, Cs = 0), to their printed digits
     eq = {
         (r["weight"], r["direction_index"]): r["alpha_max"]
         for r in rows
@@ -119,7 +119,7 @@ def test_quick_settings_and_stability_findings(run: tuple[Path, dict[str, Any]])
     _, results = run
     assert results["settings"]["quick"] is True
     crit = results["critical_kp"]["cases"][0]
-    # MODEL.md: below kp ≈ 0.89 N·m/rad the paper's grasp is unstable at rest; the quick
+    # docs/model.md: below kp ≈ 0.89 N·m/rad the paper's grasp is unstable at rest; the quick
     # mode locates it to 1e-4
     assert crit["kp_unstable_at_rest"] == pytest.approx(0.89, abs=0.01)
     fig5 = next(

@@ -1,4 +1,4 @@
-"""Tests of pingrasp.parameters: named grasp parameters, the re-aimed internal force, tasks."""
+"""Tests of pingrasp.design.parameters: named grasp parameters, the re-aimed internal force."""
 
 from __future__ import annotations
 

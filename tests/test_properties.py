@@ -1,7 +1,7 @@
 """Property tests (hypothesis) on random planar hands grasping a disc.
 
 A scene is 2-4 fingers of 2-4 revolute joints about +z (random link lengths), written as
-URDF text and read by :meth:`pingrasp.hand.Hand.from_urdf`. Rather than solving IK, each
+URDF text and read by :meth:`pingrasp.model.hand.Hand.from_urdf`. Rather than solving IK, each
 finger's joint angles are drawn first (bent: every |q| >= 0.2 rad, so no finger is
 stretched) and its base is placed so that its tip lands exactly on a chosen contact
 point of the disc, the last link pointing within ±0.6 rad of the inward normal. The

@@ -1,4 +1,4 @@
-"""Tests of pingrasp.selection: sweeps on any executor, labelled failures, the sets S_dk."""
+"""Tests of pingrasp.design.sweep: sweeps on any executor, labelled failures, the sets S_dk."""
 
 from __future__ import annotations
 
@@ -92,7 +92,7 @@ def test_rows_equal_the_solver_called_directly(serial: selection.SweepResult) ->
         assert row.mode == direct.mode and row.limiting_contact == direct.limiting_contact
         np.testing.assert_allclose(row.position, direct.position, atol=1e-12)
         np.testing.assert_allclose(row.displacement, direct.displacement, atol=1e-12)
-    # MODEL.md reference values, kp = 5, no weight: 8.269 N and 8.971 N, both slip
+    # docs/model.md reference values, kp = 5, no weight: 8.269 N and 8.971 N, both slip
     np.testing.assert_allclose(serial.alpha()[1, 0], [8.268793, 8.970762], atol=1e-5)
 
 

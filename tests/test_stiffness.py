@@ -1,4 +1,4 @@
-"""Tests of pingrasp.stiffness (and the Grasp stiffness methods): Kc, Ko, Co, invariances."""
+"""Tests of pingrasp.model.stiffness (and the Grasp stiffness methods): Kc, Ko, Co, invariances."""
 
 from __future__ import annotations
 
@@ -91,7 +91,7 @@ def closed_form_planar(
 def test_paper_ko_matches_model_md() -> None:
     ko = paper(weight=False).object_stiffness()
     assert ko.shape == (3, 3)
-    # MODEL.md gives 4 decimals: the entries agree to half a unit of the last one
+    # docs/model.md gives 4 decimals: the entries agree to half a unit of the last one
     np.testing.assert_allclose(ko, MODEL_KO, rtol=0, atol=5e-5)
     # the weight is a base load; it does not enter the structural stiffness
     np.testing.assert_array_equal(paper(weight=True).object_stiffness(), ko)

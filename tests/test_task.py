@@ -1,4 +1,4 @@
-"""Tests of pingrasp.task: the paper's task as data, Table II, the time scaling."""
+"""Tests of pingrasp.design.task: the paper's task as data, Table II, the time scaling."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The meshcat scene (pingrasp.viz.meshcat_view) and `pingrasp view`, without a browser.
+"""The meshcat scene (pingrasp.viz.meshcat) and `pingrasp view`, without a browser.
 
 The scene is built into a SceneRecorder (meshcat's server logic in memory) and read back:
 paths, object counts, transforms composed from the root, materials, the animation.

@@ -13,7 +13,7 @@ Usage::
 ``--hand-root LINK`` cuts the hand out of a bigger robot at LINK (its frame becomes the
 world frame). Finger names may be abbreviated to any part that names one finger
 (``thumb``, ``index``). ``pingrasp grasp`` closes the fingertips on the object
-(:func:`pingrasp.authoring.author_grasp`) and writes a TOML grasp file that ``pingrasp
+(:func:`pingrasp.model.authoring.author_grasp`) and writes a TOML grasp file that ``pingrasp
 analyse`` reads as is (to stdout without ``-o``).
 
 :func:`register` adds the three commands to a parser's subparsers; each handler is stored
@@ -385,7 +385,7 @@ def _limit(value: float | None) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run one of these commands alone (``python -m pingrasp.cli_hands hands``)."""
+    """Run one of these commands alone (``python -m pingrasp.cli.hands hands``)."""
     from ..exceptions import PinGraspError
 
     parser = argparse.ArgumentParser(prog="pingrasp")

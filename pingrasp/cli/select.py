@@ -13,7 +13,7 @@ Usage::
                    [--save-grasp FILE.toml]
 
 ``GRASP`` is a TOML grasp file or a shipped example (``paper_planar``); the parameter
-names are those of :mod:`pingrasp.parameters` (``gain``, ``gain.<finger>``,
+names are those of :mod:`pingrasp.design.parameters` (``gain``, ``gain.<finger>``,
 ``gain.<joint>``, ``contact.<finger>.<param>``, ``compliance``, ``squeeze``, ``mu``...).
 ``--param`` takes ``NAME=LO:HI:N`` (a grid axis of N values), ``NAME=V1,V2,...`` (grid
 values) or ``NAME=LO:HI`` (bounds of a sampled design or of the optimiser). The
@@ -208,7 +208,7 @@ def parse_param(text: str) -> tuple[str, tuple[float, ...] | list[float]]:
 
 
 def build_design(specs: Sequence[str], kind: str, samples: int | None, seed: int) -> Any:
-    """The :class:`~pingrasp.selection.Design` of the ``--param`` options.
+    """The :class:`~pingrasp.design.designs.Design` of the ``--param`` options.
 
     Raises:
         InputError: a parameter twice, a form that does not fit the design kind.

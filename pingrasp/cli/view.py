@@ -7,7 +7,7 @@ Usage::
 
 It reads the grasp file, runs :func:`pingrasp.analyse` on the file's ``[analysis]``
 directions plus every ``--direction`` (none: :func:`pingrasp.stability.default_directions`)
-and shows the results (:mod:`pingrasp.viz.meshcat_view`): a meshcat server on 127.0.0.1
+and shows the results (:mod:`pingrasp.viz.meshcat`): a meshcat server on 127.0.0.1
 whose URL is printed, until Ctrl-C. ``--html FILE`` also writes the scene as one
 self-contained HTML page (opens from ``file://``, no Python needed); with ``--no-server``
 that is all it does. Without meshcat it says how to install it (``pingrasp[viz]``) and
@@ -85,11 +85,11 @@ def run(args: argparse.Namespace) -> int:
             exits with status 2.
     """
     from ..io.grasp_reader import load_grasp_file
-    from ..viz import meshcat as meshcat_view
+    from ..viz import meshcat
 
     if args.no_server and args.html is None:
         raise InputError("--no-server", "nothing to show: add --html FILE, or drop --no-server")
-    meshcat_view.require_meshcat()  # before the analysis: fail fast when it is missing
+    meshcat.require_meshcat()  # before the analysis: fail fast when it is missing
     gf = load_grasp_file(args.grasp)
     grasp = gf.grasp
     if args.no_weight:
@@ -100,14 +100,14 @@ def run(args: argparse.Namespace) -> int:
     results = [solver.solve(d) for d in directions]
     print(f"grasp '{grasp.name}': {len(results)} direction(s), method {method}")
     for k, r in enumerate(results):
-        line1, line2 = meshcat_view.direction_label(r, k)
+        line1, line2 = meshcat.direction_label(r, k)
         comps = ", ".join(f"{c:+.3g}" for c in r.direction)
         print(f"  {line1} ({comps}): {line2}")
     if args.no_server:
-        path = meshcat_view.save_html(grasp, results, args.html)
+        path = meshcat.save_html(grasp, results, args.html)
         print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
         return 0
-    view = meshcat_view.show(grasp, results, open=args.open)  # prints the URL
+    view = meshcat.show(grasp, results, open=args.open)  # prints the URL
     try:
         if args.html is not None:
             path = view.save_html(args.html)

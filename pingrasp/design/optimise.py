@@ -1,7 +1,7 @@
 """Grasp optimisation: the parameters that best hold a task's disturbances.
 
 :func:`optimise` maximises an objective over continuous grasp parameters within bounds
-(the names of :mod:`pingrasp.parameters`, e.g. ``gain``, ``contact.finger1_tip.angle``,
+(the names of :mod:`pingrasp.design.parameters`, e.g. ``gain``, ``contact.finger1_tip.angle``,
 ``squeeze``):
 
 - ``"worst"`` (default): the task's worst-direction ``min_d α_max(d)`` [N];
@@ -452,10 +452,10 @@ def optimise(
 
     Args:
         build: parameters (dict) → grasp, usually a
-            :class:`~pingrasp.parameters.Parameterisation` (its names must be those of
+            :class:`~pingrasp.design.parameters.Parameterisation` (its names must be those of
             ``bounds``); picklable.
         bounds: name → ``(low, high)``, continuous parameters.
-        directions: the task directions, shape (k, w), or a :class:`~pingrasp.task.Task`
+        directions: the task directions, shape (k, w), or a :class:`~pingrasp.design.task.Task`
             (its distinct disturbance directions; its weight replaces the base load).
         objective: ``"worst"``, ``"margin"`` or ``"energy"`` (module docstring).
         method: stability method.

@@ -2,8 +2,8 @@
 
 A :class:`Parameterisation` takes a base grasp and a list of parameter names and builds
 the grasp for any values of those parameters (:meth:`Parameterisation.apply`). It works
-for any hand and object; a sweep (:func:`pingrasp.selection.sweep`) or the optimiser
-(:func:`pingrasp.optimise.optimise`) calls it in worker processes, so it is picklable (no
+for any hand and object; a sweep (:func:`pingrasp.design.sweep.sweep`) or the optimiser
+(:func:`pingrasp.design.optimise.optimise`) calls it in worker processes, so it is picklable (no
 lambdas, no closures) and keeps a per-process cache of the inverse kinematics.
 
 Names (``<finger>`` is a finger in contact, e.g. ``finger1_tip`` or ``link_15.0_tip``;
@@ -57,7 +57,7 @@ How a grasp is built from values:
    may be given.
 4. If the internal force has left a friction cone (a moved contact, a smaller μ) it is
    corrected toward the internal force with the largest cone margin
-   (:func:`pingrasp.authoring.internal_forces`), keeping its size; when no internal
+   (:func:`pingrasp.model.authoring.internal_forces`), keeping its size; when no internal
    force fits in the cones, :class:`~pingrasp.InternalForceError`.
 
 The base load (weight), the object pose, the cone model and the name come from the base
@@ -65,7 +65,7 @@ grasp. The IK and step 1 only depend on the ``contact.*`` values, so they are ca
 process (a grid over gains re-uses them).
 
 :func:`load_task` reads a task file (TOML: waypoints, mass, gravity) into a
-:class:`~pingrasp.task.Task`; :func:`task_base_load` is its weight as a base load.
+:class:`~pingrasp.design.task.Task`; :func:`task_base_load` is its weight as a base load.
 """
 
 from __future__ import annotations
@@ -305,7 +305,7 @@ class Parameterisation:
     """Builds grasps from the values of named parameters (see the module docstring).
 
     Picklable (the cache is not pickled); call :meth:`apply` with a vector or the
-    instance itself with a dict (the build function of :func:`pingrasp.selection.sweep`).
+    instance itself with a dict (the build function of :func:`pingrasp.design.sweep.sweep`).
 
     Args:
         base: the base grasp (values not given keep its values).

@@ -4,9 +4,9 @@
 :class:`Design` (a Cartesian grid, or a Sobol / Halton / random sample within bounds) and
 every disturbance direction, on any :class:`concurrent.futures.Executor`. The grasp of a
 point is built by a *build* function, parameters (a dict) → :class:`~pingrasp.Grasp`;
-:class:`pingrasp.parameters.Parameterisation` is the general one (gains, contact points,
+:class:`pingrasp.design.parameters.Parameterisation` is the general one (gains, contact points,
 compliance, squeeze, μ of any grasp). The directions come as an array or from a
-:class:`~pingrasp.task.Task` (its distinct disturbance directions, and its weight as the
+:class:`~pingrasp.design.task.Task` (its distinct disturbance directions, and its weight as the
 base load). A point is *admissible* for a direction when its ``alpha_max`` reaches the
 threshold (the paper's set ``S_dk``, Section IV.D); :meth:`SweepResult.admissible_all` is
 their intersection ``S*``.
@@ -23,7 +23,7 @@ the module-level worker :func:`evaluate_points`. The build function is pickled o
 worker process (thread) unpickles it once per sweep and keeps it, with its caches (the
 hand, the IK of contact placements), for every chunk it runs. The build function must be
 picklable for a process pool or a Dask cluster (a module-level function, a
-:func:`functools.partial` of one, a :class:`~pingrasp.parameters.Parameterisation`; never
+:func:`functools.partial` of one, a :class:`~pingrasp.design.parameters.Parameterisation`; never
 a lambda or a closure). One solver per grasp (:func:`~pingrasp.stability.make_solver`)
 checks the rest state and settles the base load once for all directions. Rows come back
 sorted by point and direction, so the result does not depend on the executor or the
@@ -580,12 +580,12 @@ def sweep(
 
     Args:
         build: parameters (a dict, one value per design name) → :class:`~pingrasp.Grasp`,
-            e.g. a :class:`~pingrasp.parameters.Parameterisation`; may raise
+            e.g. a :class:`~pingrasp.design.parameters.Parameterisation`; may raise
             :class:`~pingrasp.IKError` (the point is then ``"unreachable"``). Must be
             picklable for a process pool (see the module docstring).
         grid: a :class:`Design`, or parameter name → 1D values (a Cartesian grid).
         directions: disturbance directions, shape (k, w) (see
-            :func:`pingrasp.stability.direction_6d`), or a :class:`~pingrasp.task.Task`:
+            :func:`pingrasp.stability.direction_6d`), or a :class:`~pingrasp.design.task.Task`:
             its distinct disturbance directions, and its weight replaces the grasps'
             base load.
         method: ``"equilibrium"``, ``"incremental"`` or ``"linear"``.

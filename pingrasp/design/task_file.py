@@ -51,7 +51,7 @@ class TaskFile:
 
 
 def load_task(path: str | os.PathLike[str]) -> Task:
-    """Read a task file (TOML) into a :class:`~pingrasp.task.Task`.
+    """Read a task file (TOML) into a :class:`~pingrasp.design.task.Task`.
 
     Format (``examples/paper_task.toml`` is the paper's pick-and-place task)::
 

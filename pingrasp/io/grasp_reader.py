@@ -5,7 +5,7 @@
 :func:`dump_grasp` writes a grasp back, so that reading the file again gives the same
 grasp (q, contacts, preload, gains, base load) to round-off. :func:`grasp_from_dict` and
 :func:`grasp_to_dict` do the same on the parsed dict. Units are SI (m, rad, N, N·m, kg);
-frames and signs follow MODEL.md (world = the hand's base frame).
+frames and signs follow docs/model.md (world = the hand's base frame).
 
 Schema (the full reference, with every default, is ``docs/grasp_file.md``)::
 

@@ -154,7 +154,7 @@ def dump_grasp(
         grasp, base_dir=file.parent, directions=directions, method=method, options=options
     )
     header = (
-        "# pingrasp grasp file (written by pingrasp.grasp_file.dump_grasp).\n"
+        "# pingrasp grasp file (written by pingrasp.io.grasp_writer.dump_grasp).\n"
         "# Units: m, rad, N, N*m, kg; frames: world = hand base. Schema: docs/grasp_file.md\n"
     )
     file.write_text(header + dumps_toml(data), encoding="utf-8")

@@ -1,8 +1,8 @@
 """The robots of example-robot-data and the hands inside them.
 
 A *hand* is a robot, or a sub-tree of one, with at least two finger chains: a link (the
-hand's root) below which at least two fingertips (:func:`pingrasp.hand.tip_frames`) hang
-from distinct branches, each at most :data:`~pingrasp.hand.MAX_FINGER_JOINTS` joints below
+hand's root) below which at least two fingertips (:func:`pingrasp.model.fingers.tip_frames`) hang
+from distinct branches, each at most :data:`~pingrasp.model.fingers.MAX_FINGER_JOINTS` joints below
 it, every tip below it being that close, each chain short (:data:`MAX_FINGER_LENGTH`: legs
 and arms are longer) and moved by at least one joint with limits (rotors and wheels are
 continuous, sensor links are not tips). Of nested candidates the highest is kept. A hand
@@ -334,6 +334,6 @@ def available_hands() -> list[str]:
     """Names :meth:`Hand.load` accepts: shipped URDFs and example-robot-data hands.
 
     :meth:`Hand.load` also accepts ``robot:LINK`` for any example-robot-data robot (see
-    :func:`pingrasp.robots.discover_hands` and ``pingrasp hands``).
+    :func:`pingrasp.model.catalogue.discover_hands` and ``pingrasp hands``).
     """
     return shipped_urdfs() + sorted(EXAMPLE_ROBOT_DATA_HANDS)

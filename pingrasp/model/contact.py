@@ -1,6 +1,6 @@
 """Point contacts with friction: contact frames, grasp maps, friction cones, internal forces.
 
-Conventions (MODEL.md): the contact normal ``n`` points **into** the object; the contact
+Conventions (docs/model.md): the contact normal ``n`` points **into** the object; the contact
 frame is ``(t1, t2, n)``, right-handed; contact forces are the forces the fingers apply to
 the object, in contact-frame components. Object wrenches are ``(f, m)`` with the moment about
 the object origin, world axes.

@@ -2,7 +2,7 @@
 
 A :class:`Grasp` is built once and validated once; every analysis reads it and none
 modifies it (use :meth:`Grasp.replace` to derive a variant). Frames and signs follow
-MODEL.md: world = hand base frame; contact normals point into the object; contact forces
+docs/model.md: world = hand base frame; contact normals point into the object; contact forces
 are applied by the fingers to the object, in contact-frame components.
 """
 
@@ -43,7 +43,7 @@ MAX_LENGTH = 1e6
 #: Largest friction coefficient accepted.
 MAX_MU = 1e6
 #: Relative size under which an eigenvalue of the contact compliance counts as zero (a
-#: rigid contact direction), as in :func:`pingrasp.stiffness.contact_stiffness`.
+#: rigid contact direction), as in :func:`pingrasp.model.stiffness.contact_stiffness`.
 RIGID_RTOL = 1e-12
 
 
@@ -412,7 +412,7 @@ class Grasp:
         return np.array([self.pose.rotation @ c.frame for c in self.contacts])
 
     def grasp_map(self) -> Array:
-        """Grasp map G, shape (3, 2n) planar or (6, 3n) spatial (MODEL.md ordering)."""
+        """Grasp map G, shape (3, 2n) planar or (6, 3n) spatial (docs/model.md ordering)."""
         return ct.grasp_map(
             self.contact_points(), self.contact_frames(), self.pose.position, self.space
         )

@@ -2,7 +2,7 @@
 
 Units are SI (m, rad). The object frame o has its origin at the centre of the shape. Every
 normal this module returns is the unit surface normal pointing **into** the object, as
-the contact frames of ``MODEL.md`` ("Frames and vectors") use it.
+the contact frames of ``docs/model.md`` ("Frames and vectors") use it.
 
 A :class:`Shape` maps surface parameters (angles [rad] and in-face coordinates [m]) to a
 surface point and its inward normal, finds the surface point nearest to any point, and

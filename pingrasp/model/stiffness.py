@@ -1,4 +1,4 @@
-"""Compliance and stiffness of a compliant grasp (the paper's Eq. 16-17, MODEL.md).
+"""Compliance and stiffness of a compliant grasp (the paper's Eq. 16-17, docs/model.md).
 
 ``Kc = (Cs + J_c Cq J_cᵀ)⁻¹`` (contact stiffness) and ``Ko = G Kc Gᵀ`` (object stiffness),
 computed with Cholesky solves. When ``Cs = 0`` and ``J_c Cq J_cᵀ`` is singular (a fingertip

@@ -1,4 +1,4 @@
-"""The paper's case study (Section IV; MODEL.md "The paper's case study") as Python.
+"""The paper's case study (Section IV; docs/model.md "The paper's case study") as Python.
 
 Planar hand ``planar_two_finger``, disc of radius 0.1 m centred at (0, 0.2732) m, μ = 1,
 φ₀ = (0, 5) N per contact, kp = 5 N·m/rad on every joint, mass 1 kg with gravity along −y.
@@ -33,7 +33,7 @@ GRAVITY = STANDARD_GRAVITY
 #: Fingers in contact: contact 1 = right finger, contact 2 = left finger.
 PAPER_FINGERS = ("finger1_tip", "finger2_tip")
 _S = math.sqrt(0.5)
-#: The six task directions of Eq. 22, in MODEL.md's order, ``(Fx, Fy, Mz)``.
+#: The six task directions of Eq. 22, in docs/model.md's order, ``(Fx, Fy, Mz)``.
 TASK_DIRECTIONS = np.array(
     [
         [-_S, -_S, 0.0],

@@ -12,8 +12,8 @@
 
 Two methods run side by side: ``"equilibrium"`` (the exact model; our answer) and
 ``"incremental"`` (the paper's Algorithm 1). The physics and the case study are those of
-MODEL.md; the assumptions are listed in the report. The heavy parts (the Fig. 4 grid, the
-rings of directions, the sensitivity) run through :func:`pingrasp.selection.sweep` on a
+docs/model.md; the assumptions are listed in the report. The heavy parts (the Fig. 4 grid, the
+rings of directions, the sensitivity) run through :func:`pingrasp.design.sweep.sweep` on a
 process pool.
 """
 
@@ -713,7 +713,7 @@ def run(settings: Settings, executor: Executor) -> tuple[dict[str, Any], dict[st
         # the paper's text: Fig. 5's grasp holds all six task directions, Fig. 6's four
         "paper_fig5_held": 6,
         "paper_fig6_held": 4,
-        # MODEL.md's closest reading of Table I (not adopted)
+        # docs/model.md's closest reading of Table I (not adopted)
         "model_md_fitted_cs_mm": 8.2,
         "model_md_fitted_rms": 0.08,
     }

@@ -60,7 +60,7 @@ def render_report(results: Mapping[str, Any]) -> str:
     add("## Assumptions")
     add("")
     add(
-        f"- Hand, object and grasp of MODEL.md: links {_g(c['link'])} m, disc radius "
+        f"- Hand, object and grasp of docs/model.md: links {_g(c['link'])} m, disc radius "
         f"{_g(c['radius'])} m, μ = {_g(c['mu'])}, internal force {_g(c['squeeze'])} N per "
         f"contact, kp = {_g(c['kp'])} N·m/rad on every joint, object mass "
         f"{_g(c['mass'])} kg, g = {_g(c['g'])} m/s² along −y when the weight is on."
@@ -396,7 +396,7 @@ def discussion(results: Mapping[str, Any]) -> list[str]:
         f"{'on' if sens_eq['best']['weight'] else 'off'}) and "
         f"{_f(100 * sens_inc['best']['rms_relative_error'], 0)} % for Algorithm 1 (Cs = "
         f"{_g(sens_inc['best']['compliance_mm'])} mm/N, weight "
-        f"{'on' if sens_inc['best']['weight'] else 'off'}). MODEL.md records that a reading "
+        f"{'on' if sens_inc['best']['weight'] else 'off'}). docs/model.md records that a reading "
         "with the disturbance referred to a world origin at the finger bases and Cs_n fitted "
         f"to {_g(c['model_md_fitted_cs_mm'])} mm/N matches the wrench column within "
         f"{_g(100 * c['model_md_fitted_rms'])} % RMS (but not the energies); that reading "

@@ -1,7 +1,7 @@
 """Energies of the disturbance: the work along a solution path, and Tsuji's ΔEmin.
 
 :func:`work_along_path` integrates the work ``∫ α d·dX`` of the disturbance along the path
-a solver recorded (MODEL.md, "Energy"); for the exact model it equals the rise of the total
+a solver recorded (docs/model.md, "Energy"); for the exact model it equals the rise of the total
 potential that :func:`~pingrasp.stability.max_disturbance` reports as ``energy``.
 
 :func:`min_destabilising_energy` is the paper's Eq. 1 (after Tsuji et al.): the smallest

@@ -4,7 +4,7 @@ Each step ``δα``: ``δX = (G Kc Gᵀ)⁻¹ δW`` (world axes, moment about the
 pose update (``p += δp``, ``R ← exp(δθ) R``), the fingertips follow the contact points by IK
 (minimum joint change from the previous configuration), ``φ_r ← φ_r − Kc Gᵀ δX`` with the
 previous step's ``Kc`` and ``G``, then ``Kc`` is recomputed at the new configuration. The
-pair ``(δX, −Kc Gᵀ δX)`` is computed by :func:`pingrasp.stiffness.saddle_solve`, which gives
+pair ``(δX, −Kc Gᵀ δX)`` is computed by :func:`pingrasp.model.stiffness.saddle_solve`, which gives
 exactly that when ``Kc`` exists and also works with rigid directions where it does not. The
 first step whose forces leave a cone stops the search: ``alpha_max`` is the last admissible
 α, and the bracket ``[alpha_max, alpha_max + δα]`` is in the diagnostics. The error shrinks

@@ -1,4 +1,4 @@
-"""The exact large-displacement quasi-static model of a compliant grasp (MODEL.md).
+"""The exact large-displacement quasi-static model of a compliant grasp (docs/model.md).
 
 Sticking point contacts: contact ``k`` joins a material point ``c_k`` of the object to a
 point ``p_k`` fixed on its fingertip link. Joints are position servos ``τ = Kq (q_ref − q)``

@@ -407,7 +407,7 @@ def plot_trajectory(
 
     Args:
         axes: two axes (speed, acceleration).
-        samples: from :meth:`pingrasp.task.Trajectory.sample`.
+        samples: from :meth:`pingrasp.design.task.Trajectory.sample`.
         waypoint_times: times at the waypoints [s], shape (k,).
         names: waypoint names.
         label: legend label of this trajectory.

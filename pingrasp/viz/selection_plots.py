@@ -1,6 +1,6 @@
 """Figures of a sweep over two parameters: the admissible sets ``S_d`` and ``S*``.
 
-:func:`plot_admissible` draws, over two parameters of a :class:`~pingrasp.selection.SweepResult`
+:func:`plot_admissible` draws, over two parameters of a :class:`~pingrasp.design.sweep.SweepResult`
 (any names, any grasp), the unreachable points, the grasps that fail at rest, ``S*`` and
 the boundary of each ``S_d``, like the paper's Fig. 4; :func:`plot_worst` the smallest
 ``α_max`` over the directions with the threshold contour (``∂S*``). A grid is drawn with
