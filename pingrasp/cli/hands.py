@@ -26,7 +26,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -382,21 +381,3 @@ def _summary(grasp: Any, out: TextIO) -> None:
 
 def _limit(value: float | None) -> str:
     return "-" if value is None else f"{value:.4g}"
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run one of these commands alone (``python -m pingrasp.cli.hands hands``)."""
-    from ..exceptions import PinGraspError
-
-    parser = argparse.ArgumentParser(prog="pingrasp")
-    register(parser.add_subparsers(title="commands", metavar="COMMAND", required=True))
-    args = parser.parse_args(argv)
-    try:
-        return int(args.func(args))
-    except PinGraspError as exc:
-        print(f"pingrasp: error: {exc}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
