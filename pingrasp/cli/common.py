@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Collection, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from typing import Any, TextIO
 
 import numpy as np
@@ -24,15 +24,30 @@ from ..stability import Solver, default_directions, direction_6d, make_solver, p
 Array = NDArray[np.float64]
 
 
-def positive_int(text: str) -> int:
-    """An argparse type: a whole number >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
-    return value
+def whole_number(minimum: int, what: str, bound: str) -> Callable[[str], int]:
+    """An argparse type: a whole number >= ``minimum``.
+
+    Args:
+        minimum: the smallest value accepted.
+        what: what is expected, for a text that is not a whole number ("a positive
+            integer").
+        bound: what is expected, for a number below ``minimum`` ("a seed >= 0").
+    """
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"expected {bound}, got {value}")
+        return value
+
+    return parse
+
+
+#: An argparse type: a whole number >= 1.
+positive_int = whole_number(1, "a positive integer", "a positive integer")
 
 
 def add_direction_argument(parser: argparse.ArgumentParser) -> None:

@@ -48,12 +48,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..exceptions import InputError
-from .common import positive_int
+from .common import positive_int, whole_number
 
 Array = NDArray[np.float64]
 
 _DESIGNS = ("grid", "sobol", "halton", "random")
 _METHODS = ("equilibrium", "incremental", "linear")
+_SEED = whole_number(0, "an integer seed", "a seed >= 0")
 
 
 def register(subparsers: Any) -> list[argparse.ArgumentParser]:
@@ -86,7 +87,7 @@ def register(subparsers: Any) -> list[argparse.ArgumentParser]:
     )
     sweep.add_argument("--design", choices=_DESIGNS, default="grid", help="default: grid")
     sweep.add_argument("--samples", type=positive_int, metavar="K", help="sampled points")
-    sweep.add_argument("--seed", type=_seed, default=0, metavar="S", help="default: 0")
+    sweep.add_argument("--seed", type=_SEED, default=0, metavar="S", help="default: 0")
     sweep.add_argument(
         "--chunksize", type=positive_int, metavar="C", help="points per task (default: auto)"
     )
@@ -117,7 +118,7 @@ def register(subparsers: Any) -> list[argparse.ArgumentParser]:
         "--objective", choices=("worst", "margin", "energy"), default="worst", help="default: worst"
     )
     opt.add_argument("--samples", type=positive_int, default=32, help="design points (32)")
-    opt.add_argument("--seed", type=_seed, default=0, help="design seed (0)")
+    opt.add_argument("--seed", type=_SEED, default=0, help="design seed (0)")
     opt.add_argument("--starts", type=positive_int, default=2, help="local searches (2)")
     opt.add_argument(
         "--local", choices=("nelder-mead", "powell"), default="nelder-mead", help="local method"
@@ -161,16 +162,6 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--jobs", type=positive_int, metavar="N", help="worker processes (1: serial)")
     p.add_argument("--dask", metavar="ADDRESS", help="run on the Dask scheduler at ADDRESS")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer seed, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a seed >= 0, got {value}")
-    return value
 
 
 # ------------------------------------------------------------------------- parsing

@@ -243,17 +243,7 @@ def plot_tolerated_forces(
     ]
     ax.legend(handles=handles, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.06), ncol=3)
     if note:
-        ax.text(
-            0.5,
-            0.5,
-            note,
-            transform=ax.transAxes,
-            ha="center",
-            va="center",
-            fontsize=9,
-            color="darkred",
-            bbox={"facecolor": "w", "alpha": 0.85, "edgecolor": "darkred"},
-        )
+        _note(ax, note, y=0.5, va="center", fontsize=9)
     if title:
         ax.set_title(title, fontsize=9, pad=18)
 
@@ -375,17 +365,7 @@ def plot_equilibrium_region(
     ax.set_ylim(-0.05, 0.42)
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3)
     if note:
-        ax.text(
-            0.5,
-            0.93,
-            note,
-            transform=ax.transAxes,
-            ha="center",
-            va="top",
-            fontsize=8,
-            color="darkred",
-            bbox={"facecolor": "w", "alpha": 0.85, "edgecolor": "darkred"},
-        )
+        _note(ax, note, y=0.93, va="top", fontsize=8)
     if title:
         ax.set_title(title, fontsize=9)
     return scale
@@ -489,3 +469,18 @@ def plot_sensitivity(
     ax.legend(handles=handles, fontsize=7)
     if title:
         ax.set_title(title, fontsize=9)
+
+
+def _note(ax: Any, text: str, y: float, va: str, fontsize: float) -> None:
+    """A dark-red boxed remark centred across the axes at height ``y`` (axes fraction)."""
+    ax.text(
+        0.5,
+        y,
+        text,
+        transform=ax.transAxes,
+        ha="center",
+        va=va,
+        fontsize=fontsize,
+        color="darkred",
+        bbox={"facecolor": "w", "alpha": 0.85, "edgecolor": "darkred"},
+    )
