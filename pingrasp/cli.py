@@ -172,6 +172,9 @@ def _parser() -> argparse.ArgumentParser:
 
     register_hands(sub)
     register_view(sub)
+    from .cli_quality import add_parser as register_quality
+
+    register_quality(sub)
     return parser
 
 
