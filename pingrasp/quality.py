@@ -905,6 +905,7 @@ def evaluate(
     energy_options: Mapping[str, Any] | None = None,
     torque_limits: ArrayLike | None = None,
     max_normal_force: float | None = None,
+    fallback_options: Sequence[Mapping[str, Any]] = (),
 ) -> QualityReport:
     """The quality metrics of a grasp, by name.
 
@@ -925,6 +926,9 @@ def evaluate(
             arguments (``samples``, ``starts``, ``wrench_space``...).
         torque_limits: joint torque limits for ``pcr`` [N·m] (default: the model's).
         max_normal_force: normal-force bound for ``pcr`` [N] (default: none).
+        fallback_options: solver options tried in turn, merged over ``options``, when
+            the solver raises :class:`~pingrasp.exceptions.SolverError` (as in
+            :func:`pingrasp.selection.sweep`); the one used is named in ``notes``.
 
     Returns:
         The report; a metric that cannot be computed for this grasp (e.g. manipulability
@@ -991,16 +995,25 @@ def evaluate(
         )
     if wanted & set(COMPLIANCE_AWARE):
         loaded, directions = _task_grasp(grasp, task)
+        attempts = [dict(options or {})] + [{**(options or {}), **fb} for fb in fallback_options]
         if "worst_alpha" in wanted:
             timed(
                 "worst_alpha",
-                lambda: _worst_alpha(loaded, directions, method, options or {}, values, notes),
+                lambda: _with_fallbacks(
+                    "worst_alpha",
+                    attempts,
+                    lambda o: _worst_alpha(loaded, directions, method, o, values),
+                    notes,
+                ),
             )
         if "min_energy" in wanted:
             timed(
                 "min_energy",
-                lambda: _min_energy(
-                    loaded, method, options or {}, energy_options or {}, values, notes
+                lambda: _with_fallbacks(
+                    "min_energy",
+                    attempts,
+                    lambda o: _min_energy(loaded, method, o, energy_options or {}, values),
+                    notes,
                 ),
             )
     return QualityReport(
@@ -1057,23 +1070,41 @@ def _task_grasp(grasp: Grasp, task: Any) -> tuple[Grasp, list[Array]]:
     return grasp, list(arr)
 
 
+def _with_fallbacks(
+    name: str,
+    attempts: Sequence[dict[str, Any]],
+    fn: Callable[[dict[str, Any]], None],
+    notes: dict[str, str],
+) -> None:
+    """Run ``fn`` with each option set until the solver converges; note what happened."""
+    for k, opts in enumerate(attempts):
+        try:
+            fn(opts)
+        except SolverError as exc:
+            notes[name] = " ".join(str(exc).split())
+            continue
+        except InputError:
+            raise
+        except PinGraspError as exc:  # a degenerate grasp: no option helps
+            notes[name] = " ".join(str(exc).split())
+            return
+        if k:
+            notes[name] = f"solved with the fallback options {opts}"
+        else:
+            notes.pop(name, None)
+        return
+
+
 def _worst_alpha(
     grasp: Grasp,
     directions: list[Array],
     method: str,
     options: Mapping[str, Any],
     values: dict[str, Any],
-    notes: dict[str, str],
 ) -> None:
     from .stability import analyse
 
-    try:
-        results = analyse(grasp, directions, method=method, **options)
-    except PinGraspError as exc:
-        if isinstance(exc, InputError):
-            raise
-        notes["worst_alpha"] = " ".join(str(exc).split())
-        return
+    results = analyse(grasp, directions, method=method, **options)
     alphas = [r.alpha_max for r in results]
     i = int(np.argmin(alphas))
     values["worst_alpha"] = float(alphas[i])
@@ -1089,17 +1120,10 @@ def _min_energy(
     options: Mapping[str, Any],
     energy_options: Mapping[str, Any],
     values: dict[str, Any],
-    notes: dict[str, str],
 ) -> None:
     from .stability import min_destabilising_energy
 
-    try:
-        res = min_destabilising_energy(grasp, method, **energy_options, **options)
-    except PinGraspError as exc:
-        if isinstance(exc, InputError):
-            raise
-        notes["min_energy"] = " ".join(str(exc).split())
-        return
+    res = min_destabilising_energy(grasp, method, **energy_options, **options)
     values["min_energy"] = float(res.energy)
     values["min_energy_direction"] = tuple(res.direction.tolist())
     values["min_energy_mode"] = res.mode
