@@ -53,7 +53,7 @@ THUMB, INDEX, MIDDLE, RING = "link_15.0_tip", "link_3.0_tip", "link_7.0_tip", "l
 ALLEGRO_SETS: tuple[tuple[str, tuple[str, ...], tuple[float, float, float]], ...] = (
     ("thumb-index-middle", (THUMB, INDEX, MIDDLE), (0.08, 0.04, 0.05)),
     ("thumb-index-middle-ring", (THUMB, INDEX, MIDDLE, RING), (0.08, 0.02, 0.06)),
-    ("thumb-middle-ring", (THUMB, MIDDLE, RING), (0.08, 0.0, 0.06)),
+    ("thumb-middle-ring", (THUMB, MIDDLE, RING), (0.08, 0.01, 0.06)),
     ("thumb-index-ring", (THUMB, INDEX, RING), (0.08, 0.02, 0.06)),
 )
 #: Modes that mean the grasp fails with no disturbance.
