@@ -74,6 +74,10 @@ DEFAULT_EDGES = 8
 MAX_EDGES = 64
 #: Relative rank tolerance on singular values (of G, of the hull's point cloud).
 RANK_RTOL = 1e-10
+#: Largest number of L∞ Minkowski sums ``(edges + 1)^n`` computed when the metrics are not
+#: named (``metrics=None``): beyond it the 6-D hull takes seconds to minutes (4 contacts ×
+#: 8 edges: 6561 sums, ~40 s); naming ``epsilon_linf`` or ``volume_linf`` computes it anyway.
+LINF_DEFAULT_LIMIT = 1000
 #: Cutting-plane stop: largest cone violation, relative to the size of the forces.
 SOC_TOL = 1e-12
 #: Cutting-plane stop: gap between the LP bound and the true margin, relative to the forces.
@@ -911,8 +915,10 @@ def evaluate(
 
     Args:
         grasp: the grasp.
-        metrics: names from :data:`METRICS` (default: all of them). The classical ones take
-            milliseconds; ``worst_alpha`` and ``min_energy`` run the stability solver.
+        metrics: names from :data:`METRICS` (default: all of them, except the L∞ pair
+            when its hull would sum more than :data:`LINF_DEFAULT_LIMIT` points: then
+            ``notes`` says so). The classical ones take milliseconds; ``worst_alpha`` and
+            ``min_energy`` run the stability solver.
         edges: edges of each spatial polyhedral friction cone (ε, volumes).
         torque_scale: the length moments are divided by [m] (default: the object's
             bounding radius, :func:`torque_scale_of`).
@@ -940,6 +946,8 @@ def evaluate(
     """
     names = _metric_names(metrics)
     edges = _check_edges(edges)
+    sums = (edges + 1) ** grasp.n_contacts if not grasp.space.is_planar else 3**grasp.n_contacts
+    skip_linf = metrics is None and sums > LINF_DEFAULT_LIMIT
     scale = torque_scale_of(grasp, torque_scale)
     space = grasp.space
     values: dict[str, Any] = {}
@@ -962,7 +970,14 @@ def evaluate(
                 notes["force_closure"] = "G does not span every analysed object motion"
 
         timed("force_closure", do_fc)
-    for norm in ("l1", "linf"):
+    if skip_linf:
+        for name in ("epsilon_linf", "volume_linf"):
+            notes[name] = (
+                f"skipped: the L∞ wrench space sums {sums} points per hull "
+                f"((edges + 1)^n, > {LINF_DEFAULT_LIMIT}); name the metric to compute it, "
+                "or use fewer edges"
+            )
+    for norm in ("l1",) if skip_linf else ("l1", "linf"):
         if wanted & {f"epsilon_{norm}", f"volume_{norm}"}:
 
             def do_gws(norm: str = norm) -> None:

@@ -499,3 +499,32 @@ def test_compare_metrics_quick(tmp_path, capsys):
     data = json.loads((tmp_path / "compare_metrics.json").read_text())
     assert {"fig4", "fig4_no_weight", "allegro"} <= set(data)
     assert "What each metric would choose" in (tmp_path / "compare_metrics.md").read_text()
+
+
+def test_linf_skipped_by_default_when_the_hull_is_large():
+    g = allegro(4)  # (8 + 1)^4 = 6561 Minkowski sums in 6-D
+    rep = Q.evaluate(g, None, edges=8)
+    assert rep.epsilon_linf is None and "skipped" in rep.notes["epsilon_linf"]
+    assert rep.epsilon_l1 is not None
+    small = Q.evaluate(g, ["epsilon_linf"], edges=3)  # named: computed (4^4 = 256 sums)
+    assert small.epsilon_linf >= Q.evaluate(g, ["epsilon_l1"], edges=3).epsilon_l1
+
+
+def test_viewer_draws_the_epsilon_direction():
+    pytest.importorskip("meshcat")
+    import meshcat
+
+    from pingrasp.viz.meshcat_view import SceneRecorder
+    from pingrasp.viz.quality_view import PATH, add_epsilon_direction
+
+    rec = SceneRecorder()
+    vis = meshcat.Visualizer(window=rec)
+    g = paper()
+    ws = add_epsilon_direction(vis, g)
+    paths = rec.paths()
+    assert f"{PATH}/force/shaft" in paths and f"{PATH}/force/head" in paths
+    # the shaft is along the force part of the weakest direction, from the object origin
+    t = rec.world_transform(f"{PATH}/force/shaft")
+    axis = t[:3, 1] / np.linalg.norm(t[:3, 1])
+    f = np.array([ws.direction[0], ws.direction[1], 0.0])
+    assert np.allclose(axis, f / np.linalg.norm(f), atol=1e-9)
