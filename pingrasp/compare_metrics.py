@@ -2,8 +2,9 @@
 
 ``pingrasp compare-metrics --out DIR [--quick]`` calls :func:`main`, which evaluates four
 metrics (:mod:`pingrasp.quality`) on two families of grasps and writes
-``DIR/compare_metrics.md`` (a markdown section) and ``DIR/compare_metrics.json`` (every
-number of it):
+``DIR/compare_metrics.md`` (a markdown section), ``DIR/compare_metrics.json`` (every
+number of it) and, with matplotlib, maps of ε and of the worst α_max on the Fig. 4 grid
+(``DIR/fig4*_epsilon_alpha.png``):
 
 - the paper's Fig. 4 grid: the planar two-finger hand, gain kp on every joint and the
   angle α_Xc1 of contact 1 on the disc (:func:`pingrasp.paper.build_paper_grasp`, weight
@@ -489,11 +490,41 @@ def main(out: Path, quick: bool = False, jobs: int | None = None) -> int:
     (out / "compare_metrics.json").write_text(
         json.dumps(_jsonable(results), indent=1) + "\n", encoding="utf-8"
     )
+    figures = _figures(results, out)
     text = render(results)
+    if figures:
+        text += (
+            "\nMaps of ε and of the worst α_max on the Fig. 4 grid: "
+            + ", ".join(f"`{name}`" for name in figures)
+            + ".\n"
+        )
+    else:
+        text += '\n(No figures: matplotlib is not installed, `pip install "pingrasp[plots]"`.)\n'
     (out / "compare_metrics.md").write_text(text, encoding="utf-8")
     print(text)
     print(f"written: {out / 'compare_metrics.md'}, {out / 'compare_metrics.json'}")
     return 0
+
+
+def _figures(results: Mapping[str, Any], out: Path) -> list[str]:
+    """The ε / worst-α_max maps of the Fig. 4 grid (none without matplotlib)."""
+    try:
+        from .viz.quality_plots import metric_maps
+    except ImportError:
+        return []
+    from .paper import THRESHOLD
+
+    names = []
+    for key, what in (("fig4", "weight on"), ("fig4_no_weight", "no weight")):
+        name = f"{key}_epsilon_alpha.png"
+        metric_maps(
+            results[key]["rows"],
+            out / name,
+            threshold=THRESHOLD,
+            title=f"Fig. 4 grid, {what}: ε (geometry only) beside the worst α_max",
+        )
+        names.append(name)
+    return names
 
 
 def _jsonable(value: Any) -> Any:

@@ -528,3 +528,23 @@ def test_viewer_draws_the_epsilon_direction():
     axis = t[:3, 1] / np.linalg.norm(t[:3, 1])
     f = np.array([ws.direction[0], ws.direction[1], 0.0])
     assert np.allclose(axis, f / np.linalg.norm(f), atol=1e-9)
+
+
+def test_metric_maps_figure(tmp_path):
+    pytest.importorskip("matplotlib")
+    from pingrasp.viz.quality_plots import metric_maps
+
+    rows = [
+        {
+            "status": "ok",
+            "kp": k,
+            "contact_angle": a,
+            "epsilon_l1": 0.5 - a,
+            "worst_alpha": k * (1 - a),
+            "worst_mode": "unstable_at_rest" if k < 0.5 else "slip",
+        }
+        for k in (0.1, 1.0, 2.0)
+        for a in (-0.5, 0.0)
+    ] + [{"status": "unreachable", "kp": 0.1, "contact_angle": 0.5}]
+    out = metric_maps(rows, tmp_path / "m.png", threshold=0.7, title="t")
+    assert out.stat().st_size > 10_000 and out.read_bytes()[:4] == b"\x89PNG"
