@@ -981,7 +981,11 @@ def evaluate(
         if wanted & {f"epsilon_{norm}", f"volume_{norm}"}:
 
             def do_gws(norm: str = norm) -> None:
-                ws = ferrari_canny(grasp, norm, edges=edges, torque_scale=scale)
+                try:
+                    ws = ferrari_canny(grasp, norm, edges=edges, torque_scale=scale)
+                except SolverError as exc:  # Qhull's precision: say so, keep the others
+                    notes[f"epsilon_{norm}"] = notes[f"volume_{norm}"] = str(exc)
+                    return
                 values[f"epsilon_{norm}"] = ws.epsilon
                 values[f"volume_{norm}"] = ws.volume
                 if ws.direction is not None:

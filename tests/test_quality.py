@@ -548,3 +548,19 @@ def test_metric_maps_figure(tmp_path):
     ] + [{"status": "unreachable", "kp": 0.1, "contact_angle": 0.5}]
     out = metric_maps(rows, tmp_path / "m.png", threshold=0.7, title="t")
     assert out.stat().st_size > 10_000 and out.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_qhull_failure_is_reported_not_hidden(monkeypatch):
+    from scipy.spatial import QhullError
+
+    def broken(points, *args, **kwargs):
+        raise QhullError("QH6271 qhull topology error (simulated)")
+
+    monkeypatch.setattr(Q, "ConvexHull", broken)
+    rep = Q.evaluate(paper(), ["epsilon_l1", "force_closure"])
+    assert rep.epsilon_l1 is None and "Qhull could not build" in rep.notes["epsilon_l1"]
+    assert rep.force_closure is True
+    from pingrasp.exceptions import SolverError
+
+    with pytest.raises(SolverError, match="fewer cone edges"):
+        Q.ferrari_canny(paper(), "l1")
