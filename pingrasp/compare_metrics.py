@@ -244,6 +244,18 @@ def analyse_family(rows: Sequence[Mapping[str, Any]], threshold: float, top: int
             "top_holding": sum(_verdict(r, threshold) == "holds" for r in listed),
         }
     out["best"] = best
+    # how much the geometric metrics change with the gains at a fixed contact geometry
+    group = "contact_angle" if ok and "contact_angle" in ok[0] else "name"
+    spread: dict[str, float] = {}
+    for name in COMPARED:
+        worst = 0.0
+        for key in {r[group] for r in ok}:
+            same = [_num(r[name]) for r in ok if r[group] == key]
+            if len(same) > 1 and all(math.isfinite(v) for v in same):
+                worst = max(worst, max(same) - min(same))
+        spread[name] = worst
+    out["spread_over_gains"] = spread
+    out["geometries"] = len({r[group] for r in ok})
     eps = np.array([_num(r["epsilon_l1"]) for r in ok])
     if eps.size:
         q3 = float(np.quantile(eps, 0.75))
@@ -459,13 +471,21 @@ def render(results: Mapping[str, Any]) -> str:
                 ),
             ]
         lines.append("")
+    sp = {key: results[key]["summary"].get("spread_over_gains", {}) for key, _ in families}
     lines += [
-        "Why: ε and σmin(G) depend on the contact geometry and μ only, so they cannot see "
-        "the gains: along the kp axis of Fig. 4 (and across the Allegro gains) they are "
-        "constant, while the compliant grasp goes from dropping the weight or folding (low "
-        "kp) to holding. ΔEmin and the worst α_max come from the same equilibrium model and "
-        "see it; ΔEmin weighs the stiffness too (an energy), so it can prefer a soft grasp "
-        "that yields far before it fails.",
+        "Why they disagree: ε and σmin(G) depend only on the contact geometry and μ, not on "
+        "the gains. Largest change over the gains at a fixed geometry (Fig. 4: same α_Xc1; "
+        "Allegro: same finger set): "
+        + "; ".join(
+            f"{key}: ε {_fmt(sp[key].get('epsilon_l1'), 2)}, "
+            f"σmin {_fmt(sp[key].get('sigma_min_G'), 2)}, "
+            f"worst α_max {_fmt(sp[key].get('worst_alpha'), 3)} N"
+            for key, _ in families
+        )
+        + ". So the geometric metrics rank a grasp that is unstable at rest or drops the "
+        "weight at a low gain exactly as high as the same contacts at a gain that holds; "
+        "ΔEmin and the worst α_max come from the same compliant equilibrium model and rank "
+        "the gains.",
         "",
     ]
     return "\n".join(lines)

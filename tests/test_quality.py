@@ -489,6 +489,8 @@ def test_analyse_family_on_synthetic_rows():
     assert s["best"]["epsilon_l1"]["tied_at_best"] == 3
     assert s["best"]["epsilon_l1"]["tied_holding"] == 1
     assert s["best"]["worst_alpha"]["top"][0]["verdict"] == "holds"
+    assert s["spread_over_gains"]["epsilon_l1"] == 0.0  # one geometry, three gains
+    assert s["spread_over_gains"]["worst_alpha"] == pytest.approx(1.0)
     e = s["epsilon_top_quartile"]
     assert (e["not_holding"], e["drops_weight"], e["folds"]) == (2, 1, 1)
 
