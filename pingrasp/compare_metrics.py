@@ -88,7 +88,7 @@ class StudySettings:
         """The quick check (~15 s on 2 cores)."""
         return cls(
             quick=True,
-            fig4_grid=(4, 4),
+            fig4_grid=(3, 4),
             energy_samples=6,
             allegro_gains=(1.5, 3.0),
             allegro_sets=1,
