@@ -34,13 +34,14 @@ in ``docs/quality.md``; the short version:
 Solvers. The second-order cone programs (the force-closure margin on the exact cone and
 PCR) are solved exactly with scipy alone: ``scipy.optimize.linprog`` (HiGHS) on an outer
 polyhedral approximation of each cone, refined by Kelley's cutting planes (a tangent plane
-added at the current tangential force of every contact that violates its cone) until the
-largest cone violation is below ``1e-12`` of the forces. The LP optimum bounds the SOCP
-optimum from above and the margin of the LP's (projected) solution bounds it from below;
-the report gives the larger (feasible) one, and the gap is below ``1e-10`` for the grasps
-in the tests. A conic solver (Clarabel, ECOS) would do the same in one call, but it would
-be a new dependency for problems of at most a few dozen variables; planar cones are
-linear, so there the LP is exact at once. Hulls are Qhull (``scipy.spatial.ConvexHull``).
+added at the current tangential force of every contact that violates its cone). The LP
+optimum bounds the SOCP optimum from above and the true margin of the LP's solution bounds
+it from below; the iteration stops when they agree to ``GAP_TOL`` (1e-10) times the size of
+the forces (HiGHS's feasibility tolerances are set to 1e-10 for this), and the report gives
+the lower bound, which the reported forces attain. A conic solver (Clarabel, ECOS) would
+do the same in one call, but it would be a new dependency for problems of at most a few
+dozen variables; planar cones are linear, so there the LP is exact at once. Hulls are
+Qhull (``scipy.spatial.ConvexHull``).
 """
 
 from __future__ import annotations
