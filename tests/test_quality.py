@@ -343,11 +343,11 @@ def test_pcr_matches_a_one_dimensional_search_on_the_paper_grasp():
         out += [(lim[j] - abs(tau[j])) / np.linalg.norm(jc[:, j]) for j in range(jc.shape[1])]
         return min(out)
 
-    ys = np.linspace(-200, 200, 40001)
+    ys = np.linspace(-200, 200, 4001)  # the max-min is concave in y: one peak
     y0 = ys[np.argmax([margin(y) for y in ys])]
     res = minimize_scalar(
         lambda y: -margin(y),
-        bounds=(y0 - 0.02, y0 + 0.02),
+        bounds=(y0 - 0.2, y0 + 0.2),
         method="bounded",
         options={"xatol": 1e-12},
     )
@@ -503,6 +503,7 @@ def test_compare_metrics_quick(tmp_path, capsys):
     assert "What each metric would choose" in (tmp_path / "compare_metrics.md").read_text()
 
 
+@pytest.mark.slow  # metrics=None also runs the equilibrium solver (ΔEmin): ~10 s
 def test_linf_skipped_by_default_when_the_hull_is_large():
     g = allegro(4)  # (8 + 1)^4 = 6561 Minkowski sums in 6-D
     rep = Q.evaluate(g, None, edges=8)
