@@ -31,6 +31,7 @@ LAYERS: dict[str, int] = {
     "stability": 2,
     "io": 3,
     "design": 4,
+    "quality": 4,  # grasp metrics: rate a grasp with the solvers, over a design task
     "viz": 5,
     "paper": 6,
     "cli": 7,

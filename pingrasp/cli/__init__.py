@@ -104,6 +104,7 @@ def _parser() -> argparse.ArgumentParser:
     from .analyse import register as register_analyse
     from .hands import register as register_hands
     from .paper import register as register_paper
+    from .quality import register as register_quality
     from .select import register as register_select
     from .view import register as register_view
 
@@ -113,6 +114,7 @@ def _parser() -> argparse.ArgumentParser:
 
     register_hands(sub)
     register_view(sub)
+    register_quality(sub)
     return parser
 
 
