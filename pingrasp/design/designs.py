@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import InputError, UnknownNameError
-from ..io.sweep_store import _plain
+from ..io.sweep_store import plain
 
 Array = NDArray[np.float64]
 
@@ -162,7 +162,7 @@ class Design:
 
     def fingerprint(self) -> str:
         """SHA-256 of the points (exact values), to recognise the same design."""
-        text = json.dumps([[_plain(p[n]) for n in self.names] for p in self.points])
+        text = json.dumps([[plain(p[n]) for n in self.names] for p in self.points])
         return hashlib.sha256(text.encode()).hexdigest()
 
     def to_dict(self) -> dict[str, Any]:
@@ -171,7 +171,7 @@ class Design:
             "kind": self.kind,
             "names": list(self.names),
             "points": len(self.points),
-            "axes": [[_plain(v) for v in a] for a in self.axes],
+            "axes": [[plain(v) for v in a] for a in self.axes],
             "bounds": [list(b) for b in self.bounds],
             "seed": self.seed,
             "fingerprint": self.fingerprint(),
@@ -212,7 +212,7 @@ def grid_points(
             )
         axes.append(arr)
     points = [
-        {n: _plain(v) for n, v in zip(names, combo, strict=True)}
+        {n: plain(v) for n, v in zip(names, combo, strict=True)}
         for combo in itertools.product(*axes)
     ]
     return names, tuple(axes), points

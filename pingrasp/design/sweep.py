@@ -72,9 +72,9 @@ from ..io.sweep_store import (
     ROWS_FILE,
     SweepRow,
     _comparable,
-    _plain,
     _RowWriter,
     _write_meta,
+    plain,
     read_rows,
     write_rows,
 )
@@ -261,12 +261,12 @@ class SweepResult:
         """JSON-friendly summary: design, directions, options and the rows."""
         return {
             "names": list(self.names),
-            "axes": [[_plain(v) for v in a] for a in self.axes],
+            "axes": [[plain(v) for v in a] for a in self.axes],
             "design": self.design.to_dict() if self.design is not None else None,
             "directions": self.directions.tolist(),
             "method": self.method,
             "threshold": self.threshold,
-            "options": {k: _plain(v) for k, v in self.options.items()},
+            "options": {k: plain(v) for k, v in self.options.items()},
             "elapsed_s": self.elapsed,
             "complete": self.complete,
             "modes": self.mode_counts(),
@@ -645,10 +645,10 @@ def sweep(
         "design": design.to_dict(),
         "directions": dirs.tolist(),
         "method": method,
-        "options": _plain(opts),
-        "fallback_options": _plain(list(fallbacks)),
+        "options": plain(opts),
+        "fallback_options": plain(list(fallbacks)),
         "task": task_info,
-        "user": _plain(dict(metadata or {})),
+        "user": plain(dict(metadata or {})),
     }
     folder = Path(out) if out is not None else None
     done: list[SweepRow] = []

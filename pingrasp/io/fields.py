@@ -19,7 +19,8 @@ from ..exceptions import InputError, UnknownNameError
 Array = NDArray[np.float64]
 
 
-def _kind(value: Any) -> str:
+def describe_value(value: Any) -> str:
+    """What a parsed TOML value is, in words for an error message ("a table")."""
     if isinstance(value, bool):
         return f"a boolean ({str(value).lower()})"
     if isinstance(value, str):
@@ -33,15 +34,17 @@ def _kind(value: Any) -> str:
     return type(value).__name__
 
 
-def _list(value: Any, field: str) -> list[Any]:
+def list_value(value: Any, field: str) -> list[Any]:
+    """``value`` as a list, or :class:`InputError` at ``field``."""
     if not isinstance(value, list):
-        raise InputError(field, f"expected a list, got {_kind(value)}")
+        raise InputError(field, f"expected a list, got {describe_value(value)}")
     return value
 
 
-def _string(value: Any, field: str) -> str:
+def string(value: Any, field: str) -> str:
+    """``value`` as a non-empty one-line string, or :class:`InputError` at ``field``."""
     if not isinstance(value, str):
-        raise InputError(field, f"expected a string, got {_kind(value)}")
+        raise InputError(field, f"expected a string, got {describe_value(value)}")
     if not value:
         raise InputError(field, "expected a non-empty string")
     if any(ord(ch) < 0x20 or ord(ch) == 0x7F for ch in value):
@@ -49,18 +52,20 @@ def _string(value: Any, field: str) -> str:
     return value
 
 
-def _choice(value: Any, field: str, valid: Sequence[str], what: str) -> str:
-    text = _string(value, field)
+def choice(value: Any, field: str, valid: Sequence[str], what: str) -> str:
+    """``value`` as one of the ``valid`` strings, or :class:`UnknownNameError` at ``field``."""
+    text = string(value, field)
     if text not in valid:
         raise UnknownNameError(field, text, valid, what=what)
     return text
 
 
-def _is_number(value: Any) -> bool:
+def is_number(value: Any) -> bool:
+    """True for an int or a float (not a bool)."""
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
-def _number(
+def number(
     value: Any,
     field: str,
     *,
@@ -69,8 +74,8 @@ def _number(
     maximum: float | None = None,
 ) -> float:
     """A finite float; ``positive``: > 0; ``minimum``: >= minimum; ``maximum``: <= it."""
-    if not _is_number(value):
-        raise InputError(field, f"expected a number, got {_kind(value)}")
+    if not is_number(value):
+        raise InputError(field, f"expected a number, got {describe_value(value)}")
     x = float(value)
     if not math.isfinite(x):
         raise InputError(field, f"expected a finite number, got {x}")
@@ -83,35 +88,37 @@ def _number(
     return x
 
 
-def _integer(value: Any, field: str, minimum: int | None = None) -> int:
+def integer(value: Any, field: str, minimum: int | None = None) -> int:
+    """``value`` as an integer >= ``minimum``, or :class:`InputError` at ``field``."""
     if not isinstance(value, int) or isinstance(value, bool):
-        raise InputError(field, f"expected an integer, got {_kind(value)}")
+        raise InputError(field, f"expected an integer, got {describe_value(value)}")
     if minimum is not None and value < minimum:
         raise InputError(field, f"expected an integer >= {minimum}, got {value}")
     return value
 
 
-def _vector(value: Any, field: str, size: int | Sequence[int], what: str | None = None) -> Array:
+def vector(value: Any, field: str, size: int | Sequence[int], what: str | None = None) -> Array:
     """A finite 1D float array whose length is ``size`` (or one of them)."""
     sizes = (size,) if isinstance(size, int) else tuple(size)
     want = what or " or ".join(str(s) for s in sizes) + " numbers"
     if not isinstance(value, list):
-        raise InputError(field, f"expected a list of {want}, got {_kind(value)}")
+        raise InputError(field, f"expected a list of {want}, got {describe_value(value)}")
     if len(value) not in sizes:
         raise InputError(field, f"expected {want}, got a list of {len(value)}")
     for i, v in enumerate(value):
-        if not _is_number(v):
-            raise InputError(f"{field}[{i}]", f"expected a number, got {_kind(v)}")
+        if not is_number(v):
+            raise InputError(f"{field}[{i}]", f"expected a number, got {describe_value(v)}")
         if not math.isfinite(float(v)):
             raise InputError(f"{field}[{i}]", f"expected a finite number, got {float(v)}")
     return np.array(value, dtype=float)
 
 
-def _matrix(
+def matrix(
     value: Any, field: str, cols: int, rows: int | None = None, what: str | None = None
 ) -> Array:
-    items = _list(value, field)
+    """``value`` as a (rows, cols) float array, or :class:`InputError` at ``field``."""
+    items = list_value(value, field)
     if rows is not None and len(items) != rows:
         raise InputError(field, f"expected {rows} rows of {cols} numbers, got {len(items)} rows")
-    out = [_vector(v, f"{field}[{i}]", cols, what=what) for i, v in enumerate(items)]
+    out = [vector(v, f"{field}[{i}]", cols, what=what) for i, v in enumerate(items)]
     return np.array(out, dtype=float).reshape(len(out), cols)

@@ -86,8 +86,18 @@ from ..model.objects import SHAPES, Pose, Shape, shape_from_dict
 from ..safety import check_urdf_file
 from ..stability.options import SolverOptions
 from ..stability.solver import OPTIONS, parse_options
-from .fields import _choice, _integer, _is_number, _kind, _list, _matrix, _number, _string, _vector
-from .toml_writer import _join, _key_text
+from .fields import (
+    choice,
+    describe_value,
+    integer,
+    is_number,
+    list_value,
+    matrix,
+    number,
+    string,
+    vector,
+)
+from .toml_writer import join_key, key_text
 
 Array = NDArray[np.float64]
 
@@ -227,11 +237,11 @@ def grasp_file_from_dict(
         ModelLoadError: the hand cannot be loaded.
     """
     top = _table(data, "", _TOP_KEYS, required=("hand", "object", "grasp", "contacts"))
-    name = _string(top["name"], "name") if "name" in top else (path.stem if path else "grasp")
+    name = string(top["name"], "name") if "name" in top else (path.stem if path else "grasp")
     hand = _read_hand(top["hand"], Path(base_dir))
     shape, pose, mass = _read_object(top["object"])
     space = (
-        _choice(top["space"], "space", ("planar", "spatial"), "space") if "space" in top else None
+        choice(top["space"], "space", ("planar", "spatial"), "space") if "space" in top else None
     )
     is_planar = shape.planar if space is None else space == "planar"
     m = 2 if is_planar else 3
@@ -244,11 +254,11 @@ def grasp_file_from_dict(
     labels = _library_labels(fingers, squeeze="squeeze" in grasp_t)
     with _labelled(labels):
         if "q" in grasp_t:
-            q = _vector(grasp_t["q"], "grasp.q", hand.nq)
+            q = vector(grasp_t["q"], "grasp.q", hand.nq)
             grasp = Grasp.from_configuration(hand, q, shape, pose, fingers, **kwargs)
         else:
             q_start = (
-                _vector(grasp_t["q_start"], "grasp.q_start", hand.nq)
+                vector(grasp_t["q_start"], "grasp.q_start", hand.nq)
                 if "q_start" in grasp_t
                 else None
             )
@@ -337,20 +347,21 @@ def _read_toml(file: Path) -> dict[str, Any]:
 
 def _read_hand(value: Any, base_dir: Path) -> Hand:
     t = _table(value, "hand", _HAND_KEYS, required=("urdf",))
-    spec = _string(t["urdf"], "hand.urdf")
-    root_link = _string(t["root_link"], "hand.root_link") if "root_link" in t else None
+    spec = string(t["urdf"], "hand.urdf")
+    root_link = string(t["root_link"], "hand.root_link") if "root_link" in t else None
     locked: dict[str, float] | None = None
     if "locked" in t:
         if not isinstance(t["locked"], Mapping):
             raise InputError(
-                "hand.locked", f"expected a table {{joint = value}}, got {_kind(t['locked'])}"
+                "hand.locked",
+                f"expected a table {{joint = value}}, got {describe_value(t['locked'])}",
             )
-        locked = {str(k): _number(v, f"hand.locked.{k}") for k, v in t["locked"].items()}
+        locked = {str(k): number(v, f"hand.locked.{k}") for k, v in t["locked"].items()}
     fingers: list[str | FingerSpec] | None = None
     if "fingers" in t:
         fingers = [
             _finger_spec(v, f"hand.fingers[{i}]")
-            for i, v in enumerate(_list(t["fingers"], "hand.fingers"))
+            for i, v in enumerate(list_value(t["fingers"], "hand.fingers"))
         ]
         if not fingers:
             raise InputError("hand.fingers", "expected at least one fingertip frame")
@@ -391,16 +402,16 @@ def _finger_spec(value: Any, field: str) -> str | FingerSpec:
         return value
     if not isinstance(value, Mapping):
         raise InputError(
-            field, f"expected a frame name or a table {{frame, ...}}, got {_kind(value)}"
+            field, f"expected a frame name or a table {{frame, ...}}, got {describe_value(value)}"
         )
     t = _table(value, field, _FINGER_KEYS, required=("frame",))
     radius = (
-        _number(t["tip_radius"], f"{field}.tip_radius", minimum=0.0) if "tip_radius" in t else None
+        number(t["tip_radius"], f"{field}.tip_radius", minimum=0.0) if "tip_radius" in t else None
     )
-    centre = _vector(t["tip_center"], f"{field}.tip_center", 3) if "tip_center" in t else None
+    centre = vector(t["tip_center"], f"{field}.tip_center", 3) if "tip_center" in t else None
     return FingerSpec(
-        frame=_string(t["frame"], f"{field}.frame"),
-        name=_string(t["name"], f"{field}.name") if "name" in t else None,
+        frame=string(t["frame"], f"{field}.frame"),
+        name=string(t["name"], f"{field}.name") if "name" in t else None,
         tip_radius=radius,
         tip_center=None
         if centre is None
@@ -410,7 +421,7 @@ def _finger_spec(value: Any, field: str) -> str | FingerSpec:
 
 def _read_object(value: Any) -> tuple[Shape, Pose, float | None]:
     if not isinstance(value, Mapping):
-        raise InputError("object", f"expected a table [object], got {_kind(value)}")
+        raise InputError("object", f"expected a table [object], got {describe_value(value)}")
     if "shape" not in value:
         raise InputError("object.shape", f"missing; expected one of {', '.join(SHAPES)}")
     kind = value["shape"]
@@ -422,13 +433,13 @@ def _read_object(value: Any) -> tuple[Shape, Pose, float | None]:
     elif not isinstance(kind, Mapping):
         raise InputError(
             "object.shape",
-            f"expected a shape name or an inline table {{type = ...}}, got {_kind(kind)}",
+            f"expected a shape name or an inline table {{type = ...}}, got {describe_value(kind)}",
         )
     t = _table(
         value, "object", ("shape", *sizes, *_POSE_KEYS, "mass"), required=("position", *sizes)
     )
     if isinstance(kind, str):
-        dims = {s: _number(t[s], f"object.{s}") for s in sizes}
+        dims = {s: number(t[s], f"object.{s}") for s in sizes}
         with _labelled({s: f"object.{s}" for s in sizes}):
             shape = SHAPES[kind](**dims)
     else:
@@ -436,7 +447,7 @@ def _read_object(value: Any) -> tuple[Shape, Pose, float | None]:
             {"shape": "object.shape", "shape.type": "object.shape.type"}, prefix="object.shape."
         ):
             shape = shape_from_dict(kind)
-    position = _vector(t["position"], "object.position", 3)
+    position = vector(t["position"], "object.position", 3)
     given = [k for k in _POSE_KEYS[1:] if k in t]
     if len(given) > 1:
         raise InputError(f"object.{given[1]}", f"give one rotation, not both {' and '.join(given)}")
@@ -444,14 +455,14 @@ def _read_object(value: Any) -> tuple[Shape, Pose, float | None]:
         {"pose": f"object.{given[0] if given else 'position'}", "quat_xyzw": "object.quat_xyzw"}
     ):
         if "rpy" in t:
-            pose = Pose.from_xyz_rpy(position, _vector(t["rpy"], "object.rpy", 3))
+            pose = Pose.from_xyz_rpy(position, vector(t["rpy"], "object.rpy", 3))
         elif "quat_xyzw" in t:
-            pose = Pose.from_xyz_quat(position, _vector(t["quat_xyzw"], "object.quat_xyzw", 4))
+            pose = Pose.from_xyz_quat(position, vector(t["quat_xyzw"], "object.quat_xyzw", 4))
         elif "rotation" in t:
-            pose = Pose(position, _matrix(t["rotation"], "object.rotation", 3, rows=3))
+            pose = Pose(position, matrix(t["rotation"], "object.rotation", 3, rows=3))
         else:
             pose = Pose(position, np.eye(3))
-    mass = _number(t["mass"], "object.mass", minimum=0.0) if "mass" in t else None
+    mass = number(t["mass"], "object.mass", minimum=0.0) if "mass" in t else None
     return shape, pose, mass
 
 
@@ -459,7 +470,9 @@ def _read_contacts(
     value: Any, hand: Hand, shape: Shape, has_q: bool, m: int
 ) -> list[dict[str, Any]]:
     if not isinstance(value, list):
-        raise InputError("contacts", f"expected a list of [[contacts]] tables, got {_kind(value)}")
+        raise InputError(
+            "contacts", f"expected a list of [[contacts]] tables, got {describe_value(value)}"
+        )
     items = value
     if not items:
         raise InputError("contacts", "expected at least one [[contacts]] table")
@@ -468,7 +481,7 @@ def _read_contacts(
     for k, item in enumerate(items):
         field = f"contacts[{k}]"
         t = _table(item, field, _CONTACT_KEYS, required=("finger",))
-        finger = _string(t["finger"], f"{field}.finger")
+        finger = string(t["finger"], f"{field}.finger")
         if finger not in hand.finger_names:
             raise UnknownNameError(f"{field}.finger", finger, hand.finger_names, what="finger")
         if finger in seen:
@@ -478,11 +491,9 @@ def _read_contacts(
         seen[finger] = k
         c: dict[str, Any] = {"finger": finger}
         if "preload" in t:
-            c["preload"] = _vector(
-                t["preload"], f"{field}.preload", m, what=_components(m) + " [N]"
-            )
+            c["preload"] = vector(t["preload"], f"{field}.preload", m, what=_components(m) + " [N]")
         if "mu" in t:
-            c["mu"] = _number(t["mu"], f"{field}.mu", positive=True, maximum=MAX_MU)
+            c["mu"] = number(t["mu"], f"{field}.mu", positive=True, maximum=MAX_MU)
         if "compliance" in t:
             c["compliance"] = _compliance(t["compliance"], f"{field}.compliance", m)
         if has_q and "surface" in t:
@@ -498,8 +509,8 @@ def _read_contacts(
                     f"({', '.join(shape.param_names)})",
                 )
             raw = t["surface"]
-            params = _vector(
-                [raw] if _is_number(raw) else raw,
+            params = vector(
+                [raw] if is_number(raw) else raw,
                 f"{field}.surface",
                 shape.n_params,
                 what=f"{shape.n_params} surface parameter(s) ({', '.join(shape.param_names)})",
@@ -517,7 +528,7 @@ def _grasp_kwargs(
     n = len(contacts)
     if "q_start" in t and "q" in t:
         raise InputError("grasp.q_start", "only used without grasp.q (as the IK start); remove one")
-    mu = _number(t["mu"], "grasp.mu", positive=True, maximum=MAX_MU)
+    mu = number(t["mu"], "grasp.mu", positive=True, maximum=MAX_MU)
     cs = _compliance(t["compliance"], "grasp.compliance", m) if "compliance" in t else np.zeros(m)
     kwargs: dict[str, Any] = {
         "gains": _gains(t["gains"], hand),
@@ -532,7 +543,7 @@ def _grasp_kwargs(
                 f"give either grasp.squeeze or contacts[].preload, not both "
                 f"(contacts[{with_preload[0]}].preload is given)",
             )
-        kwargs["squeeze"] = _number(t["squeeze"], "grasp.squeeze", positive=True)
+        kwargs["squeeze"] = number(t["squeeze"], "grasp.squeeze", positive=True)
     else:
         missing = [k for k in range(n) if k not in with_preload]
         if missing:
@@ -542,28 +553,28 @@ def _grasp_kwargs(
             )
         kwargs["preload"] = np.array([c["preload"] for c in contacts])
     if "cone" in t:
-        kwargs["cone"] = _choice(t["cone"], "grasp.cone", ("exact", "pyramid"), "cone model")
+        kwargs["cone"] = choice(t["cone"], "grasp.cone", ("exact", "pyramid"), "cone model")
     if "object_dofs" in t:
         if is_planar:
             raise InputError("grasp.object_dofs", "planar grasps always use (x, y, rz); remove it")
         kwargs["object_dofs"] = _dofs(t["object_dofs"], "grasp.object_dofs")
     if "contact_tol" in t:
-        kwargs["contact_tol"] = _number(t["contact_tol"], "grasp.contact_tol", positive=True)
+        kwargs["contact_tol"] = number(t["contact_tol"], "grasp.contact_tol", positive=True)
     return kwargs
 
 
 def _gains(value: Any, hand: Hand) -> float | Array | dict[str, float]:
     field = "grasp.gains"
-    if _is_number(value):
-        return _number(value, field, positive=True)
+    if is_number(value):
+        return number(value, field, positive=True)
     if isinstance(value, Mapping):
         valid = ["default", *hand.joint_names]
         out: dict[str, float] = {}
         for key, kp in value.items():
             if key not in valid:
-                shown = _key_text(str(key))
+                shown = key_text(str(key))
                 raise UnknownNameError(f"{field}.{shown}", shown, valid, what="joint")
-            out[key] = _number(kp, f"{field}.{key}", positive=True)
+            out[key] = number(kp, f"{field}.{key}", positive=True)
         missing = [j for j in hand.joint_names if j not in out]
         if missing and "default" not in out:
             raise InputError(field, f"no gain for joints {missing}; give 'default' or each joint")
@@ -572,9 +583,9 @@ def _gains(value: Any, hand: Hand) -> float | Array | dict[str, float]:
         raise InputError(
             field,
             f"expected one gain, a list of {hand.nv} gains [N·m/rad] or a table "
-            f"{{default = ..., <joint> = ...}}, got {_kind(value)}",
+            f"{{default = ..., <joint> = ...}}, got {describe_value(value)}",
         )
-    arr = _vector(value, field, hand.nv, what=f"one gain or {hand.nv} gains [N·m/rad]")
+    arr = vector(value, field, hand.nv, what=f"one gain or {hand.nv} gains [N·m/rad]")
     bad = [hand.joint_names[i] for i in np.flatnonzero(arr <= 0)]
     if bad:
         raise InputError(field, f"expected positive gains [N·m/rad], got <= 0 for {bad}")
@@ -586,7 +597,7 @@ def _read_load(value: Any, is_planar: bool, has_mass: bool) -> tuple[Array | Non
         return None, None
     t = _table(value, "load", _LOAD_KEYS)
     gravity = (
-        _vector(t["gravity"], "load.gravity", 3, what="a gravity vector (3,) [m/s²]")
+        vector(t["gravity"], "load.gravity", 3, what="a gravity vector (3,) [m/s²]")
         if "gravity" in t
         else None
     )
@@ -598,7 +609,7 @@ def _read_load(value: Any, is_planar: bool, has_mass: bool) -> tuple[Array | Non
     if "wrench" in t:
         sizes = (3, 6) if is_planar else (6,)
         names = "(Fx, Fy, Mz) or 6 components" if is_planar else "(Fx, Fy, Fz, Mx, My, Mz)"
-        w = _vector(t["wrench"], "load.wrench", sizes, what=f"{names} [N, N·m]")
+        w = vector(t["wrench"], "load.wrench", sizes, what=f"{names} [N, N·m]")
         wrench = np.array([w[0], w[1], 0.0, 0.0, 0.0, w[2]]) if w.shape == (3,) else w
     return gravity, wrench
 
@@ -610,18 +621,18 @@ def _read_analysis(
         return "equilibrium", None, types.MappingProxyType({})
     t = _table(value, "analysis", _ANALYSIS_KEYS)
     method = (
-        _choice(t["method"], "analysis.method", tuple(METHOD_OPTIONS), "method")
+        choice(t["method"], "analysis.method", tuple(METHOD_OPTIONS), "method")
         if "method" in t
         else "equilibrium"
     )
     directions = None
     if "directions" in t:
         space = grasp.space
-        directions = _matrix(
+        directions = matrix(
             t["directions"],
             "analysis.directions",
             space.n_object,
-            what=f"{space.n_object} components {_wrench_names(space.dof_names)}",
+            what=f"{space.n_object} components {wrench_names(space.dof_names)}",
         )
         if directions.shape[0] == 0:
             raise InputError(
@@ -647,14 +658,14 @@ def _read_analysis(
 
 
 def _compliance(value: Any, field: str, m: int) -> Array:
-    if _is_number(value):
-        x = _number(value, field, minimum=0.0, maximum=MAX_COMPLIANCE)
+    if is_number(value):
+        x = number(value, field, minimum=0.0, maximum=MAX_COMPLIANCE)
         if 0 < x < MIN_COMPLIANCE:
             raise InputError(
                 field, f"expected 0 (rigid) or a compliance >= {MIN_COMPLIANCE:g} m/N, got {x:g}"
             )
         return np.full(m, x)
-    arr = _vector(value, field, m, what=f"one compliance or {_components(m)} [m/N]")
+    arr = vector(value, field, m, what=f"one compliance or {_components(m)} [m/N]")
     if np.any(arr < 0):
         raise InputError(field, f"expected compliances >= 0 m/N, got {arr.tolist()}")
     if np.any(arr > MAX_COMPLIANCE):
@@ -670,8 +681,8 @@ def _compliance(value: Any, field: str, m: int) -> Array:
 
 
 def _dofs(value: Any, field: str) -> tuple[int, ...]:
-    items = _list(value, field)
-    out = [_integer(v, f"{field}[{i}]", minimum=0) for i, v in enumerate(items)]
+    items = list_value(value, field)
+    out = [integer(v, f"{field}[{i}]", minimum=0) for i, v in enumerate(items)]
     if not out or any(d > 5 for d in out) or len(set(out)) != len(out):
         raise InputError(
             field, f"expected distinct indices in 0..5 (x, y, z, rx, ry, rz), got {out}"
@@ -679,7 +690,7 @@ def _dofs(value: Any, field: str) -> tuple[int, ...]:
     return tuple(out)
 
 
-def _wrench_names(dofs: Sequence[str]) -> str:
+def wrench_names(dofs: Sequence[str]) -> str:
     """``("x", "y", "rz")`` -> ``"(Fx, Fy, Mz)"``."""
     return "(" + ", ".join("M" + d[1] if d.startswith("r") else "F" + d for d in dofs) + ")"
 
@@ -762,13 +773,13 @@ def _table(
     """``value`` as a dict with keys among ``valid`` and every ``required`` key."""
     if not isinstance(value, Mapping):
         what = f"[{field}]" if field else "a TOML document"
-        raise InputError(field or "file", f"expected a table {what}, got {_kind(value)}")
+        raise InputError(field or "file", f"expected a table {what}, got {describe_value(value)}")
     for key in value:
         if key not in valid:
-            shown = _key_text(str(key))
-            raise UnknownNameError(_join(field, shown), shown, valid, what="key")
+            shown = key_text(str(key))
+            raise UnknownNameError(join_key(field, shown), shown, valid, what="key")
     for key in required:
         if key not in value:
             what = "table" if key in _TABLES else "key"
-            raise InputError(_join(field, key), f"missing required {what}")
+            raise InputError(join_key(field, key), f"missing required {what}")
     return dict(value)

@@ -20,7 +20,7 @@ from ..exceptions import InputError, ModelLoadError
 from ..model.catalogue import EXAMPLE_ROBOT_DATA_HANDS, HAND_ROOT_LINKS, available_hands
 from ..model.grasp import CONTACT_TOL, Grasp
 from ..model.hand import Hand
-from .grasp_reader import _wrench_names
+from .grasp_reader import wrench_names
 from .toml_writer import dumps_toml
 
 Array = NDArray[np.float64]
@@ -114,7 +114,7 @@ def grasp_to_dict(
         if d.ndim != 2 or d.shape[1] != space.n_object:
             raise InputError(
                 "directions",
-                f"expected shape (k, {space.n_object}) {_wrench_names(space.dof_names)}, "
+                f"expected shape (k, {space.n_object}) {wrench_names(space.dof_names)}, "
                 f"got {d.shape}",
             )
         analysis["directions"] = [_floats(r) for r in d]

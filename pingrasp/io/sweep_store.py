@@ -109,7 +109,7 @@ class SweepRow:
         """JSON-friendly dict (NaN as None)."""
         return {
             "point": self.point,
-            **{k: _plain(v) for k, v in self.params},
+            **{k: plain(v) for k, v in self.params},
             "direction_index": self.direction_index,
             "direction": [float(x) for x in self.direction],
             "alpha_max": _num(self.alpha_max),
@@ -168,7 +168,7 @@ def _csv_header(names: Sequence[str]) -> list[str]:
 
 def _csv_cells(row: SweepRow) -> list[str]:
     d = row.to_dict()
-    cells = [str(row.point)] + [json.dumps(_plain(v)) for _, v in row.params]
+    cells = [str(row.point)] + [json.dumps(plain(v)) for _, v in row.params]
     for key in _ROW_FIELDS:
         v = d[key]
         if key in _JSON_FIELDS:
@@ -278,14 +278,14 @@ def _write_meta(path: Path, meta: Mapping[str, Any]) -> None:
     tmp.replace(path)
 
 
-def _plain(v: Any) -> Any:
+def plain(v: Any) -> Any:
     """A numpy scalar or container as plain Python (for JSON and stable params)."""
     if isinstance(v, np.generic):
         return v.item()
     if isinstance(v, np.ndarray):
-        return [_plain(x) for x in v.tolist()]
+        return [plain(x) for x in v.tolist()]
     if isinstance(v, list | tuple):
-        return [_plain(x) for x in v]
+        return [plain(x) for x in v]
     if isinstance(v, dict):
-        return {str(k): _plain(x) for k, x in v.items()}
+        return {str(k): plain(x) for k, x in v.items()}
     return v

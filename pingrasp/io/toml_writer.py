@@ -44,9 +44,9 @@ def _emit_table(lines: list[str], prefix: str, table: Mapping[str, Any]) -> None
         if isinstance(value, Mapping) or is_array:
             sections.append((key, value))
         else:  # plain values must come before the first [section]
-            lines.append(_toml_assignment(key, value, _join(prefix, key)))
+            lines.append(_toml_assignment(key, value, join_key(prefix, key)))
     for key, value in sections:
-        name = _join(prefix, _toml_key(key))
+        name = join_key(prefix, _toml_key(key))
         if isinstance(value, Mapping):
             lines.extend(["", f"[{name}]"])
             _emit_table(lines, name, value)
@@ -98,17 +98,18 @@ def _toml_value(value: Any, field: str) -> str:
         return "[" + ", ".join(_toml_value(v, f"{field}[{i}]") for i, v in enumerate(value)) + "]"
     if isinstance(value, Mapping):
         inner = ", ".join(
-            f"{_toml_key(k)} = {_toml_value(v, _join(field, k))}" for k, v in value.items()
+            f"{_toml_key(k)} = {_toml_value(v, join_key(field, k))}" for k, v in value.items()
         )
         return "{ " + inner + " }" if inner else "{}"
     raise InputError(field, f"cannot write {type(value).__name__} to TOML")
 
 
-def _join(prefix: str, key: str) -> str:
+def join_key(prefix: str, key: str) -> str:
+    """The dotted TOML path of ``key`` inside the table ``prefix``."""
     return f"{prefix}.{key}" if prefix else key
 
 
-def _key_text(key: str) -> str:
+def key_text(key: str) -> str:
     """A key as it is written in TOML: bare, or quoted and escaped.
 
     A key from a file may hold a newline, which must not split a one-line error message.

@@ -31,7 +31,7 @@ from pathlib import Path
 import pinocchio as pin
 
 from ..exceptions import ModelLoadError, UnknownNameError
-from .fingers import _frame_below, hand_roots
+from .fingers import frame_below, hand_roots
 
 #: Robot names for URDFs whose file stem is not the usual robot name: name -> URDF path
 #: relative to ``example-robot-data/robots``.
@@ -242,7 +242,7 @@ def _robot_hands_cached(robot: str, path: str) -> tuple[HandEntry, ...]:
         else:
             name, root_link = f"{robot}:{r.link}", r.link
         fid = model.getFrameId(r.link)
-        below = [model.names[j] for j in range(1, model.njoints) if _frame_below(model, j, fid)]
+        below = [model.names[j] for j in range(1, model.njoints) if frame_below(model, j, fid)]
         out.append(
             HandEntry(
                 name=name,
@@ -319,7 +319,7 @@ def shipped_urdfs() -> list[str]:
     )
 
 
-def _hand_name(name: str, root_link: str | None) -> str:
+def hand_name(name: str, root_link: str | None) -> str:
     """The name of hand ``name`` cut at ``root_link``: a known name when there is one."""
     robot = name.partition(":")[0]
     if HAND_ROOT_LINKS.get(name) == root_link or (":" not in name and root_link is None):

@@ -17,7 +17,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..exceptions import FingerDetectionError, InputError, UnknownNameError
-from .urdf import _actuated_names, _frame_ancestors
+from .urdf import actuated_names, frame_ancestors
 
 Array = NDArray[np.float64]
 
@@ -85,7 +85,7 @@ def tip_frames(model: pin.Model, collision: pin.GeometryModel | None = None) -> 
     has_body_below = [False] * n
     for i, f in enumerate(model.frames):
         if f.type == pin.FrameType.BODY:
-            for a in _frame_ancestors(model, i)[1:]:
+            for a in frame_ancestors(model, i)[1:]:
                 has_body_below[a] = True
     parents = {int(model.parents[j]) for j in range(1, model.njoints)}
     out = []
@@ -115,9 +115,10 @@ def chain_joints(model: pin.Model, frame_id: int) -> list[int]:
     return [int(j) for j in model.supports[model.frames[frame_id].parentJoint] if j > 0]
 
 
-def _detect_fingertips(
+def detect_fingertips(
     model: pin.Model, collision: pin.GeometryModel | None, name: str, whole_urdf: bool
 ) -> list[FingerSpec]:
+    """One :class:`FingerSpec` per detected fingertip; a whole robot needs a root link."""
     tips = tip_frames(model, collision)
     if whole_urdf and tips:
         longest = max(tips, key=lambda i: len(chain_joints(model, i)))
@@ -142,7 +143,8 @@ def _frame_id(model: pin.Model, name: str) -> int:
     return int(model.getFrameId(name))
 
 
-def _make_finger(model: pin.Model, collision: pin.GeometryModel | None, spec: FingerSpec) -> Finger:
+def make_finger(model: pin.Model, collision: pin.GeometryModel | None, spec: FingerSpec) -> Finger:
+    """The :class:`Finger` of ``spec``: its chain, tangent indices and tip sphere."""
     if not model.existFrame(spec.frame):
         raise UnknownNameError(
             "fingers", spec.frame, [f.name for f in model.frames], what="fingertip frame"
@@ -153,7 +155,7 @@ def _make_finger(model: pin.Model, collision: pin.GeometryModel | None, spec: Fi
         raise FingerDetectionError(
             f"fingers: frame '{spec.frame}' is not moved by any joint; it cannot be a fingertip"
         )
-    names = _actuated_names(model)
+    names = actuated_names(model)
     v_indices: list[int] = []
     for j in joints:
         v = int(model.joints[j].idx_v)  # a mimic joint has the index of the joint it follows
@@ -366,7 +368,7 @@ def hand_roots(model: pin.Model) -> list[HandRoot]:
         if any(c != b and c in _frame_chain(model, b) for c in candidates):
             continue  # nested in a higher hand
         below = [t for t in tips if b in ancestors[t]]
-        joints = [j for j in range(1, model.njoints) if _frame_below(model, j, b)]
+        joints = [j for j in range(1, model.njoints) if frame_below(model, j, b)]
         out.append(
             HandRoot(
                 link=model.frames[b].name,
@@ -401,7 +403,8 @@ def _frame_chain(model: pin.Model, fid: int) -> list[int]:
     return out
 
 
-def _frame_below(model: pin.Model, jid: int, root_fid: int) -> bool:
+def frame_below(model: pin.Model, jid: int, root_fid: int) -> bool:
+    """True when joint ``jid`` hangs below the frame ``root_fid``."""
     for i, f in enumerate(model.frames):
         if f.type == pin.FrameType.JOINT and f.parentJoint == jid:
             return root_fid in _frame_chain(model, i)

@@ -34,32 +34,32 @@ from . import ik
 from .catalogue import (
     EXAMPLE_ROBOT_DATA_HANDS,
     HAND_ROOT_LINKS,
-    _hand_name,
     available_hands,
     example_robot_data_share,
+    hand_name,
     shipped_urdf,
     shipped_urdfs,
 )
-from .fingers import Finger, FingerSpec, _detect_fingertips, _make_finger
+from .fingers import Finger, FingerSpec, detect_fingertips, make_finger
 from .ik import IKResult
 from .spatial import skew
 from .urdf import (
     Mimic,
-    _actuated_names,
-    _apply_mimics,
-    _couple_locked,
-    _coupling_matrix,
-    _extended_ancestors,
-    _is_mimic,
-    _joints_below,
-    _links_below,
-    _load_geometry,
-    _model_mimics,
-    _neutral_value,
-    _reduce,
-    _reroot,
-    _root_frame,
-    _urdf_mimics,
+    actuated_names,
+    apply_mimics,
+    couple_locked,
+    extended_ancestors,
+    is_mimic,
+    joints_below,
+    links_below,
+    load_geometry,
+    mimic_coupling,
+    model_mimics,
+    neutral_value,
+    reduce_model,
+    reroot,
+    root_frame,
+    urdf_mimics,
 )
 
 Array = NDArray[np.float64]
@@ -136,11 +136,11 @@ class Hand:
         object.__setattr__(self, "locked", types.MappingProxyType(locked))
 
     def _init_caches(self) -> None:
-        coupling, ext_scale = _coupling_matrix(self.model)
+        coupling, ext_scale = mimic_coupling(self.model)
         object.__setattr__(self, "_cache_q", b"")
         object.__setattr__(self, "_coupling", coupling)
         object.__setattr__(self, "_ext_scale", ext_scale)
-        object.__setattr__(self, "_anc_ext_t", _extended_ancestors(self.model).T)
+        object.__setattr__(self, "_anc_ext_t", extended_ancestors(self.model).T)
         object.__setattr__(self, "_ext_cols", {})
 
     # pickling: the model, fingers and collision geometry travel; the Pinocchio data is
@@ -207,7 +207,7 @@ class Hand:
                 urdf,
                 fingers=fingers,
                 package_dirs=[share],
-                name=_hand_name(text, root),
+                name=hand_name(text, root),
                 root_link=root,
                 locked=locked,
             )
@@ -229,7 +229,7 @@ class Hand:
             entry.urdf,
             fingers=fingers,
             package_dirs=[example_robot_data_share()],
-            name=_hand_name(entry.name, root),
+            name=hand_name(entry.name, root),
             root_link=root,
             locked=locked,
         )
@@ -311,16 +311,16 @@ class Hand:
         notes: list[str] = []
         mimic_notes: list[tuple[str, str]] = []  # (joint, remark)
         mimics = (
-            _urdf_mimics(xml_root, model, mimic_notes) if (mimic and xml_root is not None) else []
+            urdf_mimics(xml_root, model, mimic_notes) if (mimic and xml_root is not None) else []
         )
         keep_links: set[str] | None = None
         lock: dict[int, float] = {}
         if root_link is not None:
-            root_fid = _root_frame(model, root_link)
-            below = _joints_below(model, root_fid)
-            keep_links = _links_below(model, root_fid)
+            root_fid = root_frame(model, root_link)
+            below = joints_below(model, root_fid)
+            keep_links = links_below(model, root_fid)
             lock.update(
-                {j: _neutral_value(model, j) for j in range(1, model.njoints) if j not in below}
+                {j: neutral_value(model, j) for j in range(1, model.njoints) if j not in below}
             )
         for jname, value in (locked or {}).items():
             if not model.existJointName(jname):
@@ -331,15 +331,15 @@ class Hand:
             lock[int(model.getJointId(jname))] = val
         # remarks about joints the hand keeps only (a robot's other hand is not news)
         notes.extend(t for j, t in mimic_notes if int(model.getJointId(j)) not in lock)
-        mimics = _couple_locked(model, mimics, lock, notes)
+        mimics = couple_locked(model, mimics, lock, notes)
         if root_link is None and not fingers:  # fail before reading a robot's meshes
-            _detect_fingertips(model, None, name or path.stem, whole_urdf=True)
-        visual, collision = _load_geometry(model, path, xml_root, dirs, keep_links)
+            detect_fingertips(model, None, name or path.stem, whole_urdf=True)
+        visual, collision = load_geometry(model, path, xml_root, dirs, keep_links)
         if lock:
-            model, visual, collision = _reduce(model, visual, collision, lock)
+            model, visual, collision = reduce_model(model, visual, collision, lock)
         if root_link is not None:
-            _reroot(model, [g for g in (visual, collision) if g is not None], root_link)
-        model = _apply_mimics(model, mimics, notes)
+            reroot(model, [g for g in (visual, collision) if g is not None], root_link)
+        model = apply_mimics(model, mimics, notes)
         hand = cls.from_model(
             model,
             fingers=fingers,
@@ -379,7 +379,7 @@ class Hand:
         """
         for jid in range(1, model.njoints):
             joint = model.joints[jid]
-            if _is_mimic(joint):
+            if is_mimic(joint):
                 continue
             if joint.nv != 1:
                 raise ModelLoadError(
@@ -388,8 +388,8 @@ class Hand:
                 )
         specs = [FingerSpec(frame=f) if isinstance(f, str) else f for f in fingers or []]
         if not specs:
-            specs = _detect_fingertips(model, collision_model, name, root_link is None)
-        found = tuple(_make_finger(model, collision_model, s) for s in specs)
+            specs = detect_fingertips(model, collision_model, name, root_link is None)
+        found = tuple(make_finger(model, collision_model, s) for s in specs)
         if not found:
             raise FingerDetectionError(
                 f"hand: no finger chain found in '{name}' (no leaf link below a moving "
@@ -409,7 +409,7 @@ class Hand:
             visual_model=visual_model,
             collision_model=collision_model,
             root_link=root_link,
-            mimics=_model_mimics(model),
+            mimics=model_mimics(model),
             notes=tuple(notes),
         )
 
@@ -427,7 +427,7 @@ class Hand:
     @property
     def joint_names(self) -> list[str]:
         """Names of the actuated joints, in tangent-space order (coupled joints excluded)."""
-        return _actuated_names(self.model)
+        return actuated_names(self.model)
 
     @property
     def all_joint_names(self) -> list[str]:
@@ -459,7 +459,7 @@ class Hand:
         hi = np.full(self.nv, np.inf)
         for jid in range(1, self.model.njoints):
             joint = self.model.joints[jid]
-            if joint.nq != 1 or _is_mimic(joint):  # continuous joint: no limit
+            if joint.nq != 1 or is_mimic(joint):  # continuous joint: no limit
                 continue
             lo[joint.idx_v] = self.model.lowerPositionLimit[joint.idx_q]
             hi[joint.idx_v] = self.model.upperPositionLimit[joint.idx_q]
@@ -537,7 +537,7 @@ class Hand:
         for jid in range(1, self.model.njoints):
             joint = self.model.joints[jid]
             name = self.model.names[jid]
-            if _is_mimic(joint):
+            if is_mimic(joint):
                 mim = next(m for m in self.mimics if m.joint == name)
                 out[name] = mim.multiplier * out[mim.mimicked] + mim.offset
             elif joint.nq == 2:

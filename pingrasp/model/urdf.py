@@ -42,20 +42,22 @@ class Mimic:
 
 
 # ============================================================================ model helpers
-def _is_mimic(joint: pin.JointModel) -> bool:
+def is_mimic(joint: pin.JointModel) -> bool:
+    """True for a Pinocchio mimic joint."""
     return bool(joint.shortname() == "JointModelMimic")
 
 
-def _actuated_names(model: pin.Model) -> list[str]:
+def actuated_names(model: pin.Model) -> list[str]:
+    """Names of the actuated joints, in tangent-space order."""
     pairs = [
         (int(model.joints[j].idx_v), model.names[j])
         for j in range(1, model.njoints)
-        if not _is_mimic(model.joints[j])
+        if not is_mimic(model.joints[j])
     ]
     return [name for _, name in sorted(pairs)]
 
 
-def _coupling_matrix(model: pin.Model) -> tuple[Array, Array]:
+def mimic_coupling(model: pin.Model) -> tuple[Array, Array]:
     """``S`` (n_full, nv) and each extended column's multiplier (n_full,)."""
     n_full = int(model.nvExtended)
     s = np.zeros((n_full, int(model.nv)))
@@ -64,13 +66,13 @@ def _coupling_matrix(model: pin.Model) -> tuple[Array, Array]:
         joint = model.joints[jid]
         e, v = int(joint.idx_vExtended), int(joint.idx_v)
         width = int(joint.nvExtended)
-        a = float(joint.extract().scaling) if _is_mimic(joint) else 1.0
+        a = float(joint.extract().scaling) if is_mimic(joint) else 1.0
         s[e : e + width, v : v + width] = a * np.eye(width)
         scale[e : e + width] = a
     return s, scale
 
 
-def _extended_ancestors(model: pin.Model) -> NDArray[np.bool_]:
+def extended_ancestors(model: pin.Model) -> NDArray[np.bool_]:
     """``A[a, b]``: joint of extended dof a is a strict ancestor of that of dof b."""
     n_full = int(model.nvExtended)
     anc = np.zeros((n_full, n_full), dtype=bool)
@@ -82,7 +84,8 @@ def _extended_ancestors(model: pin.Model) -> NDArray[np.bool_]:
     return anc
 
 
-def _model_mimics(model: pin.Model) -> tuple[Mimic, ...]:
+def model_mimics(model: pin.Model) -> tuple[Mimic, ...]:
+    """The couplings of the model's mimic joints."""
     out = []
     for mimicking, mimicked in zip(model.mimicking_joints, model.mimicked_joints, strict=True):
         joint = model.joints[int(mimicking)].extract()
@@ -97,7 +100,7 @@ def _model_mimics(model: pin.Model) -> tuple[Mimic, ...]:
     return tuple(out)
 
 
-def _neutral_value(model: pin.Model, jid: int) -> float:
+def neutral_value(model: pin.Model, jid: int) -> float:
     """Lock value of a joint by default: 0 (its neutral position)."""
     del model, jid
     return 0.0
@@ -107,14 +110,15 @@ def _body_names(model: pin.Model) -> list[str]:
     return [f.name for f in model.frames if f.type == pin.FrameType.BODY]
 
 
-def _root_frame(model: pin.Model, root_link: str) -> int:
+def root_frame(model: pin.Model, root_link: str) -> int:
+    """Frame id of the link ``root_link``, or :class:`UnknownNameError`."""
     for i, f in enumerate(model.frames):
         if f.name == root_link and f.type == pin.FrameType.BODY:
             return i
     raise UnknownNameError("root_link", root_link, _body_names(model), what="link")
 
 
-def _frame_ancestors(model: pin.Model, fid: int) -> list[int]:
+def frame_ancestors(model: pin.Model, fid: int) -> list[int]:
     """Frame ids from ``fid`` up to the universe frame (both included)."""
     out = [fid]
     while fid != 0 and len(out) <= len(model.frames):
@@ -129,25 +133,27 @@ def _joint_frames(model: pin.Model) -> dict[int, int]:
     }
 
 
-def _joints_below(model: pin.Model, root_fid: int) -> set[int]:
+def joints_below(model: pin.Model, root_fid: int) -> set[int]:
+    """Ids of the joints below the frame ``root_fid``."""
     frames = _joint_frames(model)
     return {
         j
         for j in range(1, model.njoints)
-        if j in frames and root_fid in _frame_ancestors(model, frames[j])
+        if j in frames and root_fid in frame_ancestors(model, frames[j])
     }
 
 
-def _links_below(model: pin.Model, root_fid: int) -> set[str]:
+def links_below(model: pin.Model, root_fid: int) -> set[str]:
+    """Names of the links below the frame ``root_fid`` (itself included)."""
     return {
         f.name
         for i, f in enumerate(model.frames)
-        if f.type == pin.FrameType.BODY and root_fid in _frame_ancestors(model, i)
+        if f.type == pin.FrameType.BODY and root_fid in frame_ancestors(model, i)
     }
 
 
 # ---------------------------------------------------------------------------- mimic joints
-def _urdf_mimics(root: ET.Element, model: pin.Model, notes: list[tuple[str, str]]) -> list[Mimic]:
+def urdf_mimics(root: ET.Element, model: pin.Model, notes: list[tuple[str, str]]) -> list[Mimic]:
     """The ``<mimic>`` tags of a URDF, references repaired, chains composed."""
     raw: dict[str, Mimic] = {}
     for el in root.iter("joint"):
@@ -201,7 +207,7 @@ def _resolve_mimicked(model: pin.Model, joint: str, target: str) -> str | None:
     return None
 
 
-def _couple_locked(
+def couple_locked(
     model: pin.Model, mimics: list[Mimic], lock: dict[int, float], notes: list[str]
 ) -> list[Mimic]:
     """Couplings left after locking; a coupled joint of a locked one is locked with it."""
@@ -220,7 +226,7 @@ def _couple_locked(
     return kept
 
 
-def _apply_mimics(model: pin.Model, mimics: list[Mimic], notes: list[str]) -> pin.Model:
+def apply_mimics(model: pin.Model, mimics: list[Mimic], notes: list[str]) -> pin.Model:
     """Turn coupled joints into Pinocchio mimic joints; intersect the implied limits.
 
     Pinocchio needs the followed joint before its followers in the tree. When a follower
@@ -249,7 +255,7 @@ def _apply_mimics(model: pin.Model, mimics: list[Mimic], notes: list[str]) -> pi
         jp, jm = int(model.getJointId(m.mimicked)), int(model.getJointId(m.joint))
         for jid in (jp, jm):
             joint = model.joints[jid]
-            if joint.nq != 1 or joint.nv != 1 or _is_mimic(joint):
+            if joint.nq != 1 or joint.nv != 1 or is_mimic(joint):
                 raise ModelLoadError(
                     f"hand: coupled joint '{model.names[jid]}' is not a revolute or "
                     "prismatic joint; pingrasp couples only those (load with mimic=False)"
@@ -281,7 +287,7 @@ def _apply_mimics(model: pin.Model, mimics: list[Mimic], notes: list[str]) -> pi
 
 
 # ------------------------------------------------------------------ reduction, re-rooting
-def _reduce(
+def reduce_model(
     model: pin.Model,
     visual: pin.GeometryModel | None,
     collision: pin.GeometryModel | None,
@@ -334,9 +340,9 @@ def _repair_parent_frames(full: pin.Model, reduced: pin.Model) -> None:
             )
 
 
-def _reroot(model: pin.Model, geoms: list[pin.GeometryModel], root_link: str) -> None:
+def reroot(model: pin.Model, geoms: list[pin.GeometryModel], root_link: str) -> None:
     """Make the root link's frame the world: pre-multiply universe placements by T⁻¹."""
-    fid = _root_frame(model, root_link)
+    fid = root_frame(model, root_link)
     frame = model.frames[fid]
     if frame.parentJoint != 0:  # cannot happen: every joint above it is locked
         raise ModelLoadError(f"hand: root link '{root_link}' still moves after locking")
@@ -361,7 +367,7 @@ def _mesh_loader() -> object:
     return coal.CachedMeshLoader()
 
 
-def _load_geometry(
+def load_geometry(
     model: pin.Model,
     path: Path,
     xml_root: ET.Element | None,

@@ -140,7 +140,7 @@ _LOCAL = threading.local()
 _BUILD_KEYS = ("kp", "contact_angle", "compliance", "weight", "internal_force", "mu")
 
 
-def _hand() -> Hand:
+def shared_hand() -> Hand:
     """The paper's hand, loaded once per thread (a Hand's data must not be shared)."""
     hand = getattr(_LOCAL, "hand", None)
     if hand is None:
@@ -173,7 +173,7 @@ def build_paper_grasp(params: Mapping[str, Any], **fixed: Any) -> Grasp:
     kwargs: dict[str, Any] = {}
     for key, value in merged.items():
         kwargs[key] = bool(value) if key == "weight" else float(value)
-    return cs.paper_grasp(hand=_hand(), **kwargs)
+    return cs.paper_grasp(hand=shared_hand(), **kwargs)
 
 
 # ---------------------------------------------------------------------- helpers
@@ -183,13 +183,14 @@ def _fin(x: Any) -> float | None:
     return v if math.isfinite(v) else None
 
 
-def _jsonable(value: Any) -> Any:
+def jsonable(value: Any) -> Any:
+    """``value`` with numpy types as plain Python and NaN/inf as None (for results.json)."""
     if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
+        return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
+        return [jsonable(v) for v in value]
     if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
+        return jsonable(value.tolist())
     if isinstance(value, bool | np.bool_):
         return bool(value)
     if isinstance(value, int | np.integer):
@@ -199,7 +200,8 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
-def _label(d: Sequence[float]) -> str:
+def direction_label(d: Sequence[float]) -> str:
+    """A task direction as the paper writes it, e.g. ``(1, 1)/√2``."""
     s = math.sqrt(0.5)
     for scale, suffix in ((1.0, ""), (s, "/√2")):
         r = np.asarray(d[:2], dtype=float) / scale
@@ -264,7 +266,7 @@ def table_one(settings: Settings, executor: Executor) -> tuple[dict[str, Any], l
                     "weight": bool(r.param_dict["weight"]),
                     "direction_index": r.direction_index,
                     "direction": d.tolist(),
-                    "label": _label(d),
+                    "label": direction_label(d),
                     "alpha_max": r.alpha_max,
                     "wrench": (r.alpha_max * d).tolist(),
                     "energy_mJ": 1e3 * r.energy,
@@ -282,7 +284,7 @@ def table_one(settings: Settings, executor: Executor) -> tuple[dict[str, Any], l
     stiff = 2 * paper_e / paper_alpha**2  # 2E/|W|² [m/N]; one value for a quadratic energy
     return {
         "directions": dirs.tolist(),
-        "labels": [_label(d) for d in dirs],
+        "labels": [direction_label(d) for d in dirs],
         "paper": cs.PAPER_TABLE_I.tolist(),
         "paper_alpha": paper_alpha.tolist(),
         "paper_compliance_2E_over_W2": stiff.tolist(),
@@ -290,7 +292,8 @@ def table_one(settings: Settings, executor: Executor) -> tuple[dict[str, Any], l
     }, sweeps
 
 
-def _alphas(table: Mapping[str, Any], method: str, weight: bool) -> Array:
+def alphas(table: Mapping[str, Any], method: str, weight: bool) -> Array:
+    """α_max per task direction of one Table I column [N] (NaN where missing)."""
     out = np.full(len(cs.TASK_DIRECTIONS), np.nan)
     for r in table["rows"]:
         if r["method"] == method and r["weight"] == weight:
@@ -308,13 +311,13 @@ def table_two(table1: Mapping[str, Any], task: Task) -> dict[str, Any]:
     for method in METHODS:
         ours[method] = {}
         for weight in (True, False):
-            a = _alphas(table1, method, weight)[idx]
+            a = alphas(table1, method, weight)[idx]
             ours[method]["weight" if weight else "no_weight"] = task.acceleration_limits(a).tolist()
     return {
         "phases": [f"[{s}] {p}" for s, p in task.phases()],
         "accelerations": task.accelerations().tolist(),
         "disturbances": dirs.tolist(),
-        "disturbance_labels": [_label(d) for d in dirs],
+        "disturbance_labels": [direction_label(d) for d in dirs],
         "table_I_index": idx,
         "paper": list(PAPER_TABLE_II),
         "paper_from_table_I": paper_from_i.tolist(),
@@ -651,7 +654,7 @@ def critical_gains(quick: bool) -> dict[str, Any]:
 
 def _finger1_distance(angle: float) -> float:
     """Distance from finger 1's base to contact 1 at ``angle`` [m]."""
-    base = np.asarray(_hand().frame_placement(cs.PAPER_Q, "finger1_joint1").translation)
+    base = np.asarray(shared_hand().frame_placement(cs.PAPER_Q, "finger1_joint1").translation)
     c = cs.PAPER_CENTRE + cs.PAPER_RADIUS * np.array([math.cos(angle), math.sin(angle), 0.0])
     return float(np.linalg.norm(c - base))
 

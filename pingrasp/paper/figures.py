@@ -18,8 +18,15 @@ from ..design.sweep import SweepResult
 from ..design.task import PROFILES, Task
 from ..exceptions import IKError
 from . import casestudy as cs
-from .experiments import FIG4_PANELS, METHOD_NAMES, METHODS, THRESHOLD, _hand, build_paper_grasp
-from .report import _ring_file, _ring_note
+from .experiments import (
+    FIG4_PANELS,
+    METHOD_NAMES,
+    METHODS,
+    THRESHOLD,
+    build_paper_grasp,
+    shared_hand,
+)
+from .report import ring_file, ring_note
 
 Array = NDArray[np.float64]
 
@@ -78,12 +85,12 @@ def make_figures(results: Mapping[str, Any], sweeps: Mapping[str, Any], out: Pat
     files.append(plots.save(fig2, out / "fig4_alpha_min.png").name)
 
     # Fig. 5/6: tolerated forces and P_move per grasp
-    hand = _hand()
+    hand = shared_hand()
     for entry_eq, entry_inc in zip(
         results["rings"]["equilibrium"], results["rings"]["incremental"], strict=True
     ):
         kp, angle = entry_eq["kp"], entry_eq["contact_angle"]
-        name = _ring_file(kp, angle)
+        name = ring_file(kp, angle)
         fig = plots.new_figure(12, 11.5)
         grid = fig.add_gridspec(2, 2, hspace=0.35)
         try:
@@ -93,7 +100,7 @@ def make_figures(results: Mapping[str, Any], sweeps: Mapping[str, Any], out: Pat
         for col, entry in enumerate((entry_eq, entry_inc)):
             method = METHODS[col]
             ax = fig.add_subplot(grid[0, col], projection="polar")
-            note = _ring_note(entry, method)
+            note = ring_note(entry, method)
             plots.plot_tolerated_forces(
                 ax,
                 entry["theta"],

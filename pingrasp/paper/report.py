@@ -14,10 +14,19 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import InputError
-from .experiments import FIG4_PANELS, FIG5_GRASP, FIG6_GRASP, METHOD_NAMES, METHODS, _alphas, _label
+from .experiments import (
+    FIG4_PANELS,
+    FIG5_GRASP,
+    FIG6_GRASP,
+    METHOD_NAMES,
+    METHODS,
+    alphas,
+    direction_label,
+)
 
 
-def _ring_note(entry: Mapping[str, Any], method: str) -> str:
+def ring_note(entry: Mapping[str, Any], method: str) -> str:
+    """Why a ring figure has no rings (unreachable, unstable, weight not held), or ""."""
     if entry["unreachable"]:
         return "contact point unreachable"
     if entry["unstable_at_rest"]:
@@ -131,7 +140,8 @@ def render_report(results: Mapping[str, Any]) -> str:
     ours = t2["ours"]
     for i, phase in enumerate(t2["phases"]):
         add(
-            f"| {phase} | {_label(t2['accelerations'][i])} | {t2['disturbance_labels'][i]} | "
+            f"| {phase} | {direction_label(t2['accelerations'][i])} | "
+            f"{t2['disturbance_labels'][i]} | "
             f"{_f(t2['paper'][i])} | {_f(t2['paper_from_table_I'][i])} | "
             f"{_f(ours['equilibrium']['weight'][i])} | {_f(ours['incremental']['weight'][i])} | "
             f"{_f(ours['equilibrium']['no_weight'][i])} | "
@@ -229,7 +239,7 @@ def render_report(results: Mapping[str, Any]) -> str:
     add("|---|---|---|---|---|---|")
     for method in METHODS:
         for e in results["rings"][method]:
-            status = _ring_note(e, method).replace("\n", " ")
+            status = ring_note(e, method).replace("\n", " ")
             add(
                 f"| {_g(e['kp'])} | {_f(e['contact_angle'], 4)} | {METHOD_NAMES[method]} | "
                 f"{e['task_directions_held']} of {len(e['task_alpha'])}"
@@ -239,7 +249,7 @@ def render_report(results: Mapping[str, Any]) -> str:
             )
     add("")
     for e in results["rings"]["equilibrium"]:
-        name = _ring_file(e["kp"], e["contact_angle"])
+        name = ring_file(e["kp"], e["contact_angle"])
         add(f"![kp {_g(e['kp'])}, α_Xc1 {_f(e['contact_angle'], 4)}]({name})")
         add("")
     # sensitivity
@@ -331,10 +341,10 @@ def discussion(results: Mapping[str, Any]) -> list[str]:
     paper_alpha = np.asarray(t1["paper_alpha"])
     labels = t1["labels"]
     out = []
-    eq_w = _alphas(t1, "equilibrium", True)
-    inc_w = _alphas(t1, "incremental", True)
-    eq_n = _alphas(t1, "equilibrium", False)
-    inc_n = _alphas(t1, "incremental", False)
+    eq_w = alphas(t1, "equilibrium", True)
+    inc_w = alphas(t1, "incremental", True)
+    eq_n = alphas(t1, "equilibrium", False)
+    inc_n = alphas(t1, "incremental", False)
     mirror = [5, 4, 3, 2, 1, 0]  # x → −x mirror of each task direction
     sym = max(float(np.max(np.abs(a - a[mirror]))) for a in (eq_w, inc_w, eq_n, inc_n))
     out.append(
@@ -488,7 +498,8 @@ def _ring_entry(entries: Sequence[Mapping[str, Any]], kp: float, angle: float) -
     raise InputError("rings", f"no ring for kp = {kp}, angle = {angle}")
 
 
-def _ring_file(kp: float, angle: float) -> str:
+def ring_file(kp: float, angle: float) -> str:
+    """File name of the ring figure of grasp (kp, angle)."""
     if (kp, angle) == FIG5_GRASP:
         return "fig5_kp0.3_angle0.png"
     if (kp, angle) == FIG6_GRASP:

@@ -16,7 +16,7 @@ from pathlib import Path
 from ..design.executors import SerialExecutor
 from ..design.sweep import SweepResult
 from ..exceptions import InputError
-from .experiments import Settings, _jsonable, run
+from .experiments import Settings, jsonable, run
 from .figures import make_figures
 from .report import discussion, render_report
 
@@ -69,7 +69,7 @@ def main(out: Path, quick: bool = False, jobs: int | None = None) -> int:
     results["figures"] = make_figures(results, sweeps, out)
     results["timing"]["figures"] = time.perf_counter() - t0
     results["timing"]["total"] = time.perf_counter() - start
-    data = _jsonable(results)  # what results.json holds: the report is made from it only
+    data = jsonable(results)  # what results.json holds: the report is made from it only
     data["discussion"] = discussion(data)
     (out / "results.json").write_text(json.dumps(data, indent=1, allow_nan=False))
     (out / "report.md").write_text(render_report(data))

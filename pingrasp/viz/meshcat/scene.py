@@ -59,7 +59,7 @@ from ...model.grasp import Grasp
 from ...model.objects import Box, Cylinder, Disc, Sphere
 from ...stability.result import StabilityResult
 from .recorder import SceneRecorder, _TeeWindow
-from .server import LocalServer, _connect, require_meshcat
+from .server import LocalServer, connect, require_meshcat
 
 Array = NDArray[np.float64]
 
@@ -255,7 +255,7 @@ def show(
     if viewer is None:
         server = LocalServer()
         try:
-            live = _connect(server).window
+            live = connect(server).window
         except BaseException:
             server.close()
             raise

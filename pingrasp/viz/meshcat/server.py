@@ -176,7 +176,7 @@ def _drain(stream: Any) -> None:
             pass
 
 
-def _connect(server: LocalServer, timeout_ms: int = 60000) -> Any:
+def connect(server: LocalServer, timeout_ms: int = 60000) -> Any:
     """A ``meshcat.Visualizer`` connected to ``server`` (requests time out)."""
     meshcat = require_meshcat()
     import zmq
