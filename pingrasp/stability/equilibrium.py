@@ -40,6 +40,22 @@ _MAX_JUMP = 0.5
 #: step; a larger fall shortens the step, so a margin that dips below zero and recovers
 #: within one step (or a fold jumped over) is not missed.
 _CONE_DROP_FLOOR = 1e-3
+#: Continuity of an accepted step: the unit tangents (scaled) at its two ends make an angle
+#: whose cosine is at least this (about 25°); a larger turn means the step was too long to
+#: follow the curve, or the corrector landed on another branch, and the step is shortened.
+_MIN_COS = 0.9
+#: A Newton iterate whose residual is below this fraction of its tangent row scale (one
+#: scaled unit of every unknown) is an equilibrium to round-off (see _residual_converged).
+_RESIDUAL_TOL = 1e-12
+#: Steps (scaled arclength) below this are not shortened further for continuity checks:
+#: the bracket is then accepted as it is (and still verified after location).
+_DS_REFINE_MIN = 1e-7
+#: A located event value must be this small relative to its change across the bracket,
+#: otherwise the bracket spanned two branches (the event function jumped inside it).
+_ROOT_JUMP = 1e-4
+#: The step bound grows with α: ``max_step · max(1, _STEP_GROWTH · α / force scale)``, so
+#: a grasp that never fails reaches alpha_limit in tens of steps, not thousands.
+_STEP_GROWTH = 0.5
 
 
 @dataclass(frozen=True)
@@ -111,6 +127,7 @@ class _Point:
     events: Array
     newton: int
     y: Array | None = None  # increments from the anchor it was corrected from
+    negatives: int = 0  # negative eigenvalues of the reduced Hessian (Morse index)
 
 
 class _Path:
@@ -142,6 +159,9 @@ class _Path:
         self.sigma = np.ones(model.size + 1)
         self.mu = np.array([c.mu for c in grasp.contacts])
         self.exact_cone = grasp.cone == "exact" or model.m == 2
+        self._negatives = 0
+        self.limit_info: dict[str, Any] = {}
+        self.last_failure = ""  # what the last failed corrector did not achieve
 
     # ------------------------------------------------------------ pieces
     def set_scales(self, point: _Point) -> None:
@@ -175,7 +195,8 @@ class _Path:
             cones = (self.mu * phi[:, -1] - tang) / self.force_scale
         else:
             cones = model.grasp.cone_margins(state.phi.ravel()) / self.force_scale
-        stab = np.array([model.stability_margin(ev.T)])
+        margin, self._negatives = model.stability_spectrum(ev.T)
+        stab = np.array([margin])
         if self.limited.size:
             v = model.hand.to_tangent(state.q)[self.limited]
             dist = np.minimum(v - self.lo[self.limited], self.hi[self.limited] - v)
@@ -186,7 +207,8 @@ class _Path:
     def point(self, state: State, alpha: float, newton: int = 0) -> _Point:
         ev = self.model.evaluate(state, self.wrench(alpha))
         self.evaluations += 1
-        return _Point(state, alpha, ev, self.events(state, ev), newton)
+        events = self.events(state, ev)
+        return _Point(state, alpha, ev, events, newton, negatives=self._negatives)
 
     def tangent(self, pt: _Point, prev: Array) -> Array:
         """Unit tangent (scaled coordinates) at a point, oriented like ``prev``."""
@@ -224,7 +246,15 @@ class _Path:
             self.evaluations += 1
             self.newton_total += 1
             if not np.all(np.isfinite(ev.r)):
+                self.last_failure = "the residual became NaN/inf"
                 return None
+            if it > 1 and self._residual_converged(ev):
+                # at (or very near) a singular point, e.g. a bifurcation, Newton's step is
+                # dominated by round-off amplified along the critical mode while the point
+                # already is an equilibrium: accept it by its residual before stepping away
+                pt = self.point(state, alpha, it)
+                pt.y = y
+                return pt
             a = np.zeros((n + 1, n + 1))
             a[:n, :n] = ev.T
             a[:n, n] = self.r_alpha
@@ -243,7 +273,21 @@ class _Path:
                 pt = self.point(state, anchor.alpha + y[-1], it)
                 pt.y = y
                 return pt
+        self.last_failure = (
+            f"Newton did not converge within max_newton = {self.opts.max_newton} iterations "
+            f"(last scaled step {float(np.max(np.abs(step / sig))):.3g})"
+        )
         return None
+
+    def _residual_converged(self, ev: Evaluation) -> bool:
+        """The residual is at round-off level, each equation scaled by its tangent row.
+
+        Row i of ``T diag(σ)`` is the change of equation i for one scaled unit of each
+        unknown; a residual below ``_RESIDUAL_TOL`` of it is an equilibrium to that
+        relative accuracy.
+        """
+        rows = np.max(np.abs(ev.T * self.sigma[None, : self.model.size]), axis=1)
+        return bool(np.all(np.abs(ev.r) <= _RESIDUAL_TOL * np.maximum(rows, 1e-300)))
 
 
 def _event_info(path: _Path, index: int, pt: _Point) -> tuple[str, str | None, str | None]:
@@ -266,8 +310,14 @@ def _follow(
 ) -> tuple[list[_Point], _Point, int | None, int]:
     """Follow the path from ``start``; stop at the first event or at ``alpha_end``.
 
+    Every step is accepted only if it is continuous (see :func:`_step_check`); a step in
+    which an event changes sign is shortened until the sign change is bracketed tightly
+    on one branch, and only then located (:func:`_locate`), and the located root is
+    verified (a jump of the event function inside the bracket shortens the step again).
+
     Returns:
-        (accepted points, final point, event index or None, steps).
+        (accepted points, final point, event index or None, steps). Details of the limit
+        (the kind of instability) are left in ``path.limit_info``.
     """
     opts = path.opts
     points = [start]
@@ -283,14 +333,19 @@ def _follow(
     n_cones = path.model.n
     floors = np.full(n_cones + 1, _CONE_DROP_FLOOR)
     floors[n_cones] = _CONE_DROP_FLOOR * max(abs(float(start.events[n_cones])), 1e-300)
+    watched = slice(0, n_cones + 1)  # the cone margins and the stability margin
     while steps < opts.max_steps:
         steps += 1
-        guess = (ds * tau + 0.5 * ds * ds * kappa) * path.sigma
         if tau[-1] <= 0 and alpha_end is not None:
             # past a fold in the settling phase: the load cannot be held
+            path.limit_info = {"instability_kind": "fold"}
             return points, anchor, path.model.n, steps
         # the end of this phase: the base load (settling) or the search limit
         target = alpha_end if alpha_end is not None else opts.alpha_limit
+        # the step bound grows with α (relative steps), so that alpha_limit is reachable
+        ds_cap = opts.max_step * max(1.0, _STEP_GROWTH * abs(anchor.alpha) / path.force_scale)
+        ds = min(ds, ds_cap)
+        guess = (ds * tau + 0.5 * ds * ds * kappa) * path.sigma
         predicted = anchor.alpha + ds * tau[-1] * path.sigma[-1]
         ds_used = ds
         if tau[-1] > 0 and predicted >= target:
@@ -305,6 +360,7 @@ def _follow(
                 # of solutions (or past an event and back): take a shorter step instead
                 jump = float(np.max(np.abs((new.y - guess) / path.sigma)))
                 if jump > _MAX_JUMP * ds:
+                    path.last_failure = f"the corrector jumped {jump:.3g} from its predictor"
                     new = None
             if new is not None and new.alpha > target and tau[-1] > 0:
                 # the corrector went past the end of the phase (it used to be accepted:
@@ -313,19 +369,37 @@ def _follow(
                 new = path.correct(anchor, tau, ds_used, alpha_fixed=target)
         if new is None:
             kappa[:] = 0.0
-            ds *= 0.3
+            ds = 0.3 * ds_used
             if ds < 1e-10:
                 raise SolverError(
-                    f"equilibrium: continuation failed at alpha = {anchor.alpha:.6g} N: the "
-                    f"Newton corrector does not converge within max_newton = {opts.max_newton} "
-                    "iterations even for tiny steps (a singular tangent, or max_newton too "
-                    "small)"
+                    f"equilibrium: continuation failed at alpha = {anchor.alpha:.6g} N "
+                    f"(step {steps}, arclength step {ds_used:.3g}): {path.last_failure}, "
+                    "even for tiny steps (a singular tangent, or max_newton too small)"
                 )
             continue
+        tau_new = path.tangent(new, tau)
         crossed = np.flatnonzero((anchor.events >= 0) & (new.events < 0))
+        shorter = _step_check(path, anchor, new, tau, tau_new, crossed, floors, ds_used)
+        if shorter is not None and ds_used > _DS_REFINE_MIN:
+            kappa[:] = 0.0
+            ds = shorter
+            continue
         if crossed.size:
-            return points, *_locate(path, anchor, tau, ds_used, new, crossed, alpha_end), steps
-        watched = slice(0, path.model.n + 1)  # the cone margins and the stability margin
+            located = _locate(path, anchor, tau, ds_used, new, crossed, alpha_end)
+            if located is None:
+                # the event function jumped inside the bracket: two branches in one step
+                if ds_used > _DS_REFINE_MIN:
+                    kappa[:] = 0.0
+                    ds = 0.25 * ds_used
+                    continue
+                raise SolverError(
+                    f"equilibrium: the limit near alpha = {anchor.alpha:.6g} N (step {steps}, "
+                    f"arclength step {ds_used:.3g}) lies on a jump between two branches of "
+                    "equilibria that no shorter step resolves"
+                )
+            final, best = located
+            path.limit_info = _limit_info(path, tau, tau_new, final, best)
+            return points, final, best, steps
         drop = anchor.events[watched] - new.events[watched]
         if np.any(drop > 0.5 * anchor.events[watched] + floors):
             # a margin more than halved in one step: it may have dipped below zero and
@@ -338,16 +412,16 @@ def _follow(
             # α fell: the path went over a fold that the stability test did not flag
             # (it always should: a fold makes the reduced Hessian singular); stop at the
             # top of the fold, found where the tangent's α component vanishes
+            path.limit_info = {"instability_kind": "fold"}
             return points, _fold_top(path, anchor, tau, ds), path.model.n, steps
         points.append(new)
         if new.alpha >= target - 1e-15 * max(1.0, target):
             return points, new, (None if alpha_end is not None else -1), steps
-        tau_new = path.tangent(new, tau)
         kappa = (tau_new - tau) / ds_used
         tau = tau_new
         anchor = new
         if new.newton <= 3:
-            ds = min(ds * 1.6, opts.max_step)
+            ds = min(ds * 1.6, ds_cap)
         elif new.newton >= 7:
             ds *= 0.6
     if alpha_end is not None:
@@ -362,6 +436,76 @@ def _follow(
     )
 
 
+def _step_check(
+    path: _Path,
+    anchor: _Point,
+    new: _Point,
+    tau: Array,
+    tau_new: Array,
+    crossed: NDArray[np.intp],
+    floors: Array,
+    ds: float,
+) -> float | None:
+    """Continuity of the step ``anchor → new``: None if it is accepted, else a shorter step.
+
+    Checks: the tangent turns by less than ``acos(_MIN_COS)``; at most one eigenvalue of the
+    reduced Hessian changes sign; and a crossed cone or stability margin does not overshoot
+    (the root lies in the second half of the step, ``-f(new) <= f(anchor) + floor``), so
+    the bracket handed to the root finder is tight and on one branch. An overshoot is
+    shortened to just past the secant estimate of the root.
+    """
+    if float(tau_new @ tau) < _MIN_COS:
+        return 0.5 * ds
+    if abs(new.negatives - anchor.negatives) > 1:
+        return 0.5 * ds
+    n_watched = path.model.n + 1
+    sharp = [int(i) for i in crossed if i < n_watched]
+    if sharp:
+        f0 = anchor.events[sharp]
+        f1 = new.events[sharp]
+        over = -f1 > f0 + floors[sharp]
+        if np.any(over):
+            theta = float(np.min(f0 / (f0 - f1)))  # secant estimate of the first root
+            return ds * min(0.5, max(1.5 * theta, 0.02))
+    return None
+
+
+def _limit_info(
+    path: _Path, tau: Array, tau_new: Array, final: _Point, best: int
+) -> dict[str, Any]:
+    """Diagnostics of a located limit; for an instability, fold or bifurcation.
+
+    ``tau`` and ``tau_new`` are the unit tangents at the ends of the bracket (the far end
+    is past the root). At a fold the load passes through a maximum along the path (the
+    tangent's α component changes sign inside the bracket). At a bifurcation (a pitchfork:
+    a symmetric grasp under a symmetric load) the reduced Hessian becomes singular while α
+    still grows along the path: another branch of equilibria crosses the path there, and
+    the grasp can leave the path sideways; the limit is reported at the bifurcation point.
+    """
+    model = path.model
+    if best != model.n:
+        return {}
+    # the object motion of the critical mode: the null vector of the tangent matrix
+    _, _, vt = np.linalg.svd(final.ev.T)
+    mode = vt[-1, model.slices[0]] * path.sigma[model.slices[0]]
+    norm = float(np.linalg.norm(mode))
+    info: dict[str, Any] = {
+        "critical_object_motion": (mode / norm if norm > 0 else mode).tolist(),
+    }
+    # (the tangent at the root itself is not unique at a bifurcation: use the far end)
+    rising = float(tau_new[-1]) > 0.0 and float(tau[-1]) > 0
+    if rising:
+        info["instability_kind"] = "bifurcation"
+        info["instability"] = (
+            "bifurcation (pitchfork): the reduced Hessian is singular while the load still "
+            "grows along the path; another branch of equilibria crosses here"
+        )
+    else:
+        info["instability_kind"] = "fold"
+        info["instability"] = "fold: the load passes through a maximum along the path"
+    return info
+
+
 def _locate(
     path: _Path,
     anchor: _Point,
@@ -370,9 +514,16 @@ def _locate(
     new: _Point,
     crossed: NDArray[np.intp],
     alpha_end: float | None,
-) -> tuple[_Point, int]:
-    """Locate the first event between ``anchor`` (s = 0) and ``new`` (s = ds)."""
+) -> tuple[_Point, int] | None:
+    """Locate the first event between ``anchor`` (s = 0) and ``new`` (s = ds).
+
+    Returns None when the bracket is not on one branch: the event function jumps inside it
+    (the located value is not near zero) or a point inside it cannot be corrected.
+    """
     cache: dict[float, _Point] = {0.0: anchor, ds: new}
+
+    class _Discontinuous(Exception):
+        pass
 
     def increments(c: float) -> Array | None:
         # increments from *this* anchor (the anchor's own y refers to its predecessor)
@@ -397,11 +548,7 @@ def _locate(
             if pt is None and guess is not None:
                 pt = path.correct(anchor, tau, s)
             if pt is None:
-                raise SolverError(
-                    f"equilibrium: corrector failed while locating a limit near alpha = "
-                    f"{anchor.alpha:.6g} N: Newton did not converge within max_newton = "
-                    f"{path.opts.max_newton} iterations"
-                )
+                raise _Discontinuous
             cache[s] = pt
         return cache[s]
 
@@ -412,25 +559,34 @@ def _locate(
     best = -1
     candidates = list(crossed)
     done: set[int] = set()  # each event is located once (ties: two contacts slip at once)
-    while candidates:
-        idx = candidates.pop(0)
-        f_hi = at(hi).events[idx]
-        if f_hi >= 0:
-            continue
-        f0 = anchor.events[idx]
-        s_root = (
-            0.0
-            if f0 == 0
-            else brentq(
-                lambda s, i=idx: float(at(s).events[i]), 0.0, hi, xtol=xtol, rtol=1e-15, maxiter=200
+    try:
+        while candidates:
+            idx = candidates.pop(0)
+            f_hi = at(hi).events[idx]
+            if f_hi >= 0:
+                continue
+            f0 = anchor.events[idx]
+            s_root = (
+                0.0
+                if f0 == 0
+                else brentq(
+                    lambda s, i=idx: float(at(s).events[i]),
+                    0.0,
+                    hi,
+                    xtol=xtol,
+                    rtol=1e-15,
+                    maxiter=200,
+                )
             )
-        )
-        # keep the admissible side of the root
-        s_ok = s_root
-        hi, best = s_ok, int(idx)
-        done.add(best)
-        others = np.flatnonzero((anchor.events >= 0) & (at(hi).events < -1e-14))
-        candidates = [int(i) for i in others if i not in done]
+            # the root must be a zero of a continuous event function, not a jump
+            if abs(float(at(s_root).events[idx])) > _ROOT_JUMP * (f0 - f_hi) + 1e-300:
+                return None
+            hi, best = s_root, int(idx)
+            done.add(best)
+            others = np.flatnonzero((anchor.events >= 0) & (at(hi).events < -1e-14))
+            candidates = [int(i) for i in others if i not in done]
+    except _Discontinuous:
+        return None
     final = at(hi)
     final.events = np.maximum(
         final.events, np.where(np.arange(final.events.size) == best, 0, -np.inf)
@@ -607,6 +763,7 @@ class EquilibriumSolver:
             residual=float(np.max(np.abs(final.ev.r))),
             alpha_tolerance=opts.tol,
             stability_margin_at_limit=float(final.events[model.n]),
+            **path.limit_info,
         )
         return _result(model, path, reference, final, points, mode, contact, joint, diag, d6)
 

@@ -291,10 +291,20 @@ class EquilibriumModel:
 
     def stability_margin(self, tangent: Array) -> float:
         """Smallest eigenvalue of the reduced Hessian (> 0: stable), unit-scaled."""
+        return self.stability_spectrum(tangent)[0]
+
+    def stability_spectrum(self, tangent: Array) -> tuple[float, int]:
+        """Smallest eigenvalue of the reduced Hessian and its number of negative eigenvalues.
+
+        The count (the Morse index of the equilibrium) tells a continuation step that
+        crossed one eigenvalue (a fold or a simple bifurcation) from one that crossed
+        several at once (a step too long to be trusted).
+        """
         hr = self.reduced_hessian(tangent)
         if hr.size == 0:
-            return np.inf
-        return float(np.linalg.eigvalsh(hr)[0])
+            return np.inf, 0
+        eig = np.linalg.eigvalsh(hr)
+        return float(eig[0]), int(np.count_nonzero(eig < 0))
 
     # ------------------------------------------------------------ energy
     def elastic_energy(self, state: State) -> float:
