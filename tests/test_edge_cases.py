@@ -179,12 +179,9 @@ def _alpha_in(message: str) -> float:
 
 
 def test_continuation_failure_says_where_and_why() -> None:
+    # (max_newton = 1 used to fail here; shorter steps now recover it, and a corrector
+    # failure's message is tested in tests/test_solver_robustness.py)
     grasp = paper(weight=False)
-    with pytest.raises(SolverError) as info:
-        max_disturbance(grasp, D_DOWN_LEFT, max_newton=1)
-    message = str(info.value)
-    assert "max_newton = 1" in message
-    assert 0.0 <= _alpha_in(message) < 8.268793  # where: below the true limit
     with pytest.raises(SolverError) as info:
         max_disturbance(grasp, D_DOWN_LEFT, max_steps=2)
     message = str(info.value)

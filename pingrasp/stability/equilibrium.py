@@ -53,6 +53,10 @@ _DS_REFINE_MIN = 1e-7
 #: A located event value must be this small relative to its change across the bracket,
 #: otherwise the bracket spanned two branches (the event function jumped inside it).
 _ROOT_JUMP = 1e-4
+#: A stability crossing with α still rising at the far end of the step (a bifurcation) is
+#: approached until the step spans at most this relative change of α; an imperfect
+#: bifurcation whose fold is wider than this is then resolved on the path's own branch.
+_BIFURCATION_RESOLUTION = 3e-7
 #: The step bound grows with α: ``max_step · max(1, _STEP_GROWTH · α / force scale)``, so
 #: a grasp that never fails reaches alpha_limit in tens of steps, not thousands.
 _STEP_GROWTH = 0.5
@@ -334,6 +338,10 @@ def _follow(
     floors = np.full(n_cones + 1, _CONE_DROP_FLOOR)
     floors[n_cones] = _CONE_DROP_FLOOR * max(abs(float(start.events[n_cones])), 1e-300)
     watched = slice(0, n_cones + 1)  # the cone margins and the stability margin
+    # the last bracket of a bifurcation being approached: located if the approach stalls
+    # (the tangent is ill-defined at a branch point, so anchors very near it can fail)
+    pending: tuple[_Point, Array, float, _Point, NDArray[np.intp], Array] | None = None
+    resume: float | None = None  # after an approach step: the rest of the crossing step
     while steps < opts.max_steps:
         steps += 1
         if tau[-1] <= 0 and alpha_end is not None:
@@ -370,6 +378,14 @@ def _follow(
         if new is None:
             kappa[:] = 0.0
             ds = 0.3 * ds_used
+            if pending is not None and ds < _DS_REFINE_MIN:
+                anchor, tau, ds_used, new, crossed, tau_new = pending
+                located = _locate(path, anchor, tau, ds_used, new, crossed, alpha_end)
+                if located is not None:
+                    final, best = located
+                    path.limit_info = _limit_info(path, tau, tau_new, final, best)
+                    return points, final, best, steps
+                pending = None
             if ds < 1e-10:
                 raise SolverError(
                     f"equilibrium: continuation failed at alpha = {anchor.alpha:.6g} N "
@@ -383,6 +399,10 @@ def _follow(
         if shorter is not None and ds_used > _DS_REFINE_MIN:
             kappa[:] = 0.0
             ds = shorter
+            resume = None
+            if crossed.size and tau_new[-1] > 0 and path.model.n in crossed:
+                pending = (anchor, tau, ds_used, new, crossed, tau_new)
+                resume = ds_used - shorter  # the next step goes back to the far end
             continue
         if crossed.size:
             located = _locate(path, anchor, tau, ds_used, new, crossed, alpha_end)
@@ -420,7 +440,9 @@ def _follow(
         kappa = (tau_new - tau) / ds_used
         tau = tau_new
         anchor = new
-        if new.newton <= 3:
+        if resume is not None:
+            ds, resume = resume, None
+        elif new.newton <= 3:
             ds = min(ds * 1.6, ds_cap)
         elif new.newton >= 7:
             ds *= 0.6
@@ -463,10 +485,22 @@ def _step_check(
     if sharp:
         f0 = anchor.events[sharp]
         f1 = new.events[sharp]
+        theta = float(np.min(f0 / (f0 - f1)))  # secant estimate of the first root
         over = -f1 > f0 + floors[sharp]
         if np.any(over):
-            theta = float(np.min(f0 / (f0 - f1)))  # secant estimate of the first root
             return ds * min(0.5, max(1.5 * theta, 0.02))
+        stab = path.model.n
+        gap = abs(new.alpha - anchor.alpha) / max(abs(new.alpha), path.force_scale)
+        res = _BIFURCATION_RESOLUTION
+        if stab in sharp and tau_new[-1] > 0 and gap > res and theta * gap > 2 * res:
+            # the stability margin crossed zero while α still grows at the far end: a
+            # bifurcation, or an imperfect one whose fold the step jumped over onto another
+            # branch. Step to short of the root (leaving a tenth of the way, at least the
+            # resolution) and approach it: an imperfect bifurcation then shows its fold on
+            # the path's own branch, an exact one stays a bifurcation down to the
+            # resolution. (Not closer: the tangent is ill-defined at a branch point.)
+            dist = theta * gap  # relative α distance from the anchor to the root
+            return ds * max((dist - max(0.1 * dist, res)) / gap, 0.02 * theta)
     return None
 
 
