@@ -21,7 +21,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
+from scipy.linalg import lapack
 from scipy.optimize import brentq
 
 from ..exceptions import InputError, SolverError
@@ -132,6 +134,7 @@ class _Point:
     newton: int
     y: Array | None = None  # increments from the anchor it was corrected from
     negatives: int = 0  # negative eigenvalues of the reduced Hessian (Morse index)
+    exact: bool = True  # False: ev (and the stability event) are from the last iterate
 
 
 class _Path:
@@ -154,6 +157,8 @@ class _Path:
             [i for i in moving if np.isfinite(lo[i]) or np.isfinite(hi[i])], dtype=int
         )
         self.lo, self.hi = lo, hi
+        self._lo_lim, self._hi_lim = lo[self.limited], hi[self.limited]
+        self._neutral = np.asarray(pin.neutral(model.hand.model))
         grasp = model.grasp
         self.force_scale = max(
             float(np.max(np.abs(model.phi0))) if model.phi0.size else 0.0,
@@ -182,10 +187,14 @@ class _Path:
 
     @staticmethod
     def _solve(a: Array, b: Array) -> Array:
-        try:
-            return np.asarray(np.linalg.solve(a, b))
-        except np.linalg.LinAlgError:
-            return np.asarray(np.linalg.lstsq(a, b, rcond=None)[0])
+        """``a⁻¹ b`` by LAPACK's LU directly, least squares when ``a`` is singular.
+
+        (Small systems: NumPy's wrapper costs more than the factorisation.)
+        """
+        _, _, x, info = lapack.dgesv(a, b)
+        if info == 0 and np.all(np.isfinite(x)):
+            return np.asarray(x)
+        return np.asarray(np.linalg.lstsq(a, b, rcond=None)[0])
 
     def wrench(self, alpha: float) -> Array:
         return np.asarray(self.w_base + alpha * self.d6)
@@ -202,8 +211,11 @@ class _Path:
         margin, self._negatives = model.stability_spectrum(ev.T)
         stab = np.array([margin])
         if self.limited.size:
-            v = model.hand.to_tangent(state.q)[self.limited]
-            dist = np.minimum(v - self.lo[self.limited], self.hi[self.limited] - v)
+            if model._vector_q:  # tangent coordinates are the joint values themselves
+                v = state.q[self.limited] - self._neutral[self.limited]
+            else:
+                v = model.hand.to_tangent(state.q)[self.limited]
+            dist = np.minimum(v - self._lo_lim, self._hi_lim - v)
         else:
             dist = np.zeros(0)
         return np.concatenate([cones, stab, dist])
@@ -214,11 +226,22 @@ class _Path:
         events = self.events(state, ev)
         return _Point(state, alpha, ev, events, newton, negatives=self._negatives)
 
+    def exact(self, pt: _Point) -> _Point:
+        """``pt`` itself, or (lazy) the same state evaluated: exact tangent and events."""
+        if pt.exact:
+            return pt
+        out = self.point(pt.state, pt.alpha, pt.newton)
+        out.y = pt.y
+        return out
+
     def tangent(self, pt: _Point, prev: Array) -> Array:
         """Unit tangent (scaled coordinates) at a point, oriented like ``prev``."""
         n = self.model.size
-        jac = np.hstack([pt.ev.T, self.r_alpha[:, None]]) * self.sigma[None, :]
-        a = np.vstack([jac, prev[None, :]])
+        a = np.empty((n + 1, n + 1))
+        a[:n, :n] = pt.ev.T
+        a[:n, n] = self.r_alpha
+        a[:n] *= self.sigma
+        a[n] = prev
         b = np.zeros(n + 1)
         b[-1] = 1.0
         t = self._solve(a, b)
@@ -232,10 +255,15 @@ class _Path:
         alpha_fixed: float | None = None,
         guess: Array | None = None,
         newton_tol: float | None = None,
+        lazy: bool = False,
     ) -> _Point | None:
         """Newton corrector from ``anchor`` along ``tau`` by ``ds`` (or at fixed α).
 
         ``guess`` replaces the predictor ``ds τ`` (increments from the anchor, unscaled).
+        ``lazy``: the converged state is not evaluated again; its tangent matrix (and so its
+        stability event) is the last iterate's, off by about the last Newton step, while
+        the cone and joint events, which depend on the state alone, are exact (used by the
+        event location for the cone events; see :meth:`exact`).
         """
         model = self.model
         n = model.size
@@ -256,9 +284,8 @@ class _Path:
                 # at (or very near) a singular point, e.g. a bifurcation, Newton's step is
                 # dominated by round-off amplified along the critical mode while the point
                 # already is an equilibrium: accept it by its residual before stepping away
-                pt = self.point(state, alpha, it)
-                pt.y = y
-                return pt
+                events = self.events(state, ev)
+                return _Point(state, alpha, ev, events, it, y, negatives=self._negatives)
             a = np.zeros((n + 1, n + 1))
             a[:n, :n] = ev.T
             a[:n, n] = self.r_alpha
@@ -274,6 +301,11 @@ class _Path:
             y = y + step
             if float(np.max(np.abs(step / sig))) < (newton_tol or self.opts.newton_tol):
                 state = model.retract(anchor.state, y[:n])
+                if lazy:
+                    events = self.events(state, ev)
+                    return _Point(
+                        state, anchor.alpha + y[-1], ev, events, it, y, self._negatives, False
+                    )
                 pt = self.point(state, anchor.alpha + y[-1], it)
                 pt.y = y
                 return pt
@@ -330,6 +362,8 @@ def _follow(
     tau[-1] = 1.0
     tau = path.tangent(anchor, tau)
     ds = min(opts.step, opts.max_step)
+    # per accepted point: its tangent and the step taken from it (to back up one point)
+    history: list[tuple[Array, float]] = [(tau, ds)]
     steps = 0
     kappa = np.zeros_like(tau)  # curvature estimate (scaled): quadratic predictor
     # how much a margin may fall in one step beyond half its value: the cone margins are
@@ -362,7 +396,7 @@ def _follow(
             ds_used = min(ds, (target - anchor.alpha) / (tau[-1] * path.sigma[-1]))
             new = path.correct(anchor, tau, ds_used, alpha_fixed=target)
         else:
-            new = path.correct(anchor, tau, ds, guess=guess, newton_tol=opts.path_tol)
+            new = path.correct(anchor, tau, ds, guess=guess, newton_tol=opts.path_tol, lazy=True)
             if new is not None and new.y is not None:
                 # a corrector that lands far from its predictor may be on another branch
                 # of solutions (or past an event and back): take a shorter step instead
@@ -395,6 +429,25 @@ def _follow(
             continue
         tau_new = path.tangent(new, tau)
         crossed = np.flatnonzero((anchor.events >= 0) & (new.events < 0))
+        if crossed.size:
+            # path points are lazy (their stability event is the last Newton iterate's):
+            # a crossing is judged on exact values at both ends
+            new = path.exact(new)
+            if not anchor.exact:
+                exact = path.exact(anchor)
+                if np.any((exact.events < 0) & (anchor.events >= 0)) and len(points) > 1:
+                    # the anchor itself was past an event: back up one point and take the
+                    # step that reached it again (it now crosses the event)
+                    points.pop()
+                    history.pop()
+                    anchor = points[-1]
+                    tau, ds = history[-1]
+                    kappa[:] = 0.0
+                    resume = None
+                    continue
+                anchor = exact
+                points[-1] = exact
+            crossed = np.flatnonzero((anchor.events >= 0) & (new.events < 0))
         shorter = _step_check(path, anchor, new, tau, tau_new, crossed, floors, ds_used)
         if shorter is not None and ds_used > _DS_REFINE_MIN:
             kappa[:] = 0.0
@@ -435,6 +488,8 @@ def _follow(
             path.limit_info = {"instability_kind": "fold"}
             return points, _fold_top(path, anchor, tau, ds), path.model.n, steps
         points.append(new)
+        history[-1] = (tau, ds_used)
+        history.append((tau_new, ds_used))
         if new.alpha >= target - 1e-15 * max(1.0, target):
             return points, new, (None if alpha_end is not None else -1), steps
         kappa = (tau_new - tau) / ds_used
@@ -555,6 +610,10 @@ def _locate(
     (the located value is not near zero) or a point inside it cannot be corrected.
     """
     cache: dict[float, _Point] = {0.0: anchor, ds: new}
+    stab = path.model.n
+    # the cone and joint-limit events depend on the state alone: their root search need not
+    # evaluate the tangent matrix at each converged point (see _Path.correct, lazy)
+    lazy = [True]
 
     class _Discontinuous(Exception):
         pass
@@ -578,9 +637,9 @@ def _locate(
                 near = min(cache, key=lambda c: abs(c - s))
                 base = increments(near)
                 guess = None if base is None else base + (s - near) * tau * path.sigma
-            pt = path.correct(anchor, tau, s, guess=guess)
+            pt = path.correct(anchor, tau, s, guess=guess, lazy=lazy[0])
             if pt is None and guess is not None:
-                pt = path.correct(anchor, tau, s)
+                pt = path.correct(anchor, tau, s, lazy=lazy[0])
             if pt is None:
                 raise _Discontinuous
             cache[s] = pt
@@ -600,6 +659,11 @@ def _locate(
             if f_hi >= 0:
                 continue
             f0 = anchor.events[idx]
+            lazy[0] = idx != stab
+            if not lazy[0]:  # the stability event needs each point's own tangent matrix
+                for c in list(cache):
+                    cache[c] = path.exact(cache[c])
+                f_hi = cache[hi].events[idx] if hi in cache else at(hi).events[idx]
             s_root = (
                 0.0
                 if f0 == 0
@@ -621,7 +685,7 @@ def _locate(
             candidates = [int(i) for i in others if i not in done]
     except _Discontinuous:
         return None
-    final = at(hi)
+    final = path.exact(at(hi))
     final.events = np.maximum(
         final.events, np.where(np.arange(final.events.size) == best, 0, -np.inf)
     )

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
-from scipy.linalg import null_space
+from scipy.linalg import lapack, null_space
 
 from ..grasp import Grasp
 from ..objects import Pose
@@ -81,14 +81,25 @@ class Evaluation:
 
 
 def _project(h: Array, a: Array) -> Array:
-    """``Zᵀ H Z`` with Z an orthonormal basis of null(A) (QR when A has full row rank)."""
-    k = a.shape[0]
-    q, rr = np.linalg.qr(a.T, mode="complete")
-    diag = np.abs(np.diag(rr))
-    if diag.size and float(np.min(diag)) > 1e-10 * max(float(np.max(diag)), 1e-300):
-        z = q[:, k:]
-    else:
-        z = null_space(a, rcond=1e-10)
+    """``Zᵀ H Z`` with Z an orthonormal basis of null(A) (QR when A has full row rank).
+
+    The QR goes straight to LAPACK (``dgeqrf``/``dorgqr``: the matrices are ~10 × 10 and
+    NumPy's wrapper costs more than the factorisation); the SVD null space is the fallback
+    for a rank-deficient A.
+    """
+    k, npr = a.shape
+    if k < npr:
+        qr, tau, _, info = lapack.dgeqrf(a.T)
+        if info == 0:
+            diag = np.abs(np.diag(qr[:k, :k]))
+            if float(np.min(diag)) > 1e-10 * max(float(np.max(diag)), 1e-300):
+                full = np.zeros((npr, npr))
+                full[:, :k] = qr
+                q, _, info = lapack.dorgqr(full, tau)
+                if info == 0:
+                    z = q[:, k:]
+                    return np.asarray(z.T @ h @ z)
+    z = null_space(a, rcond=1e-10)
     return np.asarray(z.T @ h @ z)
 
 
@@ -150,6 +161,7 @@ class EquilibriumModel:
         # their force is kept at its preload (equation dφ = 0) instead of a singular solve.
         self._kq_diag = np.diag(self.kq)
         self._neg_cs_diag = -np.diag(self.cs.ravel())
+        self._setup_fast_assembly()
         self.inactive = np.zeros(self.n * self.m, dtype=bool)
         self.inactive_idx = np.zeros(0, dtype=int)
         rest = self.evaluate(self.initial_state(), np.zeros(6))
@@ -157,6 +169,45 @@ class EquilibriumModel:
         scale = max(float(np.max(np.abs(rows))), 1e-300)
         self.inactive = np.all(np.abs(rows) <= 1e-12 * scale, axis=1) & self.rigid
         self.inactive_idx = self.slices[2].start + np.flatnonzero(self.inactive)
+
+    def _setup_fast_assembly(self) -> None:
+        """Constant index maps and matrices of the stacked (all contacts at once) assembly.
+
+        Stacked notation (see :meth:`evaluate`): ``JV, JW`` (3n, nv) the point Jacobians one
+        contact above the other; ``Rc`` (3n, n m) the block diagonal of the contact axes;
+        ``Lx`` (3n, 3n) the block diagonal of the ``[λ_k]×``; ``S3`` (3, 3n) the sum over
+        contacts; ``SX`` (3, 3n) the row of the ``[s_k]×``.
+        """
+        n, m = self.n, self.m
+        hand = self.hand
+        self._fids = [f.tip_frame_id for f in self.fingers]
+        self._local = np.array(self.local_points, dtype=float).reshape(n, 3)
+        # every joint a vector space (revolute with limits, prismatic): q ⊕ v = q + v
+        self._vector_q = (
+            (not self.coupled)
+            and all(j.nq == j.nv for j in hand.model.joints[1:])
+            and hand.model.nq == hand.model.nv == self.nv
+        )
+        self._frames_comp = np.ascontiguousarray(self.frames_o[:, :, self.comp])  # (n, 3, m)
+        k, i, j = np.meshgrid(np.arange(n), np.arange(3), np.arange(m), indexing="ij")
+        self._rc_idx = ((3 * k + i).ravel(), (m * k + j).ravel())
+        k, i, j = np.meshgrid(np.arange(n), np.arange(3), np.arange(3), indexing="ij")
+        self._lx_idx = ((3 * k + i).ravel(), (3 * k + j).ravel())
+        s3 = np.tile(np.eye(3), (1, n))  # (3, 3n)
+        b_lin, b_rot = self.B[:3], self.B[3:]
+        self._bl_s3 = b_lin.T @ s3  # (mo, 3n)
+        self._br_s3 = b_rot.T @ s3
+        # [v]× as a linear map of v: skew(v).ravel() = v @ _SKEW
+        self._skew_map = np.zeros((3, 9))
+        for comp, row, col, sign in (
+            (2, 0, 1, -1.0),
+            (1, 0, 2, 1.0),
+            (2, 1, 0, 1.0),
+            (0, 1, 2, -1.0),
+            (1, 2, 0, -1.0),
+            (0, 2, 1, 1.0),
+        ):
+            self._skew_map[comp, 3 * row + col] = sign
 
     # ------------------------------------------------------------ states
     def initial_state(self) -> State:
@@ -172,8 +223,9 @@ class EquilibriumModel:
         """The state moved by increments ``dz = (ξ, dq, dφ)`` (object twist on the left)."""
         xi = self.B @ dz[self.slices[0]]
         rot = pin.exp3(xi[3:]) @ state.rotation
+        dq = dz[self.slices[1]]
         return State(
-            q=pin.integrate(self.hand.model, state.q, dz[self.slices[1]]),
+            q=state.q + dq if self._vector_q else pin.integrate(self.hand.model, state.q, dq),
             position=state.position + xi[:3],
             rotation=rot,
             phi=state.phi + dz[self.slices[2]].reshape(self.n, self.m),
@@ -186,11 +238,40 @@ class EquilibriumModel:
 
     def joint_deflection(self, state: State) -> Array:
         """``q ⊖ q_ref`` in tangent coordinates, shape (nv,)."""
+        if self._vector_q:
+            return np.asarray(state.q - self.q_ref)
         return np.asarray(pin.difference(self.hand.model, self.q_ref, state.q))
 
     # ------------------------------------------------------------ residual
     def kinematics(self, q: Array) -> tuple[Array, Array, Array]:
-        """Finger contact points (n, 3) and their Jacobians Jv, Jw (n, 3, nv), world axes."""
+        """Finger contact points (n, 3) and their Jacobians Jv, Jw (n, 3, nv), world axes.
+
+        One forward pass for all fingers (Pinocchio's joint Jacobians), then each tip
+        frame's Jacobian; the same numbers as :meth:`Hand.point_jacobians` per finger.
+        """
+        n, nv = self.n, self.nv
+        if self.coupled:
+            return self._kinematics_per_finger(q)
+        hand = self.hand
+        hand._update(q)
+        model, data = hand.model, hand.data
+        lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        jac = np.empty((n, 6, nv))
+        rot = np.empty((n, 3, 3))
+        trans = np.empty((n, 3))
+        for k, fid in enumerate(self._fids):
+            jac[k] = pin.getFrameJacobian(model, data, fid, lwa)
+            placement = data.oMf[fid]
+            rot[k] = placement.rotation
+            trans[k] = placement.translation
+        arm = (rot @ self._local[:, :, None])[:, :, 0]  # (n, 3)
+        jw = jac[:, 3:, :]
+        # v_p = v_f + ω × arm = v_f − [arm]× ω
+        jv = jac[:, :3, :] - (arm @ self._skew_map).reshape(n, 3, 3) @ jw
+        return trans + arm, jv, np.ascontiguousarray(jw)
+
+    def _kinematics_per_finger(self, q: Array) -> tuple[Array, Array, Array]:
+        """:meth:`kinematics` through :meth:`Hand.point_jacobians` (coupled joints)."""
         n, nv = self.n, self.nv
         p = np.empty((n, 3))
         jv = np.empty((n, 3, nv))
@@ -201,6 +282,76 @@ class EquilibriumModel:
 
     def evaluate(self, state: State, wrench: Array) -> Evaluation:
         """Residual and tangent at ``state`` under the world wrench ``wrench`` (6,).
+
+        The stacked assembly (all contacts in a few matrix products, see
+        :meth:`_setup_fast_assembly`); :meth:`evaluate_reference` is the same model written
+        contact by contact, kept as its check. With ``λ`` (3n) the stacked world forces:
+        ``r_q = Kq Δq + JVᵀ λ``, ``T_qφ = JVᵀ Rc = T_φqᵀ``, ``T_qq = Kq + Σ Jv_kᵀ [λ_k]× Jw_k``
+        (ancestor-ordered), ``T_xq = B_rotᵀ Σ [λ_k]× Jv_k = T_qxᵀ``, ``r_x = −Bᵀ(W + Gw λ)``
+        with ``Gw = [I …; [s_k]× …]``, ``T_xφ = −Bᵀ Gw Rc = T_φxᵀ``, ``r_φ = Rcᵀ (p − c) −
+        Cs (φ − φ₀)``.
+        """
+        m, n, nv = self.m, self.n, self.nv
+        sx, sq, sf = self.slices
+        b_rot = self.B[3:]
+        p, jv, jw = self.kinematics(state.q)
+        rs = state.rotation @ self._frames_comp  # (n, 3, m) world contact axes
+        lam = (rs @ state.phi[:, :, None])[:, :, 0]  # (n, 3)
+        s = p - state.position
+        c = state.position + self.points_o @ state.rotation.T
+        lx = (lam @ self._skew_map).reshape(n, 3, 3)
+        sxm = (s @ self._skew_map).reshape(n, 3, 3)
+        big_jv = jv.reshape(3 * n, nv)
+        rc = np.zeros((3 * n, n * m))
+        rc[self._rc_idx] = rs.ravel()
+        lxd = np.zeros((3 * n, 3 * n))
+        lxd[self._lx_idx] = lx.ravel()
+        lamv = lam.ravel()
+        sx_row = sxm.transpose(1, 0, 2).reshape(3, 3 * n)
+        bg = self._bl_s3 + b_rot.T @ sx_row  # Bᵀ Gw, (mo, 3n)
+
+        r = np.empty(self.size)
+        t = np.zeros((self.size, self.size))
+        r[sq] = self.kq * self.joint_deflection(state) + lamv @ big_jv
+        if self.coupled:  # Sᵀ H_full S, see Hand.contact_hessian_term
+            hq = np.zeros((nv, nv))
+            for k in range(n):
+                hq += self.hand.contact_hessian_term(
+                    state.q, self.fingers[k], self.local_points[k], lam[k]
+                )
+        else:
+            m1 = big_jv.T @ (lxd @ jw.reshape(3 * n, nv))
+            hq = np.where(self.anc_t, m1, m1.T)
+        t[sq, sq] = self._kq_diag + hq
+        t_qf = big_jv.T @ rc
+        t[sq, sf] = t_qf
+        t[sf, sq] = t_qf.T
+        t_xq = self._br_s3 @ (lxd @ big_jv)
+        t[sx, sq] = t_xq
+        t[sq, sx] = t_xq.T
+        total = np.asarray(wrench, dtype=float)
+        r[sx] = -(self.B.T @ total + bg @ lamv)
+        lsum = lx.sum(axis=0)
+        txx = np.zeros((6, 6))
+        txx[:3, 3:] = -lsum
+        txx[3:, :3] = lsum
+        txx[3:, 3:] = -sx_row @ lx.reshape(3 * n, 3)
+        t[sx, sx] = -self.B.T @ txx @ self.B
+        t_xf = -bg @ rc
+        t[sx, sf] = t_xf
+        t[sf, sx] = t_xf.T
+        r[sf] = rc.T @ (p - c).ravel() - (self.cs * (state.phi - self.phi0)).ravel()
+        t[sf, sf] = self._neg_cs_diag
+        if self.inactive_idx.size:
+            idx = self.inactive_idx
+            r[idx] = 0.0
+            t[idx, :] = 0.0
+            t[:, idx] = 0.0
+            t[idx, idx] = 1.0
+        return Evaluation(r=r, T=t, points=p)
+
+    def evaluate_reference(self, state: State, wrench: Array) -> Evaluation:
+        """:meth:`evaluate` written contact by contact (the check of the fast assembly).
 
         Vectorised over the contacts (shapes: n contacts, m components, nv joints).
         """
@@ -303,7 +454,9 @@ class EquilibriumModel:
         hr = self.reduced_hessian(tangent)
         if hr.size == 0:
             return np.inf, 0
-        eig = np.linalg.eigvalsh(hr)
+        eig, _, info = lapack.dsyevd(hr, compute_v=0)  # (LAPACK directly: small matrix)
+        if info != 0 or not np.all(np.isfinite(eig)):
+            eig = np.linalg.eigvalsh(hr)
         return float(eig[0]), int(np.count_nonzero(eig < 0))
 
     # ------------------------------------------------------------ energy
