@@ -192,15 +192,23 @@ class _Path:
         (Small systems: NumPy's wrapper costs more than the factorisation.)
         """
         _, _, x, info = lapack.dgesv(a, b)
-        if info == 0 and np.all(np.isfinite(x)):
+        if info == 0 and np.isfinite(x.sum()):
             return np.asarray(x)
         return np.asarray(np.linalg.lstsq(a, b, rcond=None)[0])
 
     def wrench(self, alpha: float) -> Array:
         return np.asarray(self.w_base + alpha * self.d6)
 
-    def events(self, state: State, ev: Evaluation) -> Array:
-        """Event functions (>= 0 while the grasp holds): cones, stability, joint limits."""
+    def state_events(self, state: State) -> Array:
+        """:meth:`events` without the stability margin (set to +inf): the state alone."""
+        out = self.events(state, None)
+        return out
+
+    def events(self, state: State, ev: Evaluation | None) -> Array:
+        """Event functions (>= 0 while the grasp holds): cones, stability, joint limits.
+
+        ``ev`` None: the stability margin is not computed (+inf).
+        """
         model = self.model
         if self.exact_cone:
             phi = state.phi
@@ -208,8 +216,11 @@ class _Path:
             cones = (self.mu * phi[:, -1] - tang) / self.force_scale
         else:
             cones = model.grasp.cone_margins(state.phi.ravel()) / self.force_scale
-        margin, self._negatives = model.stability_spectrum(ev.T)
-        stab = np.array([margin])
+        if ev is None:
+            stab = np.array([np.inf])
+        else:
+            margin, self._negatives = model.stability_spectrum(ev.T)
+            stab = np.array([margin])
         if self.limited.size:
             if model._vector_q:  # tangent coordinates are the joint values themselves
                 v = state.q[self.limited] - self._neutral[self.limited]
@@ -277,7 +288,7 @@ class _Path:
             ev = model.evaluate(state, self.wrench(alpha))
             self.evaluations += 1
             self.newton_total += 1
-            if not np.all(np.isfinite(ev.r)):
+            if not np.isfinite(ev.r.sum()):
                 self.last_failure = "the residual became NaN/inf"
                 return None
             if it > 1 and self._residual_converged(ev):
@@ -664,10 +675,11 @@ def _locate(
                 for c in list(cache):
                     cache[c] = path.exact(cache[c])
                 f_hi = cache[hi].events[idx] if hi in cache else at(hi).events[idx]
-            s_root = (
-                0.0
-                if f0 == 0
-                else brentq(
+            s_root: float | None = 0.0 if f0 == 0 else None
+            if s_root is None and lazy[0]:
+                s_root = _newton_root(path, at, tau, idx, f0, hi, float(f_hi), xtol)
+            if s_root is None:
+                s_root = brentq(
                     lambda s, i=idx: float(at(s).events[i]),
                     0.0,
                     hi,
@@ -675,7 +687,6 @@ def _locate(
                     rtol=1e-15,
                     maxiter=200,
                 )
-            )
             # the root must be a zero of a continuous event function, not a jump
             if abs(float(at(s_root).events[idx])) > _ROOT_JUMP * (f0 - f_hi) + 1e-300:
                 return None
@@ -690,6 +701,53 @@ def _locate(
         final.events, np.where(np.arange(final.events.size) == best, 0, -np.inf)
     )
     return final, best
+
+
+def _newton_root(
+    path: _Path,
+    at: Any,
+    tau: Array,
+    idx: int,
+    f_lo: float,
+    hi: float,
+    f_hi: float,
+    xtol: float,
+) -> float | None:
+    """Root of a state-only event (cone, joint limit) on ``[0, hi]`` by safeguarded Newton.
+
+    The event's derivative along the path is a finite difference of the event along the
+    point's tangent (the event depends on the state alone, so it costs no model
+    evaluation); a Newton step that leaves the bracket is replaced by bisection. Quadratic
+    convergence: typically 3 corrections instead of Brent's 5 to 7. None if it does not
+    converge in 12 steps (the caller then uses Brent's method).
+    """
+    model = path.model
+    n = model.size
+    lo = 0.0
+    s = hi * f_lo / (f_lo - f_hi)  # secant start
+    for _ in range(12):
+        pt = at(s)
+        f = float(pt.events[idx])
+        if f >= 0:
+            lo, f_lo = s, f
+        else:
+            hi, f_hi = s, f
+        tan = path.tangent(pt, tau)
+        along = float(tau @ tan)  # ds (anchor's arclength) per unit of the point's tangent
+        h = 1e-6 * max(hi - lo, xtol)
+        if along <= 0:
+            s_new = 0.5 * (lo + hi)
+        else:
+            dz = (h / along) * tan * path.sigma
+            f_h = float(path.state_events(model.retract(pt.state, dz[:n]))[idx])
+            der = (f_h - f) / h
+            s_new = s - f / der if der != 0 else 0.5 * (lo + hi)
+            if not lo < s_new < hi:
+                s_new = 0.5 * (lo + hi)
+        if abs(s_new - s) <= xtol or hi - lo <= xtol:
+            return s_new if lo <= s_new <= hi else 0.5 * (lo + hi)
+        s = s_new
+    return None
 
 
 def _fold_top(path: _Path, anchor: _Point, tau: Array, ds: float) -> _Point:

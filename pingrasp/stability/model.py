@@ -169,6 +169,10 @@ class EquilibriumModel:
         scale = max(float(np.max(np.abs(rows))), 1e-300)
         self.inactive = np.all(np.abs(rows) <= 1e-12 * scale, axis=1) & self.rigid
         self.inactive_idx = self.slices[2].start + np.flatnonzero(self.inactive)
+        # constraint rows of the reduced Hessian: compliant ones eliminated, rigid projected
+        self._compliant_rows = np.flatnonzero(~self.rigid)
+        self._cs_compliant = self.cs.ravel()[self._compliant_rows]
+        self._rigid_rows = np.flatnonzero(self.rigid & ~self.inactive)
 
     def _setup_fast_assembly(self) -> None:
         """Constant index maps and matrices of the stacked (all contacts at once) assembly.
@@ -430,13 +434,11 @@ class EquilibriumModel:
         h = tangent[:npr, :npr]
         a = tangent[npr:, :npr]
         h = 0.5 * (h + h.T)
-        comp = ~self.rigid
-        rigid = self.rigid & ~self.inactive
-        if np.any(comp):
-            cs = self.cs.ravel()[comp]
+        comp, rigid = self._compliant_rows, self._rigid_rows
+        if comp.size:
             ac = a[comp]
-            h = h + ac.T @ (ac / cs[:, None])
-        if np.any(rigid):
+            h = h + ac.T @ (ac / self._cs_compliant[:, None])
+        if rigid.size:
             h = _project(h, a[rigid])
         return np.asarray(0.5 * (h + h.T))
 
@@ -455,7 +457,7 @@ class EquilibriumModel:
         if hr.size == 0:
             return np.inf, 0
         eig, _, info = lapack.dsyevd(hr, compute_v=0)  # (LAPACK directly: small matrix)
-        if info != 0 or not np.all(np.isfinite(eig)):
+        if info != 0 or not np.isfinite(eig.sum()):
             eig = np.linalg.eigvalsh(hr)
         return float(eig[0]), int(np.count_nonzero(eig < 0))
 
