@@ -7,8 +7,13 @@ the vectorised linear model. Run from the repository root:
     python benchmarks/bench_solvers.py            # full (about a minute)
     python benchmarks/bench_solvers.py --quick    # a few repetitions
 
-Targets on a 2-core machine (issue "Stability solvers"): equilibrium <= 5 ms per direction
-(planar), <= 30 ms (Allegro, 4 fingers); linear >= 100 000 directions/s vectorised.
+Targets on a 2-core machine (issue 12, "Equilibrium solver ... 8x faster"): paper hand one
+direction via ``analyse`` <= 1 ms, one ``max_disturbance`` call <= 2 ms; Allegro 4-fingertip
+grasp <= 2 ms per direction (``analyse``). Earlier targets (issue "Stability solvers"):
+linear >= 100 000 directions/s vectorised.
+
+To compare with another checkout (same API), run this script with ``PYTHONPATH`` pointing
+at it: ``PYTHONPATH=/path/to/other python benchmarks/bench_solvers.py --quick``.
 """
 
 from __future__ import annotations
@@ -83,12 +88,31 @@ def bench_grasp(name: str, grasp: Grasp, directions: np.ndarray, repeat: int) ->
     ms = median_ms(lambda: analyse(grasp, directions), max(1, repeat // 3))
     label = "equilibrium via analyse() (settling shared)"
     print(f"{label:<44} {ms / len(directions):>8.2f} ms/direction")
+    evals = [r.diagnostics.get("evaluations", 0) for r in analyse(grasp, directions)]
+    print(f"model evaluations per direction (analyse): {statistics.mean(evals):.1f}")
     errs = []
     for d in directions:
         a = max_disturbance(grasp, d).alpha_max
         b = max_disturbance(grasp, d, tol=1e-12, newton_tol=1e-10).alpha_max
         errs.append(abs(a - b) / max(abs(b), 1e-300))
     print(f"equilibrium accuracy vs tol=1e-12 run: max relative error {max(errs):.2e}")
+
+
+def bench_equilibrium(repeat: int) -> None:
+    """Issue 12's three solver timings only (median ms), with evaluations per direction."""
+    print(f"python {platform.python_version()}, numpy {np.__version__}, {platform.machine()}")
+    paper = paper_grasp(weight=True)
+    per_dir = [median_ms(partial(max_disturbance, paper, d), repeat) for d in TASK_DIRECTIONS]
+    print(f"paper hand, one max_disturbance call: {statistics.median(per_dir):.2f} ms")
+    ms = median_ms(lambda: analyse(paper, TASK_DIRECTIONS), repeat)
+    print(f"paper hand, analyse (settling shared): {ms / 6:.2f} ms/direction")
+    allegro = allegro_grasp()
+    dirs = np.vstack([np.eye(6)[:3], -np.eye(6)[:3]])
+    ms = median_ms(lambda: analyse(allegro, dirs), repeat)
+    print(f"Allegro 4 fingertips, analyse: {ms / 6:.2f} ms/direction")
+    for name, g, ds in (("paper", paper, TASK_DIRECTIONS), ("allegro", allegro, dirs)):
+        evals = [r.diagnostics.get("evaluations", 0) for r in analyse(g, ds)]
+        print(f"{name}: model evaluations per direction {statistics.mean(evals):.1f}")
 
 
 def bench_linear(grasp: Grasp, n: int) -> None:
@@ -105,8 +129,14 @@ def main() -> None:
     """Run the benchmark and print a Markdown-friendly report."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repetitions")
+    parser.add_argument(
+        "--equilibrium-only", action="store_true", help="skip incremental, linear, accuracy"
+    )
     args = parser.parse_args()
     repeat = 3 if args.quick else 15
+    if args.equilibrium_only:
+        bench_equilibrium(repeat)
+        return
     print(f"python {platform.python_version()}, numpy {np.__version__}, {platform.machine()}")
     paper = paper_grasp(weight=True)
     bench_grasp("paper hand (planar, with weight)", paper, TASK_DIRECTIONS, repeat)

@@ -10,9 +10,34 @@ Path following on the exact model (:mod:`pingrasp.stability.model`):
    steps), which stays well posed through a fold;
 4. after every accepted step the event functions are checked: each contact's cone margin,
    the smallest eigenvalue of the reduced Hessian (stability), the distance of each joint
-   to its limits. The first event that changes sign is located by Brent's method on the
-   arclength, so ``alpha_max`` is found to a relative tolerance (default 1e-8), not just
-   "the last step that passed".
+   to its limits. The first event that changes sign is located on the arclength (a
+   safeguarded Newton iteration for the state-only events, Brent's method for the
+   stability margin), so ``alpha_max`` is found to a relative tolerance (default 1e-8),
+   not just "the last step that passed".
+
+No silent branch jumps (issue 12). Every step is checked for continuity before it is
+accepted: the corrected point must lie near its predictor, the unit tangent may turn by at
+most ~25° (``_MIN_COS``), the number of negative eigenvalues of the reduced Hessian may
+change by at most one, and a margin may not fall by more than half in one step. A step in
+which an event changes sign is shortened until the sign change is bracketed tightly (no
+overshoot past the secant root), and the located root is verified to be a zero of a
+continuous event function (a jump inside the bracket means two branches: shorter step).
+A stability crossing while α still grows at the far end is a bifurcation (pitchfork of a
+symmetric grasp under a symmetric load) or an imperfect one: the path approaches it in
+shrinking accepted steps down to a relative resolution of 3e-7 in α, so an imperfect
+bifurcation shows its fold on the branch the path is on; an exact one is reported as
+``instability`` at the bifurcation, ``diagnostics["instability_kind"] = "bifurcation"``
+(``"fold"`` otherwise) with the object motion of the critical mode. Newton iterates at
+round-off residual are accepted (at a branch point the step is round-off amplified along
+the critical mode). The step bound grows with α (``max_step · max(1, α / (2 · force
+scale))``), so a grasp that never fails reaches ``alpha_limit`` (``search_limit``) in tens
+of steps. A failure names α, the step number and size and what did not converge, after
+the step was shortened down to nothing.
+
+Speed: path points are "lazy" (the converged state keeps the last Newton iterate's
+tangent matrix; cone and joint events are exact, being functions of the state alone);
+both ends of a step that crosses an event are evaluated exactly, and an anchor found to be
+past an event makes the path back up one point.
 """
 
 from __future__ import annotations
@@ -21,7 +46,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 from scipy.linalg import lapack
 from scipy.optimize import brentq
@@ -150,15 +174,9 @@ class _Path:
         self.r_alpha = model.load_derivative(d6)
         self.newton_total = 0
         self.evaluations = 0
-        lo, hi = model.hand.lower_limits, model.hand.upper_limits
-        # joints of the fingers in contact that have limits (the others do not move)
-        moving = sorted({i for f in model.fingers for i in f.v_indices})
-        self.limited = np.array(
-            [i for i in moving if np.isfinite(lo[i]) or np.isfinite(hi[i])], dtype=int
-        )
+        lo, hi, self.limited, self._neutral = model.joint_limit_data()
         self.lo, self.hi = lo, hi
         self._lo_lim, self._hi_lim = lo[self.limited], hi[self.limited]
-        self._neutral = np.asarray(pin.neutral(model.hand.model))
         grasp = model.grasp
         self.force_scale = max(
             float(np.max(np.abs(model.phi0))) if model.phi0.size else 0.0,
@@ -291,7 +309,7 @@ class _Path:
             if not np.isfinite(ev.r.sum()):
                 self.last_failure = "the residual became NaN/inf"
                 return None
-            if it > 1 and self._residual_converged(ev):
+            if it > 2 and self._residual_converged(ev):
                 # at (or very near) a singular point, e.g. a bifurcation, Newton's step is
                 # dominated by round-off amplified along the critical mode while the point
                 # already is an equilibrium: accept it by its residual before stepping away

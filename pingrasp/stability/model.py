@@ -162,6 +162,7 @@ class EquilibriumModel:
         self._kq_diag = np.diag(self.kq)
         self._neg_cs_diag = -np.diag(self.cs.ravel())
         self._setup_fast_assembly()
+        self._limit_data: tuple[Array, Array, NDArray[np.intp], Array] | None = None
         self.inactive = np.zeros(self.n * self.m, dtype=bool)
         self.inactive_idx = np.zeros(0, dtype=int)
         rest = self.evaluate(self.initial_state(), np.zeros(6))
@@ -212,6 +213,21 @@ class EquilibriumModel:
             (0, 2, 1, 1.0),
         ):
             self._skew_map[comp, 3 * row + col] = sign
+
+    def joint_limit_data(self) -> tuple[Array, Array, NDArray[np.intp], Array]:
+        """(lower, upper) limits (nv,), the limited moving dofs, the neutral q (cached).
+
+        The moving dofs are those of the fingers in contact (the others do not move).
+        """
+        if self._limit_data is None:
+            hand = self.hand
+            lo, hi = hand.lower_limits, hand.upper_limits
+            moving = sorted({i for f in self.fingers for i in f.v_indices})
+            limited = np.array(
+                [i for i in moving if np.isfinite(lo[i]) or np.isfinite(hi[i])], dtype=int
+            )
+            self._limit_data = (lo, hi, limited, np.asarray(pin.neutral(hand.model)))
+        return self._limit_data
 
     # ------------------------------------------------------------ states
     def initial_state(self) -> State:
