@@ -62,14 +62,20 @@ def allegro_grasp() -> Grasp:
     )
 
 
+#: The clock: wall time (default) or this process's CPU time (``--cpu``: on a shared,
+#: loaded machine the CPU time of a single-threaded call is close to its idle wall time,
+#: while the wall time also counts the waits for a core).
+CLOCK: Callable[[], float] = time.perf_counter
+
+
 def median_ms(fn: Callable[[], object], repeat: int) -> float:
-    """Median wall time of ``fn`` [ms] over ``repeat`` calls (after one warm-up call)."""
+    """Median time of ``fn`` [ms] over ``repeat`` calls (after one warm-up call)."""
     fn()
     times = []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         fn()
-        times.append(time.perf_counter() - t0)
+        times.append(CLOCK() - t0)
     return 1e3 * statistics.median(times)
 
 
@@ -132,7 +138,11 @@ def main() -> None:
     parser.add_argument(
         "--equilibrium-only", action="store_true", help="skip incremental, linear, accuracy"
     )
+    parser.add_argument("--cpu", action="store_true", help="process CPU time, not wall time")
     args = parser.parse_args()
+    global CLOCK
+    if args.cpu:
+        CLOCK = time.process_time
     repeat = 3 if args.quick else 15
     if args.equilibrium_only:
         bench_equilibrium(repeat)

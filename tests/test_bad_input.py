@@ -348,11 +348,12 @@ CASES: list[Case] = [
     Case("stretched-fingers-linear", toml(STRETCHED, "--method", "linear"),
          ("linear:", "singular", "finger1_tip t", "stretched finger")),
     Case("one-contact-unresisted", toml(ONE_CONTACT), ("unresisted", "rotation about axis")),
-    # (max_newton = 1 alone now converges on shorter steps; a tolerance below round-off
-    # with it cannot, and the message still names the budget)
+    # (max_newton = 1 alone now converges on shorter steps and a retry with 4x the budget;
+    # with a tolerance below round-off the limit cannot be located, and the message says
+    # where: alpha, the step number and size)
     Case("solver-max-newton-1",
          toml(put("analysis.equilibrium", {"max_newton": 1, "newton_tol": 1e-15})),
-         ("equilibrium:", "alpha =", "max_newton = 1")),
+         ("equilibrium:", "alpha =", "(step ", "arclength step")),
     Case("solver-max-steps-2", toml(put("analysis.equilibrium", {"max_steps": 2})),
          ("equilibrium:", "base load", "2 continuation steps")),
 ]

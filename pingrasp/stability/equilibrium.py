@@ -188,6 +188,8 @@ class _Path:
         self.exact_cone = grasp.cone == "exact" or model.m == 2
         self._negatives = 0
         self.limit_info: dict[str, Any] = {}
+        self.rescue = False  # the last-resort retry of _follow (4x Newton budget) is on
+        self.locate_failure = ""  # why the last event location failed
         self.last_failure = ""  # what the last failed corrector did not achieve
 
     # ------------------------------------------------------------ pieces
@@ -300,7 +302,10 @@ class _Path:
         y = ds * tau * sig if guess is None else guess.copy()  # unscaled (δ, Δα)
         if alpha_fixed is not None:
             y[-1] = alpha_fixed - anchor.alpha
-        for it in range(1, self.opts.max_newton + 1):
+        budget = self.opts.max_newton * (4 if self.rescue else 1)
+        if self.rescue and newton_tol is not None:
+            newton_tol = 10.0 * newton_tol
+        for it in range(1, budget + 1):
             state = model.retract(anchor.state, y[:n])
             alpha = anchor.alpha + y[-1]
             ev = model.evaluate(state, self.wrench(alpha))
@@ -340,6 +345,7 @@ class _Path:
                 return pt
         self.last_failure = (
             f"Newton did not converge within max_newton = {self.opts.max_newton} iterations "
+            f"{'(x4 on the retry) ' if self.rescue else ''}"
             f"(last scaled step {float(np.max(np.abs(step / sig))):.3g})"
         )
         return None
@@ -450,10 +456,17 @@ def _follow(
                     return points, final, best, steps
                 pending = None
             if ds < 1e-10:
+                if not path.rescue:
+                    # last resort before failing: 4x the Newton budget and 10x looser path
+                    # points (the located limit is still corrected to newton_tol)
+                    path.rescue = True
+                    ds = min(opts.step, opts.max_step) * 1e-3
+                    continue
                 raise SolverError(
                     f"equilibrium: continuation failed at alpha = {anchor.alpha:.6g} N "
                     f"(step {steps}, arclength step {ds_used:.3g}): {path.last_failure}, "
-                    "even for tiny steps (a singular tangent, or max_newton too small)"
+                    "even for tiny steps and after a retry with 4x max_newton (a singular "
+                    "tangent, or max_newton too small)"
                 )
             continue
         tau_new = path.tangent(new, tau)
@@ -496,8 +509,8 @@ def _follow(
                     continue
                 raise SolverError(
                     f"equilibrium: the limit near alpha = {anchor.alpha:.6g} N (step {steps}, "
-                    f"arclength step {ds_used:.3g}) lies on a jump between two branches of "
-                    "equilibria that no shorter step resolves"
+                    f"arclength step {ds_used:.3g}) could not be located: "
+                    f"{path.locate_failure}"
                 )
             final, best = located
             path.limit_info = _limit_info(path, tau, tau_new, final, best)
@@ -670,6 +683,9 @@ def _locate(
             if pt is None and guess is not None:
                 pt = path.correct(anchor, tau, s, lazy=lazy[0])
             if pt is None:
+                path.locate_failure = (
+                    f"the corrector failed inside the bracket ({path.last_failure})"
+                )
                 raise _Discontinuous
             cache[s] = pt
         return cache[s]
@@ -707,6 +723,10 @@ def _locate(
                 )
             # the root must be a zero of a continuous event function, not a jump
             if abs(float(at(s_root).events[idx])) > _ROOT_JUMP * (f0 - f_hi) + 1e-300:
+                path.locate_failure = (
+                    "the event function jumps inside the bracket (two branches of "
+                    "equilibria) even for the shortest step"
+                )
                 return None
             hi, best = s_root, int(idx)
             done.add(best)
@@ -828,9 +848,23 @@ def _result(
         diagnostics=diagnostics,
         path_alpha=np.array([p.alpha for p in pts]),
         path_q=np.array([p.state.q for p in pts]).reshape(len(pts), model.q0.size),
-        path_pose=np.array([p.state.pose.matrix() for p in pts]).reshape(len(pts), 4, 4),
+        path_pose=_pose_matrices(pts),
         path_forces=np.array([p.state.phi for p in pts]).reshape(len(pts), model.n, model.m),
     )
+
+
+def _pose_matrices(pts: list[_Point]) -> Array:
+    """Object poses of path points as 4 × 4 homogeneous matrices, shape (p, 4, 4).
+
+    (Built directly from the states: a :class:`Pose` per point would validate each
+    rotation again, which cost more than the solve on short paths.)
+    """
+    out = np.zeros((len(pts), 4, 4))
+    out[:, 3, 3] = 1.0
+    if pts:
+        out[:, :3, :3] = [p.state.rotation for p in pts]
+        out[:, :3, 3] = [p.state.position for p in pts]
+    return out
 
 
 #: (mode, path, final point, path points, limiting contact, limiting joint)
