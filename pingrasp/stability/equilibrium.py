@@ -10,9 +10,34 @@ Path following on the exact model (:mod:`pingrasp.stability.model`):
    steps), which stays well posed through a fold;
 4. after every accepted step the event functions are checked: each contact's cone margin,
    the smallest eigenvalue of the reduced Hessian (stability), the distance of each joint
-   to its limits. The first event that changes sign is located by Brent's method on the
-   arclength, so ``alpha_max`` is found to a relative tolerance (default 1e-8), not just
-   "the last step that passed".
+   to its limits. The first event that changes sign is located on the arclength (a
+   safeguarded Newton iteration for the state-only events, Brent's method for the
+   stability margin), so ``alpha_max`` is found to a relative tolerance (default 1e-8),
+   not just "the last step that passed".
+
+No silent branch jumps (issue 12). Every step is checked for continuity before it is
+accepted: the corrected point must lie near its predictor, the unit tangent may turn by at
+most ~25° (``_MIN_COS``), the number of negative eigenvalues of the reduced Hessian may
+change by at most one, and a margin may not fall by more than half in one step. A step in
+which an event changes sign is shortened until the sign change is bracketed tightly (no
+overshoot past the secant root), and the located root is verified to be a zero of a
+continuous event function (a jump inside the bracket means two branches: shorter step).
+A stability crossing while α still grows at the far end is a bifurcation (pitchfork of a
+symmetric grasp under a symmetric load) or an imperfect one: the path approaches it in
+shrinking accepted steps down to a relative resolution of 3e-7 in α, so an imperfect
+bifurcation shows its fold on the branch the path is on; an exact one is reported as
+``instability`` at the bifurcation, ``diagnostics["instability_kind"] = "bifurcation"``
+(``"fold"`` otherwise) with the object motion of the critical mode. Newton iterates at
+round-off residual are accepted (at a branch point the step is round-off amplified along
+the critical mode). The step bound grows with α (``max_step · max(1, α / (2 · force
+scale))``), so a grasp that never fails reaches ``alpha_limit`` (``search_limit``) in tens
+of steps. A failure names α, the step number and size and what did not converge, after
+the step was shortened down to nothing.
+
+Speed: path points are "lazy" (the converged state keeps the last Newton iterate's
+tangent matrix; cone and joint events are exact, being functions of the state alone);
+both ends of a step that crosses an event are evaluated exactly, and an anchor found to be
+past an event makes the path back up one point.
 """
 
 from __future__ import annotations
@@ -22,6 +47,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.linalg import lapack
 from scipy.optimize import brentq
 
 from ..constants import ALPHA_LIMIT
@@ -42,6 +68,26 @@ _MAX_JUMP = 0.5
 #: step; a larger fall shortens the step, so a margin that dips below zero and recovers
 #: within one step (or a fold jumped over) is not missed.
 _CONE_DROP_FLOOR = 1e-3
+#: Continuity of an accepted step: the unit tangents (scaled) at its two ends make an angle
+#: whose cosine is at least this (about 25°); a larger turn means the step was too long to
+#: follow the curve, or the corrector landed on another branch, and the step is shortened.
+_MIN_COS = 0.9
+#: A Newton iterate whose residual is below this fraction of its tangent row scale (one
+#: scaled unit of every unknown) is an equilibrium to round-off (see _residual_converged).
+_RESIDUAL_TOL = 1e-12
+#: Steps (scaled arclength) below this are not shortened further for continuity checks:
+#: the bracket is then accepted as it is (and still verified after location).
+_DS_REFINE_MIN = 1e-7
+#: A located event value must be this small relative to its change across the bracket,
+#: otherwise the bracket spanned two branches (the event function jumped inside it).
+_ROOT_JUMP = 1e-4
+#: A stability crossing with α still rising at the far end of the step (a bifurcation) is
+#: approached until the step spans at most this relative change of α; an imperfect
+#: bifurcation whose fold is wider than this is then resolved on the path's own branch.
+_BIFURCATION_RESOLUTION = 3e-7
+#: The step bound grows with α: ``max_step · max(1, _STEP_GROWTH · α / force scale)``, so
+#: a grasp that never fails reaches alpha_limit in tens of steps, not thousands.
+_STEP_GROWTH = 0.5
 
 
 @dataclass(frozen=True)
@@ -88,6 +134,8 @@ class _Point:
     events: Array
     newton: int
     y: Array | None = None  # increments from the anchor it was corrected from
+    negatives: int = 0  # negative eigenvalues of the reduced Hessian (Morse index)
+    exact: bool = True  # False: ev (and the stability event) are from the last iterate
 
 
 class _Path:
@@ -103,13 +151,9 @@ class _Path:
         self.r_alpha = model.load_derivative(d6)
         self.newton_total = 0
         self.evaluations = 0
-        lo, hi = model.hand.lower_limits, model.hand.upper_limits
-        # joints of the fingers in contact that have limits (the others do not move)
-        moving = sorted({i for f in model.fingers for i in f.v_indices})
-        self.limited = np.array(
-            [i for i in moving if np.isfinite(lo[i]) or np.isfinite(hi[i])], dtype=int
-        )
+        lo, hi, self.limited, self._neutral = model.joint_limit_data()
         self.lo, self.hi = lo, hi
+        self._lo_lim, self._hi_lim = lo[self.limited], hi[self.limited]
         grasp = model.grasp
         self.force_scale = max(
             float(np.max(np.abs(model.phi0))) if model.phi0.size else 0.0,
@@ -119,6 +163,11 @@ class _Path:
         self.sigma = np.ones(model.size + 1)
         self.mu = np.array([c.mu for c in grasp.contacts])
         self.exact_cone = grasp.cone == "exact" or model.m == 2
+        self._negatives = 0
+        self.limit_info: dict[str, Any] = {}
+        self.rescue = False  # the last-resort retry of _follow (4x Newton budget) is on
+        self.locate_failure = ""  # why the last event location failed
+        self.last_failure = ""  # what the last failed corrector did not achieve
 
     # ------------------------------------------------------------ pieces
     def set_scales(self, point: _Point) -> None:
@@ -135,16 +184,28 @@ class _Path:
 
     @staticmethod
     def _solve(a: Array, b: Array) -> Array:
-        try:
-            return np.asarray(np.linalg.solve(a, b))
-        except np.linalg.LinAlgError:
-            return np.asarray(np.linalg.lstsq(a, b, rcond=None)[0])
+        """``a⁻¹ b`` by LAPACK's LU directly, least squares when ``a`` is singular.
+
+        (Small systems: NumPy's wrapper costs more than the factorisation.)
+        """
+        _, _, x, info = lapack.dgesv(a, b)
+        if info == 0 and np.isfinite(x.sum()):
+            return np.asarray(x)
+        return np.asarray(np.linalg.lstsq(a, b, rcond=None)[0])
 
     def wrench(self, alpha: float) -> Array:
         return np.asarray(self.w_base + alpha * self.d6)
 
-    def events(self, state: State, ev: Evaluation) -> Array:
-        """Event functions (>= 0 while the grasp holds): cones, stability, joint limits."""
+    def state_events(self, state: State) -> Array:
+        """:meth:`events` without the stability margin (set to +inf): the state alone."""
+        out = self.events(state, None)
+        return out
+
+    def events(self, state: State, ev: Evaluation | None) -> Array:
+        """Event functions (>= 0 while the grasp holds): cones, stability, joint limits.
+
+        ``ev`` None: the stability margin is not computed (+inf).
+        """
         model = self.model
         if self.exact_cone:
             phi = state.phi
@@ -152,10 +213,17 @@ class _Path:
             cones = (self.mu * phi[:, -1] - tang) / self.force_scale
         else:
             cones = model.grasp.cone_margins(state.phi.ravel()) / self.force_scale
-        stab = np.array([model.stability_margin(ev.T)])
+        if ev is None:
+            stab = np.array([np.inf])
+        else:
+            margin, self._negatives = model.stability_spectrum(ev.T)
+            stab = np.array([margin])
         if self.limited.size:
-            v = model.hand.to_tangent(state.q)[self.limited]
-            dist = np.minimum(v - self.lo[self.limited], self.hi[self.limited] - v)
+            if model._vector_q:  # tangent coordinates are the joint values themselves
+                v = state.q[self.limited] - self._neutral[self.limited]
+            else:
+                v = model.hand.to_tangent(state.q)[self.limited]
+            dist = np.minimum(v - self._lo_lim, self._hi_lim - v)
         else:
             dist = np.zeros(0)
         return np.concatenate([cones, stab, dist])
@@ -163,13 +231,25 @@ class _Path:
     def point(self, state: State, alpha: float, newton: int = 0) -> _Point:
         ev = self.model.evaluate(state, self.wrench(alpha))
         self.evaluations += 1
-        return _Point(state, alpha, ev, self.events(state, ev), newton)
+        events = self.events(state, ev)
+        return _Point(state, alpha, ev, events, newton, negatives=self._negatives)
+
+    def exact(self, pt: _Point) -> _Point:
+        """``pt`` itself, or (lazy) the same state evaluated: exact tangent and events."""
+        if pt.exact:
+            return pt
+        out = self.point(pt.state, pt.alpha, pt.newton)
+        out.y = pt.y
+        return out
 
     def tangent(self, pt: _Point, prev: Array) -> Array:
         """Unit tangent (scaled coordinates) at a point, oriented like ``prev``."""
         n = self.model.size
-        jac = np.hstack([pt.ev.T, self.r_alpha[:, None]]) * self.sigma[None, :]
-        a = np.vstack([jac, prev[None, :]])
+        a = np.empty((n + 1, n + 1))
+        a[:n, :n] = pt.ev.T
+        a[:n, n] = self.r_alpha
+        a[:n] *= self.sigma
+        a[n] = prev
         b = np.zeros(n + 1)
         b[-1] = 1.0
         t = self._solve(a, b)
@@ -183,10 +263,15 @@ class _Path:
         alpha_fixed: float | None = None,
         guess: Array | None = None,
         newton_tol: float | None = None,
+        lazy: bool = False,
     ) -> _Point | None:
         """Newton corrector from ``anchor`` along ``tau`` by ``ds`` (or at fixed α).
 
         ``guess`` replaces the predictor ``ds τ`` (increments from the anchor, unscaled).
+        ``lazy``: the converged state is not evaluated again; its tangent matrix (and so its
+        stability event) is the last iterate's, off by about the last Newton step, while
+        the cone and joint events, which depend on the state alone, are exact (used by the
+        event location for the cone events; see :meth:`exact`).
         """
         model = self.model
         n = model.size
@@ -194,14 +279,24 @@ class _Path:
         y = ds * tau * sig if guess is None else guess.copy()  # unscaled (δ, Δα)
         if alpha_fixed is not None:
             y[-1] = alpha_fixed - anchor.alpha
-        for it in range(1, self.opts.max_newton + 1):
+        budget = self.opts.max_newton * (4 if self.rescue else 1)
+        if self.rescue and newton_tol is not None:
+            newton_tol = 10.0 * newton_tol
+        for it in range(1, budget + 1):
             state = model.retract(anchor.state, y[:n])
             alpha = anchor.alpha + y[-1]
             ev = model.evaluate(state, self.wrench(alpha))
             self.evaluations += 1
             self.newton_total += 1
-            if not np.all(np.isfinite(ev.r)):
+            if not np.isfinite(ev.r.sum()):
+                self.last_failure = "the residual became NaN/inf"
                 return None
+            if it > 2 and self._residual_converged(ev):
+                # at (or very near) a singular point, e.g. a bifurcation, Newton's step is
+                # dominated by round-off amplified along the critical mode while the point
+                # already is an equilibrium: accept it by its residual before stepping away
+                events = self.events(state, ev)
+                return _Point(state, alpha, ev, events, it, y, negatives=self._negatives)
             a = np.zeros((n + 1, n + 1))
             a[:n, :n] = ev.T
             a[:n, n] = self.r_alpha
@@ -217,10 +312,30 @@ class _Path:
             y = y + step
             if float(np.max(np.abs(step / sig))) < (newton_tol or self.opts.newton_tol):
                 state = model.retract(anchor.state, y[:n])
+                if lazy:
+                    events = self.events(state, ev)
+                    return _Point(
+                        state, anchor.alpha + y[-1], ev, events, it, y, self._negatives, False
+                    )
                 pt = self.point(state, anchor.alpha + y[-1], it)
                 pt.y = y
                 return pt
+        self.last_failure = (
+            f"Newton did not converge within max_newton = {self.opts.max_newton} iterations "
+            f"{'(x4 on the retry) ' if self.rescue else ''}"
+            f"(last scaled step {float(np.max(np.abs(step / sig))):.3g})"
+        )
         return None
+
+    def _residual_converged(self, ev: Evaluation) -> bool:
+        """The residual is at round-off level, each equation scaled by its tangent row.
+
+        Row i of ``T diag(σ)`` is the change of equation i for one scaled unit of each
+        unknown; a residual below ``_RESIDUAL_TOL`` of it is an equilibrium to that
+        relative accuracy.
+        """
+        rows = np.max(np.abs(ev.T * self.sigma[None, : self.model.size]), axis=1)
+        return bool(np.all(np.abs(ev.r) <= _RESIDUAL_TOL * np.maximum(rows, 1e-300)))
 
 
 def _event_info(path: _Path, index: int, pt: _Point) -> tuple[str, str | None, str | None]:
@@ -243,8 +358,14 @@ def _follow(
 ) -> tuple[list[_Point], _Point, int | None, int]:
     """Follow the path from ``start``; stop at the first event or at ``alpha_end``.
 
+    Every step is accepted only if it is continuous (see :func:`_step_check`); a step in
+    which an event changes sign is shortened until the sign change is bracketed tightly
+    on one branch, and only then located (:func:`_locate`), and the located root is
+    verified (a jump of the event function inside the bracket shortens the step again).
+
     Returns:
-        (accepted points, final point, event index or None, steps).
+        (accepted points, final point, event index or None, steps). Details of the limit
+        (the kind of instability) are left in ``path.limit_info``.
     """
     opts = path.opts
     points = [start]
@@ -253,6 +374,8 @@ def _follow(
     tau[-1] = 1.0
     tau = path.tangent(anchor, tau)
     ds = min(opts.step, opts.max_step)
+    # per accepted point: its tangent and the step taken from it (to back up one point)
+    history: list[tuple[Array, float]] = [(tau, ds)]
     steps = 0
     kappa = np.zeros_like(tau)  # curvature estimate (scaled): quadratic predictor
     # how much a margin may fall in one step beyond half its value: the cone margins are
@@ -260,14 +383,23 @@ def _follow(
     n_cones = path.model.n
     floors = np.full(n_cones + 1, _CONE_DROP_FLOOR)
     floors[n_cones] = _CONE_DROP_FLOOR * max(abs(float(start.events[n_cones])), 1e-300)
+    watched = slice(0, n_cones + 1)  # the cone margins and the stability margin
+    # the last bracket of a bifurcation being approached: located if the approach stalls
+    # (the tangent is ill-defined at a branch point, so anchors very near it can fail)
+    pending: tuple[_Point, Array, float, _Point, NDArray[np.intp], Array] | None = None
+    resume: float | None = None  # after an approach step: the rest of the crossing step
     while steps < opts.max_steps:
         steps += 1
-        guess = (ds * tau + 0.5 * ds * ds * kappa) * path.sigma
         if tau[-1] <= 0 and alpha_end is not None:
             # past a fold in the settling phase: the load cannot be held
+            path.limit_info = {"instability_kind": "fold"}
             return points, anchor, path.model.n, steps
         # the end of this phase: the base load (settling) or the search limit
         target = alpha_end if alpha_end is not None else opts.alpha_limit
+        # the step bound grows with α (relative steps), so that alpha_limit is reachable
+        ds_cap = opts.max_step * max(1.0, _STEP_GROWTH * abs(anchor.alpha) / path.force_scale)
+        ds = min(ds, ds_cap)
+        guess = (ds * tau + 0.5 * ds * ds * kappa) * path.sigma
         predicted = anchor.alpha + ds * tau[-1] * path.sigma[-1]
         ds_used = ds
         if tau[-1] > 0 and predicted >= target:
@@ -276,12 +408,13 @@ def _follow(
             ds_used = min(ds, (target - anchor.alpha) / (tau[-1] * path.sigma[-1]))
             new = path.correct(anchor, tau, ds_used, alpha_fixed=target)
         else:
-            new = path.correct(anchor, tau, ds, guess=guess, newton_tol=opts.path_tol)
+            new = path.correct(anchor, tau, ds, guess=guess, newton_tol=opts.path_tol, lazy=True)
             if new is not None and new.y is not None:
                 # a corrector that lands far from its predictor may be on another branch
                 # of solutions (or past an event and back): take a shorter step instead
                 jump = float(np.max(np.abs((new.y - guess) / path.sigma)))
                 if jump > _MAX_JUMP * ds:
+                    path.last_failure = f"the corrector jumped {jump:.3g} from its predictor"
                     new = None
             if new is not None and new.alpha > target and tau[-1] > 0:
                 # the corrector went past the end of the phase (it used to be accepted:
@@ -290,19 +423,75 @@ def _follow(
                 new = path.correct(anchor, tau, ds_used, alpha_fixed=target)
         if new is None:
             kappa[:] = 0.0
-            ds *= 0.3
+            ds = 0.3 * ds_used
+            if pending is not None and ds < _DS_REFINE_MIN:
+                anchor, tau, ds_used, new, crossed, tau_new = pending
+                located = _locate(path, anchor, tau, ds_used, new, crossed, alpha_end)
+                if located is not None:
+                    final, best = located
+                    path.limit_info = _limit_info(path, tau, tau_new, final, best)
+                    return points, final, best, steps
+                pending = None
             if ds < 1e-10:
+                if not path.rescue:
+                    # last resort before failing: 4x the Newton budget and 10x looser path
+                    # points (the located limit is still corrected to newton_tol)
+                    path.rescue = True
+                    ds = min(opts.step, opts.max_step) * 1e-3
+                    continue
                 raise SolverError(
-                    f"equilibrium: continuation failed at alpha = {anchor.alpha:.6g} N: the "
-                    f"Newton corrector does not converge within max_newton = {opts.max_newton} "
-                    "iterations even for tiny steps (a singular tangent, or max_newton too "
-                    "small)"
+                    f"equilibrium: continuation failed at alpha = {anchor.alpha:.6g} N "
+                    f"(step {steps}, arclength step {ds_used:.3g}): {path.last_failure}, "
+                    "even for tiny steps and after a retry with 4x max_newton (a singular "
+                    "tangent, or max_newton too small)"
                 )
             continue
+        tau_new = path.tangent(new, tau)
         crossed = np.flatnonzero((anchor.events >= 0) & (new.events < 0))
         if crossed.size:
-            return points, *_locate(path, anchor, tau, ds_used, new, crossed, alpha_end), steps
-        watched = slice(0, path.model.n + 1)  # the cone margins and the stability margin
+            # path points are lazy (their stability event is the last Newton iterate's):
+            # a crossing is judged on exact values at both ends
+            new = path.exact(new)
+            if not anchor.exact:
+                exact = path.exact(anchor)
+                if np.any((exact.events < 0) & (anchor.events >= 0)) and len(points) > 1:
+                    # the anchor itself was past an event: back up one point and take the
+                    # step that reached it again (it now crosses the event)
+                    points.pop()
+                    history.pop()
+                    anchor = points[-1]
+                    tau, ds = history[-1]
+                    kappa[:] = 0.0
+                    resume = None
+                    continue
+                anchor = exact
+                points[-1] = exact
+            crossed = np.flatnonzero((anchor.events >= 0) & (new.events < 0))
+        shorter = _step_check(path, anchor, new, tau, tau_new, crossed, floors, ds_used)
+        if shorter is not None and ds_used > _DS_REFINE_MIN:
+            kappa[:] = 0.0
+            ds = shorter
+            resume = None
+            if crossed.size and tau_new[-1] > 0 and path.model.n in crossed:
+                pending = (anchor, tau, ds_used, new, crossed, tau_new)
+                resume = ds_used - shorter  # the next step goes back to the far end
+            continue
+        if crossed.size:
+            located = _locate(path, anchor, tau, ds_used, new, crossed, alpha_end)
+            if located is None:
+                # the event function jumped inside the bracket: two branches in one step
+                if ds_used > _DS_REFINE_MIN:
+                    kappa[:] = 0.0
+                    ds = 0.25 * ds_used
+                    continue
+                raise SolverError(
+                    f"equilibrium: the limit near alpha = {anchor.alpha:.6g} N (step {steps}, "
+                    f"arclength step {ds_used:.3g}) could not be located: "
+                    f"{path.locate_failure}"
+                )
+            final, best = located
+            path.limit_info = _limit_info(path, tau, tau_new, final, best)
+            return points, final, best, steps
         drop = anchor.events[watched] - new.events[watched]
         if np.any(drop > 0.5 * anchor.events[watched] + floors):
             # a margin more than halved in one step: it may have dipped below zero and
@@ -315,16 +504,20 @@ def _follow(
             # α fell: the path went over a fold that the stability test did not flag
             # (it always should: a fold makes the reduced Hessian singular); stop at the
             # top of the fold, found where the tangent's α component vanishes
+            path.limit_info = {"instability_kind": "fold"}
             return points, _fold_top(path, anchor, tau, ds), path.model.n, steps
         points.append(new)
+        history[-1] = (tau, ds_used)
+        history.append((tau_new, ds_used))
         if new.alpha >= target - 1e-15 * max(1.0, target):
             return points, new, (None if alpha_end is not None else -1), steps
-        tau_new = path.tangent(new, tau)
         kappa = (tau_new - tau) / ds_used
         tau = tau_new
         anchor = new
-        if new.newton <= 3:
-            ds = min(ds * 1.6, opts.max_step)
+        if resume is not None:
+            ds, resume = resume, None
+        elif new.newton <= 3:
+            ds = min(ds * 1.6, ds_cap)
         elif new.newton >= 7:
             ds *= 0.6
     if alpha_end is not None:
@@ -339,6 +532,88 @@ def _follow(
     )
 
 
+def _step_check(
+    path: _Path,
+    anchor: _Point,
+    new: _Point,
+    tau: Array,
+    tau_new: Array,
+    crossed: NDArray[np.intp],
+    floors: Array,
+    ds: float,
+) -> float | None:
+    """Continuity of the step ``anchor → new``: None if it is accepted, else a shorter step.
+
+    Checks: the tangent turns by less than ``acos(_MIN_COS)``; at most one eigenvalue of the
+    reduced Hessian changes sign; and a crossed cone or stability margin does not overshoot
+    (the root lies in the second half of the step, ``-f(new) <= f(anchor) + floor``), so
+    the bracket handed to the root finder is tight and on one branch. An overshoot is
+    shortened to just past the secant estimate of the root.
+    """
+    if float(tau_new @ tau) < _MIN_COS:
+        return 0.5 * ds
+    if abs(new.negatives - anchor.negatives) > 1:
+        return 0.5 * ds
+    n_watched = path.model.n + 1
+    sharp = [int(i) for i in crossed if i < n_watched]
+    if sharp:
+        f0 = anchor.events[sharp]
+        f1 = new.events[sharp]
+        theta = float(np.min(f0 / (f0 - f1)))  # secant estimate of the first root
+        over = -f1 > f0 + floors[sharp]
+        if np.any(over):
+            return ds * min(0.5, max(1.5 * theta, 0.02))
+        stab = path.model.n
+        gap = abs(new.alpha - anchor.alpha) / max(abs(new.alpha), path.force_scale)
+        res = _BIFURCATION_RESOLUTION
+        if stab in sharp and tau_new[-1] > 0 and gap > res and theta * gap > 2 * res:
+            # the stability margin crossed zero while α still grows at the far end: a
+            # bifurcation, or an imperfect one whose fold the step jumped over onto another
+            # branch. Step to short of the root (leaving a tenth of the way, at least the
+            # resolution) and approach it: an imperfect bifurcation then shows its fold on
+            # the path's own branch, an exact one stays a bifurcation down to the
+            # resolution. (Not closer: the tangent is ill-defined at a branch point.)
+            dist = theta * gap  # relative α distance from the anchor to the root
+            return ds * max((dist - max(0.1 * dist, res)) / gap, 0.02 * theta)
+    return None
+
+
+def _limit_info(
+    path: _Path, tau: Array, tau_new: Array, final: _Point, best: int
+) -> dict[str, Any]:
+    """Diagnostics of a located limit; for an instability, fold or bifurcation.
+
+    ``tau`` and ``tau_new`` are the unit tangents at the ends of the bracket (the far end
+    is past the root). At a fold the load passes through a maximum along the path (the
+    tangent's α component changes sign inside the bracket). At a bifurcation (a pitchfork:
+    a symmetric grasp under a symmetric load) the reduced Hessian becomes singular while α
+    still grows along the path: another branch of equilibria crosses the path there, and
+    the grasp can leave the path sideways; the limit is reported at the bifurcation point.
+    """
+    model = path.model
+    if best != model.n:
+        return {}
+    # the object motion of the critical mode: the null vector of the tangent matrix
+    _, _, vt = np.linalg.svd(final.ev.T)
+    mode = vt[-1, model.slices[0]] * path.sigma[model.slices[0]]
+    norm = float(np.linalg.norm(mode))
+    info: dict[str, Any] = {
+        "critical_object_motion": (mode / norm if norm > 0 else mode).tolist(),
+    }
+    # (the tangent at the root itself is not unique at a bifurcation: use the far end)
+    rising = float(tau_new[-1]) > 0.0 and float(tau[-1]) > 0
+    if rising:
+        info["instability_kind"] = "bifurcation"
+        info["instability"] = (
+            "bifurcation (pitchfork): the reduced Hessian is singular while the load still "
+            "grows along the path; another branch of equilibria crosses here"
+        )
+    else:
+        info["instability_kind"] = "fold"
+        info["instability"] = "fold: the load passes through a maximum along the path"
+    return info
+
+
 def _locate(
     path: _Path,
     anchor: _Point,
@@ -347,9 +622,20 @@ def _locate(
     new: _Point,
     crossed: NDArray[np.intp],
     alpha_end: float | None,
-) -> tuple[_Point, int]:
-    """Locate the first event between ``anchor`` (s = 0) and ``new`` (s = ds)."""
+) -> tuple[_Point, int] | None:
+    """Locate the first event between ``anchor`` (s = 0) and ``new`` (s = ds).
+
+    Returns None when the bracket is not on one branch: the event function jumps inside it
+    (the located value is not near zero) or a point inside it cannot be corrected.
+    """
     cache: dict[float, _Point] = {0.0: anchor, ds: new}
+    stab = path.model.n
+    # the cone and joint-limit events depend on the state alone: their root search need not
+    # evaluate the tangent matrix at each converged point (see _Path.correct, lazy)
+    lazy = [True]
+
+    class _Discontinuous(Exception):
+        pass
 
     def increments(c: float) -> Array | None:
         # increments from *this* anchor (the anchor's own y refers to its predecessor)
@@ -370,15 +656,14 @@ def _locate(
                 near = min(cache, key=lambda c: abs(c - s))
                 base = increments(near)
                 guess = None if base is None else base + (s - near) * tau * path.sigma
-            pt = path.correct(anchor, tau, s, guess=guess)
+            pt = path.correct(anchor, tau, s, guess=guess, lazy=lazy[0])
             if pt is None and guess is not None:
-                pt = path.correct(anchor, tau, s)
+                pt = path.correct(anchor, tau, s, lazy=lazy[0])
             if pt is None:
-                raise SolverError(
-                    f"equilibrium: corrector failed while locating a limit near alpha = "
-                    f"{anchor.alpha:.6g} N: Newton did not converge within max_newton = "
-                    f"{path.opts.max_newton} iterations"
+                path.locate_failure = (
+                    f"the corrector failed inside the bracket ({path.last_failure})"
                 )
+                raise _Discontinuous
             cache[s] = pt
         return cache[s]
 
@@ -389,30 +674,95 @@ def _locate(
     best = -1
     candidates = list(crossed)
     done: set[int] = set()  # each event is located once (ties: two contacts slip at once)
-    while candidates:
-        idx = candidates.pop(0)
-        f_hi = at(hi).events[idx]
-        if f_hi >= 0:
-            continue
-        f0 = anchor.events[idx]
-        s_root = (
-            0.0
-            if f0 == 0
-            else brentq(
-                lambda s, i=idx: float(at(s).events[i]), 0.0, hi, xtol=xtol, rtol=1e-15, maxiter=200
-            )
-        )
-        # keep the admissible side of the root
-        s_ok = s_root
-        hi, best = s_ok, int(idx)
-        done.add(best)
-        others = np.flatnonzero((anchor.events >= 0) & (at(hi).events < -1e-14))
-        candidates = [int(i) for i in others if i not in done]
-    final = at(hi)
+    try:
+        while candidates:
+            idx = candidates.pop(0)
+            f_hi = at(hi).events[idx]
+            if f_hi >= 0:
+                continue
+            f0 = anchor.events[idx]
+            lazy[0] = idx != stab
+            if not lazy[0]:  # the stability event needs each point's own tangent matrix
+                for c in list(cache):
+                    cache[c] = path.exact(cache[c])
+                f_hi = cache[hi].events[idx] if hi in cache else at(hi).events[idx]
+            s_root: float | None = 0.0 if f0 == 0 else None
+            if s_root is None and lazy[0]:
+                s_root = _newton_root(path, at, tau, idx, f0, hi, float(f_hi), xtol)
+            if s_root is None:
+                s_root = brentq(
+                    lambda s, i=idx: float(at(s).events[i]),
+                    0.0,
+                    hi,
+                    xtol=xtol,
+                    rtol=1e-15,
+                    maxiter=200,
+                )
+            # the root must be a zero of a continuous event function, not a jump
+            if abs(float(at(s_root).events[idx])) > _ROOT_JUMP * (f0 - f_hi) + 1e-300:
+                path.locate_failure = (
+                    "the event function jumps inside the bracket (two branches of "
+                    "equilibria) even for the shortest step"
+                )
+                return None
+            hi, best = s_root, int(idx)
+            done.add(best)
+            others = np.flatnonzero((anchor.events >= 0) & (at(hi).events < -1e-14))
+            candidates = [int(i) for i in others if i not in done]
+    except _Discontinuous:
+        return None
+    final = path.exact(at(hi))
     final.events = np.maximum(
         final.events, np.where(np.arange(final.events.size) == best, 0, -np.inf)
     )
     return final, best
+
+
+def _newton_root(
+    path: _Path,
+    at: Any,
+    tau: Array,
+    idx: int,
+    f_lo: float,
+    hi: float,
+    f_hi: float,
+    xtol: float,
+) -> float | None:
+    """Root of a state-only event (cone, joint limit) on ``[0, hi]`` by safeguarded Newton.
+
+    The event's derivative along the path is a finite difference of the event along the
+    point's tangent (the event depends on the state alone, so it costs no model
+    evaluation); a Newton step that leaves the bracket is replaced by bisection. Quadratic
+    convergence: typically 3 corrections instead of Brent's 5 to 7. None if it does not
+    converge in 12 steps (the caller then uses Brent's method).
+    """
+    model = path.model
+    n = model.size
+    lo = 0.0
+    s = hi * f_lo / (f_lo - f_hi)  # secant start
+    for _ in range(12):
+        pt = at(s)
+        f = float(pt.events[idx])
+        if f >= 0:
+            lo, f_lo = s, f
+        else:
+            hi, f_hi = s, f
+        tan = path.tangent(pt, tau)
+        along = float(tau @ tan)  # ds (anchor's arclength) per unit of the point's tangent
+        h = 1e-6 * max(hi - lo, xtol)
+        if along <= 0:
+            s_new = 0.5 * (lo + hi)
+        else:
+            dz = (h / along) * tan * path.sigma
+            f_h = float(path.state_events(model.retract(pt.state, dz[:n]))[idx])
+            der = (f_h - f) / h
+            s_new = s - f / der if der != 0 else 0.5 * (lo + hi)
+            if not lo < s_new < hi:
+                s_new = 0.5 * (lo + hi)
+        if abs(s_new - s) <= xtol or hi - lo <= xtol:
+            return s_new if lo <= s_new <= hi else 0.5 * (lo + hi)
+        s = s_new
+    return None
 
 
 def _fold_top(path: _Path, anchor: _Point, tau: Array, ds: float) -> _Point:
@@ -475,9 +825,23 @@ def _result(
         diagnostics=diagnostics,
         path_alpha=np.array([p.alpha for p in pts]),
         path_q=np.array([p.state.q for p in pts]).reshape(len(pts), model.q0.size),
-        path_pose=np.array([p.state.pose.matrix() for p in pts]).reshape(len(pts), 4, 4),
+        path_pose=_pose_matrices(pts),
         path_forces=np.array([p.state.phi for p in pts]).reshape(len(pts), model.n, model.m),
     )
+
+
+def _pose_matrices(pts: list[_Point]) -> Array:
+    """Object poses of path points as 4 × 4 homogeneous matrices, shape (p, 4, 4).
+
+    (Built directly from the states: a :class:`Pose` per point would validate each
+    rotation again, which cost more than the solve on short paths.)
+    """
+    out = np.zeros((len(pts), 4, 4))
+    out[:, 3, 3] = 1.0
+    if pts:
+        out[:, :3, :3] = [p.state.rotation for p in pts]
+        out[:, :3, 3] = [p.state.position for p in pts]
+    return out
 
 
 #: (mode, path, final point, path points, limiting contact, limiting joint)
@@ -591,6 +955,7 @@ class EquilibriumSolver:
             residual=float(np.max(np.abs(final.ev.r))),
             alpha_tolerance=opts.tol,
             stability_margin_at_limit=float(final.events[model.n]),
+            **path.limit_info,
         )
         return _result(model, path, reference, final, points, mode, contact, joint, diag, d6)
 
