@@ -14,7 +14,7 @@ import pytest
 from canonical import allegro, paper, paper_in_3d
 from scipy.linalg import null_space
 
-from pingrasp.grasp import Grasp
+from pingrasp.model.grasp import Grasp
 from pingrasp.stability.model import EquilibriumModel
 
 REL = 1e-12

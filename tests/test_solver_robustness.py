@@ -26,10 +26,10 @@ from hypothesis import event, given, settings
 from test_properties import SETTINGS, build, directions, prepared, scene_draws
 
 import pingrasp.stability.equilibrium as equilibrium
-from pingrasp.casestudy import PAPER_Q, paper_grasp
 from pingrasp.exceptions import SolverError
-from pingrasp.grasp import Grasp
-from pingrasp.objects import Disc, Pose
+from pingrasp.model.grasp import Grasp
+from pingrasp.model.objects import Disc, Pose
+from pingrasp.paper.casestudy import PAPER_Q, paper_grasp
 from pingrasp.stability import StabilityResult, analyse, max_disturbance
 from pingrasp.stability.model import EquilibriumModel, State
 
