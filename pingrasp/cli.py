@@ -172,6 +172,9 @@ def _parser() -> argparse.ArgumentParser:
 
     register_hands(sub)
     register_view(sub)
+    from .cli_simulate import add_parser as add_simulate
+
+    add_simulate(sub)
     return parser
 
 

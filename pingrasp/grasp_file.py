@@ -361,7 +361,7 @@ def _read_hand(value: Any, base_dir: Path) -> Hand:
     candidate = Path(spec).expanduser()
     if not candidate.is_absolute():
         candidate = base_dir / candidate
-    looks_like_path = spec.lower().endswith(".urdf") or "/" in spec or os.sep in spec
+    looks_like_path = spec.lower().endswith((".urdf", ".xml")) or "/" in spec or os.sep in spec
     labels = {
         "hand": "hand.urdf",
         "fingers": "hand.fingers",
@@ -371,8 +371,9 @@ def _read_hand(value: Any, base_dir: Path) -> Hand:
     with _labelled(labels):
         if candidate.is_file():
             # a grasp file may come from anywhere: size cap, no DOCTYPE/ENTITY, a valid
-            # tree, before the C++ URDF parser reads the file
-            check_urdf_file(candidate, field="hand.urdf")
+            # tree, before the C++ URDF parser reads the file (pingrasp.mjcf checks MJCF)
+            if candidate.suffix.lower() != ".xml":
+                check_urdf_file(candidate, field="hand.urdf")
             try:
                 return Hand.load(candidate, fingers=fingers, root_link=root_link, locked=locked)
             except ValueError as exc:  # Pinocchio's, e.g. a joint and a link of one name

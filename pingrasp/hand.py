@@ -276,6 +276,10 @@ class Hand:
         """
         text = str(spec)
         path = Path(text).expanduser()
+        if path.suffix.lower() == ".xml":  # an MJCF file (pingrasp.mjcf)
+            from .mjcf import hand_from_mjcf
+
+            return hand_from_mjcf(path, fingers=fingers)
         if path.suffix.lower() == ".urdf" or path.is_file():
             return cls.from_urdf(path, fingers=fingers, root_link=root_link, locked=locked)
         if text in EXAMPLE_ROBOT_DATA_HANDS:
@@ -1276,6 +1280,20 @@ def _couple_locked(
         else:
             kept.append(m)
     return kept
+
+
+def couple_joints(model: pin.Model, mimics: Sequence[Mimic], notes: list[str]) -> pin.Model:
+    """Turn coupled joints into Pinocchio mimic joints (for the URDF and MJCF readers).
+
+    Args:
+        model: the model with independent joints.
+        mimics: the couplings ``q[joint] = multiplier q[mimicked] + offset``.
+        notes: remarks are appended here.
+
+    Returns:
+        The model with mimic joints, limits intersected (see :func:`_apply_mimics`).
+    """
+    return _apply_mimics(model, list(mimics), notes)
 
 
 def _apply_mimics(model: pin.Model, mimics: list[Mimic], notes: list[str]) -> pin.Model:
