@@ -7,11 +7,13 @@ Runs (one simulation process, the cases of tests/test_simulate.py):
 2. with the 1 kg weight along (-1, -1)/sqrt2 and (1, 1)/sqrt2, extrapolated;
 3. with the weight along (1, 0), where pingrasp predicts a fold: holds at 0.98 and 1.02
    times its fold load;
-4. the Allegro fingertip grasp (examples/allegro_sphere.toml), +-x, +-y, +-z, extrapolated;
+4. the Allegro fingertip grasp (examples/allegro_sphere.toml), +-x, +-y, +-z, one run each
+   (0.1 mm contact spheres, ramp at 1 % of alpha_max per second);
 5. the MJCF test hand (examples/mjcf_planar.toml), extrapolated.
 
     python benchmarks/bench_simulate.py            # everything (~10 min on a shared 2-core)
-    python benchmarks/bench_simulate.py --quick    # one single run per case
+    python benchmarks/bench_simulate.py --quick    # one run per direction, no extrapolation
+    python benchmarks/bench_simulate.py --only MJCF    # the cases whose label has "MJCF"
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from pingrasp import analyse, load_grasp
 from pingrasp.casestudy import TASK_DIRECTIONS
 from pingrasp.sim import (
     FOLD_TIP_RADIUS,
+    RampProtocol,
     SimSettings,
     build_model,
     extrapolate,
@@ -47,11 +50,12 @@ def _row(label: str, d, exact, engine: float, mode: str, wall: float, sim: float
     )
 
 
-def _case(label, grasp, dirs, quick, rows, record):
+def _case(label, grasp, dirs, single, rows, record):
     exacts = analyse(grasp, dirs)
     for d, ex in zip(dirs, exacts, strict=True):
-        if quick:
-            res = simulate(build_model(grasp, SimSettings()), d, reference=ex)
+        if single:
+            protocol = RampProtocol(rate=0.01 * max(ex.alpha_max, 0.1))
+            res = simulate(build_model(grasp, SimSettings()), d, protocol, ex)
             rows.append(_row(label, d, ex, res.alpha, res.mode, res.wall_time, res.simulated_time))
             record.append({"case": label, "single": res.to_dict()})
         else:
@@ -77,19 +81,19 @@ def main() -> None:
     record: list[dict] = []
     t0 = time.perf_counter()
     paper = load_grasp(ROOT / "examples" / "paper_planar.toml")
-    cases = [
-        ("paper, no weight", paper.replace(base_load=np.zeros(6)), list(TASK_DIRECTIONS)),
-        ("paper, weight", paper, [TASK_DIRECTIONS[0], TASK_DIRECTIONS[1]]),
-    ]
     allegro = load_grasp(ROOT / "examples" / "allegro_sphere.toml")
-    cases.append(("Allegro sphere", allegro, [np.eye(6)[i] * s for i in range(3) for s in (1, -1)]))
-    mjcf = ROOT / "examples" / "mjcf_planar.toml"
-    if mjcf.exists():
-        cases.append(("MJCF hand", load_grasp(mjcf), [[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]))
-    for label, grasp, dirs in cases:
+    mjcf = load_grasp(ROOT / "examples" / "mjcf_planar.toml")
+    six = [np.eye(6)[i] * s for i in range(3) for s in (1, -1)]
+    cases = [  # (label, grasp, directions, single run instead of the extrapolation)
+        ("paper, no weight", paper.replace(base_load=np.zeros(6)), list(TASK_DIRECTIONS), False),
+        ("paper, weight", paper, [TASK_DIRECTIONS[0], TASK_DIRECTIONS[1]], False),
+        ("Allegro sphere, one run", allegro, six, True),
+        ("MJCF hand", mjcf, [[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], False),
+    ]
+    for label, grasp, dirs, single in cases:
         if args.only and args.only not in label:
             continue
-        _case(label, grasp, dirs, args.quick, rows, record)
+        _case(label, grasp, dirs, single or args.quick, rows, record)
     if not args.only or "fold" in args.only:
         d = np.array([1.0, 0.0, 0.0])
         ex = analyse(paper, [d])[0]

@@ -83,7 +83,7 @@ def _positive(value: float | None, field: str, what: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``pingrasp simulate`` (module docstring); returns the exit status."""
-    from .sim.mujoco_model import import_mujoco
+    from .sim.mujoco_model import contact_tip_radius, import_mujoco
 
     _positive(args.rate, "--rate", "a ramp rate [N/s]")
     _positive(args.tip_radius, "--tip-radius", "a radius [m]")
@@ -179,7 +179,7 @@ def run(args: argparse.Namespace) -> int:
     how = (
         "extrapolated to a point tip, zero rate and stiff contact"
         if args.extrapolate
-        else f"one run: tip radius {settings.tip_radius or 'default'} m, "
+        else f"one run: tip radius {contact_tip_radius(grasp, settings):g} m, "
         f"ramp {protocol.rate:g} N/s (biased low; --extrapolate fits the bias out)"
     )
     print(f"grasp '{grasp.name}' ({gf.path}); engine {args.engine}, {how}")

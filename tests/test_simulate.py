@@ -208,7 +208,7 @@ def test_settings_and_protocol_are_validated():
 
 def test_fit_recovers_a_known_plane():
     # independent: synthetic limits from known coefficients are fitted back exactly
-    pts = np.array(design())
+    pts = np.array(design(radii=(1e-4, 2e-4, 3e-4, 4e-4)))
     coef = {"alpha0": 2.0, "r": -200.0, "r2": 1e5, "rate": -0.4, "timeconst": 3.0}
     alphas = (
         coef["alpha0"]
@@ -250,6 +250,48 @@ def test_simulation_result_json_round_trip():
     np.testing.assert_array_equal(back.displacements, res.displacements)
     assert np.isnan(back.qs_displacements[1]).all() and np.isinf(back.slip_speeds[1])
     assert back.relative_error == pytest.approx(1.5 / 1.6 - 1)
+
+
+def _result_with_positions() -> SimulationResult:
+    return SimulationResult(
+        engine="mujoco",
+        direction=np.array([1.0, 0.0, 0.0]),
+        alpha=1.0,
+        mode="held",
+        limiting_contact=None,
+        alpha_exact=2.0,
+        mode_exact="slip",
+        rate=0.2,
+        tip_radius=1e-4,
+        times=np.array([0.0, 1.0, 2.0]),
+        alphas=np.array([0.0, 0.5, 1.0]),
+        displacements=np.array([[0.0, 0.0, 0.0], [1e-3, -2e-4, 0.01], [2e-3, -4e-4, 0.02]]),
+        qs_displacements=np.array([[0.0, 0.0, 0.0], [1.1e-3, -2e-4, 0.01], [np.nan] * 3]),
+        slip_speeds=np.zeros(3),
+        simulated_time=2.0,
+        wall_time=0.1,
+        diagnostics={"settled_position": [0.0, 0.27, 0.0], "qs_reference_position": [0, 0.271, 0]},
+    )
+
+
+def test_sim_trace_points_follow_the_displacements():
+    from pingrasp.viz.sim_trace import trace_points
+
+    engine, path = trace_points(_result_with_positions())
+    np.testing.assert_allclose(engine[:, :2], [[0, 0.27], [1e-3, 0.2698], [2e-3, 0.2696]])
+    np.testing.assert_allclose(path, [[0, 0.271, 0], [1.1e-3, 0.2708, 0]])  # NaN row dropped
+
+
+def test_sim_trace_is_drawn_beside_the_scene():
+    pytest.importorskip("meshcat")
+    from pingrasp.viz.meshcat_view import scene
+    from pingrasp.viz.sim_trace import add_sim_trace
+
+    g = _paper()
+    view = scene(g, analyse(g, [[1.0, 0.0, 0.0]]))
+    drawn = add_sim_trace(view, _result_with_positions())
+    assert drawn == ["/pingrasp/sim_trace/engine", "/pingrasp/sim_trace/quasi_static"]
+    assert any("sim_trace" in p for p in view.paths)
 
 
 def test_cli_without_mujoco_names_the_extra(monkeypatch, capsys):
@@ -335,15 +377,19 @@ def test_single_run_is_biased_low_and_rate_matters():
 @pytest.mark.slow
 @pytest.mark.parametrize("axis", range(6))
 def test_allegro_fingertip_grasp_within_5_percent(axis):
+    # one run per direction (the Allegro model steps ~10x slower than the planar one):
+    # 0.1 mm contact spheres tangent at the contact points, ramp at 1 % of α_max per second
     g = load_grasp(ALLEGRO)
     d = np.zeros(6)
     d[axis // 2] = 1.0 if axis % 2 == 0 else -1.0
     ex = analyse(g, [d])[0]
-    fitted = extrapolate(g, d, reference=ex)
-    assert abs(fitted.relative_error) < ALLEGRO_TOL, fitted.coefficients
+    res = simulate(build_model(g), d, RampProtocol(rate=0.01 * ex.alpha_max), ex)
+    assert res.mode == ex.mode == "slip"
+    assert abs(res.relative_error) < ALLEGRO_TOL
 
 
-MJCF_TOL = 0.05
+# one run (0.1 mm tip, 0.2 N/s): measured +0.06 % (benchmarks/README.md); 1 % as for the paper
+MJCF_TOL = 0.01
 
 
 def test_mjcf_hand_is_simulated(tmp_path, capsys):

@@ -6,12 +6,12 @@ quasi-static path (linearly with ``v``: the servo damping delays the contact for
 about ``kv / kp``), and a soft contact of time constant ``τ`` (MuJoCo ``solref[0]``) is
 not rigid. :func:`extrapolate` runs the protocol on a small design and fits
 
-    α(r, v, τ) = α₀ + b r + c r² + e v + g τ
+    α(r, v, τ) = α₀ + b r + e v + g τ      (+ c r² with four radii or more)
 
 by least squares; ``α₀`` is the engine's limit for a point tip, an infinitely slow ramp and
 rigid contact. The design: every radius of ``radii`` at every rate of ``rates`` with the
 first time constant, plus one run with the smallest radius and rate and each further time
-constant (7 runs with the defaults, 5 unknowns); the fit's residual is reported.
+constant (7 runs with the defaults, 4 unknowns); the fit's residual is reported.
 """
 
 from __future__ import annotations
@@ -34,8 +34,12 @@ from .result import SimulationResult, _jsonable
 Array = NDArray[np.float64]
 
 #: Default design: contact sphere radii [m], ramp rates [N/s], contact time constants [s].
-RADII = (1e-4, 2e-4, 4e-4)
-RATES = (0.1, 0.2)
+RADII = (5e-5, 1e-4, 2e-4)
+#: Default ramp rates as fractions of pingrasp's α_max per second [1/s]: the lag of the
+#: engine behind the quasi-static path is then the same fraction of the limit for every
+#: grasp and direction (a 2 N limit is ramped at 0.02 and 0.04 N/s, a 9 N one at 0.09 and
+#: 0.18 N/s).
+RELATIVE_RATES = (0.01, 0.02)
 TIMECONSTS = (1e-3, 2e-3)
 
 
@@ -84,7 +88,7 @@ class Extrapolation:
 
 def design(
     radii: tuple[float, ...] = RADII,
-    rates: tuple[float, ...] = RATES,
+    rates: tuple[float, ...] = (0.1, 0.2),
     timeconsts: tuple[float, ...] = TIMECONSTS,
 ) -> list[tuple[float, float, float]]:
     """The ``(radius, rate, timeconst)`` runs of an extrapolation (module docstring)."""
@@ -101,8 +105,10 @@ def design(
 def fit(points: Array, alphas: Array) -> tuple[dict[str, float], float]:
     """Least-squares fit of ``α = α₀ + b r + c r² + e v + g τ``.
 
-    Terms the design cannot determine are left out (``r²`` with two radii, ``v`` with
-    one rate, ``τ`` with one time constant).
+    ``r²`` is fitted only from four radii on (with three, the ~0.003 N scatter of the
+    detected limits makes its coefficient noise that the extrapolation to ``r = 0``
+    amplifies; measured on the paper's grasp); ``v`` needs two rates and ``τ`` two time
+    constants, else the term is left out.
 
     Args:
         points: ``(r [m], v [N/s], τ [s])`` per run, shape (p, 3).
@@ -115,7 +121,7 @@ def fit(points: Array, alphas: Array) -> tuple[dict[str, float], float]:
     pts = np.asarray(points, dtype=float)
     a = np.asarray(alphas, dtype=float)
     cols = {"alpha0": np.ones(len(a)), "r": pts[:, 0]}
-    if len(set(pts[:, 0])) >= 3:
+    if len(set(pts[:, 0])) >= 4:
         cols["r2"] = pts[:, 0] ** 2
     if len(set(pts[:, 1])) >= 2:
         cols["rate"] = pts[:, 1]
@@ -136,7 +142,7 @@ def extrapolate(
     settings: SimSettings | None = None,
     protocol: RampProtocol | None = None,
     radii: tuple[float, ...] = RADII,
-    rates: tuple[float, ...] = RATES,
+    rates: tuple[float, ...] | None = None,
     timeconsts: tuple[float, ...] = TIMECONSTS,
     reference: StabilityResult | None = None,
 ) -> Extrapolation:
@@ -149,7 +155,8 @@ def extrapolate(
             design).
         protocol: the protocol (``rate`` is set by the design).
         radii: contact sphere radii [m].
-        rates: ramp rates [N/s].
+        rates: ramp rates [N/s] (default: :data:`RELATIVE_RATES` times pingrasp's α_max,
+            at least 0.1 N).
         timeconsts: contact time constants [s] (each ≥ 2 timesteps).
         reference: pingrasp's exact result (computed when None).
     """
@@ -160,6 +167,9 @@ def extrapolate(
         reference = max_disturbance(grasp, d6)
     t0 = time.perf_counter()
     runs = []
+    if rates is None:
+        scale = max(float(reference.alpha_max), 0.1)
+        rates = tuple(f * scale for f in RELATIVE_RATES)
     plan = design(radii, rates, timeconsts)
     for r, v, tc in plan:
         sim = build_model(grasp, dataclasses.replace(settings, tip_radius=r, contact_timeconst=tc))

@@ -56,8 +56,7 @@ class SimSettings:
 
     Attributes:
         timestep: integration step [s]; ≤ 0.25 ms with the weight.
-        tip_radius: radius of the contact spheres [m] (None: the grasp's fingertip radius,
-            or :data:`POINT_TIP` for point fingertips).
+        tip_radius: radius of the contact spheres [m] (None: :data:`POINT_TIP`, 0.1 mm).
         noslip_iterations: MuJoCo's no-slip solver passes (≥ 3: without them soft friction
             creeps, the disc slides down under its own weight).
         contact_timeconst: ``solref[0]`` of the fingertip contacts [s] (stiff contact;
@@ -142,7 +141,7 @@ class SimSettings:
         return out
 
 
-#: Contact sphere radius used for point fingertips when no radius is given [m].
+#: Contact sphere radius when none is given [m] (see :func:`contact_tip_radius`).
 POINT_TIP = 1e-4
 
 
@@ -259,12 +258,14 @@ def _object_geom(shape: Shape) -> dict[str, str]:
 
 
 def contact_tip_radius(grasp: Grasp, settings: SimSettings) -> float:
-    """Radius of the contact spheres [m]: the setting, else the fingertips', else a point."""
-    if settings.tip_radius is not None:
-        return float(settings.tip_radius)
-    radii = [grasp.hand.finger(c.finger).tip_radius for c in grasp.contacts]
-    r = max(radii) if radii else 0.0
-    return float(r) if r > 0 else POINT_TIP
+    """Radius of the contact spheres [m]: the setting, else :data:`POINT_TIP`.
+
+    Not the fingertips' own radius: pingrasp's contact is a point fixed on the fingertip
+    (it sticks, it does not roll), which a small sphere tangent at the contact point
+    approaches; pass the fingertip radius to see what a rolling tip does.
+    """
+    del grasp
+    return float(settings.tip_radius) if settings.tip_radius is not None else POINT_TIP
 
 
 def build_xml(grasp: Grasp, settings: SimSettings, q_ref: Array) -> tuple[str, float, Array, Array]:

@@ -405,6 +405,10 @@ def simulate(
             diag["left_path"] = True
             break
     diag.update(
+        settled_position=run.ref_pos.tolist(),
+        qs_reference_position=np.asarray(reference.path_pose, dtype=float)[0, :3, 3].tolist()
+        if np.asarray(reference.path_pose).shape[0]
+        else run.ref_pos.tolist(),
         alpha_start=a_start,
         alpha_stop=a_stop,
         hold_alpha=hold_alpha,
