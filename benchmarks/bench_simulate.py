@@ -69,7 +69,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--json", type=Path, help="write every result to this file")
-    parser.add_argument("--only", help="run only the cases whose label contains this")
+    parser.add_argument(
+        "--only", help="run only the cases whose label contains one of these (separated by ;)"
+    )
     args = parser.parse_args()
     print(f"# {platform.platform()}, load {os.getloadavg()}")
     print(
@@ -91,10 +93,10 @@ def main() -> None:
         ("MJCF hand", mjcf, [[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], False),
     ]
     for label, grasp, dirs, single in cases:
-        if args.only and args.only not in label:
+        if args.only and not any(part in label for part in args.only.split(";")):
             continue
         _case(label, grasp, dirs, single or args.quick, rows, record)
-    if not args.only or "fold" in args.only:
+    if not args.only or "fold" in args.only.split(";"):
         d = np.array([1.0, 0.0, 0.0])
         ex = analyse(paper, [d])[0]
         sim = build_model(paper, SimSettings(tip_radius=FOLD_TIP_RADIUS))

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -322,9 +323,19 @@ def test_cli_bad_options_fail_with_one_line(capsys, argv, field):
 # The tolerances: 1 % of the exact α_max for the paper's grasp, 5 % for Allegro.
 PAPER_TOL = 0.01
 ALLEGRO_TOL = 0.05
+#: All the engine comparisons take ~20 min of one core (7 simulations per direction); they
+#: run with PINGRASP_SIM_FULL=1 (`PINGRASP_SIM_FULL=1 pytest -m slow tests/test_simulate.py`,
+#: or `python benchmarks/bench_simulate.py`, which prints the same comparisons). A
+#: representative subset (the hardest paper case, the fold bracket's cheaper half is not
+#: in it, the MJCF hand, the single-run bias) runs with every `pytest`.
+FULL = pytest.mark.skipif(
+    not os.environ.get("PINGRASP_SIM_FULL"),
+    reason="engine comparison of ~1-3 min: set PINGRASP_SIM_FULL=1",
+)
 
 
 @pytest.mark.slow
+@FULL
 @pytest.mark.parametrize("k", range(6))
 def test_paper_no_weight_task_directions_within_1_percent(k):
     g = _paper(weight=False)
@@ -336,7 +347,9 @@ def test_paper_no_weight_task_directions_within_1_percent(k):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("k", [0, 1])  # (-1, -1)/√2 and (1, 1)/√2
+@pytest.mark.parametrize(
+    "k", [0, pytest.param(1, marks=FULL)]
+)  # (-1, -1)/√2 (the hardest: 98 % of the friction capacity is used by the weight), (1, 1)/√2
 def test_paper_with_weight_within_1_percent(k):
     g = _paper()
     d = TASK_DIRECTIONS[k]
@@ -375,6 +388,7 @@ def test_single_run_is_biased_low_and_rate_matters():
 
 
 @pytest.mark.slow
+@FULL
 @pytest.mark.parametrize("axis", range(6))
 def test_allegro_fingertip_grasp_within_5_percent(axis):
     # one run per direction (the Allegro model steps ~10x slower than the planar one):

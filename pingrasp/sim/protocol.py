@@ -12,7 +12,8 @@
    - *separation*: a fingertip has no contact with the object;
    - *slip*: a contact's slip speed (tangential relative velocity of the object and the
      fingertip at the contact point; rolling gives none) stays above ``slip_speed`` for
-     ``confirm`` checks in a row; the limit is the α of the first of them;
+     ``confirm`` checks in a row, or it slides ``slip_distance`` in one sliding episode
+     (slip speed above ``slip_floor``); the limit is the α where the episode started;
    - *instability*: the object runs away (its speed exceeds ``runaway_factor`` times the
      quasi-static speed plus ``runaway_speed``, ``confirm`` checks in a row), or it is
      more than ``path_deviation`` away from pingrasp's
@@ -59,6 +60,11 @@ class RampProtocol:
         check_interval: time between two checks [s].
         slip_speed: slip threshold [m/s].
         confirm: checks in a row above the slip threshold that make a slip.
+        slip_floor: a sliding episode of a contact starts when its slip speed exceeds this
+            [m/s] (a sticking contact slips at ~1e-8 m/s with the noslip solver) and ends
+            when it falls below; a slip's limit is the α where its episode started.
+        slip_distance: a slip also when a contact has slid this far [m] in one episode
+            (a slow, steady slide that never reaches ``slip_speed``).
         path_deviation: instability when the object is this far from the quasi-static
             path at the same α [m] (plus ``path_deviation_relative`` of its displacement).
         path_deviation_relative: see ``path_deviation``.
@@ -81,6 +87,8 @@ class RampProtocol:
     hold_time: float = 4.0
     check_interval: float = 4e-3
     slip_speed: float = 2e-3
+    slip_floor: float = 1e-4
+    slip_distance: float = 2e-4
     confirm: int = 5
     path_deviation: float = 5e-3
     path_deviation_relative: float = 0.1
@@ -325,6 +333,8 @@ def simulate(
     above = fast = 0
     rate_seen = protocol.fast_rate
     ratios = [run.friction_ratios()]
+    episode_start: list[float | None] = [None] * grasp.n_contacts
+    episode_distance = np.zeros(grasp.n_contacts)
     k_above = 0
     first_slip_alpha = first_fast_alpha = 0.0
     dt = run.steps_per_check * run.m.opt.timestep
@@ -368,16 +378,33 @@ def simulate(
             break
         ratios.append(run.friction_ratios())
         del ratios[: -protocol.confirm]
+        # sliding episodes: from the check a contact's slip speed first exceeds the floor
+        for k, v in enumerate(speeds):
+            if v > protocol.slip_floor:
+                if episode_start[k] is None:
+                    episode_start[k] = alpha
+                episode_distance[k] += v * dt
+            else:
+                episode_start[k], episode_distance[k] = None, 0.0
         k_max = int(np.argmax(speeds))
         if speeds[k_max] > protocol.slip_speed:
             if above == 0:
                 first_slip_alpha, k_above = alpha, k_max
             above += 1
             if above >= protocol.confirm:
-                mode, contact, limit = "slip", _finger_name(sim, k_above), first_slip_alpha
+                start = episode_start[k_above]
+                mode, contact = "slip", _finger_name(sim, k_above)
+                limit = start if start is not None else first_slip_alpha
                 break
         else:
             above = 0
+        k_far = int(np.argmax(episode_distance))
+        if episode_distance[k_far] > protocol.slip_distance:  # a slow, steady slide
+            start = episode_start[k_far]
+            mode, contact = "slip", _finger_name(sim, k_far)
+            limit = start if start is not None else alpha
+            diag["slow_slide"] = True
+            break
         # run-away: the object moves much faster than the quasi-static path at this rate
         rate_now = protocol.fast_rate if alpha < a_start else protocol.rate
         if alpha >= a_stop:
