@@ -407,12 +407,19 @@ MJCF_TOL = 0.01
 
 
 def test_mjcf_hand_is_simulated(tmp_path, capsys):
+    # the example without its [analysis] directions: one simulation, along (0, 1)
+    (tmp_path / MJCF_HAND.name).write_bytes(MJCF_HAND.read_bytes())
+    text = MJCF_GRASP.read_text()
+    start = text.index("directions = [")
+    grasp_file = tmp_path / "mjcf_planar.toml"
+    grasp_file.write_text(text[:start] + text[text.index("\n", start) + 1 :])
     out = tmp_path / "sim.json"
     assert (
-        main(["simulate", str(MJCF_GRASP), "--direction", "0", "1", "0", "--json", str(out)]) == 0
+        main(["simulate", str(grasp_file), "--direction", "0", "1", "0", "--json", str(out)]) == 0
     )
     data = json.loads(out.read_text())
-    entry = data["results"][-1]
+    assert len(data["results"]) == 1
+    entry = data["results"][0]
     assert entry["simulation"]["mode"] == entry["exact"]["mode"] == "slip"
     err = entry["simulation"]["alpha"] / entry["exact"]["alpha_max"] - 1
     assert abs(err) < MJCF_TOL

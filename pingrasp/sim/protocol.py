@@ -424,8 +424,8 @@ def simulate(
         else:
             fast = 0
         dist = run.path_distance(disp, qs)
-        allowed = protocol.path_deviation + protocol.path_deviation_relative * float(
-            np.linalg.norm(qs[: min(3, qs.size)])
+        allowed = protocol.path_deviation + protocol.path_deviation_relative * run.path_distance(
+            qs, np.zeros_like(qs)
         )
         if dist > allowed:
             mode, limit = "instability", alpha
