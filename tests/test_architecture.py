@@ -31,7 +31,8 @@ LAYERS: dict[str, int] = {
     "stability": 2,
     "io": 3,
     "design": 4,
-    "quality": 4,  # grasp metrics: rate a grasp with the solvers, over a design task
+    "quality": 4,
+    "sim": 4,  # the physics-engine check of an analysis (MuJoCo)
     "viz": 5,
     "paper": 6,
     "cli": 7,

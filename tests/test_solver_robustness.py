@@ -26,6 +26,7 @@ from hypothesis import event, given, settings
 from test_properties import SETTINGS, build, directions, prepared, scene_draws
 
 import pingrasp.stability.equilibrium as equilibrium
+from pingrasp.constants import ALPHA_LIMIT
 from pingrasp.exceptions import SolverError
 from pingrasp.model.grasp import Grasp
 from pingrasp.model.objects import Disc, Pose
@@ -151,8 +152,11 @@ def test_defect3_a_grasp_that_never_fails_reaches_the_search_limit() -> None:
     """Was: 'no limit found within 2000 continuation steps (alpha = 3597 N)' after 5 s."""
     res = max_disturbance(never_failing(), [-0.2, -1.0, 0.0])  # default options
     assert res.mode == "search_limit"
-    assert res.alpha_max == pytest.approx(1e4, rel=1e-12)
-    assert res.diagnostics["steps"] < 200  # relative step growth (measured 54)
+    assert res.alpha_max == pytest.approx(ALPHA_LIMIT, rel=1e-12)
+    # the issue's bound, 1e4 N, with the default step budget: relative step growth
+    far = max_disturbance(never_failing(), [-0.2, -1.0, 0.0], alpha_limit=1e4)
+    assert far.mode == "search_limit" and far.alpha_max == pytest.approx(1e4, rel=1e-12)
+    assert far.diagnostics["steps"] < 200  # (measured 54)
 
 
 def test_defect3_a_far_limit_is_found_with_default_options() -> None:
@@ -160,7 +164,8 @@ def test_defect3_a_far_limit_is_found_with_default_options() -> None:
     reference is the old solver with max_steps = 100 000 (2360 steps of at most 5 N):
     4231.403025997 N; agreement 1e-10 relative measured, 1e-8 is the tolerance asked."""
     grasp = paper_grasp(kp=1e5, weight=False, contact_angle=-0.6, mu=3.0)
-    res = max_disturbance(grasp, [-0.2, -1.0, 0.0])
+    # the default bound is ALPHA_LIMIT = 1e3 N; the default step budget must reach 1e4 N
+    res = max_disturbance(grasp, [-0.2, -1.0, 0.0], alpha_limit=1e4)
     assert res.mode == "slip"
     assert res.alpha_max == pytest.approx(4231.403025997, rel=1e-8)
 

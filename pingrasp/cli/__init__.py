@@ -106,6 +106,7 @@ def _parser() -> argparse.ArgumentParser:
     from .paper import register as register_paper
     from .quality import register as register_quality
     from .select import register as register_select
+    from .simulate import register as register_simulate
     from .view import register as register_view
 
     register_analyse(sub)
@@ -115,6 +116,7 @@ def _parser() -> argparse.ArgumentParser:
     register_hands(sub)
     register_view(sub)
     register_quality(sub)
+    register_simulate(sub)
     return parser
 
 

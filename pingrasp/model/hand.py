@@ -18,6 +18,7 @@ See ``docs/hands.md``.
 from __future__ import annotations
 
 import dataclasses
+import os
 import types
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
@@ -197,6 +198,8 @@ class Hand:
         """
         text = str(spec)
         path = Path(text).expanduser()
+        if path.suffix.lower() == ".xml":  # an MJCF file (pingrasp.model.mjcf)
+            return cls.from_mjcf(path, fingers=fingers)
         if path.suffix.lower() == ".urdf" or path.is_file():
             return cls.from_urdf(path, fingers=fingers, root_link=root_link, locked=locked)
         if text in EXAMPLE_ROBOT_DATA_HANDS:
@@ -232,6 +235,44 @@ class Hand:
             name=hand_name(entry.name, root),
             root_link=root,
             locked=locked,
+        )
+
+    @classmethod
+    def from_mjcf(
+        cls,
+        path: str | os.PathLike[str],
+        fingers: Sequence[str | FingerSpec] | None = None,
+        name: str | None = None,
+        *,
+        mimic: bool = True,
+    ) -> Hand:
+        """Read a hand from an MJCF file (:mod:`pingrasp.model.mjcf`).
+
+        Args:
+            path: the ``.xml`` file.
+            fingers: fingertip frames (MJCF body names) or :class:`FingerSpec`; None
+                detects them (leaf bodies, preferring those with a sphere or capsule geom).
+            name: a label (default: the file stem).
+            mimic: couple the joints of ``<equality><joint>`` (False: independent joints).
+
+        Raises:
+            ModelLoadError: the file is refused, Pinocchio cannot parse it, or a coupling
+                is not supported.
+            FingerDetectionError: no finger chain was found.
+        """
+        from .mjcf import read_mjcf
+
+        file = Path(path).expanduser()
+        model, visual, collision, notes = read_mjcf(file, mimic=mimic)
+        return cls.from_model(
+            model,
+            fingers=fingers,
+            name=name or file.stem,
+            urdf_path=file,
+            package_dirs=(str(file.parent),),
+            visual_model=visual,
+            collision_model=collision,
+            notes=notes,
         )
 
     @classmethod
