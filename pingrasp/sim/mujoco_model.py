@@ -1,4 +1,4 @@
-"""A MuJoCo model of a :class:`~pingrasp.model.grasp.Grasp`, written as MJCF from the Pinocchio model.
+"""A MuJoCo model of a :class:`~pingrasp.model.grasp.Grasp`, written as MJCF from Pinocchio.
 
 The MJCF is generated from the hand's Pinocchio model (joint placements, axes, inertias,
 frames) rather than read by MuJoCo's URDF importer: the importer fuses fixed links (the
