@@ -82,6 +82,7 @@ def test_complete_table(authored: Grasp, method: str) -> None:
         assert r.alpha_max > 0.5  # each grasp resists ~1-10 N in every direction
 
 
+@pytest.mark.slow
 def test_complete_table_incremental(authored: Grasp, request: pytest.FixtureRequest) -> None:
     if authored.hand.name in INCREMENTAL_NEEDS_FIX:
         request.applymarker(
@@ -205,6 +206,7 @@ def test_psyonic_hand_couplings() -> None:
 
 
 # --------------------------------------------------------------------------- discovery
+@pytest.mark.slow
 def test_discovery_lists_the_hands() -> None:
     hands = {h.name: h for h in discover_hands()}
     for name in (
@@ -338,6 +340,7 @@ def test_no_finger_chain_names_what_to_change(tmp_path: Path) -> None:
 
 
 # ---------------------------------------------------------------------------- examples
+@pytest.mark.slow
 def test_allegro_example_runs_quick() -> None:
     from pingrasp.examples import allegro_sphere
 

@@ -102,6 +102,7 @@ def test_closing_at_chosen_points(allegro: Hand, closed: np.ndarray) -> None:
     np.testing.assert_allclose(grasp.contact_points()[k], POSE.transform_point(surface), atol=1e-8)
 
 
+@pytest.mark.slow
 def test_unreachable_object_says_what_to_change(allegro: Hand) -> None:
     far = Pose(np.array([0.3, 0.0, 0.1]), np.eye(3))
     with pytest.raises(IKError) as info:
@@ -265,6 +266,7 @@ def test_cli_grasp_to_stdout_and_hand_root(tmp_path: Path) -> None:
     assert "right_hand_thumb_2_link" in text and "[[contacts]]" in text
 
 
+@pytest.mark.slow
 def test_cli_errors_are_one_line(tmp_path: Path) -> None:
     argv = ["grasp", "allegro_right_hand", "--radius", "0.035", "--position", "0.3", "0", "0.1"]
     argv += ["--fingers", *FINGERS]

@@ -527,6 +527,7 @@ def test_urdf_doctype_and_entities_are_refused(text: str | bytes) -> None:
         check_urdf_text(text, "x.urdf")
 
 
+@pytest.mark.slow
 def test_shipped_and_example_robot_data_urdfs_pass_the_check() -> None:
     """No false alarms on real URDFs: the shipped hand and every example-robot-data
     URDF with links pass (ur3.urdf there is an empty <robot/> xacro leftover)."""

@@ -23,6 +23,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+#: Starts Chromium and renders two scenes (10 s and more).
+pytestmark = pytest.mark.slow
+
 CHROMIUM = os.environ.get("PINGRASP_CHROMIUM", "/usr/bin/chromium")
 CHROMIUM_ARGS = [
     "--headless",

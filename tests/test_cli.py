@@ -231,6 +231,7 @@ def test_keyboard_interrupt_exit_130(
     assert err == ["pingrasp: interrupted"]
 
 
+@pytest.mark.slow
 def test_python_dash_m_exit_codes(tmp_path: Path) -> None:
     ok = subprocess.run(
         [sys.executable, "-m", "pingrasp", "analyse", str(EXAMPLE), "--method", "linear"],

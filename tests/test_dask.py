@@ -14,6 +14,9 @@ from pingrasp.design.parameters import Parameterisation
 from pingrasp.design.sweep import DEFAULT_FALLBACKS, sweep
 from pingrasp.paper import casestudy as cs
 
+#: Starts a Dask LocalCluster and a process pool.
+pytestmark = pytest.mark.slow
+
 distributed = pytest.importorskip(
     "distributed",
     reason="the Dask test needs the distributed package (pip install distributed, or the "

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
 import vulture
 
 import pingrasp
@@ -19,6 +20,7 @@ INTERFACE_ARGUMENTS = ["category", "cancel_futures", "object_data"]
 MIN_CONFIDENCE = 80
 
 
+@pytest.mark.slow
 def test_vulture_finds_no_dead_code() -> None:
     finder = vulture.Vulture(ignore_names=INTERFACE_ARGUMENTS)
     finder.scavenge([str(Path(pingrasp.__file__).parent)])

@@ -228,6 +228,7 @@ def test_subnormal_direction_components_raise_no_warning() -> None:
 GAINS = np.logspace(-3, 6, 10)  # 1e-3 ... 1e6 N·m/rad
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("weight", [False, True])
 def test_gain_sweep_results_are_finite_and_sensible(weight: bool) -> None:
     gaps = []

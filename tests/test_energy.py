@@ -86,6 +86,7 @@ def planar_min() -> MinEnergyResult:
     return min_destabilising_energy(paper(weight=False))
 
 
+@pytest.mark.slow
 def test_min_energy_over_the_circle_is_below_the_task_directions(
     planar_min: MinEnergyResult,
 ) -> None:
@@ -114,6 +115,7 @@ def test_min_energy_is_the_energy_at_its_direction(planar_min: MinEnergyResult) 
     assert planar_min.mode == planar_min.result.mode == "slip"
 
 
+@pytest.mark.slow
 def test_refinement_improves_on_sampling(planar_min: MinEnergyResult) -> None:
     """The minimum lies between samples (near straight up, where the y stiffness makes
     the energy small); refining lowers it below every sample, and a local check around
@@ -143,6 +145,7 @@ def test_min_energy_from_given_samples() -> None:
     np.testing.assert_allclose(res.direction, TASK_DIRECTIONS[k], atol=1e-12)
 
 
+@pytest.mark.slow
 def test_min_energy_in_wrench_space_is_below_force_space(planar_min: MinEnergyResult) -> None:
     """Force directions are a subset of wrench directions; measured 0.0062 vs 0.0117 J."""
     grasp = paper(weight=False)
@@ -178,6 +181,7 @@ def test_min_energy_linear_method() -> None:
     assert res.energy == pytest.approx(best, rel=1e-10)
 
 
+@pytest.mark.slow
 def test_min_energy_on_the_sphere() -> None:
     """Allegro: Fibonacci force directions on the sphere, Nelder-Mead on two angles."""
     grasp = allegro(3)

@@ -147,6 +147,7 @@ def folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return tmp_path_factory.mktemp("fuzz")
 
 
+@pytest.mark.slow
 @settings(max_examples=400, **SETTINGS)
 @given(data=mutated_documents())
 def test_fuzz_toml_documents(folder: Path, data: dict[str, Any]) -> None:
@@ -163,6 +164,7 @@ def test_fuzz_toml_documents(folder: Path, data: dict[str, Any]) -> None:
     assert np.all(np.isfinite(gf.grasp.object_stiffness()))
 
 
+@pytest.mark.slow
 @settings(max_examples=200, **SETTINGS)
 @given(
     edits=st.lists(
@@ -254,6 +256,7 @@ def mutated_urdfs(draw: st.DrawFn) -> str:
     return text
 
 
+@pytest.mark.slow
 @settings(max_examples=200, **SETTINGS)
 @given(text=mutated_urdfs())
 def test_fuzz_urdf_through_a_grasp_file(folder: Path, text: str) -> None:
@@ -292,6 +295,7 @@ OPTIONS = {
 }  # fmt: skip
 
 
+@pytest.mark.slow
 @settings(max_examples=250, **SETTINGS)
 @given(method=st.sampled_from(list(OPTIONS)), weight=st.booleans(), data=st.data())
 def test_fuzz_solver_options(method: str, weight: bool, data: st.DataObject) -> None:
@@ -342,6 +346,7 @@ def numeric_variants(draw: st.DrawFn) -> dict[str, Any]:
     return data
 
 
+@pytest.mark.slow
 @settings(max_examples=150, **SETTINGS)
 @given(data=numeric_variants(), method=st.sampled_from(["equilibrium", "linear", "incremental"]))
 def test_fuzz_load_and_analyse(folder: Path, data: dict[str, Any], method: str) -> None:

@@ -23,6 +23,7 @@ def _displacements(res: StabilityResult) -> np.ndarray:
     return np.column_stack([dp, dth])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("weight", [False, True])
 def test_state_at_a_fixed_load_converges_at_first_order(weight: bool) -> None:
     """Algorithm 1 is an explicit first-order integrator of dX/dα = Ko(X)⁻¹ d: at a fixed
@@ -48,6 +49,7 @@ def test_state_at_a_fixed_load_converges_at_first_order(weight: bool) -> None:
     assert errors[0] > errors[1] > errors[2]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("weight", "d"), [(False, D_DOWN_LEFT), (True, D_LEFT)])
 def test_limit_brackets_shrink_with_the_step(weight: bool, d: np.ndarray) -> None:
     """α_max is the last admissible multiple of the step and the first failing step ends
@@ -138,6 +140,7 @@ def test_incremental_options_are_validated() -> None:
         max_disturbance(grasp, D_LEFT, method="incremental", tol=1e-3)
 
 
+@pytest.mark.slow
 def test_analyse_settles_the_weight_once_and_changes_no_result():
     # analyse() keeps Algorithm 1's state settled under the weight between directions;
     # every result (path included) must equal a fresh max_disturbance call, bit for bit.

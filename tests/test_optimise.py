@@ -31,6 +31,7 @@ def best() -> OptimisationResult:
     return optimise(BUILD, BOUNDS, cs.TASK_DIRECTIONS, executor=SerialExecutor(), **SETTINGS)
 
 
+@pytest.mark.slow
 def test_beats_the_papers_grasp_checked_by_the_solver(best: OptimisationResult) -> None:
     # the paper's grasp is in the design (the base point): its worst direction is docs/model.md's
     assert best.base_value == pytest.approx(PAPER_WORST, abs=1e-6)
@@ -53,6 +54,7 @@ def test_beats_the_papers_grasp_checked_by_the_solver(best: OptimisationResult) 
     np.testing.assert_allclose(grasp.base_load, [0, -9.81, 0, 0, 0, 0], atol=1e-12)
 
 
+@pytest.mark.slow
 def test_counts(best: OptimisationResult) -> None:
     search = best.searches[0]
     assert best.evaluations == 9 + search.evaluations  # 8 Sobol points + the base grasp
@@ -64,6 +66,7 @@ def test_counts(best: OptimisationResult) -> None:
     assert data["worst_alpha"] == best.worst_alpha and len(data["results"]) == 6
 
 
+@pytest.mark.slow
 def test_same_optimum_on_a_process_pool(best: OptimisationResult) -> None:
     with ProcessPoolExecutor(2) as pool:
         pooled = optimise(BUILD, BOUNDS, cs.TASK_DIRECTIONS, executor=pool, **SETTINGS)
@@ -72,6 +75,7 @@ def test_same_optimum_on_a_process_pool(best: OptimisationResult) -> None:
     assert pooled.value == best.value and pooled.solves == best.solves
 
 
+@pytest.mark.slow
 def test_margin_with_per_direction_thresholds() -> None:
     thr = np.array([0.5, 3.0, 0.5, 0.5, 0.5, 0.5])
     build = Parameterisation(cs.paper_grasp(kp=5.0, weight=True), ["gain"])
@@ -93,6 +97,7 @@ def test_margin_with_per_direction_thresholds() -> None:
     assert res.value >= res.base_value
 
 
+@pytest.mark.slow
 def test_energy_objective_is_tsujis_minimum() -> None:
     build = Parameterisation(cs.paper_grasp(kp=5.0, weight=False), ["rms_force"])
     res = optimise(
@@ -135,6 +140,7 @@ def test_errors() -> None:
         )
 
 
+@pytest.mark.slow
 def test_cli_optimise(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from pingrasp.cli import main
 

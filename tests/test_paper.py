@@ -15,6 +15,9 @@ from pingrasp.paper import casestudy as cs
 from pingrasp.paper import experiments
 from pingrasp.paper import report as paper_report
 
+#: Runs `pingrasp paper --quick` once (about a minute on 2 cores).
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:

@@ -331,6 +331,7 @@ def same_result(a: StabilityResult, b: StabilityResult, rel: float = REL) -> Non
 # --------------------------------------------------------------------------- properties
 
 
+@pytest.mark.slow
 @settings(max_examples=100, **SETTINGS)
 @given(draw=scene_draws())
 def test_object_stiffness_is_symmetric_positive_definite(
@@ -350,6 +351,7 @@ def test_object_stiffness_is_symmetric_positive_definite(
     np.testing.assert_allclose(np.linalg.inv(ko), co, rtol=0, atol=1e-8 * np.max(np.abs(co)))
 
 
+@pytest.mark.slow
 @settings(max_examples=60, **SETTINGS)
 @given(
     draw=scene_draws(),
@@ -373,6 +375,7 @@ def test_rigid_motion_of_the_scene(
         assert b.limiting_contact == a.limiting_contact
 
 
+@pytest.mark.slow
 @settings(max_examples=60, **SETTINGS)
 @given(draw=scene_draws(), d=directions)
 def test_mirror_about_x_0(
@@ -394,6 +397,7 @@ def test_mirror_about_x_0(
         )
 
 
+@pytest.mark.slow
 @settings(max_examples=60, **SETTINGS)
 @given(
     draw=scene_draws(),
@@ -430,6 +434,7 @@ def test_scaling_lengths_and_forces(
     np.testing.assert_allclose(ko2, expected, rtol=0, atol=KO_REL * np.max(np.abs(expected)))
 
 
+@pytest.mark.slow
 @settings(max_examples=30, **SETTINGS)
 @given(draw=scene_draws(weight=False), d=directions)
 def test_equilibrium_tends_to_linear_for_stiff_gains(
@@ -452,6 +457,7 @@ def test_equilibrium_tends_to_linear_for_stiff_gains(
     assert gaps[1] <= max(STIFF_RATIO * gaps[0], STIFF_FLOOR)
 
 
+@pytest.mark.slow
 @settings(max_examples=30, **SETTINGS)
 @given(draw=scene_draws(), d=directions)
 def test_energy_equals_the_work_along_the_path(
@@ -471,6 +477,7 @@ def test_energy_equals_the_work_along_the_path(
     assert work_along_path(res, grasp) == pytest.approx(res.energy, rel=WORK_REL, abs=1e-12)
 
 
+@pytest.mark.slow
 @settings(max_examples=40, **SETTINGS)
 @given(draw=scene_draws(), d=directions)
 def test_spatial_run_of_the_planar_hand_equals_the_planar_run(

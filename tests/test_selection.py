@@ -44,6 +44,7 @@ def serial() -> selection.SweepResult:
     return _run(SerialExecutor(), 1)
 
 
+@pytest.mark.slow
 def test_identical_rows_on_any_executor_and_chunking(serial: selection.SweepResult) -> None:
     with ProcessPoolExecutor(2) as pool:
         pooled = _run(pool, 1)
@@ -317,6 +318,7 @@ class _Counting:
         return PAR_GAIN(params)
 
 
+@pytest.mark.slow
 def test_figures_for_grid_and_sample(tmp_path: Path, serial: selection.SweepResult) -> None:
     pytest.importorskip("matplotlib")
     from pingrasp.viz.selection_plots import save_figures
@@ -344,6 +346,7 @@ def test_figures_for_grid_and_sample(tmp_path: Path, serial: selection.SweepResu
 
 
 # ---------------------------------------------------------------------- CLI
+@pytest.mark.slow
 def test_cli_sweep_writes_the_table_and_resumes(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

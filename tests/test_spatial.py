@@ -37,6 +37,7 @@ def allegro_results() -> dict[tuple[int, str, int], StabilityResult]:
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n_fingers", [3, 4])
 @pytest.mark.parametrize("method", METHODS)
 def test_allegro_runs_through_every_method(
@@ -115,6 +116,7 @@ def _rot6(rot: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.concatenate([rot @ v[:3], rot @ v[3:]])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n_fingers", [3, 4])
 def test_results_are_invariant_under_a_rigid_motion_of_the_scene(
     allegro_results: dict[tuple[int, str, int], StabilityResult],

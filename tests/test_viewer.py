@@ -326,6 +326,7 @@ def test_no_results_draws_the_grasp_at_rest(paper_case):
 # ----------------------------------------------------------------------- read only
 
 
+@pytest.mark.slow
 def test_the_viewer_does_not_change_the_results(paper_case):
     g, _, _ = paper_case
     fresh = pingrasp.analyse(g, TASK_DIRECTIONS)
@@ -389,6 +390,7 @@ def _listeners(port):
     return found
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="needs Linux /proc/net/tcp")
 def test_server_listens_on_127_0_0_1_only_and_serves_meshcats_page(paper_case):
     g, results, _ = paper_case
@@ -456,6 +458,7 @@ def test_bad_options_and_foreign_results_are_input_errors(paper_case, allegro_ca
 # ----------------------------------------------------------------------- CLI
 
 
+@pytest.mark.slow
 def test_cli_writes_static_html_without_a_server(tmp_path, capsys):
     out = tmp_path / "paper.html"
     rc = cli_main(
@@ -487,6 +490,7 @@ def test_cli_registers_view_with_a_handler():
     assert args.direction == [[-1.0, 0.0, 0.0]] and not args.no_server
 
 
+@pytest.mark.slow
 def test_cli_view_serves_until_ctrl_c_and_exits_cleanly():
     proc = subprocess.Popen(
         [sys.executable, "-m", "pingrasp", "view", "paper_planar"],

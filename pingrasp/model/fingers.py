@@ -347,7 +347,7 @@ def hand_roots(model: pin.Model) -> list[HandRoot]:
         The hands, in frame order.
     """
     tips = tip_frames(model)
-    ancestors = {t: _frame_chain(model, t) for t in tips}
+    ancestors = {t: frame_ancestors(model, t) for t in tips}
     tip_joints = {t: set(chain_joints(model, t)) for t in tips}
     candidates: list[int] = []
     for b, frame in enumerate(model.frames):
@@ -365,7 +365,7 @@ def hand_roots(model: pin.Model) -> list[HandRoot]:
             candidates.append(b)
     out = []
     for b in candidates:
-        if any(c != b and c in _frame_chain(model, b) for c in candidates):
+        if any(c != b and c in frame_ancestors(model, b) for c in candidates):
             continue  # nested in a higher hand
         below = [t for t in tips if b in ancestors[t]]
         joints = [j for j in range(1, model.njoints) if frame_below(model, j, b)]
@@ -395,19 +395,11 @@ def _finger_like(model: pin.Model, tip: int, above: set[int]) -> bool:
     return length <= MAX_FINGER_LENGTH and limited and not _SENSOR.search(model.frames[tip].name)
 
 
-def _frame_chain(model: pin.Model, fid: int) -> list[int]:
-    out = [fid]
-    while fid != 0 and len(out) <= len(model.frames):
-        fid = int(model.frames[fid].parentFrame)
-        out.append(fid)
-    return out
-
-
 def frame_below(model: pin.Model, jid: int, root_fid: int) -> bool:
     """True when joint ``jid`` hangs below the frame ``root_fid``."""
     for i, f in enumerate(model.frames):
         if f.type == pin.FrameType.JOINT and f.parentJoint == jid:
-            return root_fid in _frame_chain(model, i)
+            return root_fid in frame_ancestors(model, i)
     return False
 
 
