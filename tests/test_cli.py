@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import re
+import runpy
 import subprocess
 import sys
 import tomllib
@@ -249,3 +250,14 @@ def test_python_dash_m_exit_codes(tmp_path: Path) -> None:
     )
     assert bad.returncode == 2
     assert bad.stderr.startswith("pingrasp: error: ") and len(bad.stderr.splitlines()) == 1
+
+
+def test_python_dash_m_runs_the_cli_in_process(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # pingrasp/__main__.py, without a subprocess (test_python_dash_m_exit_codes runs one)
+    monkeypatch.setattr("sys.argv", ["pingrasp", "--version"])
+    with pytest.raises(SystemExit) as info:
+        runpy.run_module("pingrasp", run_name="__main__", alter_sys=True)
+    assert info.value.code == 0
+    assert capsys.readouterr().out.startswith("pingrasp ")

@@ -318,7 +318,6 @@ class _Counting:
         return PAR_GAIN(params)
 
 
-@pytest.mark.slow
 def test_figures_for_grid_and_sample(tmp_path: Path, serial: selection.SweepResult) -> None:
     pytest.importorskip("matplotlib")
     from pingrasp.viz.selection_plots import save_figures
@@ -346,7 +345,6 @@ def test_figures_for_grid_and_sample(tmp_path: Path, serial: selection.SweepResu
 
 
 # ---------------------------------------------------------------------- CLI
-@pytest.mark.slow
 def test_cli_sweep_writes_the_table_and_resumes(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
