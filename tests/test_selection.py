@@ -44,6 +44,7 @@ def serial() -> selection.SweepResult:
     return _run(SerialExecutor(), 1)
 
 
+@pytest.mark.slow
 def test_identical_rows_on_any_executor_and_chunking(serial: selection.SweepResult) -> None:
     with ProcessPoolExecutor(2) as pool:
         pooled = _run(pool, 1)
