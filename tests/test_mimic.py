@@ -290,3 +290,32 @@ def test_coupling_a_continuous_joint_is_refused(tmp_path: Path) -> None:
     )
     with pytest.raises(ModelLoadError, match="mimic=False"):
         Hand.load(path)
+
+
+DATA = Path(__file__).parent / "data"
+
+
+def test_mimic_table_when_followers_are_declared_out_of_order() -> None:
+    """c follows b and d follows a: Pinocchio's two mimic lists are not in matching order.
+
+    tests/data/mimic_out_of_order.urdf: one planar chain a, b, c, d (z axes, 40 mm links
+    along y), c = 0.5 b + 0.1 and d = -0.8 a + 0.2. The table, the full configuration and
+    the tip position (closed form) must all use those leaders.
+    """
+    from pingrasp.cli.hands import describe_hand
+
+    hand = Hand.load(DATA / "mimic_out_of_order.urdf")
+    table = {m.joint: (m.mimicked, m.multiplier, m.offset) for m in hand.mimics}
+    assert table == {"c": ("b", 0.5, 0.1), "d": ("a", -0.8, 0.2)}
+    qa, qb, qe = 0.3, -0.4, 0.5
+    full = hand.full_configuration(hand.from_tangent([qa, qb, qe]))
+    # exact arithmetic on a few doubles: 1e-12
+    assert full["c"] == pytest.approx(0.5 * qb + 0.1, abs=1e-12)
+    assert full["d"] == pytest.approx(-0.8 * qa + 0.2, abs=1e-12)
+    finger = next(f for f in hand.fingers if f.tip_frame == "tip")
+    angles = np.cumsum([qa, qb, full["c"], full["d"]])
+    tip = np.array([0.02, 0.0]) + 0.04 * np.stack([-np.sin(angles), np.cos(angles)]).sum(axis=1)
+    p = hand.tip_center(hand.from_tangent([qa, qb, qe]), finger)
+    assert p[:2] == pytest.approx(tip, abs=1e-12)  # forward kinematics, round-off only
+    shown = {j["name"]: j["mimics"] for j in describe_hand(hand)["joints"]}
+    assert shown == {"a": None, "b": None, "c": "b", "d": "a", "e": None}

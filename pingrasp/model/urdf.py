@@ -83,13 +83,29 @@ def _extended_ancestors(model: pin.Model) -> NDArray[np.bool_]:
 
 
 def _model_mimics(model: pin.Model) -> tuple[Mimic, ...]:
+    """The mimic joints of a model, each paired with the joint it follows.
+
+    Pinocchio 4.1 keeps ``model.mimicking_joints`` and ``model.mimicked_joints`` in
+    different orders (each sorted on its own), so zipping them names the wrong leader when
+    mimic joints are declared in another order than their leaders. Each pair is read from
+    the mimic joint itself: a mimic joint shares the tangent index (``idx_v``) of the joint
+    it follows, and that joint is the only non-mimic joint with this index.
+    """
+    by_v = {
+        int(model.joints[j].idx_v): j
+        for j in range(1, model.njoints)
+        if not _is_mimic(model.joints[j]) and model.joints[j].nv > 0
+    }
     out = []
-    for mimicking, mimicked in zip(model.mimicking_joints, model.mimicked_joints, strict=True):
-        joint = model.joints[int(mimicking)].extract()
+    for jid in range(1, model.njoints):
+        if not _is_mimic(model.joints[jid]):
+            continue
+        joint = model.joints[jid].extract()
+        leader = by_v[int(joint.idx_v)]
         out.append(
             Mimic(
-                joint=model.names[int(mimicking)],
-                mimicked=model.names[int(mimicked)],
+                joint=model.names[jid],
+                mimicked=model.names[leader],
                 multiplier=float(joint.scaling),
                 offset=float(joint.offset),
             )
