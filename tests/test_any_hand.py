@@ -36,7 +36,7 @@ CASES = {
     G1: (
         ["right_hand_thumb_2_link", "right_hand_index_1_link", "right_hand_middle_1_link"],
         0.025,
-        (0.08, 0.09, 0.0),
+        (0.08, 0.08, 0.0),  # with the pad-fitted tips (10 mm); was (0.08, 0.09, 0) at 4.5 mm
         2e-4,
     ),
     PSYONIC: (

@@ -17,6 +17,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..exceptions import FingerDetectionError, InputError, UnknownNameError
+from .tips import TipEstimate, round_tip, tip_estimate
 from .urdf import _actuated_names, _frame_ancestors
 
 Array = NDArray[np.float64]
@@ -39,6 +40,12 @@ class Finger:
         v_indices: their indices in the tangent space, shape (m,).
         tip_radius: radius of the fingertip sphere [m]; 0 for a point tip.
         tip_center: centre of the tip sphere in the tip frame [m], shape (3,).
+        tip_source: how the tip sphere was found: ``"given"`` (by the user), ``"sphere"``,
+            ``"capsule"``, ``"mesh fit"``, ``"mesh end"``, ``"box end"`` or ``"point"``
+            (no collision geometry in the model: the tip frame's origin); see
+            :mod:`pingrasp.model.tips`.
+        tip_fit: RMS distance [m] from the end of the link's collision geometry to the
+            tip sphere's surface (None when given by the user or a point).
     """
 
     name: str
@@ -48,6 +55,8 @@ class Finger:
     v_indices: tuple[int, ...]
     tip_radius: float = 0.0
     tip_center: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    tip_source: str = "given"
+    tip_fit: float | None = None
 
 
 @dataclass(frozen=True)
@@ -100,7 +109,7 @@ def tip_frames(model: pin.Model, collision: pin.GeometryModel | None = None) -> 
         leaves = [i for i in bodies if not has_body_below[i]] or bodies
         if not leaves:
             continue
-        rounded = [i for i in leaves if _round_tip(model, collision, i) is not None]
+        rounded = [i for i in leaves if round_tip(model, collision, i) is not None]
         pool = rounded or leaves
         out.append(
             max(pool, key=lambda i: float(np.linalg.norm(model.frames[i].placement.translation)))
@@ -159,11 +168,19 @@ def _make_finger(model: pin.Model, collision: pin.GeometryModel | None, spec: Fi
         v = int(model.joints[j].idx_v)  # a mimic joint has the index of the joint it follows
         if v not in v_indices:
             v_indices.append(v)
-    tip = _tip_geometry(model, collision, fid)
-    radius = spec.tip_radius if spec.tip_radius is not None else (tip[0] if tip else 0.0)
-    center = (
-        spec.tip_center if spec.tip_center is not None else (tip[1] if tip else (0.0, 0.0, 0.0))
-    )
+    tip = tip_estimate(model, collision, fid)
+    if spec.tip_radius is None and tip is not None and tip.source == "none":
+        raise FingerDetectionError(
+            f"fingers: finger '{spec.name or spec.frame}' has no collision geometry on its "
+            f"last link to read a fingertip from; give its tip (--tip {spec.frame} X Y Z R, "
+            "grasp file hand.fingers = [{frame, tip_center, tip_radius}], or "
+            "FingerSpec(frame, tip_radius=..., tip_center=...))"
+        )
+    if tip is None:
+        tip = TipEstimate(0.0, (0.0, 0.0, 0.0), "point", None)
+    radius = spec.tip_radius if spec.tip_radius is not None else tip.radius
+    center = spec.tip_center if spec.tip_center is not None else tip.center
+    given = spec.tip_radius is not None or spec.tip_center is not None
     if not (np.isfinite(radius) and radius >= 0):
         raise InputError(f"fingers.{spec.frame}.tip_radius", f"expected >= 0 m, got {radius}")
     return Finger(
@@ -174,143 +191,9 @@ def _make_finger(model: pin.Model, collision: pin.GeometryModel | None, spec: Fi
         v_indices=tuple(v_indices),
         tip_radius=float(radius),
         tip_center=tuple(float(c) for c in center),  # type: ignore[arg-type]
+        tip_source="given" if given else tip.source,
+        tip_fit=None if given else tip.fit,
     )
-
-
-# ---------------------------------------------------------------------------- tip geometry
-_Tip = tuple[float, tuple[float, float, float]]
-
-
-def _as_tuple(p: Array) -> tuple[float, float, float]:
-    return (float(p[0]), float(p[1]), float(p[2]))
-
-
-def _round_tip(model: pin.Model, collision: pin.GeometryModel | None, fid: int) -> _Tip | None:
-    """A sphere (or a capsule's far cap) attached to frame ``fid``: (radius, centre in frame)."""
-    if collision is None:
-        return None
-    frame = model.frames[fid]
-    for geom in collision.geometryObjects:
-        if geom.parentFrame != fid:
-            continue
-        kind = type(geom.geometry).__name__
-        if kind == "Sphere":
-            # geometry placement is relative to the parent joint; express it in the frame
-            c = frame.placement.actInv(geom.placement).translation
-            return float(geom.geometry.radius), _as_tuple(c)
-        if kind == "Capsule":
-            c = _capsule_cap(geom)
-            return float(geom.geometry.radius), _as_tuple(frame.placement.actInv(c))
-    return None
-
-
-def _capsule_cap(geom: pin.GeometryObject) -> Array:
-    """Centre of a capsule's end cap farthest from its joint, in the joint frame [m]."""
-    half = float(geom.geometry.halfLength)
-    caps = [geom.placement.act(np.array([0.0, 0.0, s * half])) for s in (1.0, -1.0)]
-    return np.asarray(max(caps, key=lambda c: float(np.linalg.norm(c))))
-
-
-def _tip_geometry(model: pin.Model, collision: pin.GeometryModel | None, fid: int) -> _Tip | None:
-    """Tip sphere of a fingertip frame from the collision geometry of its link.
-
-    In order: a sphere or capsule on the frame itself; a sphere (the farthest from the
-    joint) or capsule (its far end cap) on the same joint; else the shapes on that joint
-    (meshes, boxes, cylinders): the sphere that fits the end of the link along its
-    direction (:func:`_sphere_in_tip`). None when the joint carries no geometry.
-    """
-    if collision is None:
-        return None
-    own = _round_tip(model, collision, fid)
-    if own is not None:
-        return own
-    frame = model.frames[fid]
-    jid = frame.parentJoint
-    on_joint = [g for g in collision.geometryObjects if g.parentJoint == jid]
-    spheres = [g for g in on_joint if type(g.geometry).__name__ == "Sphere"]
-    if spheres:
-        g = max(spheres, key=lambda g: float(np.linalg.norm(g.placement.translation)))
-        c = frame.placement.actInv(g.placement.translation)
-        return float(g.geometry.radius), _as_tuple(c)
-    capsules = [g for g in on_joint if type(g.geometry).__name__ == "Capsule"]
-    if capsules:
-        g = max(capsules, key=lambda g: float(np.linalg.norm(_capsule_cap(g))))
-        return float(g.geometry.radius), _as_tuple(frame.placement.actInv(_capsule_cap(g)))
-    clouds = [_shape_points(g) for g in on_joint]
-    points = [c for c in clouds if c is not None and c.shape[0] > 0]
-    if not points:
-        return None
-    fit = _sphere_in_tip(np.vstack(points))
-    if fit is None:
-        return None
-    radius, centre = fit
-    return radius, _as_tuple(frame.placement.actInv(centre))
-
-
-def _shape_points(geom: pin.GeometryObject) -> Array | None:
-    """Points of a collision shape in its joint frame [m], shape (k, 3), or None."""
-    shape = geom.geometry
-    kind = type(shape).__name__
-    if kind.startswith("BVHModel"):
-        pts = np.asarray(shape.vertices(), dtype=float).reshape(-1, 3)
-    elif kind.startswith("Convex"):
-        pts = np.asarray(shape.points(), dtype=float).reshape(-1, 3)
-    elif kind == "Box":
-        h = np.asarray(shape.halfSide, dtype=float)
-        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
-        pts = signs * h
-    elif kind == "Cylinder":
-        ang = np.linspace(0.0, 2 * np.pi, 24, endpoint=False)
-        ring = np.stack([np.cos(ang), np.sin(ang), np.zeros_like(ang)], axis=1) * shape.radius
-        half = float(shape.halfLength)
-        shift = np.array([0.0, 0.0, half])
-        pts = np.vstack([ring + shift, ring - shift])
-    else:
-        return None
-    rot, trans = geom.placement.rotation, geom.placement.translation
-    return np.asarray(pts @ rot.T + trans)
-
-
-def _sphere_in_tip(points: Array) -> tuple[float, Array] | None:
-    """The sphere inside the far end of a link, from points in its joint frame.
-
-    The link direction ``u`` goes from the joint origin to the centre of the points'
-    bounding box. The sphere touches the farthest point along ``u``; its radius is half the
-    smaller width of the link's cross-section near that end (the points within one radius
-    of the end, found by fixed-point iteration), centred in that cross-section.
-
-    Returns:
-        ``(radius [m], centre in the joint frame [m])``, or None for degenerate points.
-    """
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    centre = 0.5 * (lo + hi)
-    if float(np.linalg.norm(centre)) < 1e-9:
-        _, _, vt = np.linalg.svd(points - points.mean(axis=0), full_matrices=False)
-        u = vt[0]
-        if (points @ u).max() < -(points @ u).min():
-            u = -u
-    else:
-        u = centre / np.linalg.norm(centre)
-    s = points @ u
-    s_max, length = float(s.max()), float(s.max() - s.min())
-    if length <= 0.0:
-        return None
-    depth = 0.25 * length
-    radius, middle = 0.0, np.zeros(3)
-    for _ in range(5):
-        slab = points[s >= s_max - depth]
-        perp = slab - np.outer(slab @ u, u)
-        mean = perp.mean(axis=0)
-        _, _, vt = np.linalg.svd(perp - mean, full_matrices=False)
-        axes = vt[:2] if vt.shape[0] >= 2 else np.vstack([vt, np.cross(u, vt[0])])
-        coords = (perp - mean) @ axes.T
-        c_lo, c_hi = coords.min(axis=0), coords.max(axis=0)
-        middle = mean + 0.5 * (c_lo + c_hi) @ axes
-        radius = 0.5 * float(np.min(c_hi - c_lo))
-        if radius <= 1e-6:
-            return None
-        depth = min(radius, length)
-    return radius, np.asarray(middle + (s_max - radius) * u)
 
 
 #: A hand's fingers are short: the joint-to-joint lengths of each chain below the hand's

@@ -17,6 +17,7 @@ See ``docs/hands.md``.
 
 from __future__ import annotations
 
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -40,6 +41,7 @@ from .catalogue import (
 from .fingers import Finger, FingerSpec, _detect_fingertips, _make_finger
 from .ik import IKResult
 from .spatial import skew
+from .tips import TipEstimate, TipWarning, tip_warning
 from .urdf import (
     Mimic,
     _actuated_names,
@@ -60,6 +62,43 @@ from .urdf import (
 )
 
 Array = NDArray[np.float64]
+
+
+def _override_tips(
+    model: pin.Model, specs: Sequence[FingerSpec], tips: Sequence[FingerSpec]
+) -> list[FingerSpec]:
+    """Finger specs with user tips applied (see :meth:`Hand.from_model`)."""
+    out = list(specs)
+    for k, tip in enumerate(tips):
+        field = f"tips[{k}]"
+        if not model.existFrame(tip.frame):
+            raise UnknownNameError(
+                field,
+                tip.frame,
+                [f.name for f in model.frames if f.type == pin.FrameType.BODY],
+                what="tip link",
+            )
+        if tip.tip_radius is None:
+            raise InputError(f"{field}.tip_radius", "missing: give the tip radius [m]")
+        joint = model.frames[model.getFrameId(tip.frame)].parentJoint
+        same = [
+            i
+            for i, s in enumerate(out)
+            if s.frame == tip.frame
+            or (
+                model.existFrame(s.frame)
+                and model.frames[model.getFrameId(s.frame)].parentJoint == joint
+            )
+        ]
+        center = tip.tip_center if tip.tip_center is not None else (0.0, 0.0, 0.0)
+        if same:
+            old = out[same[0]]
+            out[same[0]] = FingerSpec(
+                tip.frame, tip.name or old.name or old.frame, tip.tip_radius, center
+            )
+        else:
+            out.append(FingerSpec(tip.frame, tip.name, tip.tip_radius, center))
+    return out
 
 
 @dataclass
@@ -119,6 +158,7 @@ class Hand:
         *,
         root_link: str | None = None,
         locked: Mapping[str, float] | None = None,
+        tips: Sequence[FingerSpec] | None = None,
     ) -> Hand:
         """Load a hand from a URDF path, a shipped hand or an example-robot-data name.
 
@@ -134,6 +174,8 @@ class Hand:
                 root link a hand name implies.
             locked: joint name -> value [rad or m] for joints to lock (see
                 :meth:`from_urdf`).
+            tips: fingertip spheres to use instead of the detected ones (see
+                :meth:`from_model`).
 
         Raises:
             ModelLoadError: the file cannot be read or parsed.
@@ -145,7 +187,9 @@ class Hand:
         text = str(spec)
         path = Path(text).expanduser()
         if path.suffix.lower() == ".urdf" or path.is_file():
-            return cls.from_urdf(path, fingers=fingers, root_link=root_link, locked=locked)
+            return cls.from_urdf(
+                path, fingers=fingers, root_link=root_link, locked=locked, tips=tips
+            )
         if text in EXAMPLE_ROBOT_DATA_HANDS:
             share = example_robot_data_share()
             urdf = share / "example-robot-data" / "robots" / EXAMPLE_ROBOT_DATA_HANDS[text]
@@ -157,6 +201,7 @@ class Hand:
                 name=_hand_name(text, root),
                 root_link=root,
                 locked=locked,
+                tips=tips,
             )
         if text in shipped_urdfs():
             return cls.from_urdf(
@@ -165,6 +210,7 @@ class Hand:
                 name=text if root_link is None else f"{text}:{root_link}",
                 root_link=root_link,
                 locked=locked,
+                tips=tips,
             )
         from . import catalogue as robots  # lazy: robots imports this module
 
@@ -179,6 +225,7 @@ class Hand:
             name=_hand_name(entry.name, root),
             root_link=root,
             locked=locked,
+            tips=tips,
         )
 
     @classmethod
@@ -192,6 +239,7 @@ class Hand:
         root_link: str | None = None,
         locked: Mapping[str, float] | None = None,
         mimic: bool = True,
+        tips: Sequence[FingerSpec] | None = None,
     ) -> Hand:
         """Read a hand from a URDF file.
 
@@ -223,6 +271,7 @@ class Hand:
                 do not want to model, a wrist), and sets the values of the joints outside
                 the hand (irrelevant to the results, see above).
             mimic: couple the ``<mimic>`` joints (False: every joint is independent).
+            tips: fingertip spheres that replace detected ones (see :meth:`from_model`).
 
         Raises:
             ModelLoadError: the file is missing or cannot be parsed, or a joint type or
@@ -297,6 +346,7 @@ class Hand:
             collision_model=collision,
             root_link=root_link,
             notes=tuple(notes),
+            tips=tips,
         )
         hand.locked = {str(k): float(v) for k, v in (locked or {}).items()}
         return hand
@@ -314,11 +364,19 @@ class Hand:
         *,
         root_link: str | None = None,
         notes: tuple[str, ...] = (),
+        tips: Sequence[FingerSpec] | None = None,
     ) -> Hand:
         """Wrap an existing Pinocchio model (see :meth:`from_urdf` for the arguments).
 
         The model may hold 1-DoF joints (revolute, prismatic, continuous) and mimic joints
         of them; the couplings are read from the model.
+
+        Fingertip spheres come from the collision geometry (:mod:`pingrasp.model.tips`);
+        a guessed or poorly fitted one gives a :class:`~pingrasp.model.tips.TipWarning`
+        naming the finger. ``tips`` gives tips instead: each ``FingerSpec(frame=LINK,
+        tip_radius=R, tip_center=(x, y, z))`` (centre in LINK's frame [m], radius [m])
+        replaces the finger whose tip link is on the same joint as LINK (keeping its
+        name), or adds a finger ending at LINK.
 
         Raises:
             ModelLoadError: a joint with another number of degrees of freedom.
@@ -337,6 +395,7 @@ class Hand:
         specs = [FingerSpec(frame=f) if isinstance(f, str) else f for f in fingers or []]
         if not specs:
             specs = _detect_fingertips(model, collision_model, name, root_link is None)
+        specs = _override_tips(model, specs, tips or ())
         found = tuple(_make_finger(model, collision_model, s) for s in specs)
         if not found:
             raise FingerDetectionError(
@@ -347,6 +406,12 @@ class Hand:
         names = [f.name for f in found]
         if len(set(names)) != len(names):
             raise InputError("fingers", f"finger names must be unique, got {names}")
+        for f in found:
+            text = tip_warning(
+                f.name, TipEstimate(f.tip_radius, f.tip_center, f.tip_source, f.tip_fit)
+            )
+            if text is not None:
+                warnings.warn(text, TipWarning, stacklevel=2)
         return cls(
             model=model,
             data=model.createData(),
