@@ -19,3 +19,21 @@ FAILED_AT_REST: tuple[str, ...] = ("unstable_at_rest", "base_load_not_held")
 
 #: Row modes of a sweep point that was not analysed (not solver modes).
 ERROR_MODES: tuple[str, ...] = ("unreachable", "invalid_grasp", "solver_error")
+
+# --------------------------------------------------------------- defaults of every entry
+# One set of defaults for the CLI (`pingrasp grasp`), grasp files and Python
+# (`author_grasp`, `Grasp.from_configuration`); docs/grasp_file.md lists them.
+
+#: Joint servo gain kp [N·m/rad] (N/m for a prismatic joint) when none is given.
+DEFAULT_GAINS = 5.0
+
+#: Mean normal internal force [N] ``pingrasp grasp`` / ``author_grasp`` squeeze with.
+DEFAULT_SQUEEZE = 3.0
+
+#: Friction coefficient of authored grasps.
+DEFAULT_MU = 1.0
+
+#: Gravity: none by default. The weight ``mass * gravity`` acts only when a gravity vector
+#: is given (the direction of gravity in the hand's frame depends on how the hand is held,
+#: which pingrasp cannot guess); ``pingrasp grasp --mass M`` without ``--gravity`` is refused.
+DEFAULT_GRAVITY = None

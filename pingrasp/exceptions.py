@@ -65,6 +65,10 @@ class InternalForceError(InputError):
     """A requested internal force is not in null(G) or is outside the friction cones."""
 
 
+class GraspCheckError(InputError):
+    """An authored grasp fails before any disturbance (unstable at rest, weight not held)."""
+
+
 class IKError(PinGraspError):
     """Inverse kinematics did not reach the targets.
 

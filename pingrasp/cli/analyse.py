@@ -15,13 +15,14 @@ import json
 import math
 import sys
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..exceptions import InputError
+from ..exceptions import InputError, PinGraspError, SolverError
 from ..io.grasp_reader import GraspFile, _relabel, load_grasp_file
 from ..model.grasp import Grasp
 from .common import add_direction_argument
@@ -94,6 +95,7 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
     if not directions:
         directions = [np.asarray(d, dtype=float) for d in default_directions(grasp)]
     results: dict[str, list[Any]] = {}
+    failed: dict[str, str] = {}
     for name in methods:
         opts: dict[str, Any] = gf.options_for(name)
         if name == "incremental" and args.step is not None:
@@ -106,6 +108,14 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
             key = exc.field.removeprefix("options.")
             given = name == "incremental" and key == "step" and args.step is not None
             raise _relabel(exc, "--step" if given else f"analysis.{name}.{key}") from exc
+        except PinGraspError as exc:  # with --method all, the others still print
+            if len(methods) == 1:
+                raise
+            failed[name] = " ".join(str(exc).split())
+    if not results:
+        raise SolverError("; ".join(f"{name}: {why}" for name, why in failed.items()))
+    ran = tuple(m for m in methods if m in results)
+    marks = _disagreements(grasp, results)
     to_stdout = args.json == "-"
     if args.json is not None:
         payload = {
@@ -113,8 +123,10 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
             "file": str(gf.path),
             "space": "planar" if grasp.space.is_planar else "spatial",
             "dofs": list(grasp.space.dof_names),
-            "methods": list(methods),
-            "results": [r.to_dict() for name in methods for r in results[name]],
+            "methods": list(ran),
+            "results": [r.to_dict() for name in ran for r in results[name]],
+            "failed": failed,
+            "disagreements": {k: sorted(v) for k, v in marks.rows.items()},
         }
         text = json.dumps(payload, indent=2)
         if to_stdout:
@@ -123,10 +135,14 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
             Path(args.json).write_text(text + "\n", encoding="utf-8")
     if not to_stdout:
         _print_header(grasp, gf, methods)
-        if len(methods) == 1:
-            _print_results(grasp, results[methods[0]], sys.stdout)
+        if len(ran) == 1 and not failed:
+            _print_results(grasp, results[ran[0]], sys.stdout, marks.rows.get(ran[0], set()))
         else:
-            _print_side_by_side(grasp, methods, results, sys.stdout)
+            _print_side_by_side(grasp, ran, results, sys.stdout, marks.rows)
+        for name, why in failed.items():
+            print(f"{name}: failed: {why}")
+        for note in marks.notes:
+            print(note)
         if args.json is not None:
             print(f"results written to {args.json}")
     return 0
@@ -229,7 +245,71 @@ def _table(header: list[str], rows: list[list[str]], out: TextIO, right: set[int
         print(line(r), file=out)
 
 
-def _print_results(grasp: Grasp, results: Sequence[Any], out: TextIO) -> None:
+@dataclass(frozen=True)
+class _Marks:
+    """Rows (method -> direction indices) whose numbers the exact model contradicts."""
+
+    rows: dict[str, set[int]]
+    notes: list[str]
+
+
+#: Why the linear and incremental methods may report a load the exact model does not hold.
+_WHY = (
+    "the linear and incremental methods do not model the softening by the preload (the "
+    "geometric stiffness of the squeeze), so their numbers are not limits of this grasp"
+)
+
+
+def _disagreements(grasp: Grasp, results: dict[str, list[Any]]) -> _Marks:
+    """Mark approximate results the exact (equilibrium) model contradicts.
+
+    At rest: when the exact model finds the grasp unstable at rest (checked here when it
+    was not run), every number of the other methods is marked. At the limit: when the
+    exact model fails by ``instability`` along a direction at a load another method
+    exceeds by more than 1%, that row is marked.
+    """
+    others = [m for m in results if m != "equilibrium"]
+    if not others:
+        return _Marks({}, [])
+    eq = results.get("equilibrium")
+    if eq is not None:
+        at_rest = all(r.mode == "unstable_at_rest" for r in eq)
+    else:
+        from ..stability.checks import check_at_rest
+
+        try:
+            at_rest = not check_at_rest(grasp).stable_at_rest
+        except PinGraspError:
+            at_rest = False
+    rows: dict[str, set[int]] = {}
+    notes: list[str] = []
+    if at_rest:
+        for m in others:
+            rows[m] = {k for k, r in enumerate(results[m]) if r.alpha_max > 0}
+        if any(rows.values()):
+            notes.append(
+                f"* the exact (equilibrium) model finds this grasp unstable at rest: {_WHY}"
+            )
+        return _Marks(rows, notes)
+    if eq is None:
+        return _Marks({}, [])
+    for m in others:
+        rows[m] = {
+            k
+            for k, (r, e) in enumerate(zip(results[m], eq, strict=True))
+            if e.mode == "instability" and r.alpha_max > 1.01 * e.alpha_max
+        }
+    if any(rows.values()):
+        notes.append(
+            "* the exact (equilibrium) model loses stability (instability) at a lower load "
+            f"along this direction: {_WHY}"
+        )
+    return _Marks(rows, notes)
+
+
+def _print_results(
+    grasp: Grasp, results: Sequence[Any], out: TextIO, marked: set[int] | None = None
+) -> None:
     forces, disp = _units_line(grasp)
     header = [
         f"direction ({forces})",
@@ -243,14 +323,14 @@ def _print_results(grasp: Grasp, results: Sequence[Any], out: TextIO) -> None:
     rows = [
         [
             _vec(r.direction),
-            f"{r.alpha_max:.6f}",
+            f"{r.alpha_max:.6f}" + ("*" if k in (marked or set()) else ""),
             _vec(r.wrench),
             f"{r.energy * 1e3:.4f}",
             _displacement(grasp, r.displacement),
             r.limiting_contact or r.limiting_joint or "-",
             r.mode,
         ]
-        for r in results
+        for k, r in enumerate(results)
     ]
     _table(header, rows, out, right={1, 3})
     print(
@@ -259,20 +339,30 @@ def _print_results(grasp: Grasp, results: Sequence[Any], out: TextIO) -> None:
 
 
 def _print_side_by_side(
-    grasp: Grasp, methods: Sequence[str], results: dict[str, list[Any]], out: TextIO
+    grasp: Grasp,
+    methods: Sequence[str],
+    results: dict[str, list[Any]],
+    out: TextIO,
+    marks: dict[str, set[int]] | None = None,
 ) -> None:
     forces, _ = _units_line(grasp)
     header = [f"direction ({forces})"]
     for name in methods:
-        header += [f"{name} alpha [N]", "energy [mJ]", "mode"]
+        header += [f"{name} alpha [N]", "energy [mJ]", "limiting", "mode"]
     rows = []
     for k, first in enumerate(results[methods[0]]):
         row = [_vec(first.direction)]
         for name in methods:
             r = results[name][k]
-            row += [f"{r.alpha_max:.6f}", f"{r.energy * 1e3:.4f}", r.mode]
+            star = "*" if k in (marks or {}).get(name, set()) else ""
+            row += [
+                f"{r.alpha_max:.6f}{star}",
+                f"{r.energy * 1e3:.4f}",
+                r.limiting_contact or r.limiting_joint or "-",
+                r.mode,
+            ]
         rows.append(row)
-    right = {1 + 3 * i + j for i in range(len(methods)) for j in (0, 1)}
+    right = {1 + 4 * i + j for i in range(len(methods)) for j in (0, 1)}
     _table(header, rows, out, right=right)
 
 
@@ -299,7 +389,7 @@ def register(sub: Any) -> None:
         "--method",
         choices=[*ALL_METHODS, "all"],
         help="stability method (default: the file's [analysis] method, else equilibrium); "
-        "all: the three side by side",
+        "all: every method that succeeds side by side, one line for each that fails",
     )
     add_direction_argument(p)
     p.add_argument("--json", metavar="OUT", help="write every result as JSON to OUT ('-': stdout)")

@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, TextIO
@@ -33,9 +34,13 @@ from typing import Any, TextIO
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import InputError, UnknownNameError
+from ..constants import DEFAULT_GAINS, DEFAULT_GRAVITY, DEFAULT_MU, DEFAULT_SQUEEZE
+from ..exceptions import GraspCheckError, InputError, PinGraspError, UnknownNameError
+from ..model.authoring import close_fingers, open_configuration
+from ..model.fingers import FingerSpec
 from ..model.hand import Hand
 from ..model.objects import Box, Cylinder, Pose, Shape, Sphere
+from ..stability.checks import check_at_rest
 
 #: Object shapes ``pingrasp grasp --object`` accepts.
 OBJECTS = ("sphere", "cylinder", "box")
@@ -66,9 +71,18 @@ def register(subparsers: Any) -> list[argparse.ArgumentParser]:
     inspect: argparse.ArgumentParser = subparsers.add_parser(
         "inspect",
         help="show a hand's fingers, joints, limits and fingertips",
-        description="Load a hand and show its fingers, joints, limits, couplings and tips.",
+        description=(
+            "Load a hand and show its fingers, joints, limits, couplings and tips (how "
+            "each tip sphere was found and how well it fits), the tip positions at the open "
+            "pose, and a sphere the chosen fingers can close on together."
+        ),
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     _hand_arguments(inspect)
+    inspect.add_argument(
+        "--fingers", nargs="+", metavar="FINGER",
+        help="fingers for the suggested object (default: all)",
+    )  # fmt: skip
     inspect.add_argument("--json", action="store_true", help="print JSON")
     inspect.set_defaults(func=cmd_inspect)
 
@@ -79,8 +93,11 @@ def register(subparsers: Any) -> list[argparse.ArgumentParser]:
             "Close the chosen fingertips on an object by IK (tip spheres tangent to the "
             "surface, smallest joint motion from the open pose), squeeze it with an "
             "internal force inside the friction cones, and write a TOML grasp file that "
-            "`pingrasp analyse` reads."
+            "`pingrasp analyse` reads. It then checks what it writes with the exact model "
+            "(stable at rest, base load held, distance to the joint limits) and refuses a "
+            "grasp that fails at rest (unless --force)."
         ),
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     _hand_arguments(grasp)
     grasp.add_argument("--object", choices=OBJECTS, default="sphere", help="object shape")
@@ -103,14 +120,20 @@ def register(subparsers: Any) -> list[argparse.ArgumentParser]:
         help="contact points, 3 coordinates [m] per finger in --fingers order "
         "(default: where the fingers meet the object)",
     )  # fmt: skip
-    grasp.add_argument("--squeeze", type=float, default=3.0, help="internal force [N]")
-    grasp.add_argument("--gains", type=float, default=3.0, help="joint gain kp [N·m/rad]")
-    grasp.add_argument("--mu", type=float, default=1.0, help="friction coefficient")
-    grasp.add_argument("--compliance", type=float, default=0.0, help="fingertip compliance [m/N]")
-    grasp.add_argument("--mass", type=float, default=0.0, help="object mass [kg]")
     grasp.add_argument(
-        "--gravity", type=float, nargs=3, default=(0.0, 0.0, -9.81), metavar=("X", "Y", "Z"),
-        help="gravity in the hand's frame [m/s²] (default: 0 0 -9.81)",
+        "--squeeze", type=float, default=DEFAULT_SQUEEZE, help="mean internal force [N]"
+    )
+    grasp.add_argument("--gains", type=float, default=DEFAULT_GAINS, help="joint gain kp [N·m/rad]")
+    grasp.add_argument("--mu", type=float, default=DEFAULT_MU, help="friction coefficient")
+    grasp.add_argument("--compliance", type=float, default=0.0, help="fingertip compliance [m/N]")
+    grasp.add_argument("--mass", type=float, default=0.0, help="object mass [kg] (needs --gravity)")
+    grasp.add_argument(
+        "--gravity", type=float, nargs=3, default=DEFAULT_GRAVITY, metavar=("X", "Y", "Z"),
+        help="gravity in the hand's frame [m/s²], e.g. 0 0 -9.81 (none: no weight)",
+    )  # fmt: skip
+    grasp.add_argument(
+        "--force", action="store_true",
+        help="write the grasp even when it fails at rest (unstable, base load not held)",
     )  # fmt: skip
     grasp.add_argument("--name", help="grasp name (default: the output file stem)")
     grasp.add_argument("-o", "--output", type=Path, metavar="FILE", help="grasp file to write")
@@ -121,6 +144,15 @@ def register(subparsers: Any) -> list[argparse.ArgumentParser]:
 def _hand_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("hand", metavar="HAND", help="a URDF path or a hand name (`pingrasp hands`)")
     p.add_argument("--hand-root", metavar="LINK", help="cut the hand out of a robot at LINK")
+    p.add_argument(
+        "--tip", nargs=5, action="append", metavar=("LINK", "X", "Y", "Z", "R"),
+        help="fingertip sphere on LINK: centre X Y Z in LINK's frame [m] and radius R [m]; "
+        "replaces the detected tip on LINK's joint (or adds a finger); repeatable",
+    )  # fmt: skip
+    p.add_argument(
+        "--lock", action="append", metavar="JOINT=VALUE",
+        help="lock a joint at VALUE [rad or m]; repeatable",
+    )  # fmt: skip
 
 
 # ------------------------------------------------------------------------------ handlers
@@ -155,8 +187,14 @@ def cmd_hands(args: argparse.Namespace, out: TextIO | None = None) -> int:
 def cmd_inspect(args: argparse.Namespace, out: TextIO | None = None) -> int:
     """``pingrasp inspect``: a hand's fingers, joints, limits and tips."""
     stream = out or sys.stdout
-    hand = load_hand(args.hand, args.hand_root)
+    hand = load_hand(args.hand, args.hand_root, tips=_tips(args), locked=_locks(args))
+    chosen = [resolve_finger(hand, f) for f in args.fingers] if args.fingers else None
     info = describe_hand(hand)
+    q_open = open_configuration(hand)
+    for f, row in zip(hand.fingers, info["fingers"], strict=True):
+        row["tip_position_open"] = hand.tip_center(q_open, f).tolist()
+    suggestion = suggest_object(hand, chosen or hand.finger_names)
+    info["suggested_object"] = suggestion
     if args.json:
         json.dump(info, stream, indent=2)
         stream.write("\n")
@@ -173,11 +211,34 @@ def cmd_inspect(args: argparse.Namespace, out: TextIO | None = None) -> int:
             f["tip_frame"] if f["tip_frame"] != f["name"] else "",
             f"{1000 * f['tip_radius']:.1f}",
             _vec(1000 * np.asarray(f["tip_center"]), 1),
+            f["tip_source"],
+            "-" if f["tip_fit"] is None else f"{1000 * f['tip_fit']:.2f}",
+            _vec(1000 * np.asarray(f["tip_position_open"]), 1),
             ", ".join(f["joints"]),
         ]
         for f in info["fingers"]
     ]
-    _table(["finger", "tip frame", "radius [mm]", "centre [mm]", "joints"], rows, stream)
+    header = [
+        "finger", "tip frame", "radius [mm]", "centre [mm]", "tip from", "fit [mm]",
+        "open tip in hand frame [mm]", "joints",
+    ]  # fmt: skip
+    _table(header, rows, stream)
+    stream.write(
+        "centre: in the tip frame; fit: RMS distance from the end of the link's collision "
+        "geometry to the tip sphere; open: the tip centre at the open pose (zero joints "
+        "clipped to the limits)\n"
+    )
+    if suggestion is not None:
+        names = " ".join(suggestion["fingers"])
+        stream.write(
+            f"suggested object for {names}: a sphere of radius {suggestion['radius']:.3f} m "
+            f"at {_vec(suggestion['position'])} m (the fingers close on it together), e.g. "
+            f"`pingrasp grasp {args.hand} --object sphere --radius {suggestion['radius']:.3f} "
+            f"--position {' '.join(f'{v:.3f}' for v in suggestion['position'])} "
+            f"--fingers {names}`\n"
+        )
+    elif len(chosen or hand.finger_names) > 1:
+        stream.write("suggested object: none found that the chosen fingers close on together\n")
     stream.write("\n")
     rows = []
     for j in info["joints"]:
@@ -196,7 +257,13 @@ def cmd_grasp(args: argparse.Namespace, out: TextIO | None = None) -> int:
     from ..model.authoring import author_grasp
 
     stream = out or sys.stdout
-    hand = load_hand(args.hand, args.hand_root)
+    if args.mass > 0 and args.gravity is None:
+        raise InputError(
+            "--mass",
+            "the weight needs the gravity direction in the hand's frame: add --gravity X Y Z "
+            "(e.g. 0 0 -9.81), or drop --mass",
+        )
+    hand = load_hand(args.hand, args.hand_root, tips=_tips(args), locked=_locks(args))
     shape = _shape(args)
     pose = Pose.from_xyz_rpy(args.position, args.rpy)
     fingers = [resolve_finger(hand, f) for f in args.fingers]
@@ -221,10 +288,17 @@ def cmd_grasp(args: argparse.Namespace, out: TextIO | None = None) -> int:
         mu=args.mu,
         compliance=args.compliance,
         mass=args.mass,
-        gravity=args.gravity if args.mass > 0 else None,
+        gravity=args.gravity,
         points=points,
         name=name,
     )
+    check = check_at_rest(grasp)
+    problems, risks = check.problems(), check.risks()
+    if problems and not args.force:
+        raise GraspCheckError(
+            "grasp",
+            f"not written: {'; '.join(problems)} (--force writes it anyway)",
+        )
     base = args.output.parent if args.output else None
     data = grasp_to_dict(grasp, base_dir=base)
     data["hand"] = hand_table(hand, data["hand"])
@@ -234,19 +308,123 @@ def cmd_grasp(args: argparse.Namespace, out: TextIO | None = None) -> int:
         + ".\n# Units: m, rad, N, N*m, kg. Analyse it with `pingrasp analyse FILE`.\n"
     )
     text = header + dumps_toml(data)
+    report = sys.stderr if not args.output else stream
+    for line in [*problems, *risks]:
+        warnings.warn(f"grasp: {line}", stacklevel=2)
     if args.output:
         args.output.write_text(text, encoding="utf-8")
         _summary(grasp, stream)
-        stream.write(f"wrote {args.output}\n")
     else:
         stream.write(text)
+    _check_lines(check, report)
+    if args.output:
+        stream.write(f"wrote {args.output}\n")
     return 0
 
 
 # ------------------------------------------------------------------------------- helpers
-def load_hand(spec: str, root_link: str | None = None) -> Hand:
+def load_hand(
+    spec: str,
+    root_link: str | None = None,
+    *,
+    tips: Sequence[FingerSpec] | None = None,
+    locked: dict[str, float] | None = None,
+) -> Hand:
     """A hand from a URDF path or a name, optionally cut at ``root_link``."""
-    return Hand.load(spec, root_link=root_link)
+    return Hand.load(spec, root_link=root_link, tips=tips, locked=locked)
+
+
+def _tips(args: argparse.Namespace) -> list[FingerSpec]:
+    """``--tip LINK X Y Z R`` options as finger specs."""
+    out = []
+    for k, (link, *numbers) in enumerate(args.tip or []):
+        field = "--tip" if len(args.tip) == 1 else f"--tip[{k}]"
+        try:
+            x, y, z, r = (float(v) for v in numbers)
+        except ValueError:
+            raise InputError(
+                field, f"expected LINK X Y Z R (numbers in m), got {numbers}"
+            ) from None
+        if not all(np.isfinite([x, y, z, r])) or r < 0:
+            raise InputError(field, f"expected a finite centre and a radius >= 0 m, got {numbers}")
+        out.append(FingerSpec(link, tip_radius=r, tip_center=(x, y, z)))
+    return out
+
+
+def _locks(args: argparse.Namespace) -> dict[str, float] | None:
+    """``--lock JOINT=VALUE`` options as a mapping."""
+    if not args.lock:
+        return None
+    out = {}
+    for item in args.lock:
+        name, sep, value = item.partition("=")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep or not name.strip():
+            raise InputError("--lock", f"expected JOINT=VALUE [rad or m], got {item!r}")
+    return out
+
+
+def suggest_object(hand: Hand, fingers: Sequence[str]) -> dict[str, Any] | None:
+    """A sphere the fingers close on together from the open pose, or None.
+
+    For ``t`` = 0.6, 0.4, 0.8, 0.2 each finger's joints move a fraction ``t`` from the open
+    pose toward the middle of their range; the candidate sphere is centred at the mean of
+    the tip centres there, with the radius that makes the nearest tip sphere touch it.
+    The first candidate on which :func:`close_fingers` closes every finger is returned.
+
+    Returns:
+        ``{"fingers", "position" [m] (3,), "radius" [m]}`` in the hand frame, or None.
+    """
+    if len(fingers) < 2:
+        return None
+    objs = [hand.finger(n) for n in fingers]
+    v_open = hand.to_tangent(open_configuration(hand))
+    lo, hi = hand.lower_limits, hand.upper_limits
+    mid = np.where(np.isfinite(lo) & np.isfinite(hi), 0.5 * (lo + hi), v_open)
+    for t in (0.6, 0.4, 0.8, 0.2):
+        q = hand.from_tangent(v_open + t * (mid - v_open))
+        tips = np.array([hand.tip_center(q, f) for f in objs])
+        centre = tips.mean(axis=0)
+        radius = float(
+            min(np.linalg.norm(p - centre) - f.tip_radius for p, f in zip(tips, objs, strict=True))
+        )
+        if radius < 2e-3:
+            continue
+        pose = Pose(centre, np.eye(3))
+        try:
+            close_fingers(hand, Sphere(radius), pose, list(fingers))
+        except PinGraspError:
+            continue
+        return {"fingers": list(fingers), "position": centre.tolist(), "radius": radius}
+    return None
+
+
+def _check_lines(check: Any, out: TextIO) -> None:
+    """The rest-state check of a written grasp, one line each."""
+    rest = "stable" if check.stable_at_rest else "UNSTABLE"
+    if check.degenerate:
+        rest = f"not checked ({check.degenerate})"
+    out.write(f"check (exact model): at rest {rest}")
+    if check.stable_at_rest and not check.degenerate:
+        out.write(f" (margin {check.stability_margin:.3g})")
+    if check.base_load > 0:
+        held = (
+            "held"
+            if check.base_load_held
+            else f"NOT held ({check.base_load_failure} at {100 * check.base_load_fraction:.0f}%)"
+        )
+        out.write(f"; base load {check.base_load:.3g} N {held}")
+    else:
+        out.write("; no base load")
+    if check.limit_joint:
+        out.write(
+            f"; nearest joint limit: {check.limit_joint} {check.limit_distance:.3g} from its "
+            f"{check.limit_side} limit"
+        )
+    out.write("\n")
 
 
 def resolve_finger(hand: Hand, name: str) -> str:
@@ -332,6 +510,8 @@ def describe_hand(hand: Hand) -> dict[str, Any]:
                 "joints": list(f.joint_names),
                 "tip_radius": f.tip_radius,
                 "tip_center": list(f.tip_center),
+                "tip_source": f.tip_source,
+                "tip_fit": f.tip_fit,
             }
             for f in hand.fingers
         ],

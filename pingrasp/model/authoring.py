@@ -34,6 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linprog, minimize
 
+from ..constants import DEFAULT_GAINS, DEFAULT_MU, DEFAULT_SQUEEZE
 from ..exceptions import IKError, InputError, InternalForceError
 from .grasp import Grasp
 from .hand import Hand
@@ -45,6 +46,10 @@ Array = NDArray[np.float64]
 CLOSE_TOL = 1e-9
 #: A finger whose tip gets this close to the surface on its own counts as reaching it [m].
 _REACH_TOL = 1e-4
+#: Closing keeps the joints this far from their limits when it can [rad or m] (at most
+#: 10% of a joint's range): a closing that ends nearer is solved again with the bounds
+#: pulled in by this much, and kept if it still reaches the object.
+LIMIT_MARGIN = 0.05
 #: Facets of the polyhedral cones inscribed in the exact cones for the internal-force LP.
 LP_FACETS = 16
 #: The corrected internal force keeps at least this fraction of the best cone margin.
@@ -196,9 +201,9 @@ def author_grasp(
     pose: Pose,
     fingers: Sequence[str],
     *,
-    squeeze: float = 3.0,
-    gains: float | ArrayLike | Mapping[str, float] = 5.0,
-    mu: float | Sequence[float] = 1.0,
+    squeeze: float = DEFAULT_SQUEEZE,
+    gains: float | ArrayLike | Mapping[str, float] = DEFAULT_GAINS,
+    mu: float | Sequence[float] = DEFAULT_MU,
     compliance: float | ArrayLike = 0.0,
     mass: float = 0.0,
     gravity: ArrayLike | None = None,
@@ -268,8 +273,44 @@ def _tip_residuals(
     return gaps, jac
 
 
+def _finger_groups(fingers: list[Any]) -> list[list[Any]]:
+    """Fingers grouped by shared actuated joints (connected components), in input order."""
+    groups: list[tuple[set[int], list[Any]]] = []
+    for f in fingers:
+        joints = set(f.v_indices)
+        touching = [g for g in groups if g[0] & joints]
+        for g in touching:
+            groups.remove(g)
+            joints |= g[0]
+        members = [m for g in touching for m in g[1]] + [f]
+        groups.append((joints, sorted(members, key=fingers.index)))
+    return [g[1] for g in sorted(groups, key=lambda g: fingers.index(g[1][0]))]
+
+
 def _close_free(
     hand: Hand, shape: Shape, pose: Pose, fingers: list[Any], q0: Array, tol: float
+) -> Array:
+    """Close the fingers; fingers that share no joint are closed one group at a time.
+
+    The objective and the constraints separate over groups of fingers that share no
+    actuated joint, so solving each group alone gives the same configuration as solving
+    them together, with a better-conditioned problem.
+    """
+    q = q0
+    for group in _finger_groups(fingers):
+        q = _close_group(hand, shape, pose, group, q, tol, independent=len(fingers) > 1)
+    return q
+
+
+def _close_group(
+    hand: Hand,
+    shape: Shape,
+    pose: Pose,
+    fingers: list[Any],
+    q0: Array,
+    tol: float,
+    *,
+    independent: bool,
 ) -> Array:
     used = np.array(sorted({i for f in fingers for i in f.v_indices}), dtype=int)
     lo, hi = hand.lower_limits[used], hand.upper_limits[used]
@@ -287,44 +328,84 @@ def _close_free(
     def cons_jac(x: Array) -> Array:
         return _tip_residuals(hand, shape, pose, fingers, config(x))[1][:, used]
 
-    bounds = [
-        (None if not np.isfinite(a) else float(a), None if not np.isfinite(b) else float(b))
-        for a, b in zip(lo, hi, strict=True)
-    ]
-    res = minimize(
-        lambda x: 0.5 * float((x - x_open) @ (x - x_open)),
-        x_open,
-        jac=lambda x: x - x_open,
-        constraints=[{"type": "eq", "fun": cons, "jac": cons_jac}],
-        bounds=bounds,
-        method="SLSQP",
-        options={"maxiter": 300, "ftol": 1e-14},
-    )
-    x = _polish(np.asarray(res.x, dtype=float), cons, cons_jac, lo, hi, tol)
+    def solve(a: Array, b: Array, start: Array) -> Array:
+        bounds = [
+            (None if not np.isfinite(u) else float(u), None if not np.isfinite(w) else float(w))
+            for u, w in zip(a, b, strict=True)
+        ]
+        res = minimize(
+            lambda x: 0.5 * float((x - x_open) @ (x - x_open)),
+            np.clip(start, a, b),
+            jac=lambda x: x - x_open,
+            constraints=[{"type": "eq", "fun": cons, "jac": cons_jac}],
+            bounds=bounds,
+            method="SLSQP",
+            options={"maxiter": 300, "ftol": 1e-14},
+        )
+        return _polish(np.asarray(res.x, dtype=float), cons, cons_jac, a, b, tol)
+
+    x = solve(lo, hi, x_open)
+    if np.max(np.abs(cons(x))) <= tol:
+        # away from the limits when it can: solve again with every bound pulled in
+        margin = np.minimum(LIMIT_MARGIN, 0.1 * (hi - lo))
+        near = np.minimum(x - lo, hi - x) < margin
+        if np.any(near):
+            inner = solve(lo + margin, hi - margin, np.clip(x, lo + margin, hi - margin))
+            if np.max(np.abs(cons(inner))) <= tol:
+                x = inner
     gaps = cons(x)
     if np.max(np.abs(gaps)) > tol:
-        alone = {f.name: _best_gap(hand, shape, pose, f, q0) for f in fingers}
-        far = {n: g for n, g in alone.items() if abs(g) > _REACH_TOL}
-        if far:
-            words = "; ".join(
-                f"{n} stays {g:.3g} m away from the surface"
-                if g > 0
-                else f"{n} cannot leave the object ({-g:.3g} m inside)"
-                for n, g in far.items()
-            )
-            what = f"the fingertips cannot reach the object ({words})"
-        else:
-            what = (
-                f"the fingers {[f.name for f in fingers]} reach the surface one by one but "
-                "not together within their joint limits"
-            )
-        raise IKError(
-            f"grasp: {what}; move the object (--position) within reach of those fingers or "
-            "choose other fingers (--fingers)",
-            float(np.max(np.abs(gaps))),
-            config(x),
-        )
+        raise _unreachable(hand, shape, pose, fingers, q0, config(x), gaps, independent)
     return config(x)
+
+
+def _unreachable(
+    hand: Hand,
+    shape: Shape,
+    pose: Pose,
+    fingers: list[Any],
+    q0: Array,
+    q: Array,
+    gaps: Array,
+    independent: bool,
+) -> IKError:
+    """The error for fingers that cannot close: which finger, by how much, and why."""
+    alone = {f.name: _best_gap(hand, shape, pose, f, q0) for f in fingers}
+    far = {n: g for n, g in alone.items() if abs(g) > _REACH_TOL}
+    shared = sorted(
+        {hand.joint_names[i] for f in fingers for i in f.v_indices}
+        - {
+            hand.joint_names[i]
+            for f in fingers
+            for i in f.v_indices
+            if sum(i in g.v_indices for g in fingers) == 1
+        }
+    )
+    if far:
+        words = "; ".join(
+            f"finger {n} stays {1e3 * g:.1f} mm away from the surface"
+            if g > 0
+            else f"finger {n} cannot leave the object ({1e3 * -g:.1f} mm inside)"
+            for n, g in far.items()
+        )
+        what = f"the fingertips cannot reach the object ({words}, on its own)"
+    else:
+        worst = int(np.argmax(np.abs(gaps)))
+        what = (
+            f"the fingers {[f.name for f in fingers]} each reach the surface alone but not "
+            f"together: they share the joints {shared}, and with them "
+            f"{fingers[worst].name} stays {1e3 * abs(float(gaps[worst])):.1f} mm off"
+        )
+    if len(fingers) > 1 and not shared:
+        what += "; their chains are independent"
+    elif independent and len(fingers) == 1:
+        what += " (its chain shares no joint with the other fingers)"
+    return IKError(
+        f"grasp: {what}; move the object (--position) within reach of those fingers or "
+        "choose other fingers (--fingers)",
+        float(np.max(np.abs(gaps))),
+        q,
+    )
 
 
 def _polish(
@@ -482,3 +563,44 @@ def _blend(grasp: Grasp, start: Array, best: Array, target: float) -> Array:
         else:
             lo = mid
     return np.asarray((1.0 - hi) * start + hi * best)
+
+
+# ------------------------------------------------------------------------ joint limits
+@dataclass(frozen=True)
+class LimitDistance:
+    """The joint nearest one of its limits.
+
+    Attributes:
+        joint: its name (an actuated joint).
+        distance: how far it is from that limit [rad or m] (inf: no joint has limits).
+        side: ``"lower"`` or ``"upper"`` (``""`` when there is none).
+    """
+
+    joint: str
+    distance: float
+    side: str
+
+
+def nearest_limit(hand: Hand, q: ArrayLike, fingers: Sequence[str] | None = None) -> LimitDistance:
+    """The actuated joint of the given fingers (default: all) nearest a joint limit.
+
+    Args:
+        hand: the hand.
+        q: configuration, shape (nq,).
+        fingers: finger names whose joints count (None: every finger).
+
+    Returns:
+        The joint, its distance to the limit and which limit.
+    """
+    v = hand.to_tangent(hand.check_configuration(q))
+    names = hand.finger_names if fingers is None else list(fingers)
+    idx = sorted({i for n in names for i in hand.finger(n).v_indices})
+    best = LimitDistance("", float("inf"), "")
+    for i in idx:
+        for side, d in (
+            ("lower", v[i] - hand.lower_limits[i]),
+            ("upper", hand.upper_limits[i] - v[i]),
+        ):
+            if np.isfinite(d) and d < best.distance:
+                best = LimitDistance(hand.joint_names[i], float(d), side)
+    return best

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..constants import DEFAULT_GAINS
 from ..exceptions import ContactError, DegenerateGraspError, InputError, InternalForceError
 from . import contact as ct
 from . import stiffness as st
@@ -214,7 +215,7 @@ class Grasp:
         pose: Pose,
         fingers: Sequence[str],
         *,
-        gains: float | ArrayLike | Mapping[str, float] = 5.0,
+        gains: float | ArrayLike | Mapping[str, float] = DEFAULT_GAINS,
         mu: float | Sequence[float] = 1.0,
         preload: ArrayLike | None = None,
         squeeze: float | None = None,
