@@ -236,7 +236,8 @@ def test_cli_grasp_writes_an_analysable_file(allegro: Hand, tmp_path: Path) -> N
     path = tmp_path / "g.toml"
     argv = ["grasp", "allegro_right_hand", "--object", "sphere", "--radius", "0.035"]
     argv += ["--position", "0.08", "0.04", "0.05", "--fingers", *FINGERS]
-    argv += ["--squeeze", "3", "--gains", "3", "--mass", "0.05", "-o", str(path)]
+    argv += ["--squeeze", "3", "--gains", "3", "--mass", "0.05", "--gravity", "0", "0", "-9.81"]
+    argv += ["-o", str(path)]
     out = io.StringIO()
     assert cmd_grasp(parser().parse_args(argv), out) == 0
     assert f"wrote {path}" in out.getvalue() and "cone margin" in out.getvalue()

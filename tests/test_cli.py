@@ -150,14 +150,15 @@ def test_analyse_all_methods_side_by_side(
     rows = table_rows(out)
     assert len(rows) == 1
     cells = re.split(r"\s{2,}", rows[0].strip())
-    assert len(cells) == 1 + 3 * 3
+    assert len(cells) == 1 + 4 * 3  # alpha, energy, limiting contact, mode per method
     # MODEL.md, exact model with the weight: 2.0225 N (slip) for (-1, -1, 0)/sqrt2
-    assert float(cells[1]) == pytest.approx(2.0225, abs=1e-4) and cells[3] == "slip"
+    assert float(cells[1]) == pytest.approx(2.0225, abs=1e-4) and cells[4] == "slip"
+    assert cells[3] == "finger1_tip"
     # Algorithm 1 stops at the first load step past the linear-ish limit (~1.0 N): a
     # multiple of the 0.05 N step
-    assert float(cells[4]) / 0.05 == pytest.approx(round(float(cells[4]) / 0.05), abs=1e-6)
+    assert float(cells[5]) / 0.05 == pytest.approx(round(float(cells[5]) / 0.05), abs=1e-6)
     lin = linear_limits(paper(), np.array([[-s, -s, 0.0]]))["alpha"][0]
-    assert float(cells[7]) == pytest.approx(lin, abs=ALPHA_PRINT_TOL)
+    assert float(cells[9]) == pytest.approx(lin, abs=ALPHA_PRINT_TOL)
     header = out.splitlines()[1]
     assert header.index("equilibrium") < header.index("incremental") < header.index("linear")
 

@@ -766,13 +766,10 @@ def build_payload(build: Any, executor: Executor) -> tuple[str, Any]:
 
 
 def _progress(total: int, desc: str, enabled: bool, initial: int = 0) -> Any:
-    if not enabled:
-        return None
-    try:
-        from tqdm import tqdm
-    except ImportError:  # progress bars are optional
-        return None
-    return tqdm(total=total, initial=initial, desc=desc, unit="grasp", smoothing=0.1)
+    # tqdm on a terminal, plain periodic lines in a log (pingrasp.design.progress)
+    from .progress import progress
+
+    return progress(total, desc, enabled, initial)
 
 
 def _prepare_folder(
