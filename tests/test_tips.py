@@ -30,27 +30,48 @@ def _joint(name: str, parent: str, child: str, xyz: str) -> str:
     )
 
 
+def grid_obj(path: Path, grid: np.ndarray) -> Path:
+    """An OBJ of a (rows, cols, 3) grid of vertices, cells split into two triangles."""
+    rows, cols, _ = grid.shape
+    text = "".join(f"v {x:.7f} {y:.7f} {z:.7f}\n" for x, y, z in grid.reshape(-1, 3))
+    for i in range(rows - 1):
+        for j in range(cols - 1):
+            a, b = i * cols + j + 1, i * cols + j + 2
+            c, d = a + cols, b + cols
+            text += f"f {a} {b} {d}\nf {a} {d} {c}\n"
+    path.write_text(text)
+    return path
+
+
 def pad_obj(path: Path, seed: int = 0) -> Path:
     """A finger pad: a 40 mm shaft of radius R_PAD along +y ending in a hemisphere of
     radius R_PAD centred at y = 40 mm, vertices moved by Gaussian noise (seeded)."""
     rng = np.random.default_rng(seed)
-    verts = []
-    for y in np.linspace(0.0, 0.04, 9):  # shaft rings
-        for a in np.linspace(0.0, 2 * np.pi, 24, endpoint=False):
-            verts.append((R_PAD * np.cos(a), y, R_PAD * np.sin(a)))
-    for el in np.linspace(0.1, np.pi / 2, 10):  # cap rings, elevation from the equator
-        for a in np.linspace(0.0, 2 * np.pi, 24, endpoint=False):
-            r = R_PAD * np.cos(el)
-            verts.append((r * np.cos(a), 0.04 + R_PAD * np.sin(el), r * np.sin(a)))
-    verts.append((0.0, 0.04 + R_PAD, 0.0))
-    v = np.array(verts) + rng.normal(0.0, NOISE, (len(verts), 3))
-    n = len(v)
-    # a triangle fan is enough for the loader: pingrasp reads the vertices
-    faces = [(1, i, i + 1) for i in range(2, n)]
-    text = "".join(f"v {x:.7f} {y:.7f} {z:.7f}\n" for x, y, z in v)
-    text += "".join(f"f {a} {b} {c}\n" for a, b, c in faces)
-    path.write_text(text)
-    return path
+    az = np.linspace(0.0, 2 * np.pi, 33)  # closed rings (first = last)
+    rings = [
+        np.stack([R_PAD * np.cos(az), np.full_like(az, y), R_PAD * np.sin(az)], axis=1)
+        for y in np.linspace(0.0, 0.04, 9)
+    ]
+    for el in np.linspace(0.0, np.pi / 2, 13)[1:]:  # cap rings, elevation from the equator
+        r = R_PAD * np.cos(el)
+        y = 0.04 + R_PAD * np.sin(el)
+        rings.append(np.stack([r * np.cos(az), np.full_like(az, y), r * np.sin(az)], axis=1))
+    grid = np.array(rings)
+    grid[:, :-1] += rng.normal(0.0, NOISE, grid[:, :-1].shape)
+    grid[:, -1] = grid[:, 0]  # keep the rings closed
+    return grid_obj(path, grid)
+
+
+def narrow_pad_obj(path: Path) -> Path:
+    """A pad curved one way only: a half cylinder of radius 8 mm about x, 8 mm wide in x,
+    on a 30 mm shaft along +y; no sphere follows it (the sides stick out)."""
+    th = np.linspace(0.0, np.pi, 17)  # around x, from +z through +y to -z
+    rows = []
+    for x in np.linspace(-0.004, 0.004, 5):
+        shaft = [(x, y, z) for y in np.linspace(0.0, 0.03, 7) for z in (0.008,)]
+        cap = [(x, 0.03 + 0.008 * np.sin(t), 0.008 * np.cos(t)) for t in th]
+        rows.append(np.array(shaft + cap))
+    return grid_obj(path, np.array(rows))
 
 
 def write_hand(tmp_path: Path, b_geometry: str, c_geometry: str = "") -> Path:
@@ -87,7 +108,8 @@ def test_pad_mesh_fit_recovers_the_sphere(tmp_path: Path) -> None:
     # RMS distance of the end vertices to the sphere is about the noise (0.1 mm)
     assert b.tip_radius == pytest.approx(R_PAD, abs=3e-4)
     np.testing.assert_allclose(b.tip_center, [0.0, 0.04, 0.0], atol=3e-4)
-    assert b.tip_fit is not None and 0.5 * NOISE < b.tip_fit < 2.5 * NOISE
+    # the sphere's outer half lies on the mesh to about the noise (0.1 mm)
+    assert b.tip_fit is not None and b.tip_fit < 3 * NOISE
     a = next(f for f in hand.fingers if f.tip_frame == "a_tip")
     assert (a.tip_source, a.tip_fit, a.tip_radius) == ("sphere", 0.0, 0.007)
 
@@ -111,6 +133,22 @@ def test_fit_pad_sphere_on_a_noisy_cap() -> None:
     assert radius == pytest.approx(r, abs=2e-4)
     np.testing.assert_allclose(c, centre, atol=2e-4)
     assert rms < 1.5e-4
+
+
+def test_a_poor_mesh_fit_warns(tmp_path: Path) -> None:
+    mesh = narrow_pad_obj(tmp_path / "narrow.obj")
+    urdf = write_hand(
+        tmp_path,
+        f'<geometry><mesh filename="{mesh}"/></geometry>',
+        '<geometry><sphere radius="0.005"/></geometry>',
+    )
+    with pytest.warns(TipWarning, match=r"finger b_tip: .* fits the link's mesh poorly") as rec:
+        hand = Hand.load(urdf)
+    assert len(rec) == 1
+    b = next(f for f in hand.fingers if f.tip_frame == "b_tip")
+    assert b.tip_source in ("mesh fit", "mesh end")
+    # an 8 mm sphere on an 8 mm wide pad: its sides are millimetres off the mesh
+    assert b.tip_fit is not None and b.tip_fit > 1e-3
 
 
 def test_box_only_distal_link_is_a_guess_and_warns(tmp_path: Path) -> None:

@@ -3,18 +3,22 @@
 Usage::
 
     pingrasp hands [--robot NAME ...] [--json]
-    pingrasp inspect HAND [--hand-root LINK] [--json]
+    pingrasp inspect HAND [--hand-root LINK] [--tip LINK X Y Z R] [--lock JOINT=VALUE]
+                     [--fingers A B ...] [--json]
     pingrasp grasp HAND --object sphere --radius R --position X Y Z --fingers A B C
-                   [--squeeze N] [--gains KP] [--mu MU] [--compliance CS] [--mass M]
-                   [--gravity X Y Z] [--points X Y Z ...] [--hand-root LINK] [-o FILE]
+                   [--squeeze N] [--gains KP] [--mu MU] [--compliance CS]
+                   [--mass M --gravity X Y Z] [--points X Y Z ...] [--hand-root LINK]
+                   [--tip LINK X Y Z R] [--lock JOINT=VALUE] [--force] [-o FILE]
 
 ``HAND`` is a URDF path or a hand name (``allegro_right_hand``, ``g1_with_hands:right``,
 ``alex_psyonic_hands:left``, any name ``pingrasp hands`` lists, or ``robot:LINK``).
 ``--hand-root LINK`` cuts the hand out of a bigger robot at LINK (its frame becomes the
 world frame). Finger names may be abbreviated to any part that names one finger
 (``thumb``, ``index``). ``pingrasp grasp`` closes the fingertips on the object
-(:func:`pingrasp.authoring.author_grasp`) and writes a TOML grasp file that ``pingrasp
-analyse`` reads as is (to stdout without ``-o``).
+(:func:`pingrasp.model.authoring.author_grasp`), checks it at rest with the exact model
+(:func:`pingrasp.stability.checks.check_at_rest`: refused when unstable at rest or when
+it drops its base load, unless ``--force``) and writes a TOML grasp file that ``pingrasp
+analyse`` reads as is (to stdout without ``-o``). Defaults: :mod:`pingrasp.constants`.
 
 :func:`register` adds the three commands to a parser's subparsers; each handler is stored
 as the ``func`` default, ``args.func(args) -> int``, and raises
@@ -224,8 +228,8 @@ def cmd_inspect(args: argparse.Namespace, out: TextIO | None = None) -> int:
     ]  # fmt: skip
     _table(header, rows, stream)
     stream.write(
-        "centre: in the tip frame; fit: RMS distance from the end of the link's collision "
-        "geometry to the tip sphere; open: the tip centre at the open pose (zero joints "
+        "centre: in the tip frame; fit: RMS distance from the tip sphere's outer half to the "
+        "link's collision geometry; open: the tip centre at the open pose (zero joints "
         "clipped to the limits)\n"
     )
     if suggestion is not None:

@@ -12,9 +12,11 @@ A fingertip touches the object with a sphere (radius and centre in the tip frame
 - ``"box end"``: boxes or cylinders only: the sphere inside their far end, a guess;
 - ``"none"``: no collision geometry on the joint.
 
-``fit`` (:attr:`TipEstimate.fit`) is the root-mean-square distance [m] from the link's end
-points (the geometry within one tip radius of the far end) to the sphere's surface: 0 for
-a collision sphere or capsule, small for a good mesh fit. :func:`tip_warning` turns a guess
+``fit`` (:attr:`TipEstimate.fit`) says how far the tip surface lies from the link: the
+root-mean-square distance [m] from the sphere's outer half (the half facing away from the
+joint, sampled at 64 points) to the link's collision geometry (exact point-to-shape
+distances by coal): 0 for a collision sphere or capsule, small when the sphere follows the
+end of the mesh, large when part of it sticks out of a narrow or flat pad. :func:`tip_warning` turns a guess
 or a poor fit into a one-line warning that names the finger and what to do.
 """
 
@@ -42,6 +44,8 @@ POOR_FIT_REL = 0.1
 
 #: Points (vertices or surface samples) a fit needs at least.
 _MIN_POINTS = 8
+#: End points a fit uses at most (evenly strided).
+_MAX_FIT_POINTS = 1500
 
 
 class TipWarning(UserWarning):
@@ -56,8 +60,8 @@ class TipEstimate:
         radius: sphere radius [m] (0 for a point tip).
         center: centre in the tip frame [m], shape (3,).
         source: how it was found (one of :data:`TIP_SOURCES`).
-        fit: RMS distance [m] from the link's end points to the sphere surface (0 for a
-            sphere or capsule; None when there is no geometry or the tip was given).
+        fit: RMS distance [m] from the sphere's outer half to the link's collision
+            geometry (0 for a sphere or capsule; None when there is no geometry).
     """
 
     radius: float
@@ -118,8 +122,55 @@ def tip_estimate(
         fit, source = _end_fit(np.vstack(prims)), "box end"
     if fit is None:
         return TipEstimate(0.0, (0.0, 0.0, 0.0), "none", None)
-    radius, centre, rms = fit
-    return TipEstimate(radius, _as_tuple(frame.placement.actInv(centre)), source, rms)
+    radius, centre, _ = fit
+    gap = surface_gap(centre, radius, on_joint)
+    return TipEstimate(radius, _as_tuple(frame.placement.actInv(centre)), source, gap)
+
+
+#: Sample points on a tip sphere's outer half for :func:`surface_gap`.
+GAP_SAMPLES = 64
+
+
+def surface_gap(centre: Array, radius: float, geoms: list[pin.GeometryObject]) -> float:
+    """RMS distance [m] from a sphere's outer half to the nearest of some collision shapes.
+
+    The outer half faces away from the joint origin (direction ``centre / |centre|``); its
+    points are a Fibonacci lattice of :data:`GAP_SAMPLES` points. Each distance is coal's
+    point-to-shape distance (absolute value: a point inside a box counts by its depth).
+
+    Args:
+        centre: sphere centre in the joint frame [m], shape (3,).
+        radius: sphere radius [m].
+        geoms: the collision objects on the joint (placements in the joint frame).
+    """
+    import coal
+
+    norm = float(np.linalg.norm(centre))
+    u = centre / norm if norm > 1e-12 else np.array([0.0, 0.0, 1.0])
+    k = np.arange(GAP_SAMPLES) + 0.5
+    z = k / GAP_SAMPLES  # cos of the angle to u, uniform in (0, 1]: uniform on the half
+    phi = np.pi * (1.0 + np.sqrt(5.0)) * k
+    rho = np.sqrt(1.0 - z**2)
+    a = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(u, a)
+    dirs = np.outer(z, u) + np.outer(rho * np.cos(phi), a) + np.outer(rho * np.sin(phi), b)
+    points = centre + radius * dirs
+    probe = coal.Sphere(1e-12)
+    request = coal.DistanceRequest()
+    shapes = [
+        (g.geometry, coal.Transform3s(g.placement.rotation, g.placement.translation))
+        for g in geoms
+    ]
+    eye = np.eye(3)
+    out = np.empty(len(points))
+    for i, p in enumerate(points):
+        where = coal.Transform3s(eye, p)
+        out[i] = min(
+            abs(float(coal.distance(probe, where, shape, tf, request, coal.DistanceResult())))
+            for shape, tf in shapes
+        )
+    return float(np.sqrt(np.mean(out**2)))
 
 
 def tip_warning(finger: str, tip: TipEstimate) -> str | None:
@@ -137,8 +188,8 @@ def tip_warning(finger: str, tip: TipEstimate) -> str | None:
         return f"{what} is a guess from the end of {kind}; {todo}"
     if tip.source == "mesh fit" and tip.fit is not None and _poor(tip.radius, tip.fit):
         return (
-            f"{what} fits the link's mesh poorly (RMS {1e3 * tip.fit:.2f} mm from the end "
-            f"of the mesh); {todo}"
+            f"{what} fits the link's mesh poorly (its outer half lies {1e3 * tip.fit:.2f} mm "
+            f"RMS from the mesh); {todo}"
         )
     return None
 
@@ -182,13 +233,13 @@ def fit_pad_sphere(points: Array) -> tuple[float, Array, float] | None:
             if len(points) < _MIN_POINTS:
                 return None
             end = points[np.argsort(-s)[:_MIN_POINTS]]
+        if len(end) > _MAX_FIT_POINTS:  # every k-th point: the fit, not the mesh, is costly
+            end = end[:: int(np.ceil(len(end) / _MAX_FIT_POINTS))]
         c0, r0 = _algebraic_sphere(end)
         if c0 is None:
             return None
         res = least_squares(
-            lambda x, e=end: np.linalg.norm(e - x[:3], axis=1) - x[3],
-            np.r_[c0, r0],
-            x_scale="jac",
+            _sphere_residuals, np.r_[c0, r0], jac=_sphere_jacobian, args=(end,), x_scale="jac"
         )
         new_c, new_r = np.asarray(res.x[:3]), abs(float(res.x[3]))
         rms = float(np.sqrt(np.mean(res.fun**2)))
@@ -201,6 +252,16 @@ def fit_pad_sphere(points: Array) -> tuple[float, Array, float] | None:
     if np.any(centre < lo - 1e-9) or np.any(centre > hi + 1e-9):
         return None
     return radius, centre, rms
+
+
+def _sphere_residuals(x: Array, pts: Array) -> Array:
+    return np.asarray(np.linalg.norm(pts - x[:3], axis=1) - x[3])
+
+
+def _sphere_jacobian(x: Array, pts: Array) -> Array:
+    diff = pts - x[:3]
+    dist = np.maximum(np.linalg.norm(diff, axis=1), 1e-15)
+    return np.hstack([-diff / dist[:, None], -np.ones((len(pts), 1))])
 
 
 def sphere_in_end(points: Array) -> tuple[float, Array] | None:
