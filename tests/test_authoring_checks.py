@@ -249,3 +249,15 @@ def test_author_grasp_defaults_are_the_cli_defaults() -> None:
     )  # fmt: skip
     helptext = parser()._subparsers._group_actions[0].choices["grasp"].format_help()  # type: ignore[union-attr]
     assert f"(default: {constants.DEFAULT_GAINS})" in helptext
+
+
+def test_grasp_that_drops_its_weight_is_refused(tmp_path: Path) -> None:
+    urdf = write_hand(tmp_path / "h.urdf", WIDE, WIDE)
+    argv = ["grasp", str(urdf), "--radius", "0.02", "--position", "0", "0.14", "0"]
+    argv += ["--fingers", "f1_tip", "f2_tip", "f3_tip", "--compliance", "1e-3"]
+    argv += ["--mass", "2", "--gravity", "0", "-9.81", "0", "-o", str(tmp_path / "heavy.toml")]
+    with pytest.raises(
+        GraspCheckError, match=r"does not hold its base load \(19.6 N\): \w+ at \d+% of it"
+    ):
+        cmd_grasp(parser().parse_args(argv), io.StringIO())
+    assert not (tmp_path / "heavy.toml").exists()

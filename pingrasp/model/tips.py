@@ -16,8 +16,9 @@ A fingertip touches the object with a sphere (radius and centre in the tip frame
 root-mean-square distance [m] from the sphere's outer half (the half facing away from the
 joint, sampled at 64 points) to the link's collision geometry (exact point-to-shape
 distances by coal): 0 for a collision sphere or capsule, small when the sphere follows the
-end of the mesh, large when part of it sticks out of a narrow or flat pad. :func:`tip_warning` turns a guess
-or a poor fit into a one-line warning that names the finger and what to do.
+end of the mesh, large when part of it sticks out of a narrow or flat pad.
+:func:`tip_warning` turns a guess or a poor fit into a one-line warning that names the
+finger and what to do.
 """
 
 from __future__ import annotations
@@ -159,8 +160,7 @@ def surface_gap(centre: Array, radius: float, geoms: list[pin.GeometryObject]) -
     probe = coal.Sphere(1e-12)
     request = coal.DistanceRequest()
     shapes = [
-        (g.geometry, coal.Transform3s(g.placement.rotation, g.placement.translation))
-        for g in geoms
+        (g.geometry, coal.Transform3s(g.placement.rotation, g.placement.translation)) for g in geoms
     ]
     eye = np.eye(3)
     out = np.empty(len(points))
