@@ -261,3 +261,18 @@ def test_grasp_that_drops_its_weight_is_refused(tmp_path: Path) -> None:
     ):
         cmd_grasp(parser().parse_args(argv), io.StringIO())
     assert not (tmp_path / "heavy.toml").exists()
+
+
+def test_rows_past_an_exact_instability_are_marked() -> None:
+    """Along a direction where the exact model folds (instability) at 2 N, a linear 5 N is
+    marked; a linear number below it, or past a slip of the exact model, is not."""
+    from types import SimpleNamespace as R
+
+    from pingrasp.cli.analyse import _disagreements
+
+    eq = [R(alpha_max=2.0, mode="instability"), R(alpha_max=2.0, mode="slip")]
+    lin = [R(alpha_max=5.0, mode="slip"), R(alpha_max=5.0, mode="slip")]
+    inc = [R(alpha_max=2.01, mode="slip"), R(alpha_max=1.0, mode="slip")]
+    marks = _disagreements(None, {"equilibrium": eq, "linear": lin, "incremental": inc})  # type: ignore[arg-type]
+    assert marks.rows == {"linear": {0}, "incremental": set()}  # 2.01 is within 1%
+    assert len(marks.notes) == 1 and "instability" in marks.notes[0]
