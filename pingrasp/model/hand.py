@@ -20,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import types
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -44,6 +45,7 @@ from .catalogue import (
 from .fingers import Finger, FingerSpec, detect_fingertips, make_finger
 from .ik import IKResult
 from .spatial import skew
+from .tips import TipEstimate, TipWarning, tip_warning
 from .urdf import (
     Mimic,
     actuated_names,
@@ -83,6 +85,43 @@ class PointJacobians(NamedTuple):
     position: Array
     linear: Array
     angular: Array
+
+
+def _override_tips(
+    model: pin.Model, specs: Sequence[FingerSpec], tips: Sequence[FingerSpec]
+) -> list[FingerSpec]:
+    """Finger specs with user tips applied (see :meth:`Hand.from_model`)."""
+    out = list(specs)
+    for k, tip in enumerate(tips):
+        field = f"tips[{k}]"
+        if not model.existFrame(tip.frame):
+            raise UnknownNameError(
+                field,
+                tip.frame,
+                [f.name for f in model.frames if f.type == pin.FrameType.BODY],
+                what="tip link",
+            )
+        if tip.tip_radius is None:
+            raise InputError(f"{field}.tip_radius", "missing: give the tip radius [m]")
+        joint = model.frames[model.getFrameId(tip.frame)].parentJoint
+        same = [
+            i
+            for i, s in enumerate(out)
+            if s.frame == tip.frame
+            or (
+                model.existFrame(s.frame)
+                and model.frames[model.getFrameId(s.frame)].parentJoint == joint
+            )
+        ]
+        center = tip.tip_center if tip.tip_center is not None else (0.0, 0.0, 0.0)
+        if same:
+            old = out[same[0]]
+            out[same[0]] = FingerSpec(
+                tip.frame, tip.name or old.name or old.frame, tip.tip_radius, center
+            )
+        else:
+            out.append(FingerSpec(tip.frame, tip.name, tip.tip_radius, center))
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -173,6 +212,7 @@ class Hand:
         *,
         root_link: str | None = None,
         locked: Mapping[str, float] | None = None,
+        tips: Sequence[FingerSpec] | None = None,
     ) -> Hand:
         """Load a hand from a URDF path, a shipped hand or an example-robot-data name.
 
@@ -188,6 +228,8 @@ class Hand:
                 root link a hand name implies.
             locked: joint name -> value [rad or m] for joints to lock (see
                 :meth:`from_urdf`).
+            tips: fingertip spheres to use instead of the detected ones (see
+                :meth:`from_model`).
 
         Raises:
             ModelLoadError: the file cannot be read or parsed.
@@ -201,7 +243,9 @@ class Hand:
         if path.suffix.lower() == ".xml":  # an MJCF file (pingrasp.model.mjcf)
             return cls.from_mjcf(path, fingers=fingers)
         if path.suffix.lower() == ".urdf" or path.is_file():
-            return cls.from_urdf(path, fingers=fingers, root_link=root_link, locked=locked)
+            return cls.from_urdf(
+                path, fingers=fingers, root_link=root_link, locked=locked, tips=tips
+            )
         if text in EXAMPLE_ROBOT_DATA_HANDS:
             share = example_robot_data_share()
             urdf = share / "example-robot-data" / "robots" / EXAMPLE_ROBOT_DATA_HANDS[text]
@@ -213,6 +257,7 @@ class Hand:
                 name=hand_name(text, root),
                 root_link=root,
                 locked=locked,
+                tips=tips,
             )
         if text in shipped_urdfs():
             return cls.from_urdf(
@@ -221,6 +266,7 @@ class Hand:
                 name=text if root_link is None else f"{text}:{root_link}",
                 root_link=root_link,
                 locked=locked,
+                tips=tips,
             )
         from . import catalogue as robots  # lazy: robots imports this module
 
@@ -235,6 +281,7 @@ class Hand:
             name=hand_name(entry.name, root),
             root_link=root,
             locked=locked,
+            tips=tips,
         )
 
     @classmethod
@@ -286,6 +333,7 @@ class Hand:
         root_link: str | None = None,
         locked: Mapping[str, float] | None = None,
         mimic: bool = True,
+        tips: Sequence[FingerSpec] | None = None,
     ) -> Hand:
         """Read a hand from a URDF file.
 
@@ -317,6 +365,7 @@ class Hand:
                 do not want to model, a wrist), and sets the values of the joints outside
                 the hand (irrelevant to the results, see above).
             mimic: couple the ``<mimic>`` joints (False: every joint is independent).
+            tips: fingertip spheres that replace detected ones (see :meth:`from_model`).
 
         Raises:
             ModelLoadError: the file is missing or cannot be parsed, or a joint type or
@@ -391,6 +440,7 @@ class Hand:
             collision_model=collision,
             root_link=root_link,
             notes=tuple(notes),
+            tips=tips,
         )
         return dataclasses.replace(hand, locked=dict(locked or {}))
 
@@ -407,11 +457,19 @@ class Hand:
         *,
         root_link: str | None = None,
         notes: tuple[str, ...] = (),
+        tips: Sequence[FingerSpec] | None = None,
     ) -> Hand:
         """Wrap an existing Pinocchio model (see :meth:`from_urdf` for the arguments).
 
         The model may hold 1-DoF joints (revolute, prismatic, continuous) and mimic joints
         of them; the couplings are read from the model.
+
+        Fingertip spheres come from the collision geometry (:mod:`pingrasp.model.tips`);
+        a guessed or poorly fitted one gives a :class:`~pingrasp.model.tips.TipWarning`
+        naming the finger. ``tips`` gives tips instead: each ``FingerSpec(frame=LINK,
+        tip_radius=R, tip_center=(x, y, z))`` (centre in LINK's frame [m], radius [m])
+        replaces the finger whose tip link is on the same joint as LINK (keeping its
+        name), or adds a finger ending at LINK.
 
         Raises:
             ModelLoadError: a joint with another number of degrees of freedom.
@@ -430,6 +488,7 @@ class Hand:
         specs = [FingerSpec(frame=f) if isinstance(f, str) else f for f in fingers or []]
         if not specs:
             specs = detect_fingertips(model, collision_model, name, root_link is None)
+        specs = _override_tips(model, specs, tips or ())
         found = tuple(make_finger(model, collision_model, s) for s in specs)
         if not found:
             raise FingerDetectionError(
@@ -440,6 +499,12 @@ class Hand:
         names = [f.name for f in found]
         if len(set(names)) != len(names):
             raise InputError("fingers", f"finger names must be unique, got {names}")
+        for f in found:
+            text = tip_warning(
+                f.name, TipEstimate(f.tip_radius, f.tip_center, f.tip_source, f.tip_fit)
+            )
+            if text is not None:
+                warnings.warn(text, TipWarning, stacklevel=2)
         return cls(
             model=model,
             data=model.createData(),
