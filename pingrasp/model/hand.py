@@ -83,6 +83,8 @@ class Hand:
         notes: remarks made while loading (e.g. a repaired ``<mimic>`` reference).
         locked: the joint values the user locked when loading (joint name -> value [rad or
             m]); the joints outside the hand are locked too but are not listed.
+        mesh_dirs: folders the user allowed meshes from, besides the URDF's folder and
+            ``package_dirs`` (:mod:`pingrasp.model.meshes`; the viewer checks them too).
     """
 
     model: pin.Model
@@ -97,6 +99,7 @@ class Hand:
     mimics: tuple[Mimic, ...] = ()
     notes: tuple[str, ...] = ()
     locked: dict[str, float] = field(default_factory=dict)
+    mesh_dirs: tuple[str, ...] = ()
     _cache_q: bytes = field(default=b"", repr=False)
     _coupling: Array = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
     _anc_ext_t: NDArray[np.bool_] = field(
@@ -192,6 +195,7 @@ class Hand:
         root_link: str | None = None,
         locked: Mapping[str, float] | None = None,
         mimic: bool = True,
+        mesh_dirs: Sequence[str | Path] = (),
     ) -> Hand:
         """Read a hand from a URDF file.
 
@@ -223,6 +227,9 @@ class Hand:
                 do not want to model, a wrist), and sets the values of the joints outside
                 the hand (irrelevant to the results, see above).
             mimic: couple the ``<mimic>`` joints (False: every joint is independent).
+            mesh_dirs: more folders meshes may come from; a mesh outside the URDF's
+                folder, ``package_dirs`` and these is skipped with a warning
+                (:mod:`pingrasp.model.meshes`).
 
         Raises:
             ModelLoadError: the file is missing or cannot be parsed, or a joint type or
@@ -281,7 +288,8 @@ class Hand:
         mimics = _couple_locked(model, mimics, lock, notes)
         if root_link is None and not fingers:  # fail before reading a robot's meshes
             _detect_fingertips(model, None, name or path.stem, whole_urdf=True)
-        visual, collision = _load_geometry(model, path, xml_root, dirs, keep_links)
+        extra = tuple(str(d) for d in mesh_dirs)
+        visual, collision = _load_geometry(model, path, xml_root, dirs, keep_links, extra)
         if lock:
             model, visual, collision = _reduce(model, visual, collision, lock)
         if root_link is not None:
@@ -299,6 +307,7 @@ class Hand:
             notes=tuple(notes),
         )
         hand.locked = {str(k): float(v) for k, v in (locked or {}).items()}
+        hand.mesh_dirs = extra
         return hand
 
     @classmethod

@@ -367,24 +367,30 @@ def _load_geometry(
     xml_root: ET.Element | None,
     dirs: list[str],
     keep_links: set[str] | None = None,
+    mesh_dirs: tuple[str, ...] = (),
 ) -> tuple[pin.GeometryModel | None, pin.GeometryModel | None]:
     """Visual and collision models; meshes that cannot be found give a warning, not a failure.
 
     With ``keep_links`` only those links' geometry is read (a hand cut from a robot does
     not load the robot's meshes).
     """
-    import copy
     import warnings
 
-    text: str | None = None
-    if keep_links is not None and xml_root is not None:
-        trimmed = copy.deepcopy(xml_root)
-        for link in trimmed.iter("link"):
-            if link.get("name") not in keep_links:
-                for tag in ("visual", "collision"):
-                    for el in link.findall(tag):
-                        link.remove(el)
-        text = ET.tostring(trimmed, encoding="unicode")
+    # --- mesh files (issue 13 items 1 and 6; pingrasp.model.meshes): each URI resolved to
+    # a real path inside the hand's folders (or mesh_dirs) and pre-loaded; refused or
+    # unreadable meshes are skipped with one warning; Pinocchio reads only accepted files.
+    from .meshes import vet_urdf_meshes
+
+    if xml_root is None:
+        warnings.warn(
+            f"hand: geometry of '{path.name}' not loaded: its XML could not be checked",
+            stacklevel=3,
+        )
+        return None, None
+    text: str | None = vet_urdf_meshes(
+        xml_root, path, dirs, mesh_dirs, keep_links, _mesh_loader()
+    )
+    # --- end of the mesh checks
     out: list[pin.GeometryModel | None] = []
     for kind in (pin.GeometryType.VISUAL, pin.GeometryType.COLLISION):
         try:
