@@ -3,15 +3,19 @@
 Usage::
 
     pingrasp view GRASP [--method equilibrium|incremental|linear] [--direction C ...]
-                        [--html FILE] [--no-server] [--open] [--no-weight]
+                        [--html FILE [--serve]] [--open] [--no-weight]
+                        [--max-faces N] [--mesh-dir DIR ...]
 
 It reads the grasp file, runs :func:`pingrasp.analyse` on the file's ``[analysis]``
 directions plus every ``--direction`` (none: :func:`pingrasp.stability.default_directions`)
-and shows the results (:mod:`pingrasp.viz.meshcat_view`): a meshcat server on 127.0.0.1
-whose URL is printed, until Ctrl-C. ``--html FILE`` also writes the scene as one
-self-contained HTML page (opens from ``file://``, no Python needed); with ``--no-server``
-that is all it does. Without meshcat it says how to install it (``pingrasp[viz]``) and
-exits with status 2, like every other input error.
+and shows the results (:mod:`pingrasp.viz.meshcat_view`): without ``--html``, a meshcat
+server on 127.0.0.1 whose URL is printed, until Ctrl-C. ``--html FILE`` writes the scene
+as one self-contained HTML page (opens from ``file://``, no Python needed) and exits;
+``--html FILE --serve`` writes it and serves too. ``--max-faces N`` simplifies heavier
+hand meshes for display; ``--mesh-dir DIR`` allows the hand's meshes from DIR too (a
+mesh outside the URDF's folder, its package folders and these is skipped with a
+warning). Without meshcat it says how to install it (``pingrasp[viz]``) and exits with
+status 2, like every other input error.
 
 :func:`register` adds the command to the ``pingrasp`` parser (``pingrasp view ...``).
 """
@@ -64,10 +68,34 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
     )
     add_direction_argument(p)
     p.add_argument(
-        "--html", type=Path, metavar="FILE", help="write the scene as a static HTML page"
+        "--html",
+        type=Path,
+        metavar="FILE",
+        help="write the scene as a self-contained HTML page and exit (add --serve to serve too)",
     )
     p.add_argument(
-        "--no-server", action="store_true", help="do not start a viewer (use with --html)"
+        "--serve",
+        action="store_true",
+        help="with --html: also serve the viewer until Ctrl-C (default without --html)",
+    )
+    p.add_argument(
+        "--no-server",
+        action="store_true",
+        help="do not start a viewer (what --html does without --serve; kept for scripts)",
+    )
+    p.add_argument(
+        "--max-faces",
+        type=int,
+        metavar="N",
+        help="simplify hand meshes with more than N triangles, for display (default: none)",
+    )
+    p.add_argument(
+        "--mesh-dir",
+        action="append",
+        type=Path,
+        metavar="DIR",
+        help="also allow the hand's meshes from DIR (repeatable; default: only the URDF's "
+        "folder and its package folders)",
     )
     p.add_argument("--open", action="store_true", help="open the viewer in a web browser")
     p.add_argument(
@@ -86,13 +114,25 @@ def run(args: argparse.Namespace) -> int:
             exits with status 2.
     """
     from ..io.grasp_reader import load_grasp_file
+    from ..model.meshes import allow_mesh_dirs
     from ..stability import analyse, default_directions
     from ..viz import meshcat as meshcat_view
 
     if args.no_server and args.html is None:
         raise InputError("--no-server", "nothing to show: add --html FILE, or drop --no-server")
+    if args.serve and args.no_server:
+        raise InputError("--serve", "contradicts --no-server: choose one")
+    if args.serve and args.html is None:
+        raise InputError("--serve", "serving is the default without --html; drop --serve")
+    if args.max_faces is not None and args.max_faces < 4:
+        raise InputError("--max-faces", f"expected an integer >= 4, got {args.max_faces}")
+    mesh_dirs = tuple(str(d) for d in args.mesh_dir or [])
+    for d in mesh_dirs:
+        if not Path(d).is_dir():
+            raise InputError("--mesh-dir", f"'{d}' is not a folder")
     meshcat_view.require_meshcat()  # before the analysis: fail fast when it is missing
-    gf = load_grasp_file(args.grasp)
+    with allow_mesh_dirs(mesh_dirs):
+        gf = load_grasp_file(args.grasp)
     grasp = gf.grasp
     if args.no_weight:
         grasp = grasp.replace(base_load=np.zeros(6))
@@ -106,11 +146,12 @@ def run(args: argparse.Namespace) -> int:
         line1, line2 = meshcat_view.direction_label(r, k)
         comps = ", ".join(f"{c:+.3g}" for c in r.direction)
         print(f"  {line1} ({comps}): {line2}")
-    if args.no_server:
-        path = meshcat_view.save_html(grasp, results, args.html)
+    options: dict[str, Any] = {"max_faces": args.max_faces, "mesh_dirs": mesh_dirs}
+    if args.html is not None and not args.serve:
+        path = meshcat_view.save_html(grasp, results, args.html, **options)
         print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
         return 0
-    view = meshcat_view.show(grasp, results, open=args.open)  # prints the URL
+    view = meshcat_view.show(grasp, results, open=args.open, **options)  # prints the URL
     try:
         if args.html is not None:
             path = view.save_html(args.html)

@@ -42,11 +42,13 @@ is built.
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import math
 import os
 import webbrowser
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -58,6 +60,7 @@ from ...exceptions import InputError
 from ...model.grasp import Grasp
 from ...model.objects import Box, Cylinder, Disc, Sphere
 from ...stability.result import StabilityResult
+from .geometry import HandPart, hand_parts
 from .recorder import SceneRecorder, _TeeWindow
 from .server import LocalServer, _connect, require_meshcat
 
@@ -78,6 +81,8 @@ WRENCH_COLOR = 0xA0108C
 REGION_COLOR = 0x10A050
 #: Opacity of the friction cones.
 CONE_OPACITY = 0.3
+#: Vertical field of view of meshcat's default camera [deg] (meshcat 0.3.2's viewer).
+CAMERA_FOV_DEG = 75.0
 
 _HEAD = 0.25  # arrow head length as a fraction of the arrow
 _FPS = 30  # animation time unit: key frame times are in 1/_FPS s
@@ -103,6 +108,12 @@ class SceneOptions:
         frames: animation key frames per direction (>= 2).
         play: start the animation when the page opens.
         visible: index of the direction shown at first (None: all).
+        max_faces: simplify every hand mesh with more triangles than this, for display
+            (vertex clustering, :func:`~pingrasp.viz.meshcat.geometry.decimate`); None:
+            draw the meshes as loaded.
+        mesh_dirs: more folders the hand's meshes may come from (besides the URDF's
+            folder, the hand's ``package_dirs`` and ``Hand.mesh_dirs``); a mesh from
+            anywhere else is not drawn.
     """
 
     force_scale: float | None = None
@@ -111,6 +122,8 @@ class SceneOptions:
     frames: int = 41
     play: bool = True
     visible: int | None = 0
+    max_faces: int | None = None
+    mesh_dirs: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         for name in ("force_scale", "wrench_scale"):
@@ -121,6 +134,14 @@ class SceneOptions:
             raise InputError("duration", f"expected a positive duration [s], got {self.duration}")
         if int(self.frames) != self.frames or self.frames < 2:
             raise InputError("frames", f"expected an integer >= 2, got {self.frames}")
+        if self.max_faces is not None and (
+            int(self.max_faces) != self.max_faces or self.max_faces < 4
+        ):
+            raise InputError("max_faces", f"expected an integer >= 4, got {self.max_faces}")
+        if isinstance(self.mesh_dirs, (str, os.PathLike)):
+            object.__setattr__(self, "mesh_dirs", (os.fspath(self.mesh_dirs),))
+        else:
+            object.__setattr__(self, "mesh_dirs", tuple(os.fspath(d) for d in self.mesh_dirs))
 
 
 # ======================================================================================
@@ -151,6 +172,10 @@ class GraspView:
         force_scale: contact-force arrow length per newton [m/N].
         wrench_scale: wrench arrow length per newton [m/N].
         directions: scene path of each result's group, in the results' order.
+        segments: (start, end) [s] of each direction's part of the animation (the tour).
+        hand_faces: (path below ``/pingrasp/hand``, triangles drawn, triangles loaded) of
+            each hand geometry drawn (0 for primitives).
+        camera: the camera position (viewer coordinates, world axes) [m].
     """
 
     vis: Any
@@ -160,6 +185,9 @@ class GraspView:
     force_scale: float = 0.0
     wrench_scale: float = 0.0
     directions: tuple[str, ...] = field(default_factory=tuple)
+    segments: tuple[tuple[float, float], ...] = field(default_factory=tuple)
+    hand_faces: tuple[tuple[str, int, int], ...] = field(default_factory=tuple)
+    camera: Array = field(default_factory=lambda: np.zeros(3))
 
     @property
     def paths(self) -> list[str]:
@@ -171,9 +199,9 @@ class GraspView:
         return self.recorder.get_scene()
 
     def save_html(self, path: str | os.PathLike[str]) -> Path:
-        """Write :meth:`static_html` to ``path``; returns the path."""
+        """Write :meth:`static_html` to ``path`` (atomically: :func:`write_atomic`)."""
         out = Path(path)
-        out.write_text(self.static_html(), encoding="utf-8")
+        write_atomic(out, self.static_html().encode("utf-8"))
         return out
 
     def open(self) -> GraspView:
@@ -249,7 +277,7 @@ def show(
     """
     meshcat = require_meshcat()
     opts = SceneOptions(**options)
-    _check_results(grasp, results)
+    _check_results(grasp, results, opts)
     server = None
     live = viewer.window if viewer is not None else None
     if viewer is None:
@@ -280,7 +308,7 @@ def scene(grasp: Grasp, results: Sequence[StabilityResult], **options: Any) -> G
     """Build the scene in memory, without a server (see :func:`show` for the arguments)."""
     meshcat = require_meshcat()
     opts = SceneOptions(**options)
-    _check_results(grasp, results)
+    _check_results(grasp, results, opts)
     recorder = SceneRecorder()
     vis = meshcat.Visualizer(window=_TeeWindow(recorder, None))
     return _draw(vis, recorder, grasp, results, opts)
@@ -324,8 +352,12 @@ def direction_label(result: StabilityResult, index: int) -> tuple[str, str]:
 # ======================================================================================
 
 
-def _check_results(grasp: Grasp, results: Sequence[StabilityResult]) -> None:
+def _check_results(grasp: Grasp, results: Sequence[StabilityResult], opts: SceneOptions) -> None:
     n, m = grasp.n_contacts, grasp.space.n_components
+    if opts.visible is not None and results and not 0 <= opts.visible < len(results):
+        raise InputError(
+            "visible", f"expected a direction index 0..{len(results) - 1}, got {opts.visible}"
+        )
     for k, r in enumerate(results):
         if not isinstance(r, StabilityResult):
             raise InputError(f"results[{k}]", f"expected a StabilityResult, got {type(r).__name__}")
@@ -347,31 +379,40 @@ class _State:
     q: Array
     pose: Array
     forces: Array
+    time: float = 0.0  # animation time [1/_FPS s]
 
 
 class _Placer:
-    """World placements of the hand's geometries (own Pinocchio data; the hand's is untouched)."""
+    """World placements of the drawn hand geometries (own Pinocchio data, not the hand's)."""
 
-    def __init__(self, grasp: Grasp) -> None:
+    def __init__(self, grasp: Grasp, parts: Sequence[HandPart]) -> None:
         hand = grasp.hand
         self.model = hand.model
         self.data = hand.model.createData()
-        self.models: list[tuple[str, Any, Any]] = []
-        for group, gmodel in (("visuals", hand.visual_model), ("collisions", hand.collision_model)):
-            if gmodel is not None and gmodel.ngeoms:
-                self.models.append((group, gmodel, pin.GeometryData(gmodel)))
+        self.parts = list(parts)
+        gmodel = None
+        if self.parts:
+            gmodel = hand.visual_model if self.parts[0].group == "visuals" else hand.collision_model
+        self.gmodel = gmodel
+        self.gdata = pin.GeometryData(gmodel) if gmodel is not None else None
+
+    def _update(self, q: Array) -> None:
+        pin.forwardKinematics(self.model, self.data, q)
+        if self.gmodel is not None:
+            pin.updateGeometryPlacements(self.model, self.data, self.gmodel, self.gdata)
 
     def placements(self, q: Array) -> list[tuple[str, Array]]:
-        """(path below the hand node, 4x4 transform incl. mesh scale) of every geometry."""
-        pin.forwardKinematics(self.model, self.data, q)
-        out = []
-        for group, gmodel, gdata in self.models:
-            pin.updateGeometryPlacements(self.model, self.data, gmodel, gdata)
-            for i, g in enumerate(gmodel.geometryObjects):
-                t = np.array(gdata.oMg[i].homogeneous)
-                t[:3, :3] = t[:3, :3] @ np.diag(np.asarray(g.meshScale, dtype=float))
-                out.append((f"{group}/{g.name}", t))
-        return out
+        """(path below the hand node, 4x4 transform) of every drawn geometry.
+
+        The transform is Pinocchio's placement of the geometry times the part's intrinsic
+        placement (mesh vertices are already scaled by the URDF's ``scale``).
+        """
+        self._update(q)
+        if self.gdata is None:
+            return []
+        return [
+            (p.sub, np.array(self.gdata.oMg[p.index].homogeneous) @ p.intrinsic) for p in self.parts
+        ]
 
     def frame_positions(self, q: Array) -> Array:
         """World positions of every frame of the model, shape (nframes, 3)."""
@@ -382,19 +423,21 @@ class _Placer:
     def extents(self, q: Array) -> Array:
         """Frame origins and the corners of the geometries' bounding boxes, shape (k, 3)."""
         pts = [self.frame_positions(q)]
+        self._update(q)
+        if self.gmodel is None or self.gdata is None:
+            return np.vstack(pts)
         corners = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], float)
-        placed = dict(self.placements(q))
-        for group, gmodel, _ in self.models[:1]:
-            for g in gmodel.geometryObjects:
-                try:
-                    g.geometry.computeLocalAABB()  # a cache of the geometry's bounds
-                    lo = np.asarray(g.geometry.aabb_local.min_, dtype=float)
-                    hi = np.asarray(g.geometry.aabb_local.max_, dtype=float)
-                except (AttributeError, RuntimeError, TypeError):
-                    continue
-                local = lo + corners * (hi - lo)
-                t = placed[f"{group}/{g.name}"]
-                pts.append(local @ t[:3, :3].T + t[:3, 3])
+        for p in self.parts:
+            g = self.gmodel.geometryObjects[p.index]
+            try:
+                g.geometry.computeLocalAABB()  # a cache of the geometry's bounds
+                lo = np.asarray(g.geometry.aabb_local.min_, dtype=float)
+                hi = np.asarray(g.geometry.aabb_local.max_, dtype=float)
+            except (AttributeError, RuntimeError, TypeError):
+                continue
+            local = lo + corners * (hi - lo)
+            t = np.array(self.gdata.oMg[p.index].homogeneous)
+            pts.append(local @ t[:3, :3].T + t[:3, 3])
         return np.vstack(pts)
 
 
@@ -413,10 +456,25 @@ class _Drawer:
         self.grasp = grasp
         self.results = list(results)
         self.opts = opts
-        self.placer = _Placer(grasp)
+        self.parts = hand_parts(grasp.hand, opts.max_faces, opts.mesh_dirs)
+        self.placer = _Placer(grasp, self.parts)
         self.size = float(grasp.shape.bounding_radius)  # L [m]
         self.anim = ma.Animation(default_framerate=_FPS)
-        self.states = [self._states(r) for r in self.results]
+        # The tour: direction k is animated over [start_k, start_k + seg] (1/_FPS s), one
+        # after the other, so one hand (each mesh embedded once) shows every direction.
+        seg = _FPS * opts.duration
+        self.states = []
+        self.segments: list[tuple[float, float]] = []
+        for k, r in enumerate(self.results):
+            start = k * (seg + 1.0)
+            states = self._states(r)
+            if len(states) == 1:  # no path: the limit for the whole segment
+                states = [replace(states[0], time=start), replace(states[0], time=start + seg)]
+            else:
+                top = states[-1].alpha
+                states = [replace(st, time=start + seg * st.alpha / top) for st in states]
+            self.states.append(states)
+            self.segments.append((start / _FPS, (start + seg) / _FPS))
         self.force_scale = opts.force_scale or self._auto_force_scale()
         self.wrench_scale = opts.wrench_scale or self._auto_wrench_scale()
         self.eye, self.up = self._view_axes()
@@ -551,6 +609,7 @@ class _Drawer:
         self.node("").set_transform(_translate(-self.centre))
         self.node("world").set_object(self.mg.triad(0.5 * self.size))
         self.draw_rest()
+        self.draw_hand()
         for k, r in enumerate(self.results):
             self.draw_direction(k, r)
             shown = self.opts.visible is None or self.opts.visible == k
@@ -559,6 +618,7 @@ class _Drawer:
         if self.results:
             self.draw_region()
         if self.anim.clips:
+            self.tour_visibility()
             vis.set_animation(self.anim, play=self.opts.play, repetitions=1)
         self.set_camera()
 
@@ -571,25 +631,59 @@ class _Drawer:
             pts.append(np.asarray(c) + self.size * np.vstack([np.eye(3), -np.eye(3)]))
         return np.vstack(pts)
 
+    def camera_position(self) -> Array:
+        """Where the camera goes (viewer coordinates, world axes; it looks at the origin).
+
+        Along the view axis ``eye``, at the smallest distance at which every key point
+        (hand geometry, object extents, limits) is inside meshcat's default camera's
+        field of view (75 degrees vertically; the same taken horizontally, true for any
+        window at least as wide as high) with a 10 % margin on the half-angle.
+        """
+        pts = self._key_points() - self.centre  # viewer coordinates (the root is shifted)
+        right = np.cross(self.up, self.eye)
+        depth = pts @ self.eye
+        spread = np.maximum(np.abs(pts @ right), np.abs(pts @ self.up))
+        tan_half = math.tan(0.9 * math.radians(CAMERA_FOV_DEG) / 2)
+        distance = float(np.max(depth + spread / tan_half))
+        return self.eye * max(distance, 1e-3)
+
     def set_camera(self) -> None:
-        eye_w = self.eye * 1.35 * self.radius  # camera position, viewer coordinates
+        eye_w = self.camera_position()
         # The camera lives in meshcat's "rotated" frame (y up): world (a, b, c) -> (a, c, -b).
         local = [float(eye_w[0]), float(eye_w[2]), float(-eye_w[1])]
         self.vis["/Cameras/default/rotated/<object>"].set_property("position", local)
 
-    def draw_hand(self, path: str, states: list[_State]) -> None:
-        from pinocchio.visualize import MeshcatVisualizer
-
-        hand = self.grasp.hand
-        viz = MeshcatVisualizer(hand.model, hand.collision_model, hand.visual_model)
-        viz.initViewer(viewer=self.node(path.rsplit("/", 1)[0]))
-        viz.loadViewerModel(rootNodeName=path.rsplit("/", 1)[1])
-        for sub, t in self.placer.placements(states[-1].q):
-            self.node(f"{path}/{sub}").set_transform(t)
-        if len(states) > 1:
-            frames = [self.placer.placements(s.q) for s in states]
+    def draw_hand(self) -> None:
+        """The hand, once: its geometries at ``/pingrasp/hand``, animated along the tour."""
+        for p in self.parts:
+            self.node(f"hand/{p.sub}").set_object(p.geometry, p.material)
+        shown = self.opts.visible
+        q = self.grasp.q if shown is None or not self.results else self.results[shown].q
+        for sub, t in self.placer.placements(q):
+            self.node(f"hand/{sub}").set_transform(t)
+        states = [st for states in self.states for st in states]
+        if len(states) > 1 and self.parts:
+            frames = [self.placer.placements(st.q) for st in states]
             for i, (sub, _) in enumerate(frames[0]):
-                self.animate(f"{path}/{sub}", states, [f[i][1] for f in frames])
+                self.animate(f"hand/{sub}", states, [f[i][1] for f in frames])
+
+    def tour_visibility(self) -> None:
+        """Direction k's group is visible during its segment of the tour only."""
+        if len(self.results) < 2:
+            return
+        last = len(self.results) - 1
+        for k, states in enumerate(self.states):
+            start, end = states[0].time, states[-1].time
+            keys: list[tuple[float, bool]] = [(0.0, k == 0)]
+            if k > 0:
+                keys.append((start, True))
+            if k < last:
+                keys.append((end + 0.5, False))
+            clip = self.ma.AnimationClip(fps=_FPS)
+            clip.tracks["visible"] = self.ma.AnimationTrack(
+                "visible", "boolean", [t for t, _ in keys], [v for _, v in keys]
+            )
+            self.anim.clips[self.node(f"directions/{k}").path] = clip
 
     def draw_object(self, path: str, pose: Array, rest: bool) -> None:
         mg = self.mg
@@ -680,13 +774,10 @@ class _Drawer:
         self.draw_object("rest/object", rest.pose, rest=True)
         self.draw_contacts("rest/object", [rest], None)
         self.draw_loads("rest/load", [rest], None)
-        if not self.results:
-            self.draw_hand("rest/hand", [rest])
 
     def draw_direction(self, k: int, r: StabilityResult) -> None:
         states = self.states[k]
         base = f"directions/{k}"
-        self.draw_hand(f"{base}/hand", states)
         self.draw_object(f"{base}/object", states[-1].pose, rest=False)
         if len(states) > 1:
             self.animate(f"{base}/object", states, [s.pose for s in states])
@@ -756,13 +847,10 @@ class _Drawer:
     def animate(self, path: str, states: list[_State], matrices: Sequence[Array]) -> None:
         """Key frames of a node at each state's time (tracks that do not change are left out).
 
-        Time is proportional to α: ``duration`` seconds from α = 0 to α_max.
+        Each state carries its time (direction k's segment of the tour: ``duration``
+        seconds from α = 0 to α_max, proportional to α).
         """
-        alpha_max = states[-1].alpha
-        times = [
-            _FPS * self.opts.duration * (s.alpha / alpha_max if alpha_max > 0 else 0.0)
-            for s in states
-        ]
+        times = [s.time for s in states]
         parts = [_decompose(t) for t in matrices]
         clip = self.ma.AnimationClip(fps=_FPS)
         for i, (name, jstype) in enumerate(_TRACKS):
@@ -790,7 +878,41 @@ def _draw(
         force_scale=drawer.force_scale,
         wrench_scale=drawer.wrench_scale,
         directions=tuple(f"{_ROOT}/directions/{k}" for k in range(len(results))),
+        segments=tuple(drawer.segments),
+        hand_faces=tuple((p.sub, p.faces, p.source_faces) for p in drawer.parts),
+        camera=drawer.camera_position(),
     )
+
+
+def write_atomic(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a new temporary file in the same folder.
+
+    The temporary file is created with ``O_EXCL`` (:func:`tempfile.mkstemp`, never an
+    existing name or a planted symbolic link), flushed to disk, then renamed over
+    ``path`` (:func:`os.replace`); on any error it is removed and ``path`` is untouched.
+    (Local to the viewer until the shared ``pingrasp.io.atomic`` is merged.)
+    """
+    import tempfile
+
+    folder = path.parent if str(path.parent) else Path(".")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 # ======================================================================================

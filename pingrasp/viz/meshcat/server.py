@@ -58,13 +58,23 @@ def main(argv: Sequence[str] | None = None) -> None:
     """
     import meshcat.servers.zmqserver as z
     import tornado.ioloop
+    import tornado.web
 
     host = (sys.argv[1:] if argv is None else list(argv))[0]
     parent = os.getppid()
 
     class LocalBridge(z.ZMQWebSocketBridge):
         def make_app(self) -> Any:
-            app = super().make_app()
+            app: Any = tornado.web.Application(
+                [
+                    (
+                        r"/static/(.*)",
+                        _host_checked(z.StaticFileHandlerNoCache, self),
+                        {"path": z.VIEWER_ROOT, "default_filename": z.VIEWER_HTML},
+                    ),
+                    (r"/", _host_checked(z.WebSocketHandler, self), {"bridge": self}),
+                ]
+            )
             listen = app.listen
 
             def listen_local(port: int, **kwargs: Any) -> Any:
@@ -85,6 +95,30 @@ def main(argv: Sequence[str] | None = None) -> None:
     tornado.ioloop.PeriodicCallback(watch_parent, 1000).start()
     with contextlib.suppress(KeyboardInterrupt):
         bridge.run()
+
+
+def allowed_hosts(port: int) -> frozenset[str]:
+    """The ``Host`` headers the viewer's server accepts: ``127.0.0.1:PORT``, ``localhost:PORT``.
+
+    Any other host (a DNS name that a page on another origin made resolve to 127.0.0.1:
+    DNS rebinding) is refused with 403 before any handler runs, HTTP and WebSocket alike;
+    the WebSocket's origin check (tornado's: the ``Origin`` must match the ``Host``) stays.
+    """
+    return frozenset({f"{SERVER_HOST}:{port}", f"localhost:{port}"})
+
+
+def _host_checked(handler: Any, bridge: Any) -> type:
+    """A subclass of a tornado handler that refuses requests whose Host is not local."""
+    import tornado.web
+
+    def prepare(self: Any) -> Any:
+        port = getattr(bridge, "fileserver_port", None)  # set once listening
+        host = (self.request.headers.get("Host") or "").strip().lower()
+        if port is None or host not in allowed_hosts(int(port)):
+            raise tornado.web.HTTPError(403, "Host not allowed: %s", host)
+        return handler.prepare(self)
+
+    return type(f"Local{handler.__name__}", (handler,), {"prepare": prepare})
 
 
 class LocalServer:
