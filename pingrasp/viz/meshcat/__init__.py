@@ -12,6 +12,7 @@ from ...exceptions import ViewerUnavailableError
 from .recorder import SceneRecorder
 from .scene import (
     BASE_LOAD_COLOR,
+    CAMERA_FOV_DEG,
     CONE_COLOR,
     CONE_OPACITY,
     DISTURBANCE_COLOR,
@@ -35,6 +36,7 @@ from .server import INSTALL_HINT, SERVER_HOST, LocalServer, require_meshcat
 
 __all__ = [
     "BASE_LOAD_COLOR",
+    "CAMERA_FOV_DEG",
     "CONE_COLOR",
     "CONE_OPACITY",
     "DISTURBANCE_COLOR",
