@@ -82,10 +82,11 @@ def test_scene_has_one_group_per_direction_with_hand_object_contacts(case):
     nodes = set(view.recorder.nodes())
     ngeoms = g.hand.visual_model.ngeoms
     assert view.directions == tuple(f"/pingrasp/directions/{k}" for k in range(len(results)))
+    # the hand once, whatever the number of directions (it follows the tour)
+    assert len([p for p in paths if p.startswith("/pingrasp/hand/visuals/")]) == ngeoms
     for k, r in enumerate(results):
         base = f"/pingrasp/directions/{k}"
-        visuals = [p for p in paths if p.startswith(f"{base}/hand/visuals/")]
-        assert len(visuals) == ngeoms
+        assert not [p for p in paths if p.startswith(f"{base}/hand")]
         assert f"{base}/object/shape" in paths and f"{base}/object/frame" in paths
         for c in g.contacts:
             for part in ("point", "cone", "force/shaft", "force/head"):
@@ -116,30 +117,60 @@ def test_only_the_chosen_direction_is_visible(paper_case):
 
 def test_planar_hand_uses_its_urdf_primitives_and_allegro_its_meshes(paper_case, allegro_case):
     _, _, pview = paper_case
-    obj = pview.recorder.object("/pingrasp/directions/0/hand/visuals/finger1_link1_0")
+    obj = pview.recorder.object("/pingrasp/hand/visuals/finger1_link1_0")
     assert obj["object"]["geometries"][0]["type"] == "CylinderGeometry"
     _, _, aview = allegro_case
-    obj = aview.recorder.object("/pingrasp/directions/0/hand/visuals/palm_link_0")
+    obj = aview.recorder.object("/pingrasp/hand/visuals/palm_link_0")
     geom = obj["object"]["geometries"][0]
-    assert geom["type"] == "_meshfile" and geom["format"] == "stl"  # meshcat 0.3.2's name
-    stl = Path(allegro().hand.visual_model.geometryObjects[0].meshPath).read_bytes()
-    assert geom["data"].data == stl  # the URDF's mesh itself, byte for byte
+    # the mesh Pinocchio loaded (not the file's bytes): float32 positions, uint32 triangles
+    assert geom["type"] == "BufferGeometry"
+    bvh = allegro().hand.visual_model.geometryObjects[0].geometry
+    pos = np.frombuffer(geom["data"]["attributes"]["position"]["array"].data, np.float32)
+    np.testing.assert_array_equal(pos.reshape(-1, 3), np.asarray(bvh.vertices(), np.float32))
+    index = np.frombuffer(geom["data"]["index"]["array"].data, np.uint32).reshape(-1, 3)
+    assert len(index) == bvh.num_tris
+    normals = np.frombuffer(geom["data"]["attributes"]["normal"]["array"].data, np.float32)
+    np.testing.assert_allclose(np.linalg.norm(normals.reshape(-1, 3), axis=1), 1.0, atol=1e-5)
+
+
+def _hand_key(clip, name, time):
+    """The value of a hand node's track at a key frame time (exact key)."""
+    keys = {t["name"]: t["keys"] for t in clip["tracks"]}[name]
+    return next(np.array(k["value"]) for k in keys if abs(k["time"] - time) < 1e-9)
 
 
 def test_hand_nodes_are_placed_at_the_limit_configuration(case):
     g, results, view = case
     import pinocchio as pin
 
+    from pingrasp.viz.meshcat.geometry import hand_parts
+
+    intrinsic = {p.sub: p.intrinsic for p in hand_parts(g.hand)}
     model, data = g.hand.model, g.hand.model.createData()
     gm = g.hand.visual_model
     gd = pin.GeometryData(gm)
+    clips = {a["path"]: a["clip"] for a in view.recorder.animation()["animations"]}
     for k, r in enumerate(results):
         pin.forwardKinematics(model, data, r.q)
         pin.updateGeometryPlacements(model, data, gm, gd)
         for i, go in enumerate(gm.geometryObjects):
-            t = view.recorder.world_transform(f"/pingrasp/directions/{k}/hand/visuals/{go.name}")
-            expect = view.recorder.transform("/pingrasp") @ gd.oMg[i].homogeneous
-            np.testing.assert_allclose(t, expect, atol=TOL)
+            path = f"/pingrasp/hand/visuals/{go.name}"
+            expect = gd.oMg[i].homogeneous @ intrinsic[f"visuals/{go.name}"]
+            if k == 0:  # the static placement: direction 0 (shown first)
+                t = view.recorder.world_transform(path)
+                shifted = view.recorder.transform("/pingrasp") @ expect
+                np.testing.assert_allclose(t, shifted, atol=TOL)
+            if path not in clips:
+                continue  # a link that never moves (the palm)
+            end = view.segments[k][1] * clips[path]["fps"]  # direction k at its limit
+            tracks = {t["name"] for t in clips[path]["tracks"]}
+            if ".position" in tracks:
+                pos = _hand_key(clips[path], ".position", end)
+                np.testing.assert_allclose(pos, expect[:3, 3], atol=TOL)
+            if ".quaternion" in tracks:
+                x, y, z, w = _hand_key(clips[path], ".quaternion", end)
+                rot = pin.Quaternion(w, x, y, z).toRotationMatrix()
+                np.testing.assert_allclose(rot, expect[:3, :3], atol=1e-7)
 
 
 # ----------------------------------------------------------------------- geometry
@@ -276,8 +307,10 @@ def test_animation_runs_from_the_settled_state_to_the_limit(case):
         clip = clips[f"/pingrasp/directions/{k}/object"]
         tracks = {t["name"]: t["keys"] for t in clip["tracks"]}
         pos = tracks[".position"]
-        assert pos[0]["time"] == 0.0
-        assert pos[-1]["time"] == pytest.approx(clip["fps"] * 3.0)  # default duration 3 s
+        start, end = view.segments[k]  # direction k's part of the tour
+        assert end - start == pytest.approx(3.0)  # default duration 3 s
+        assert pos[0]["time"] == pytest.approx(clip["fps"] * start)
+        assert pos[-1]["time"] == pytest.approx(clip["fps"] * end)
         np.testing.assert_allclose(pos[0]["value"], r.path_pose[0][:3, 3], atol=TOL)
         np.testing.assert_allclose(pos[-1]["value"], r.pose[:3, 3], atol=TOL)
         # the disturbance arrow grows with alpha: zero (1e-9 floor) at 0, alpha_max at the end
@@ -291,20 +324,26 @@ def test_animation_runs_from_the_settled_state_to_the_limit(case):
         # hand links follow the joints: key frame times are monotonic, last = limit
         joint = g.hand.model.getJointId(g.hand.finger(g.contacts[0].finger).joint_names[-1])
         name = next(o.name for o in g.hand.visual_model.geometryObjects if o.parentJoint == joint)
-        hand = clips[f"/pingrasp/directions/{k}/hand/visuals/{name}"]
+        hand = clips[f"/pingrasp/hand/visuals/{name}"]
         hpos = {t["name"]: t["keys"] for t in hand["tracks"]}[".position"]
         times = [key["time"] for key in hpos]
         assert times == sorted(times)
-        last = view.recorder.transform(f"/pingrasp/directions/{k}/hand/visuals/{name}")
-        np.testing.assert_allclose(hpos[-1]["value"], last[:3, 3], atol=TOL)
+        inside = [key for key in hpos if start * clip["fps"] - 1e-9 <= key["time"]]
+        inside = [key for key in inside if key["time"] <= end * clip["fps"] + 1e-9]
+        assert len(inside) == len(pos)  # the hand's key frames are the object's
     assert shift[:3, :3].tolist() == np.eye(3).tolist()  # the root only translates
 
 
 def test_results_without_a_path_are_shown_at_the_limit_only(paper_case):
     g, _, _ = paper_case
     linear = pingrasp.analyse(g, TASK_DIRECTIONS[:2], method="linear")
+    assert mv.scene(g, linear[:1]).recorder.animation() is None
     view = mv.scene(g, linear)
-    assert view.recorder.animation() is None
+    # two directions: the tour moves the hand between the two limits, nothing else moves
+    clips = {a["path"] for a in view.recorder.animation()["animations"]}
+    assert all(
+        p.startswith("/pingrasp/hand/") or re.fullmatch(r".*/directions/\d", p) for p in clips
+    )
     r = linear[0]
     t = view.recorder.world_transform("/pingrasp/directions/0/object")
     np.testing.assert_allclose(t[:3, 3], viewer_point(view, r.position), atol=TOL)
@@ -314,7 +353,7 @@ def test_no_results_draws_the_grasp_at_rest(paper_case):
     g, _, _ = paper_case
     view = mv.scene(g, [])
     paths = view.paths
-    assert any(p.startswith("/pingrasp/rest/hand/visuals/") for p in paths)
+    assert any(p.startswith("/pingrasp/hand/visuals/") for p in paths)
     assert not any(p.startswith("/pingrasp/directions") for p in paths)
     # the rest contacts show the preload: 5 N along the normal
     c = g.contacts[0]
@@ -402,7 +441,7 @@ def test_server_listens_on_127_0_0_1_only_and_serves_meshcats_page(paper_case):
         for port in (web_port, zmq_port):
             assert _listeners(port) == ["0100007F"]  # 127.0.0.1, no 0.0.0.0, no IPv6
         with socket.create_connection(("127.0.0.1", web_port), timeout=10) as s:
-            s.sendall(b"GET /static/ HTTP/1.0\r\nHost: 127.0.0.1\r\n\r\n")
+            s.sendall(f"GET /static/ HTTP/1.0\r\nHost: 127.0.0.1:{web_port}\r\n\r\n".encode())
             reply = s.recv(200)
         assert reply.startswith(b"HTTP/1.1 200")
         # the server's own static page is byte-identical to ours (same scene tree)
@@ -470,6 +509,32 @@ def test_cli_writes_static_html_without_a_server(tmp_path, capsys):
     assert "d6:" in text and "meshcat viewer" not in text
 
 
+def test_cli_html_alone_writes_the_page_and_exits(tmp_path, capsys, monkeypatch):
+    def no_server(*args, **kwargs):
+        raise AssertionError("--html alone must not start a server")
+
+    monkeypatch.setattr(mv, "show", no_server)
+    out = tmp_path / "paper.html"
+    rc = cli_main(["view", "paper_planar", "--html", str(out), "--max-faces", "100"])
+    text = capsys.readouterr().out
+    assert rc == 0 and out.is_file() and f"wrote {out}" in text
+    assert "meshcat viewer" not in text and "Ctrl-C" not in text
+
+
+def test_cli_serve_and_mesh_dir_options_are_checked(tmp_path, capsys):
+    assert cli_main(["view", "paper_planar", "--serve"]) == 2
+    assert "--serve" in capsys.readouterr().err
+    html = str(tmp_path / "x.html")
+    assert cli_main(["view", "paper_planar", "--html", html, "--serve", "--no-server"]) == 2
+    assert "--serve" in capsys.readouterr().err
+    assert cli_main(["view", "paper_planar", "--html", html, "--max-faces", "2"]) == 2
+    assert "--max-faces" in capsys.readouterr().err
+    missing = str(tmp_path / "nowhere")
+    assert cli_main(["view", "paper_planar", "--html", html, "--mesh-dir", missing]) == 2
+    assert "--mesh-dir" in capsys.readouterr().err
+    assert not Path(html).exists()
+
+
 def test_cli_no_server_needs_html(capsys):
     assert cli_main(["view", "paper_planar", "--no-server"]) == 2
     assert "--html" in capsys.readouterr().err
@@ -495,20 +560,43 @@ def test_cli_view_serves_until_ctrl_c_and_exits_cleanly():
         text=True,
         cwd=REPO,
     )
+    import queue
+    import threading
+
+    lines: queue.Queue[str] = queue.Queue()
+    seen: list[str] = []
+
+    def reader() -> None:
+        for line in iter(proc.stdout.readline, ""):
+            lines.put(line)
+        lines.put("")
+
+    threading.Thread(target=reader, daemon=True).start()
     url = None
     try:
-        deadline = time.monotonic() + 60  # bounded: the import + analysis take ~5 s here
+        # Bounded, but honestly: idle, the imports + analysis + server start take ~5 s;
+        # with 6 agents on 2 cores they took over 60 s once (the old bound). 300 s.
+        deadline = time.monotonic() + 300
         while time.monotonic() < deadline:
-            line = proc.stdout.readline()
+            try:
+                line = lines.get(timeout=max(0.1, deadline - time.monotonic()))
+            except queue.Empty:
+                break
             if not line:
                 break
+            seen.append(line)
             if line.startswith("meshcat viewer: "):
                 url = line.split(": ", 1)[1].strip()
             if "Ctrl-C" in line:
                 break
-        assert url is not None and url.startswith("http://127.0.0.1:")
+        if url is None:
+            proc.kill()
+            _, err = proc.communicate(timeout=30)
+            pytest.fail(f"no viewer URL (exit {proc.returncode}); stdout {seen}; stderr {err}")
+        assert url.startswith("http://127.0.0.1:")
         proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=30)
+        rest, err = proc.communicate(timeout=60)
+        out = "".join(seen) + rest
     finally:
         if proc.poll() is None:
             proc.kill()

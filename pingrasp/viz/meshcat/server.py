@@ -136,8 +136,12 @@ class LocalServer:
         process: the server process.
     """
 
-    def __init__(self, timeout: float = 30.0) -> None:
+    def __init__(self, timeout: float = 120.0) -> None:
         """Start the server; wait at most ``timeout`` [s] for it to report its URLs.
+
+        It reports them in about a second on an idle machine; the bound is generous
+        because a child Python importing meshcat, tornado and zmq on a saturated machine
+        can take tens of seconds (it only matters when the server cannot start).
 
         Raises:
             ViewerUnavailableError: meshcat is not installed.
