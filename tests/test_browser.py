@@ -126,8 +126,9 @@ def screenshot(page):
 def open_scene(context, html_path, paths):
     """Open a static page and wait (bounded) until the scene is complete and still.
 
-    Waits for every path in ``paths`` to hold its object, for the animation to end (the
-    state at alpha_max) and for two identical screenshots in a row.
+    Waits for every path in ``paths`` to hold its object, for the animation (the tour of
+    the directions) to end, showing the last direction at alpha_max, and for two
+    identical screenshots in a row.
 
     Returns:
         (page, final screenshot, errors logged by the page).
@@ -145,10 +146,11 @@ def open_scene(context, html_path, paths):
             break
         time.sleep(0.2)
     assert not missing, f"scene paths never loaded in the browser: {missing[:5]}"
-    page.wait_for_function(
+    page.wait_for_function(  # the tour: 3 s per direction, in real time
         "viewer.animator.duration === 0 || !viewer.animator.playing",
         timeout=TIMEOUT_S * 1e3,
     )
+    deadline = time.monotonic() + TIMEOUT_S
     last = screenshot(page)
     while time.monotonic() < deadline:
         time.sleep(0.3)
@@ -161,11 +163,15 @@ def open_scene(context, html_path, paths):
     return page, last, errors
 
 
-def render_html(context, grasp, results, html_path, png_path):
-    """Write the scene's static HTML, render it, save the screenshot; returns the page."""
+def render_html(context, grasp, results, html_path, png_path, **options):
+    """Write the scene's static HTML, render it, save the screenshot; returns the page.
+
+    ``options`` go to :func:`pingrasp.viz.meshcat.scene` (the docs image: ``play=False``,
+    so it shows direction 0, the first shown, at its limit).
+    """
     from pingrasp.viz import meshcat as mv
 
-    view = mv.scene(grasp, results)
+    view = mv.scene(grasp, results, **options)
     view.save_html(html_path)
     page, image, errors = open_scene(context, html_path, view.paths)
     from PIL import Image
@@ -186,7 +192,7 @@ def write_docs_image(out=DOCS_IMAGE):
     with tempfile.TemporaryDirectory() as tmp, sync_playwright() as p:
         context = launch(p, Path(tmp) / "profile")
         try:
-            render_html(context, g, results, Path(tmp) / "paper.html", out)
+            render_html(context, g, results, Path(tmp) / "paper.html", out, play=False)
         finally:
             context.close()
     return out
@@ -274,7 +280,7 @@ def _check_scene(context, shots, name, grasp, results, hand_pixels):
         gone = changed_mask(image, no_forces)
         assert gone.sum() > 50 and orange[gone].mean() > 0.5
         # the hand: its pixels change when it is hidden, and they have its colours
-        hand = ["/pingrasp/directions/0/hand"]
+        hand = ["/pingrasp/hand"]
         page.evaluate(_JS_SET_VISIBLE, [hand, False])
         page.wait_for_timeout(300)
         no_hand = screenshot(page)
@@ -285,21 +291,23 @@ def _check_scene(context, shots, name, grasp, results, hand_pixels):
         assert drawn.sum() > 2000  # the hand covers a good part of the view
         assert hand_pixels(image[drawn]).mean() > 0.6
         # the hand's meshes / primitives were parsed into real geometry in the page
-        visuals = [p for p in view.paths if p.startswith("/pingrasp/directions/0/hand/visuals/")]
+        visuals = [p for p in view.paths if p.startswith("/pingrasp/hand/visuals/")]
         counts = page.evaluate(_JS_VERTEX_COUNTS, visuals)
         assert len(counts) == grasp.hand.visual_model.ngeoms and min(counts) > 0
-        # the direction groups are toggles in the controls, shown as the scene asked
+        # the direction groups are toggles in the controls; after the tour the last one
+        # is shown
         shown = page.evaluate(
             f"""(n) => {{ const find = {_JS_NODE};
             return [...Array(n).keys()].map((k) =>
                 find(["pingrasp", "directions", String(k)]).object.visible); }}""",
             len(results),
         )
-        assert shown == [k == 0 for k in range(len(results))]
-        mode = results[0].mode
+        last = len(results) - 1
+        assert shown == [k == last for k in range(len(results))]
+        mode = results[last].mode
         label = page.evaluate(
             f"""() => {{ const find = {_JS_NODE};
-            return find(["pingrasp", "directions", "0", "limit", "{mode}", "<object>"])
+            return find(["pingrasp", "directions", "{last}", "limit", "{mode}", "<object>"])
                 .object.material.map.image.width; }}"""
         )
         assert label == 256  # meshcat drew the text label on its 256 px canvas
