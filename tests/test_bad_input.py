@@ -405,8 +405,9 @@ def test_missing_mesh_warns_and_still_analyses(
     captured = capsys.readouterr()
     err = captured.err.splitlines()
     assert len(err) == 1, captured.err
-    assert err[0].startswith("pingrasp: warning: hand: visual geometry of 'hand.urdf'")
-    assert "tip.stl" in err[0]
+    # one line for the mesh (the rest of the geometry loads; pingrasp.model.meshes)
+    assert err[0].startswith("pingrasp: warning: hand: mesh 'package://nowhere/meshes/tip.stl'")
+    assert "not found" in err[0] and ".cpp" not in err[0]
     # the same six linear limits as the shipped hand (the mesh is only drawn)
     assert main(["analyse", str(EXAMPLE), "--method", "linear"]) == 0
     reference = capsys.readouterr().out.splitlines()
