@@ -14,9 +14,10 @@ Scene tree (toggle any node in the viewer's "Open Controls" -> Scene panel)::
     /pingrasp/rest/object/{shape,frame}       the object at rest (grey ghost)
     /pingrasp/rest/object/contacts/<finger>/{point,cone,force}   preload forces
     /pingrasp/rest/load/base                  base load (weight) at the object centre
-    /pingrasp/rest/hand                       the hand at rest (only without results)
+    /pingrasp/hand/visuals/<geometry>         the hand, drawn once (each mesh embedded once):
+                                              at direction ``visible``'s limit, animated
+                                              along the tour (at rest without results)
     /pingrasp/directions/<k>                  direction k (only k = ``visible`` shown)
-        hand/visuals/<geometry>               the hand at alpha_max (URDF geometry)
         object/{shape,frame}                  the object at alpha_max
         object/contacts/<finger>/{point,cone,force}   contact forces, friction cones
         load/{base,disturbance}               base load and alpha d at the object centre
@@ -25,10 +26,13 @@ Scene tree (toggle any node in the viewer's "Open Controls" -> Scene panel)::
     /pingrasp/region/wrenches/<k>             max-wrench arrows alpha_max d from the settled
                                               object centre (the paper's Fig. 5a in 3D)
 
-Everything under ``/pingrasp/directions/<k>`` is animated from α = 0 (the settled state)
-to α_max along the solver's recorded path (frames between the solver's points are
-interpolated in α: joints and object position linearly, its rotation on the geodesic). Results
-without a path (``method="linear"``, ``record_path=False``) show the limit state only.
+The animation is a tour: direction k is animated from α = 0 (the settled state) to α_max
+along the solver's recorded path during its own segment of time
+(:attr:`GraspView.segments`), the hand following it, and its group is visible only then
+(frames between the solver's points are interpolated in α: joints and object position
+linearly, its rotation on the geodesic). Results without a path (``method="linear"``,
+``record_path=False``) hold their limit state for their segment. The camera is framed on
+the hand and the object (:meth:`_Drawer.camera_position`).
 
 Colours: contact forces orange ``0xff8000``; friction cones translucent cyan, the limiting
 contact's cone red and its point magenta; base load purple; disturbance red; P_move green.
