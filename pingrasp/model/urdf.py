@@ -387,9 +387,7 @@ def _load_geometry(
             stacklevel=3,
         )
         return None, None
-    text: str | None = vet_urdf_meshes(
-        xml_root, path, dirs, mesh_dirs, keep_links, _mesh_loader()
-    )
+    text: str | None = vet_urdf_meshes(xml_root, path, dirs, mesh_dirs, keep_links, _mesh_loader())
     # --- end of the mesh checks
     out: list[pin.GeometryModel | None] = []
     for kind in (pin.GeometryType.VISUAL, pin.GeometryType.COLLISION):
