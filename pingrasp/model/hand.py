@@ -145,6 +145,8 @@ class Hand:
         notes: remarks made while loading (e.g. a repaired ``<mimic>`` reference).
         locked: the joint values the user locked when loading (joint name -> value [rad or
             m], read-only); the joints outside the hand are locked too but are not listed.
+        mesh_dirs: folders the user allowed meshes from, besides the URDF's folder and
+            ``package_dirs`` (:mod:`pingrasp.model.meshes`; the viewer checks them too).
 
     A hand is immutable (its Pinocchio data is a scratch space for the kinematics, and its
     caches are not fields) and compares by identity: two loads of the same URDF are two
@@ -163,6 +165,7 @@ class Hand:
     mimics: tuple[Mimic, ...] = ()
     notes: tuple[str, ...] = ()
     locked: Mapping[str, float] = field(default_factory=dict)
+    mesh_dirs: tuple[str, ...] = ()
     # kinematics caches (not constructor parameters, not compared, not pickled)
     _cache_q: bytes = field(default=b"", init=False, repr=False)
     _coupling: Array = field(init=False, repr=False)
@@ -334,6 +337,7 @@ class Hand:
         locked: Mapping[str, float] | None = None,
         mimic: bool = True,
         tips: Sequence[FingerSpec] | None = None,
+        mesh_dirs: Sequence[str | Path] = (),
     ) -> Hand:
         """Read a hand from a URDF file.
 
@@ -366,6 +370,9 @@ class Hand:
                 the hand (irrelevant to the results, see above).
             mimic: couple the ``<mimic>`` joints (False: every joint is independent).
             tips: fingertip spheres that replace detected ones (see :meth:`from_model`).
+            mesh_dirs: more folders meshes may come from; a mesh outside the URDF's
+                folder, ``package_dirs`` and these is skipped with a warning
+                (:mod:`pingrasp.model.meshes`).
 
         Raises:
             ModelLoadError: the file is missing or cannot be parsed, or a joint type or
@@ -424,7 +431,8 @@ class Hand:
         mimics = couple_locked(model, mimics, lock, notes)
         if root_link is None and not fingers:  # fail before reading a robot's meshes
             detect_fingertips(model, None, name or path.stem, whole_urdf=True)
-        visual, collision = load_geometry(model, path, xml_root, dirs, keep_links)
+        extra = tuple(str(d) for d in mesh_dirs)
+        visual, collision = load_geometry(model, path, xml_root, dirs, keep_links, extra)
         if lock:
             model, visual, collision = reduce_model(model, visual, collision, lock)
         if root_link is not None:
@@ -442,7 +450,7 @@ class Hand:
             notes=tuple(notes),
             tips=tips,
         )
-        return dataclasses.replace(hand, locked=dict(locked or {}))
+        return dataclasses.replace(hand, locked=dict(locked or {}), mesh_dirs=extra)
 
     @classmethod
     def from_model(
