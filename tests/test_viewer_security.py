@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import base64
+import dataclasses
 import math
 import os
 import re
@@ -156,7 +157,7 @@ def test_the_viewer_checks_mesh_paths_itself(hostile):
     # the viewer does not draw it, whatever loaded it
     tmp, urdf, _ = hostile
     hand, _ = _load(urdf, mesh_dirs=[tmp / "elsewhere"])
-    hand.mesh_dirs = ()  # the viewer is not told about the folder
+    hand = dataclasses.replace(hand, mesh_dirs=())  # the viewer is not told about the folder
     with pytest.warns(UserWarning, match="not drawn: outside the hand's folders"):
         view = mv.scene(paper().replace(hand=hand), [])
     html = view.static_html()
