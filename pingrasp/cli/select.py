@@ -6,8 +6,9 @@ Usage::
                    [--design grid|sobol|halton|random --samples K --seed S]
                    [--threshold T] [--task TASK.toml | --direction C ...]
                    [--method M] [--jobs N] [--chunksize C] [--dask ADDRESS] [--resume]
+                   [--metric NAME [NAME ...]] [--edges N] [--torque-scale L]
     pingrasp optimise GRASP --param NAME=LO:HI ... [--task TASK.toml | --direction C ...]
-                   [--objective worst|margin|energy] [--threshold T] [--method M]
+                   [--objective worst|margin|energy|METRIC] [--threshold T] [--method M]
                    [--samples K] [--seed S] [--starts N] [--local nelder-mead|powell]
                    [--maxfev N] [--jobs N] [--dask ADDRESS] [--out FILE.json]
                    [--save-grasp FILE.toml]
@@ -25,9 +26,12 @@ a Dask cluster (``pip install distributed``).
 ``pingrasp sweep`` writes into ``DIR``: ``rows.csv`` (one row per point and direction,
 appended as chunks complete), ``sweep.json`` (metadata), ``results.npz`` and
 ``results.json`` (the whole table), and for two parameters ``admissible.png`` and
-``worst_alpha.png``. Ctrl-C keeps the finished rows (exit 130); ``--resume`` continues from
-``DIR/rows.csv`` when the command describes the same sweep (the same grasp and task files,
-parameters, design, seed, directions, method and options).
+``worst_alpha.png`` (and ``quality_maps.png``, ε beside the worst alpha_max, when
+``--metric`` names an ε). ``--metric`` adds quality-metric columns of
+:mod:`pingrasp.quality` (:mod:`pingrasp.design.sweep_quality`). Ctrl-C keeps the
+finished rows (exit 130); ``--resume`` continues from ``DIR/rows.csv`` when the command
+describes the same sweep (the same grasp and task files, parameters, design, seed,
+directions, method, options and metrics).
 
 :func:`register` adds both commands to the ``pingrasp`` parser.
 """
@@ -93,6 +97,22 @@ def register(subparsers: Any) -> list[argparse.ArgumentParser]:
     )
     sweep.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
     sweep.add_argument("--resume", action="store_true", help="continue the sweep in DIR")
+    sweep.add_argument(
+        "--metric",
+        nargs="+",
+        metavar="NAME",
+        help="quality metrics as extra columns (pingrasp quality's names; classical ones "
+        "once per point)",
+    )
+    sweep.add_argument(
+        "--edges", type=positive_int, metavar="N", help="edges of each spatial friction cone (8)"
+    )
+    sweep.add_argument(
+        "--torque-scale",
+        type=float,
+        metavar="L",
+        help="the metrics' torque scale [m] (default: the object's bounding radius)",
+    )
     sweep.set_defaults(func=cmd_sweep)
 
     opt: argparse.ArgumentParser = subparsers.add_parser(
@@ -329,6 +349,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from ..design.sweep import DEFAULT_FALLBACKS, SweepInterrupted, sweep
 
     gf, _, directions, threshold, method, meta = _inputs(args)
+    quality_kw = _quality_options(args)
     design = build_design(args.param, args.design, args.samples, args.seed)
     build = Parameterisation(gf.grasp, design.names)
     with _executor(args) as executor:
@@ -348,12 +369,30 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                 out=args.out,
                 resume=args.resume,
                 metadata=meta,
+                **quality_kw,
             )
         except SweepInterrupted as exc:
             print(f"pingrasp: {exc}", file=sys.stderr)
             return 130
     _print_sweep(res, args.out)
     return 0
+
+
+def _quality_options(args: argparse.Namespace) -> dict[str, Any]:
+    """``metrics``, ``edges``, ``torque_scale`` of ``sweep`` from ``--metric`` & co."""
+    from ..exceptions import UnknownNameError
+    from ..quality import DEFAULT_EDGES, MAX_EDGES, METRICS
+
+    for name in args.metric or []:
+        if name not in METRICS:
+            raise UnknownNameError("--metric", name, METRICS, what="metric")
+    edges = DEFAULT_EDGES if args.edges is None else args.edges
+    if not 3 <= edges <= MAX_EDGES:
+        raise InputError("--edges", f"expected 3 to {MAX_EDGES} cone edges, got {edges}")
+    scale = args.torque_scale
+    if scale is not None and not (np.isfinite(scale) and scale > 0):
+        raise InputError("--torque-scale", f"expected a length > 0 m, got {scale}")
+    return {"metrics": args.metric, "edges": edges, "torque_scale": scale}
 
 
 def _print_sweep(res: Any, out: Path) -> None:
@@ -374,6 +413,13 @@ def _print_sweep(res: Any, out: Path) -> None:
     if best:
         params = ", ".join(f"{n} = {v:.6g}" for n, v in best[0]["params"].items())
         print(f"best worst-direction alpha_max: {best[0]['worst']:.6g} N at {params}")
+    for name in res.metrics:
+        col = res.metric(name)
+        ok = col[np.isfinite(col)]
+        if ok.size:
+            print(f"{name}: {ok.min():.6g} to {ok.max():.6g} over {ok.size} points")
+        else:
+            print(f"{name}: not computed at any point")
     files = ["rows.csv", "results.npz", "results.json"]
     if len(res.names) == 2:
         try:
@@ -382,6 +428,10 @@ def _print_sweep(res: Any, out: Path) -> None:
             print('figures skipped: matplotlib is missing (pip install "pingrasp[plots]")')
         else:
             files += [p.name for p in save_figures(res, out)]
+            from ..viz.quality_plots import sweep_metric_maps
+
+            maps = sweep_metric_maps(res, out / "quality_maps.png")
+            files += [maps.name] if maps is not None else []
     print(f"wrote {', '.join(files)} in {out}")
 
 

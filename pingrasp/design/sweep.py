@@ -79,9 +79,11 @@ from ..io.sweep_store import (
     write_rows,
 )
 from ..model.grasp import Grasp
+from ..quality import DEFAULT_EDGES
 from ..stability import METHODS, StabilityResult, make_solver
 from .designs import Design
 from .executors import CHUNKS_PER_WORKER, MAX_CHUNK, SerialExecutor, T, executor_workers
+from .sweep_quality import QualityColumns, quality_columns, with_metrics
 from .task import Task
 
 Array = NDArray[np.float64]
@@ -143,6 +145,7 @@ class SweepResult:
         elapsed: wall-clock time of the sweep [s] (not compared).
         design: the design (None for results built by hand).
         complete: False for the rows kept from an interrupted sweep.
+        metrics: the quality metric columns of the rows (``sweep(..., metrics=...)``).
     """
 
     names: tuple[str, ...]
@@ -155,6 +158,7 @@ class SweepResult:
     elapsed: float = field(default=0.0, compare=False)
     design: Design | None = field(default=None, compare=False)
     complete: bool = True
+    metrics: tuple[str, ...] = ()
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -228,6 +232,17 @@ class SweepResult:
         NaN where some direction was not analysed.
         """
         return np.asarray(np.min(self.alpha(), axis=-1))
+
+    def metric(self, name: str) -> Array:
+        """A quality metric column per point, shape (*shape,) (NaN where not computed).
+
+        Raises:
+            UnknownNameError: ``name`` is not one of the sweep's :attr:`metrics`.
+        """
+        if name not in self.metrics:
+            raise UnknownNameError("metric", name, list(self.metrics), what="metric of this sweep")
+        col = self._field(lambda r: _metric_float(dict(r.metrics).get(name)), float)
+        return np.asarray(col[..., 0])
 
     def best(self, n: int = 1) -> list[dict[str, Any]]:
         """The ``n`` points with the largest :meth:`worst` (analysed points only).
@@ -303,6 +318,8 @@ class SweepResult:
         }
         for i, a in enumerate(self.axes):
             out[f"axis_{i}"] = np.asarray(a)
+        for name in self.metrics:
+            out[f"metric_{name}"] = self.metric(name)
         return out
 
     def save(self, folder: str | os.PathLike[str]) -> dict[str, Path]:
@@ -313,7 +330,7 @@ class SweepResult:
         """
         out = Path(folder)
         out.mkdir(parents=True, exist_ok=True)
-        paths = {"csv": write_rows(out / ROWS_FILE, self.names, self.rows)}
+        paths = {"csv": write_rows(out / ROWS_FILE, self.names, self.rows, self.metrics)}
         if self.complete:
             paths["npz"] = out / NPZ_FILE
             np.savez_compressed(paths["npz"], **self.arrays())  # type: ignore[arg-type]
@@ -322,6 +339,10 @@ class SweepResult:
             json.dumps(self.to_dict(), indent=1, allow_nan=False) + "\n", encoding="utf-8"
         )
         return paths
+
+
+def _metric_float(v: float | bool | None) -> float:
+    return float("nan") if v is None else float(v)
 
 
 # ====================================================================== the worker
@@ -350,6 +371,7 @@ def evaluate_points(
     method: str,
     options: Mapping[str, Any],
     fallback_options: Sequence[Mapping[str, Any]] = (),
+    columns: QualityColumns | None = None,
 ) -> list[SweepRow]:
     """The worker: build each point's grasp and analyse it along every direction.
 
@@ -361,6 +383,7 @@ def evaluate_points(
         options: solver options.
         fallback_options: options merged over ``options`` and tried in turn when the
             solver raises :class:`~pingrasp.SolverError`.
+        columns: the quality metric columns to add (once per point), or None.
 
     Returns:
         Rows, point by point, direction by direction.
@@ -375,9 +398,12 @@ def evaluate_points(
         key = tuple(params.items())
         grasp, mode, message = build_grasp(build, params)
         if grasp is not None:
-            rows += _analyse_point(grasp, index, key, directions, method, attempts)
-            continue
-        rows += [_nan_row(index, key, j, d, mode, message) for j, d in enumerate(directions)]
+            point = _analyse_point(grasp, index, key, directions, method, attempts)
+        else:
+            point = [_nan_row(index, key, j, d, mode, message) for j, d in enumerate(directions)]
+        if columns is not None:  # quality metric columns, once per point
+            point = with_metrics(point, grasp, columns, method, options)
+        rows += point
     return rows
 
 
@@ -440,10 +466,11 @@ def _run_chunk(
     method: str,
     options: Mapping[str, Any],
     fallback_options: Sequence[Mapping[str, Any]],
+    columns: QualityColumns | None = None,
 ) -> list[SweepRow]:
     """One task: a chunk of points, with the build function cached in this worker."""
     build = _cached_build(token, payload)
-    return evaluate_points(build, points, directions, method, options, fallback_options)
+    return evaluate_points(build, points, directions, method, options, fallback_options, columns)
 
 
 def _solver(grasp: Grasp, method: str, opts: Mapping[str, Any]) -> Callable[[Array], Any]:
@@ -575,6 +602,9 @@ def sweep(
     out: str | os.PathLike[str] | None = None,
     resume: bool = False,
     metadata: Mapping[str, Any] | None = None,
+    metrics: Sequence[str] | None = None,
+    edges: int = DEFAULT_EDGES,
+    torque_scale: float | None = None,
 ) -> SweepResult:
     """``alpha_max`` over a design of grasp parameters and a set of directions.
 
@@ -606,6 +636,12 @@ def sweep(
             kept and skipped. ``sweep.json`` must describe the same sweep.
         metadata: extra JSON-able data recorded in ``sweep.json`` and checked on resume
             (e.g. the grasp file's hash).
+        metrics: quality metrics of :mod:`pingrasp.quality` added as columns of every row
+            (:mod:`pingrasp.design.sweep_quality`: the classical ones once per point,
+            ``worst_alpha`` from the rows, ``min_energy`` only when named); recorded in
+            ``sweep.json`` and checked on resume. Default: none.
+        edges: edges of each spatial polyhedral friction cone of the metrics (ε, volumes).
+        torque_scale: the metrics' torque scale [m] (default: the object's bounding radius).
 
     Returns:
         The rows, sorted by point then direction.
@@ -630,6 +666,8 @@ def sweep(
         raise InputError("chunksize", f"expected a positive integer, got {chunksize!r}")
     if resume and out is None:
         raise InputError("resume", "needs the output folder of the sweep to resume (out)")
+    columns = quality_columns(metrics, edges, torque_scale)
+    metric_names = columns.names if columns is not None else ()
     design = grid if isinstance(grid, Design) else Design.grid(grid)
     own_names = getattr(build, "names", None)
     if isinstance(own_names, tuple) and set(own_names) != set(design.names):
@@ -650,10 +688,12 @@ def sweep(
         "task": task_info,
         "user": plain(dict(metadata or {})),
     }
+    if columns is not None:  # absent without metrics: older sweeps resume as before
+        meta["quality"] = columns.to_meta()
     folder = Path(out) if out is not None else None
     done: list[SweepRow] = []
     if folder is not None:
-        done = _prepare_folder(folder, meta, design, dirs.shape[0], resume)
+        done = _prepare_folder(folder, meta, design, dirs.shape[0], resume, metric_names)
     finished = {r.point for r in done}
     points = [(i, p) for i, p in enumerate(design.points) if i not in finished]
 
@@ -667,7 +707,9 @@ def sweep(
         1, min(MAX_CHUNK, math.ceil(len(points) / (CHUNKS_PER_WORKER * workers)))
     )
     token, payload = build_payload(build, pool)
-    writer = _RowWriter(folder / ROWS_FILE, design.names) if folder is not None else None
+    writer = (
+        _RowWriter(folder / ROWS_FILE, design.names, metric_names) if folder is not None else None
+    )
     bar = _progress(len(design.points), description or f"{method} sweep", progress, len(finished))
     rows: list[SweepRow] = list(done)
     window = max(4, 3 * workers)
@@ -682,7 +724,15 @@ def sweep(
                     if chunk is None:
                         break
                     fut = pool.submit(
-                        _run_chunk, token, payload, list(chunk), dirs, method, opts, fallbacks
+                        _run_chunk,
+                        token,
+                        payload,
+                        list(chunk),
+                        dirs,
+                        method,
+                        opts,
+                        fallbacks,
+                        columns,
                     )
                     running[fut] = len(chunk)
                 if not running:
@@ -725,6 +775,7 @@ def sweep(
         time.perf_counter() - start,
         design,
         complete=not interrupted,
+        metrics=metric_names,
     )
     if folder is not None:
         _finish_folder(folder, meta, result)
@@ -766,7 +817,12 @@ def _progress(total: int, desc: str, enabled: bool, initial: int = 0) -> Any:
 
 
 def _prepare_folder(
-    folder: Path, meta: dict[str, Any], design: Design, k: int, resume: bool
+    folder: Path,
+    meta: dict[str, Any],
+    design: Design,
+    k: int,
+    resume: bool,
+    metrics: Sequence[str] = (),
 ) -> list[SweepRow]:
     """Check or create the output folder; the rows already done (resume)."""
     folder.mkdir(parents=True, exist_ok=True)
@@ -794,7 +850,7 @@ def _prepare_folder(
             f"{folder} holds a different sweep (differs in: {', '.join(diff)}); resume with "
             "the same grasp, parameters, design, seed, directions, method and options",
         )
-    rows = read_rows(rows_file, design.names) if rows_file.exists() else []
+    rows = read_rows(rows_file, design.names, metrics) if rows_file.exists() else []
     by_point: dict[int, list[SweepRow]] = {}
     for r in rows:
         by_point.setdefault(r.point, []).append(r)
@@ -807,7 +863,7 @@ def _prepare_folder(
             raise InputError("resume", f"{rows_file}: point {point} has other parameter values")
         if sorted(r.direction_index for r in group) == list(range(k)):
             kept += group
-    write_rows(rows_file, design.names, kept)  # drops rows of incomplete points
+    write_rows(rows_file, design.names, kept, metrics)  # drops rows of incomplete points
     _write_meta(meta_file, {**meta, "status": "running"})
     return kept
 

@@ -73,6 +73,10 @@ class SweepRow:
         energy_paper: Algorithm 1's line-16 energy [J] (NaN for the other methods).
         attempt: 0 when the primary options succeeded, ``i`` when the i-th fallback did.
         message: the error message for error modes, else ``""``.
+        metrics: the point's quality metrics asked for (``sweep(..., metrics=...)``),
+            ``(name, value)`` in :data:`pingrasp.quality.METRICS` order; the same in every
+            direction's row of a point; None where not computed (see
+            ``docs/selection.md``).
     """
 
     point: int
@@ -88,6 +92,7 @@ class SweepRow:
     energy_paper: float = float("nan")
     attempt: int = 0
     message: str = ""
+    metrics: tuple[tuple[str, float | bool | None], ...] = ()
 
     @property
     def param_dict(self) -> dict[str, Any]:
@@ -121,11 +126,14 @@ class SweepRow:
             "energy_paper": _num(self.energy_paper),
             "attempt": self.attempt,
             "message": self.message,
+            **{k: _metric_plain(v) for k, v in self.metrics},
         }
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any], names: Sequence[str]) -> SweepRow:
-        """The row of :meth:`to_dict` (the parameters are the keys in ``names``)."""
+    def from_dict(
+        cls, data: Mapping[str, Any], names: Sequence[str], metrics: Sequence[str] = ()
+    ) -> SweepRow:
+        """The row of :meth:`to_dict` (parameters: keys ``names``; metrics: ``metrics``)."""
         pos = [_unnum(x) for x in data["position"]]
         return cls(
             point=int(data["point"]),
@@ -141,7 +149,33 @@ class SweepRow:
             energy_paper=_unnum(data["energy_paper"]),
             attempt=int(data["attempt"]),
             message=str(data["message"] or ""),
+            metrics=tuple((m, _metric_value(data[m])) for m in metrics),
         )
+
+
+# ---------------------------------------------------------------- metric columns
+def _metric_plain(v: float | bool | None) -> float | bool | None:
+    """A metric value for JSON: NaN/inf as None (as the other numbers of a row)."""
+    if isinstance(v, bool) or v is None:
+        return v
+    return _num(float(v))
+
+
+def _metric_value(v: Any) -> float | bool | None:
+    if v is None or isinstance(v, bool):
+        return v
+    return float(v)
+
+
+def _metric_cell(v: float | bool | None) -> str:
+    """A metric as a CSV cell: JSON (true/false, exact float repr), empty for None."""
+    if v is None:
+        return ""
+    return json.dumps(v if isinstance(v, bool) else float(v))
+
+
+def _metric_from_cell(cell: str) -> float | bool | None:
+    return None if cell == "" else _metric_value(json.loads(cell))
 
 
 _ROW_FIELDS = (
@@ -162,8 +196,8 @@ _ROW_FIELDS = (
 _JSON_FIELDS = ("direction", "position", "displacement")
 
 
-def _csv_header(names: Sequence[str]) -> list[str]:
-    return ["point", *names, *_ROW_FIELDS]
+def _csv_header(names: Sequence[str], metrics: Sequence[str] = ()) -> list[str]:
+    return ["point", *names, *_ROW_FIELDS, *metrics]
 
 
 def _csv_cells(row: SweepRow) -> list[str]:
@@ -177,15 +211,21 @@ def _csv_cells(row: SweepRow) -> list[str]:
             cells.append("")
         else:
             cells.append(repr(v) if isinstance(v, float) else str(v))
+    cells += [_metric_cell(v) for _, v in row.metrics]
     return cells
 
 
 def write_rows(
-    path: str | os.PathLike[str], names: Sequence[str], rows: Iterable[SweepRow]
+    path: str | os.PathLike[str],
+    names: Sequence[str],
+    rows: Iterable[SweepRow],
+    metrics: Sequence[str] = (),
 ) -> Path:
     """Write rows as CSV (one per point and direction; floats exact, NaN empty).
 
-    Lists (direction, position, displacement) and parameter values are JSON.
+    Lists (direction, position, displacement) and parameter values are JSON; the quality
+    metric columns ``metrics`` (after the fixed ones) are JSON numbers or booleans,
+    empty when not computed.
 
     Returns:
         The path written.
@@ -195,19 +235,24 @@ def write_rows(
     tmp = file.with_name(file.name + ".tmp")
     with tmp.open("w", newline="", encoding="utf-8") as fh:
         writer = csv.writer(fh)
-        writer.writerow(_csv_header(names))
+        writer.writerow(_csv_header(names, metrics))
         for r in rows:
             writer.writerow(_csv_cells(r))
     tmp.replace(file)
     return file
 
 
-def read_rows(path: str | os.PathLike[str], names: Sequence[str] | None = None) -> list[SweepRow]:
+def read_rows(
+    path: str | os.PathLike[str],
+    names: Sequence[str] | None = None,
+    metrics: Sequence[str] | None = None,
+) -> list[SweepRow]:
     """Read the rows of :func:`write_rows` (or of an interrupted sweep) back, exactly.
 
     Args:
         path: the CSV file.
         names: the expected parameter columns (default: those of the header).
+        metrics: the expected quality metric columns (default: those of the header).
 
     Raises:
         InputError: the header does not match, or a row cannot be read (a row cut by an
@@ -220,12 +265,15 @@ def read_rows(path: str | os.PathLike[str], names: Sequence[str] | None = None) 
             header = next(reader)
         except StopIteration:
             return []
-        given = header[1 : len(header) - len(_ROW_FIELDS)]
+        split = header.index(_ROW_FIELDS[0]) if _ROW_FIELDS[0] in header else len(header)
         if names is None:
-            names = given
-        if header != _csv_header(names):
+            names = header[1:split]
+        if metrics is None:
+            metrics = header[split + len(_ROW_FIELDS) :]
+        if header != _csv_header(names, metrics):
             raise InputError(
-                "rows", f"{file}: expected the columns {_csv_header(names)}, got {header}"
+                "rows",
+                f"{file}: expected the columns {_csv_header(names, metrics)}, got {header}",
             )
         lines = list(reader)
     rows: list[SweepRow] = []
@@ -238,7 +286,9 @@ def read_rows(path: str | os.PathLike[str], names: Sequence[str] | None = None) 
                 data[n] = json.loads(data[n])
             for key in _JSON_FIELDS:
                 data[key] = json.loads(data[key])
-            rows.append(SweepRow.from_dict(data, names))
+            for m in metrics:
+                data[m] = _metric_from_cell(data[m])
+            rows.append(SweepRow.from_dict(data, names, metrics))
         except (ValueError, KeyError, IndexError) as exc:
             if i == len(lines) - 1:  # the last line may be cut by the interrupt
                 break
@@ -249,12 +299,12 @@ def read_rows(path: str | os.PathLike[str], names: Sequence[str] | None = None) 
 class _RowWriter:
     """Appends rows to a CSV file as they come, flushing after each chunk."""
 
-    def __init__(self, path: Path, names: Sequence[str]) -> None:
+    def __init__(self, path: Path, names: Sequence[str], metrics: Sequence[str] = ()) -> None:
         new = not path.exists() or path.stat().st_size == 0
         self._fh = path.open("a", newline="", encoding="utf-8")
         self._csv = csv.writer(self._fh)
         if new:
-            self._csv.writerow(_csv_header(names))
+            self._csv.writerow(_csv_header(names, metrics))
             self._fh.flush()
 
     def write(self, rows: Iterable[SweepRow]) -> None:

@@ -95,3 +95,63 @@ def metric_maps(
     out = Path(path)
     fig.savefig(out, dpi=110, bbox_inches="tight")
     return out
+
+
+#: The ε columns a sweep's map shows, in order of preference.
+EPSILONS = ("epsilon_l1", "epsilon_linf")
+
+
+def sweep_metric_maps(
+    result: Any, path: str | Path, *, metric: str | None = None, title: str = ""
+) -> Path | None:
+    """:func:`metric_maps` of a two-parameter grid sweep with a metric column.
+
+    The left panel is ``metric`` (default: the sweep's first ε column of :data:`EPSILONS`),
+    the right one the worst α_max of the sweep's own rows, with the sweep's threshold.
+
+    Args:
+        result: a :class:`~pingrasp.design.sweep.SweepResult` over a grid of two parameters
+            (``sweep(..., metrics=...)``).
+        path: the PNG file to write.
+        metric: the metric column of the left panel.
+        title: the figure's title.
+
+    Returns:
+        The path written, or None when the sweep is not a two-parameter grid or has no
+        such metric column.
+    """
+    if metric is None:
+        metric = next((m for m in EPSILONS if m in result.metrics), None)
+    if metric is None or metric not in result.metrics:
+        return None
+    if len(result.names) != 2 or len(result.axes) != 2 or not result.complete:
+        return None
+    k = max(result.n_directions, 1)
+    values = result.metric(metric).ravel()
+    worst = result.worst().ravel()
+    alpha = result.alpha().reshape(-1, k)
+    modes = result.modes().reshape(-1, k)
+    rows: list[dict[str, Any]] = []
+    for i in range(values.size):
+        params = result.rows[i * k].param_dict
+        built = not np.any(np.isin(modes[i], ("unreachable", "invalid_grasp")))
+        j = int(np.nanargmin(alpha[i])) if np.any(np.isfinite(alpha[i])) else 0
+        rows.append(
+            {
+                result.names[0]: float(params[result.names[0]]),
+                result.names[1]: float(params[result.names[1]]),
+                "status": "ok" if built else str(modes[i][0]),
+                metric: None if not np.isfinite(values[i]) else float(values[i]),
+                "worst_alpha": None if not np.isfinite(worst[i]) else float(worst[i]),
+                "worst_mode": str(modes[i][j]),
+            }
+        )
+    return metric_maps(
+        rows,
+        path,
+        x=result.names[0],
+        y=result.names[1],
+        metric=metric,
+        threshold=result.threshold,
+        title=title,
+    )
