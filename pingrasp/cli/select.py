@@ -135,7 +135,20 @@ def register(subparsers: Any) -> list[argparse.ArgumentParser]:
         help="a parameter and its bounds; repeatable",
     )
     opt.add_argument(
-        "--objective", choices=("worst", "margin", "energy"), default="worst", help="default: worst"
+        "--objective",
+        default="worst",
+        metavar="NAME",
+        help="worst (default), margin, energy, or a quality metric (epsilon_l1, "
+        "sigma_min_G, pcr, ...: pingrasp quality's numeric classical metrics)",
+    )
+    opt.add_argument(
+        "--edges", type=positive_int, metavar="N", help="edges of each spatial friction cone (8)"
+    )
+    opt.add_argument(
+        "--torque-scale",
+        type=float,
+        metavar="L",
+        help="the metric objective's torque scale [m] (default: the object's bounding radius)",
     )
     opt.add_argument("--samples", type=positive_int, default=32, help="design points (32)")
     opt.add_argument("--seed", type=_SEED, default=0, help="design seed (0)")
@@ -437,11 +450,19 @@ def _print_sweep(res: Any, out: Path) -> None:
 
 def cmd_optimise(args: argparse.Namespace) -> int:
     """``pingrasp optimise``: the best grasp parameters within bounds."""
-    from ..design.optimise import optimise
+    from ..design.optimise import METRIC_OBJECTIVES, OBJECTIVES, optimise
     from ..design.parameters import Parameterisation
     from ..design.sweep import DEFAULT_FALLBACKS
+    from ..exceptions import UnknownNameError
     from ..io.grasp_writer import dump_grasp
+    from ..quality import UNITS
 
+    if args.objective not in OBJECTIVES + METRIC_OBJECTIVES:
+        raise UnknownNameError(
+            "--objective", args.objective, OBJECTIVES + METRIC_OBJECTIVES, what="objective"
+        )
+    args.metric = [args.objective] if args.objective in METRIC_OBJECTIVES else None
+    quality_kw = _quality_options(args)
     gf, _, directions, threshold, method, _ = _inputs(args)
     bounds: dict[str, tuple[float, float]] = {}
     for text in args.param:
@@ -467,10 +488,13 @@ def cmd_optimise(args: argparse.Namespace) -> int:
             starts=args.starts,
             local=args.local,
             maxfev=args.maxfev,
+            edges=quality_kw["edges"],
+            torque_scale=quality_kw["torque_scale"],
             executor=executor,
             progress=not args.no_progress,
         )
-    unit = "J" if res.objective == "energy" else "N"
+    unit = {"energy": "J", "worst": "N", "margin": "N"}.get(res.objective)
+    unit = unit or UNITS[res.objective]
     print(f"optimum ({res.objective}, {res.method}): {res.value:.6g} {unit}")
     for n, v in res.params.items():
         print(f"  {n} = {v:.6g}")

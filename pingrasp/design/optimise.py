@@ -9,10 +9,15 @@
   direction (the same optimum as ``"worst"`` for one threshold; per-direction thresholds,
   e.g. ``m · a_required`` per phase, weigh the directions);
 - ``"energy"``: Tsuji's minimum destabilising energy ΔEmin over all force directions
-  [J] (:func:`pingrasp.stability.min_destabilising_energy`).
+  [J] (:func:`pingrasp.stability.min_destabilising_energy`);
+- a classical quality metric of :mod:`pingrasp.quality` (:data:`METRIC_OBJECTIVES`, e.g.
+  ``"epsilon_l1"``, ``"sigma_min_G"``, ``"pcr"``), computed on each built grasp (with the
+  task's weight as its base load) by :func:`pingrasp.quality.evaluate`; no stability
+  solve except the final check of the optimum.
 
 A grasp that fails at rest scores 0 (``α_max = 0``, ΔEmin = 0); one that cannot be built
-(unreachable, invalid) or analysed scores :data:`PENALTY` below any real value.
+(unreachable, invalid) or analysed scores :data:`PENALTY` below any real value
+(:data:`METRIC_PENALTY` for a metric objective, some of which can be negative).
 
 The search is derivative-free (the objective is a minimum over directions, with kinks
 where the limiting direction or mode changes): first a seeded space-filling design
@@ -38,6 +43,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import minimize
 
+from .. import quality
 from ..constants import FAILED_AT_REST
 from ..exceptions import DegenerateGraspError, InputError, SolverError, UnknownNameError
 from ..io.sweep_store import SweepRow
@@ -53,11 +59,16 @@ from .sweep import (
     build_payload,
     evaluate_points,
 )
+from .sweep_quality import quality_columns
 from .task import Task
 
 Array = NDArray[np.float64]
 
 OBJECTIVES: tuple[str, ...] = ("worst", "margin", "energy")
+#: The quality metrics the optimiser can maximise (the numeric classical ones).
+METRIC_OBJECTIVES: tuple[str, ...] = tuple(n for n in quality.CLASSICAL if n != "force_closure")
+#: Objective value of a point whose metric cannot be computed (below any metric's value).
+METRIC_PENALTY = -1e9
 LOCAL_METHODS: tuple[str, ...] = ("nelder-mead", "powell")
 #: Objective value of a point that cannot be built or analysed (below any real value).
 PENALTY = -1.0
@@ -66,6 +77,8 @@ SIMPLEX_STEP = 0.1
 
 __all__ = [
     "LOCAL_METHODS",
+    "METRIC_OBJECTIVES",
+    "METRIC_PENALTY",
     "OBJECTIVES",
     "PENALTY",
     "LocalSearch",
@@ -81,19 +94,24 @@ class Objective:
     """What to maximise (see the module docstring).
 
     Attributes:
-        kind: ``"worst"``, ``"margin"`` or ``"energy"``.
+        kind: ``"worst"``, ``"margin"``, ``"energy"`` or a :data:`METRIC_OBJECTIVES` name.
         thresholds: per-direction thresholds for ``"margin"`` [N], shape (k,).
         energy_options: keyword arguments of
             :func:`~pingrasp.stability.min_destabilising_energy` (``"energy"``).
+        quality_options: keyword arguments of :func:`pingrasp.quality.evaluate`
+            (``edges``, ``torque_scale``) for a metric objective.
     """
 
     kind: str
     thresholds: tuple[float, ...] = ()
     energy_options: tuple[tuple[str, Any], ...] = ()
+    quality_options: tuple[tuple[str, Any], ...] = ()
 
     @property
     def penalty(self) -> float:
         """The value of a point that cannot be built or analysed."""
+        if self.kind in METRIC_OBJECTIVES:
+            return METRIC_PENALTY
         if self.kind == "margin" and self.thresholds:
             return PENALTY - max(self.thresholds)
         return PENALTY
@@ -150,6 +168,8 @@ def _evaluate(
 ) -> Trial:
     params = {n: float(v) for n, v in zip(names, values, strict=True)}
     vals = tuple(float(v) for v in values)
+    if objective.kind in METRIC_OBJECTIVES:
+        return _metric_trial(build, params, vals, objective)
     if objective.kind != "energy":
         rows = evaluate_points(build, [(0, params)], directions, method, options, fallbacks)
         value, worst, modes, solves, message = _score(rows, objective)
@@ -167,6 +187,27 @@ def _evaluate(
     if not math.isfinite(value):
         return Trial(vals, objective.penalty, float("nan"), (res.mode,), res.solves)
     return Trial(vals, value, float("nan"), (res.mode,), res.solves)
+
+
+def _metric_trial(
+    build: Callable[[dict[str, Any]], Grasp],
+    params: dict[str, float],
+    vals: tuple[float, ...],
+    objective: Objective,
+) -> Trial:
+    """A trial of a quality-metric objective (no stability solve)."""
+    grasp, mode, message = build_grasp(build, params)
+    if grasp is None:
+        return Trial(vals, objective.penalty, float("nan"), (mode,), 0, message)
+    try:
+        report = quality.evaluate(grasp, [objective.kind], **dict(objective.quality_options))
+    except (DegenerateGraspError, InputError) as exc:
+        return Trial(vals, objective.penalty, float("nan"), ("invalid_grasp",), 0, str(exc))
+    value = report[objective.kind]
+    if value is None or not math.isfinite(float(value)):
+        why = report.notes.get(objective.kind, f"{objective.kind} is not finite")
+        return Trial(vals, objective.penalty, float("nan"), ("not_computed",), 0, why)
+    return Trial(vals, float(value), float("nan"), ("ok",), 0)
 
 
 def _design_chunk(
@@ -444,6 +485,8 @@ def optimise(
     xatol: float = 1e-3,
     fatol: float = 1e-4,
     energy_options: Mapping[str, Any] | None = None,
+    edges: int = quality.DEFAULT_EDGES,
+    torque_scale: float | None = None,
     include_base: bool = True,
     executor: Executor | None = None,
     progress: bool = True,
@@ -457,7 +500,8 @@ def optimise(
         bounds: name → ``(low, high)``, continuous parameters.
         directions: the task directions, shape (k, w), or a :class:`~pingrasp.design.task.Task`
             (its distinct disturbance directions; its weight replaces the base load).
-        objective: ``"worst"``, ``"margin"`` or ``"energy"`` (module docstring).
+        objective: ``"worst"``, ``"margin"``, ``"energy"`` or a quality metric of
+            :data:`METRIC_OBJECTIVES` (module docstring).
         method: stability method.
         threshold: the required ``α_max`` [N] for ``"margin"``: one, or one per
             direction (k,).
@@ -474,6 +518,9 @@ def optimise(
         energy_options: options of
             :func:`~pingrasp.stability.min_destabilising_energy` (``"energy"``; default
             ``samples=16, refine=False``: the sampled minimum over 16 force directions).
+        edges: edges of each spatial polyhedral friction cone (metric objectives).
+        torque_scale: torque scale of the metric objectives [m] (default: the object's
+            bounding radius).
         include_base: add the base grasp (``build.base_values()``) to the design when it
             lies within the bounds.
         executor: where to run (default: a process pool over ``os.cpu_count()``).
@@ -488,8 +535,15 @@ def optimise(
         UnknownNameError: an unknown objective, method, design or local method.
     """
     start_time = time.perf_counter()
-    if objective not in OBJECTIVES:
-        raise UnknownNameError("objective", objective, OBJECTIVES, what="objective")
+    if objective not in OBJECTIVES + METRIC_OBJECTIVES:
+        raise UnknownNameError(
+            "objective", objective, OBJECTIVES + METRIC_OBJECTIVES, what="objective"
+        )
+    q_opts: dict[str, Any] = {}
+    if objective in METRIC_OBJECTIVES:  # checked here, not once per trial
+        columns = quality_columns([objective], edges, torque_scale)
+        if columns is not None:
+            q_opts = {"edges": columns.edges, "torque_scale": columns.torque_scale}
     if method not in METHODS:
         raise UnknownNameError("method", method, list(METHODS), what="method")
     if local not in LOCAL_METHODS:
@@ -510,7 +564,12 @@ def optimise(
             "threshold", f"expected one finite threshold [N] or {dirs.shape[0]}, got {thr.shape}"
         )
     e_opts = dict(energy_options or {"samples": 16, "refine": False})
-    obj = Objective(objective, tuple(float(t) for t in thr), tuple(sorted(e_opts.items())))
+    obj = Objective(
+        objective,
+        tuple(float(t) for t in thr),
+        tuple(sorted(e_opts.items())),
+        tuple(sorted(q_opts.items())),
+    )
     opts = dict(options or {})
     fallbacks = tuple(dict(f) for f in fallback_options)
 
@@ -585,7 +644,7 @@ def optimise(
     alphas = [0.0 if r.mode in FAILED_AT_REST else r.alpha_max for r in results]
     solves = sum(e.solves for e in evals) + sum(s.solves for s in searches) + len(results)
     value = best.value
-    if objective != "energy":
+    if objective in ("worst", "margin"):
         value = float(min(np.asarray(alphas) - (thr if objective == "margin" else 0.0)))
     return OptimisationResult(
         names,
