@@ -97,6 +97,7 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
         "folder and its package folders)",
     )
     p.add_argument("--open", action="store_true", help="open the viewer in a web browser")
+    p.add_argument("--epsilon", action="store_true", help="draw the L1 Ferrari–Canny ε direction")
     p.add_argument(
         "--no-weight", action="store_true", help="drop the base load (weight and load.wrench)"
     )
@@ -145,10 +146,13 @@ def run(args: argparse.Namespace) -> int:
         print(f"  {line1} ({comps}): {line2}")
     options: dict[str, Any] = {"max_faces": args.max_faces, "mesh_dirs": mesh_dirs}
     if args.html is not None and not args.serve:
-        path = meshcat.save_html(grasp, results, args.html, **options)
+        view = meshcat.scene(grasp, results, **options)
+        _epsilon(args, view, grasp)
+        path = view.save_html(args.html)
         print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
         return 0
     view = meshcat.show(grasp, results, open=args.open, **options)  # prints the URL
+    _epsilon(args, view, grasp)
     try:
         if args.html is not None:
             path = view.save_html(args.html)
@@ -163,3 +167,11 @@ def run(args: argparse.Namespace) -> int:
         return 0
     finally:
         view.close()
+
+
+def _epsilon(args: argparse.Namespace, view: Any, grasp: Any) -> None:
+    """``--epsilon``: the weakest wrench direction of the L1 ε (viz.quality_view)."""
+    if args.epsilon:
+        from ..viz.quality_view import add_epsilon_direction
+
+        print(f"Ferrari–Canny ε (L1): {add_epsilon_direction(view.vis, grasp).epsilon:.6g}")
