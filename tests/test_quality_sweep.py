@@ -98,6 +98,19 @@ def test_python_sweep_metrics_worst_alpha_and_min_energy_only_when_asked() -> No
         cells = dict(res.rows[p * len(dirs)].metrics)
         assert cells["force_closure"] is report.force_closure is True
         assert abs(res.metric("epsilon_linf")[p] - report.epsilon_linf) <= TOL
+    # ΔEmin only when named: the sweep's method, the same value as quality.evaluate
+    named = sweep(
+        build,
+        {"gain": [5.0]},
+        dirs[:1],
+        "linear",
+        executor=SerialExecutor(),
+        progress=False,
+        metrics=["min_energy"],
+    )
+    direct = quality.evaluate(build({"gain": 5.0}), ["min_energy"], method="linear")
+    assert direct.min_energy is not None and direct.min_energy > 0
+    assert abs(named.metric("min_energy")[0] - direct.min_energy) <= TOL
     with pytest.raises(UnknownNameError, match="metric 'epsilon' not found"):
         sweep(build, {"gain": [5.0]}, dirs, "linear", progress=False, metrics=["epsilon"])
 
