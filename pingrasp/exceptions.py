@@ -95,5 +95,22 @@ class SolverError(PinGraspError):
     """A solver could not converge; the message says where (α) and why."""
 
 
+class OutputError(PinGraspError):
+    """A file pingrasp writes cannot be written (full disk, missing folder, not a regular file).
+
+    The message names the option the path came from and the file, e.g. ``--json: cannot
+    write '/dev/full': ...``.
+
+    Attributes:
+        field: the option or argument that named the file (``"--json"``, ``"out"``).
+        path: the file.
+    """
+
+    def __init__(self, field: str, path: object, message: str) -> None:
+        self.field = field
+        self.path = path
+        super().__init__(f"{field}: {message}")
+
+
 class ViewerUnavailableError(PinGraspError, ImportError):
     """The viewer's optional dependency (meshcat) is not installed."""

@@ -15,13 +15,13 @@ import json
 import math
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any, TextIO
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..exceptions import InputError
+from ..io.atomic import atomic_write_text
 from ..io.grasp_reader import GraspFile, _relabel, load_grasp_file
 from ..model.grasp import Grasp
 from .common import add_direction_argument
@@ -120,7 +120,7 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
         if to_stdout:
             print(text)
         else:
-            Path(args.json).write_text(text + "\n", encoding="utf-8")
+            atomic_write_text(args.json, text + "\n", "--json")
     if not to_stdout:
         _print_header(grasp, gf, methods)
         if len(methods) == 1:

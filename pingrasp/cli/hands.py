@@ -34,6 +34,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import InputError, UnknownNameError
+from ..io.atomic import atomic_write_text  # rel: safe, atomic writes
 from ..model.hand import Hand
 from ..model.objects import Box, Cylinder, Pose, Shape, Sphere
 
@@ -235,7 +236,7 @@ def cmd_grasp(args: argparse.Namespace, out: TextIO | None = None) -> int:
     )
     text = header + dumps_toml(data)
     if args.output:
-        args.output.write_text(text, encoding="utf-8")
+        atomic_write_text(args.output, text, "--output")  # rel: safe, atomic write
         _summary(grasp, stream)
         stream.write(f"wrote {args.output}\n")
     else:

@@ -48,6 +48,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..exceptions import InputError
+from ..io.atomic import atomic_write_text
 from .common import positive_int
 
 Array = NDArray[np.float64]
@@ -444,9 +445,15 @@ def cmd_optimise(args: argparse.Namespace) -> int:
         f"{res.solves} stability solves, {res.elapsed:.1f} s"
     )
     if args.out is not None:
-        args.out.write_text(json.dumps(res.to_dict(), indent=1) + "\n", encoding="utf-8")
+        atomic_write_text(args.out, json.dumps(res.to_dict(), indent=1) + "\n", "--out")
         print(f"wrote {args.out}")
     if args.save_grasp is not None:
-        dump_grasp(res.grasp, args.save_grasp, directions=res.directions, method=method)
+        dump_grasp(
+            res.grasp,
+            args.save_grasp,
+            directions=res.directions,
+            method=method,
+            option="--save-grasp",
+        )
         print(f"wrote {args.save_grasp}")
     return 0

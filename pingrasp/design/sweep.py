@@ -40,6 +40,7 @@ the points already there, after checking that ``DIR/sweep.json`` describes the s
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import math
 import os
@@ -64,6 +65,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..constants import FAILED_AT_REST
 from ..exceptions import DegenerateGraspError, IKError, InputError, SolverError, UnknownNameError
+from ..io.atomic import atomic_write_bytes, atomic_write_text, output_error
 from ..io.sweep_store import (
     FILE_FORMAT,
     JSON_FILE,
@@ -314,14 +316,19 @@ class SweepResult:
             ``{"csv": ..., "npz": ..., "json": ...}`` paths.
         """
         out = Path(folder)
-        out.mkdir(parents=True, exist_ok=True)
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise output_error("out", out, exc) from None
         paths = {"csv": write_rows(out / ROWS_FILE, self.names, self.rows)}
         if self.complete:
             paths["npz"] = out / NPZ_FILE
-            np.savez_compressed(paths["npz"], **self.arrays())  # type: ignore[arg-type]
+            buffer = io.BytesIO()  # written whole, then moved in place (io.atomic)
+            np.savez_compressed(buffer, **self.arrays())  # type: ignore[arg-type]
+            atomic_write_bytes(paths["npz"], buffer.getvalue(), "out")
         paths["json"] = out / JSON_FILE
-        paths["json"].write_text(
-            json.dumps(self.to_dict(), indent=1, allow_nan=False) + "\n", encoding="utf-8"
+        atomic_write_text(
+            paths["json"], json.dumps(self.to_dict(), indent=1, allow_nan=False) + "\n", "out"
         )
         return paths
 
@@ -779,10 +786,13 @@ def _prepare_folder(
     folder: Path, meta: dict[str, Any], design: Design, k: int, resume: bool
 ) -> list[SweepRow]:
     """Check or create the output folder; the rows already done (resume)."""
-    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise output_error("out", folder, exc) from None
     meta_file, rows_file = folder / META_FILE, folder / ROWS_FILE
     if not resume:
-        if rows_file.exists() or meta_file.exists():
+        if os.path.lexists(rows_file) or os.path.lexists(meta_file):
             raise InputError(
                 "out",
                 f"{folder} already holds a sweep; resume it (--resume) or choose another folder",

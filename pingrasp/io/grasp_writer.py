@@ -19,6 +19,7 @@ from ..exceptions import InputError, ModelLoadError
 from ..model.catalogue import EXAMPLE_ROBOT_DATA_HANDS, HAND_ROOT_LINKS, available_hands
 from ..model.grasp import CONTACT_TOL, Grasp
 from ..model.hand import Hand
+from .atomic import atomic_write_text
 from .grasp_reader import STANDARD_GRAVITY, _wrench_names
 from .toml_writer import dumps_toml
 
@@ -131,6 +132,7 @@ def dump_grasp(
     directions: ArrayLike | None = None,
     method: str | None = None,
     options: Mapping[str, Mapping[str, float | int]] | None = None,
+    option: str | None = None,
 ) -> Path:
     """Write the grasp as a TOML grasp file that :func:`load_grasp` reads back.
 
@@ -140,13 +142,14 @@ def dump_grasp(
         directions: ``[analysis].directions`` to write, shape (k, n_object).
         method: ``[analysis].method`` to write.
         options: ``[analysis.<method>]`` solver options to write.
+        option: the option that named ``path`` (``"--save-grasp"``), for messages.
 
     Returns:
-        The path written.
+        The path written (atomically: :func:`pingrasp.io.atomic.atomic_write_text`).
 
     Raises:
         InputError: see :func:`grasp_to_dict`.
-        OSError: the file cannot be written.
+        OutputError: the file cannot be written (the message names ``option`` and it).
     """
     file = Path(path)
     data = grasp_to_dict(
@@ -156,8 +159,7 @@ def dump_grasp(
         "# pingrasp grasp file (written by pingrasp.grasp_file.dump_grasp).\n"
         "# Units: m, rad, N, N*m, kg; frames: world = hand base. Schema: docs/grasp_file.md\n"
     )
-    file.write_text(header + dumps_toml(data), encoding="utf-8")
-    return file
+    return atomic_write_text(file, header + dumps_toml(data), option or "path")
 
 
 def _hand_spec(hand: Hand, base_dir: str | os.PathLike[str] | None) -> str:

@@ -9,6 +9,7 @@ A sweep with ``out=DIR`` appends its rows to ``DIR/rows.csv`` (:func:`write_rows
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
@@ -22,6 +23,7 @@ from numpy.typing import NDArray
 
 from ..constants import ERROR_MODES, FAILED_AT_REST
 from ..exceptions import InputError
+from .atomic import atomic_write_text, open_append, output_error
 
 Array = NDArray[np.float64]
 
@@ -181,25 +183,39 @@ def _csv_cells(row: SweepRow) -> list[str]:
 
 
 def write_rows(
-    path: str | os.PathLike[str], names: Sequence[str], rows: Iterable[SweepRow]
+    path: str | os.PathLike[str],
+    names: Sequence[str],
+    rows: Iterable[SweepRow],
+    option: str = "out",
 ) -> Path:
     """Write rows as CSV (one per point and direction; floats exact, NaN empty).
 
-    Lists (direction, position, displacement) and parameter values are JSON.
+    Lists (direction, position, displacement) and parameter values are JSON. The file is
+    replaced atomically (:func:`pingrasp.io.atomic.atomic_write_text`).
+
+    Args:
+        path: the CSV file.
+        names: the parameter columns.
+        rows: the rows.
+        option: the option that named the folder, for error messages.
 
     Returns:
         The path written.
+
+    Raises:
+        OutputError: the file cannot be written (the message names ``option`` and it).
     """
     file = Path(path)
-    file.parent.mkdir(parents=True, exist_ok=True)
-    tmp = file.with_name(file.name + ".tmp")
-    with tmp.open("w", newline="", encoding="utf-8") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(_csv_header(names))
-        for r in rows:
-            writer.writerow(_csv_cells(r))
-    tmp.replace(file)
-    return file
+    try:
+        file.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise output_error(option, file.parent, exc) from None
+    buffer = io.StringIO(newline="")
+    writer = csv.writer(buffer)
+    writer.writerow(_csv_header(names))
+    for r in rows:
+        writer.writerow(_csv_cells(r))
+    return atomic_write_text(file, buffer.getvalue(), option)
 
 
 def read_rows(path: str | os.PathLike[str], names: Sequence[str] | None = None) -> list[SweepRow]:
@@ -247,23 +263,40 @@ def read_rows(path: str | os.PathLike[str], names: Sequence[str] | None = None) 
 
 
 class _RowWriter:
-    """Appends rows to a CSV file as they come, flushing after each chunk."""
+    """Appends rows to a CSV file as they come, flushing after each chunk.
 
-    def __init__(self, path: Path, names: Sequence[str]) -> None:
-        new = not path.exists() or path.stat().st_size == 0
-        self._fh = path.open("a", newline="", encoding="utf-8")
+    The file is opened without following a symlink (:func:`~pingrasp.io.atomic.open_append`);
+    a failed write (a full disk) raises :class:`~pingrasp.exceptions.OutputError` naming
+    ``option`` and the file.
+    """
+
+    def __init__(self, path: Path, names: Sequence[str], option: str = "out") -> None:
+        self._path = path
+        self._option = option
+        self._fh = open_append(path, option)
         self._csv = csv.writer(self._fh)
-        if new:
-            self._csv.writerow(_csv_header(names))
-            self._fh.flush()
+        try:
+            new = os.fstat(self._fh.fileno()).st_size == 0
+            if new:
+                self._csv.writerow(_csv_header(names))
+                self._fh.flush()
+        except OSError as exc:
+            self._fh.close()
+            raise output_error(option, path, exc) from None
 
     def write(self, rows: Iterable[SweepRow]) -> None:
-        for r in rows:
-            self._csv.writerow(_csv_cells(r))
-        self._fh.flush()
+        try:
+            for r in rows:
+                self._csv.writerow(_csv_cells(r))
+            self._fh.flush()
+        except OSError as exc:
+            raise output_error(self._option, self._path, exc) from None
 
     def close(self) -> None:
-        self._fh.close()
+        try:
+            self._fh.close()
+        except OSError:  # the failed write was reported already; the buffer is lost
+            pass
 
 
 def _comparable(meta: Mapping[str, Any]) -> dict[str, Any]:
@@ -272,10 +305,8 @@ def _comparable(meta: Mapping[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in meta.items() if k not in skip}
 
 
-def _write_meta(path: Path, meta: Mapping[str, Any]) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(meta, indent=1, allow_nan=False) + "\n", encoding="utf-8")
-    tmp.replace(path)
+def _write_meta(path: Path, meta: Mapping[str, Any], option: str = "out") -> None:
+    atomic_write_text(path, json.dumps(meta, indent=1, allow_nan=False) + "\n", option)
 
 
 def _plain(v: Any) -> Any:

@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
 import os
 import time
@@ -16,6 +17,7 @@ from pathlib import Path
 from ..design.executors import SerialExecutor
 from ..design.sweep import SweepResult
 from ..exceptions import InputError
+from ..io.atomic import atomic_write_text, output_error
 from .experiments import Settings, _jsonable, run
 from .figures import make_figures
 from .report import discussion, render_report
@@ -25,14 +27,16 @@ def _write_csv(path: Path, result: SweepResult) -> None:
     rows = result.table()
     if not rows:
         return
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        writer.writeheader()
-        for row in rows:
-            writer.writerow(
-                {k: json.dumps(v) if isinstance(v, list) else v for k, v in row.items()}
-            )
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise output_error("--out", path.parent, exc) from None
+    buffer = io.StringIO(newline="")
+    writer = csv.DictWriter(buffer, fieldnames=list(rows[0]))
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: json.dumps(v) if isinstance(v, list) else v for k, v in row.items()})
+    atomic_write_text(path, buffer.getvalue(), "--out")
 
 
 def main(out: Path, quick: bool = False, jobs: int | None = None) -> int:
@@ -48,7 +52,10 @@ def main(out: Path, quick: bool = False, jobs: int | None = None) -> int:
     """
     start = time.perf_counter()
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise output_error("--out", out, exc) from None
     if jobs is not None and not (isinstance(jobs, int) and jobs >= 1):
         raise InputError("jobs", f"expected a positive number of processes, got {jobs!r}")
     settings = Settings.coarse() if quick else Settings.full()
@@ -71,7 +78,7 @@ def main(out: Path, quick: bool = False, jobs: int | None = None) -> int:
     results["timing"]["total"] = time.perf_counter() - start
     data = _jsonable(results)  # what results.json holds: the report is made from it only
     data["discussion"] = discussion(data)
-    (out / "results.json").write_text(json.dumps(data, indent=1, allow_nan=False))
-    (out / "report.md").write_text(render_report(data))
+    atomic_write_text(out / "results.json", json.dumps(data, indent=1, allow_nan=False), "--out")
+    atomic_write_text(out / "report.md", render_report(data), "--out")
     print(f"pingrasp paper: wrote {out / 'report.md'} in {results['timing']['total']:.1f} s")
     return 0

@@ -7,6 +7,7 @@ world x to the right, y up, forces in N, positions in m, gains in N·m/rad.
 
 from __future__ import annotations
 
+import io
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -16,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import InputError
+from ..io.atomic import atomic_write_bytes
 from ..model.hand import Hand
 
 try:
@@ -41,11 +43,16 @@ def new_figure(width: float = 6.4, height: float = 4.8, **kwargs: Any) -> Figure
     return fig
 
 
-def save(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
-    """Save a figure as PNG (tight bounding box); returns the path."""
+def save(fig: Figure, path: str | Path, dpi: int = 120, option: str = "--out") -> Path:
+    """Save a figure as PNG (tight bounding box), atomically; returns the path.
+
+    Raises:
+        OutputError: the file cannot be written (the message names ``option`` and it).
+    """
     out = Path(path)
-    fig.savefig(out, dpi=dpi, bbox_inches="tight")
-    return out
+    buffer = io.BytesIO()  # rendered whole, then moved in place (pingrasp.io.atomic)
+    fig.savefig(buffer, format="png", dpi=dpi, bbox_inches="tight")
+    return atomic_write_bytes(out, buffer.getvalue(), option)
 
 
 def direction_label(d: ArrayLike) -> str:
