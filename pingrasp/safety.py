@@ -12,7 +12,14 @@ what is wrong, before the C++ parsers (urdfdom, TinyXML2) see it:
   joint names, joints naming existing links, one root, no cycle) and the numbers
   (finite ``xyz``/``rpy``/``axis`` triples, a non-zero axis, ``lower <= upper``, finite
   masses and inertias);
-- :func:`check_urdf_file` does both for a file and returns the parsed root element.
+- :func:`check_urdf_file` does both for a file and returns the parsed root element;
+  it also refuses what urdfdom would refuse by printing its own ``Error: ...`` lines on
+  file descriptor 2 (an unknown or missing joint type, a revolute or prismatic joint
+  without ``<limit>``), and :func:`captured_fd2` catches whatever else the C++ side prints
+  while a parser runs, so the user sees one line;
+- :func:`read_toml_file` reads a TOML file (a regular file, at most ``limit`` bytes, UTF-8,
+  nested at most :data:`MAX_TOML_DEPTH` arrays/inline tables deep, checked before
+  :mod:`tomllib` recurses into it).
 
 Nothing here follows a ``package://`` or ``file://`` reference: meshes are looked up by
 Pinocchio in local folders only, and a mesh that cannot be found is a warning, not an
@@ -23,12 +30,18 @@ or a YAML loader (a test scans the package source for them).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
+import stat
+import sys
+import tempfile
+import tomllib
 import xml.etree.ElementTree as ET
 import xml.parsers.expat
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 from .exceptions import ModelLoadError
 
@@ -36,6 +49,12 @@ from .exceptions import ModelLoadError
 MAX_URDF_BYTES = 16 << 20
 _CHUNK = 1 << 16
 _MOVING = ("revolute", "continuous", "prismatic")
+#: Joint types urdfdom knows (anything else: urdfdom prints an error and fails).
+_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
+#: Deepest nesting of arrays and inline tables read from a TOML file. A grasp or task file
+#: needs 3 (``analysis.directions`` is a list of lists); :mod:`tomllib` recurses once per
+#: level and overflows Python's stack (RecursionError) near a few hundred.
+MAX_TOML_DEPTH = 32
 #: The error factory each check gets: a closure that names the file.
 _Fail = Callable[[str], ModelLoadError]
 
@@ -66,9 +85,15 @@ def read_capped(path: str | os.PathLike[str], limit: int, field: str) -> bytes:
             )
         chunks: list[bytes] = []
         total = 0
-        with file.open("rb") as fh:
+        # O_NONBLOCK: a FIFO swapped in after the check above must not block the open;
+        # the type is checked again on the open file (fstat), before any read
+        flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
+        fd = os.open(file, flags)
+        with os.fdopen(fd, "rb") as fh:
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                raise ModelLoadError(f"{field}: '{file}' is not a regular file")
             while True:
-                chunk = fh.read(_CHUNK)
+                chunk = fh.read(min(_CHUNK, limit + 1 - total))
                 if not chunk:
                     break
                 total += len(chunk)
@@ -81,6 +106,176 @@ def read_capped(path: str | os.PathLike[str], limit: int, field: str) -> bytes:
     except OSError as exc:
         raise ModelLoadError(f"{field}: '{file}' cannot be read: {exc.strerror or exc}") from exc
     return b"".join(chunks)
+
+
+def read_toml_file(
+    path: str | os.PathLike[str], limit: int, what: str, max_depth: int = MAX_TOML_DEPTH
+) -> dict[str, Any]:
+    """Read a TOML file from an untrusted source.
+
+    The file must be a regular file (``/dev/zero``, a FIFO or a folder is refused before
+    any read) of at most ``limit`` bytes (read at most ``limit + 1`` bytes), UTF-8 text,
+    with arrays and inline tables nested at most ``max_depth`` deep (checked on the text
+    before :mod:`tomllib` parses it, as tomllib recurses once per level).
+
+    Args:
+        path: the file.
+        limit: largest accepted size [bytes].
+        what: what the file is, for messages (``"grasp file"``, ``"task file"``).
+        max_depth: deepest accepted nesting.
+
+    Returns:
+        The parsed document.
+
+    Raises:
+        ModelLoadError: one line naming the file and what is wrong.
+    """
+    file = Path(path)
+    raw = read_capped(file, limit, what)
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise ModelLoadError(f"{what} '{file}' line {line}: not UTF-8 text") from None
+    depth, line = toml_nesting(text, max_depth)
+    if depth > max_depth:
+        raise ModelLoadError(
+            f"{what} '{file}' line {line}: arrays or inline tables nested more than "
+            f"{max_depth} deep; the limit is {max_depth}"
+        )
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelLoadError(f"{what} '{file}' is not valid TOML: {exc}") from None
+    except RecursionError:  # pragma: no cover - the depth check refuses this first
+        raise ModelLoadError(
+            f"{what} '{file}': arrays or inline tables nested too deep to parse"
+        ) from None
+
+
+def toml_nesting(text: str, stop_above: int | None = None) -> tuple[int, int]:
+    """Deepest nesting of ``[``/``{`` in TOML text, outside strings and comments.
+
+    A scan of the characters (basic, literal and multi-line strings and comments
+    skipped); table headers count as the brackets they are (``[[contacts]]`` is 2).
+
+    Args:
+        text: the document.
+        stop_above: stop as soon as the depth exceeds this.
+
+    Returns:
+        ``(depth, line)``: the deepest nesting and the line (1-based) where it is reached.
+    """
+    depth = best = 0
+    best_line = line = 1
+    i, n = 0, len(text)
+    while i < n:
+        ch = text[i]
+        if ch == "\n":
+            line += 1
+        elif ch == "#":
+            end = text.find("\n", i)
+            i = n if end < 0 else end
+            continue
+        elif ch in "\"'":
+            triple = text.startswith(ch * 3, i)
+            quote = ch * 3 if triple else ch
+            j = i + len(quote)
+            while j < n:
+                if ch == '"' and text[j] == "\\":
+                    j += 2
+                    continue
+                if text.startswith(quote, j):
+                    break
+                if not triple and text[j] == "\n":
+                    break
+                j += 1
+            line += text.count("\n", i, j)
+            i = j + len(quote) if j < n and text.startswith(quote, j) else j
+            continue
+        elif ch in "[{":
+            depth += 1
+            if depth > best:
+                best, best_line = depth, line
+                if stop_above is not None and best > stop_above:
+                    return best, best_line
+        elif ch in "]}":
+            depth = max(depth - 1, 0)
+        i += 1
+    return best, best_line
+
+
+# --------------------------------------------------------------------------- C++ output
+
+
+@contextlib.contextmanager
+def captured_fd2() -> Iterator[list[str]]:
+    """Capture what C++ code prints on file descriptor 2 (stderr) inside the block.
+
+    Pinocchio's URDF parser (urdfdom) and mesh loaders print ``Error: ...`` lines
+    straight to fd 2, bypassing Python. Inside the block fd 2 is a temporary file; on
+    exit it is restored and the list yielded is filled with the captured lines (at most
+    64 KiB read), so the caller can put the reason into its one-line message. Python's
+    own ``sys.stderr`` writes made inside the block are captured too (flushed first).
+    Without a usable fd 2 (closed) nothing is captured.
+
+    Yields:
+        A list, filled on exit with the captured non-empty lines.
+    """
+    lines: list[str] = []
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError, AttributeError):
+        yield lines
+        return
+    try:
+        with tempfile.TemporaryFile() as tmp:
+            os.dup2(tmp.fileno(), 2)
+            try:
+                yield lines
+            finally:
+                try:
+                    sys.stderr.flush()
+                except (OSError, ValueError):
+                    pass
+                os.dup2(saved, 2)
+                tmp.seek(0)
+                text = tmp.read(1 << 16).decode("utf-8", errors="replace")
+                lines.extend(s for s in (x.strip() for x in text.splitlines()) if s)
+    finally:
+        os.close(saved)
+
+
+def cpp_reason(text: str | list[str]) -> str:
+    """The reason in a C++ error report, without its source location.
+
+    Drops urdfdom's ``at line 607 in /project/urdfdom/...`` lines, coal/hpp-fcl's
+    ``From file: ...``, ``in function: ...`` and ``at line: ...`` lines, and the
+    ``Error:`` / ``message:`` prefixes; keeps the rest, joined with ``; ``.
+
+    Args:
+        text: the report (a string or its lines).
+
+    Returns:
+        One line ('' when nothing is left).
+    """
+    lines = text.splitlines() if isinstance(text, str) else list(text)
+    out: list[str] = []
+    for raw in lines:
+        s = raw.strip()
+        low = s.lower()
+        if not s or low.startswith(("from file:", "in function:", "at line:")):
+            continue
+        if low.startswith("at line ") and " in " in low:
+            continue
+        for prefix in ("error:", "message:", "warning:"):
+            if low.startswith(prefix):
+                s = s[len(prefix) :].strip()
+                break
+        if s and s not in out:
+            out.append(s)
+    return "; ".join(out)
 
 
 def check_urdf_file(
@@ -258,7 +453,17 @@ def _check_origin(el: ET.Element, what: str, fail: _Fail) -> None:
 
 
 def _check_joint_numbers(joint: ET.Element, what: str, fail: _Fail) -> None:
-    kind = joint.get("type", "")
+    kind = joint.get("type")
+    # urdfdom refuses these by printing to fd 2: refuse them first, in one line
+    if kind is None or not kind.strip():
+        raise fail(f"{what} has no type; expected one of {', '.join(_JOINT_TYPES)}")
+    if kind not in _JOINT_TYPES:
+        raise fail(f"{what}: unknown type '{kind}'; expected one of {', '.join(_JOINT_TYPES)}")
+    if kind in ("revolute", "prismatic") and joint.find("limit") is None:
+        raise fail(
+            f"{what} is {kind} but has no <limit> (URDF requires lower, upper, effort and "
+            "velocity; a joint without limits is 'continuous')"
+        )
     axis = joint.find("axis")
     if axis is not None:
         xyz = _floats(axis, "xyz", 3, f"{what} <axis>", fail)
@@ -266,6 +471,9 @@ def _check_joint_numbers(joint: ET.Element, what: str, fail: _Fail) -> None:
             raise fail(f'{what} <axis>: expected a non-zero axis, got xyz="{axis.get("xyz")}"')
     limit = joint.find("limit")
     if limit is not None:
+        for attr in ("effort", "velocity"):
+            if limit.get(attr) is None:
+                raise fail(f"{what} <limit>: missing {attr}= (URDF requires it)")
         bounds = []
         for attr in ("lower", "upper", "effort", "velocity"):
             got = _floats(limit, attr, 1, f"{what} <limit>", fail)

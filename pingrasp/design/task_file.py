@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import os
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,10 +19,13 @@ import numpy as np
 
 from ..exceptions import (
     InputError,
-    ModelLoadError,
     UnknownNameError,
 )
+from ..safety import read_toml_file
 from .task import Task
+
+#: Largest task file read [bytes] (1 MiB).
+MAX_TASK_BYTES = 1 << 20
 
 # --------------------------------------------------------------------------- tasks
 _TASK_KEYS = ("name", "mass", "gravity", "waypoints", "threshold")
@@ -85,16 +87,9 @@ def load_task_file(path: str | os.PathLike[str]) -> TaskFile:
         shipped = Path(str(files("pingrasp.examples").joinpath(f"{file.stem}.toml")))
         if shipped.is_file():
             file = shipped
-    try:
-        raw = file.read_bytes()
-    except OSError as exc:
-        raise ModelLoadError(f"task file '{file}' cannot be read: {exc.strerror}") from exc
-    if len(raw) > 1 << 20:
-        raise ModelLoadError(f"task file '{file}' is larger than 1 MiB")
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise ModelLoadError(f"task file '{file}' is not valid TOML: {exc}") from exc
+    # a regular file (not /dev/zero) of at most 1 MiB, read at most that far; UTF-8;
+    # nesting checked before tomllib recurses (pingrasp.safety)
+    data = read_toml_file(file, MAX_TASK_BYTES, "task file")
     try:
         return task_file_from_dict(data, default_name=file.stem, path=file)
     except UnknownNameError:

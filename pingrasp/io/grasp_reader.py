@@ -67,7 +67,6 @@ import dataclasses
 import difflib
 import os
 import re
-import tomllib
 import types
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -83,7 +82,7 @@ from ..model.fingers import FingerSpec
 from ..model.grasp import MAX_COMPLIANCE, MAX_MU, MIN_COMPLIANCE, Grasp
 from ..model.hand import Hand
 from ..model.objects import SHAPES, Pose, Shape, shape_from_dict
-from ..safety import check_urdf_file
+from ..safety import check_urdf_file, read_toml_file
 from .fields import _choice, _integer, _is_number, _kind, _list, _matrix, _number, _string, _vector
 from .toml_writer import _join, _key_text
 
@@ -315,27 +314,8 @@ def _example_path(stem: str) -> Path:
 
 
 def _read_toml(file: Path) -> dict[str, Any]:
-    try:
-        size = file.stat().st_size
-        if size > MAX_FILE_BYTES:
-            raise ModelLoadError(
-                f"grasp file '{file}' is {size} bytes; grasp files are limited to "
-                f"{MAX_FILE_BYTES} bytes (1 MiB)"
-            )
-        raw = file.read_bytes()
-    except OSError as exc:
-        raise ModelLoadError(f"grasp file '{file}' cannot be read: {exc.strerror}") from exc
-    if len(raw) > MAX_FILE_BYTES:  # the file grew between stat and read
-        raise ModelLoadError(f"grasp file '{file}' is larger than 1 MiB")
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = raw[: exc.start].count(b"\n") + 1
-        raise ModelLoadError(f"grasp file '{file}' line {line}: not UTF-8 text") from exc
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelLoadError(f"grasp file '{file}' is not valid TOML: {exc}") from exc
+    # a regular file of at most 1 MiB, UTF-8, nested at most MAX_TOML_DEPTH deep
+    return read_toml_file(file, MAX_FILE_BYTES, "grasp file")
 
 
 # --------------------------------------------------------------------------- sections
@@ -382,6 +362,8 @@ def _read_hand(value: Any, base_dir: Path) -> Hand:
                     raise
                 detail = " ".join(str(exc).split())
                 raise ModelLoadError(f"hand.urdf: cannot load '{candidate}': {detail}") from exc
+        if candidate.exists():  # a device (/dev/zero), a FIFO, a folder
+            raise ModelLoadError(f"hand.urdf: '{candidate}' is not a regular file")
         if looks_like_path:
             raise ModelLoadError(
                 f"hand.urdf: URDF file '{candidate}' not found (a relative path is read from "

@@ -233,10 +233,11 @@ class Hand:
         """
         path = Path(path).expanduser()
         if not path.is_file():
-            raise ModelLoadError(f"hand: URDF file '{path}' not found")
+            what = "is not a regular file" if path.exists() else "not found"
+            raise ModelLoadError(f"hand: URDF file '{path}' {what}")
         # a URDF may come from anywhere: size cap, no DOCTYPE/ENTITY, a valid tree, before
         # the C++ URDF parser reads it (pingrasp.safety)
-        from ..safety import check_urdf_file
+        from ..safety import captured_fd2, check_urdf_file, cpp_reason
 
         check_urdf_file(path, field="hand")
         dirs = [str(p) for p in (package_dirs or [])]
@@ -246,11 +247,22 @@ class Hand:
                 dirs.append(str(example_robot_data_share()))
             except ModelLoadError:
                 pass
+        printed: list[str] = []
         try:
-            model = pin.buildModelFromUrdf(str(path))
+            # urdfdom prints "Error: ... at line N in /project/..." on fd 2: captured, and
+            # its reason put into the one-line message (pingrasp.safety.captured_fd2)
+            with captured_fd2() as printed:
+                model = pin.buildModelFromUrdf(str(path))
         except Exception as exc:  # Pinocchio raises bare RuntimeError/ValueError
             msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise ModelLoadError(f"hand: cannot parse URDF '{path}': {msg}") from exc
+            reason = cpp_reason(printed)
+            raise ModelLoadError(f"hand: cannot parse URDF '{path}': {reason or msg}") from exc
+        if printed:  # parsed, with remarks: one warning line
+            import warnings
+
+            warnings.warn(
+                f"hand: URDF parser on '{path.name}': {cpp_reason(printed)}", stacklevel=2
+            )
         try:
             xml_root: ET.Element | None = ET.parse(path).getroot()
         except ET.ParseError:  # Pinocchio read it; keep going without <mimic> tags

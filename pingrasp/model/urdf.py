@@ -376,6 +376,8 @@ def _load_geometry(
     import copy
     import warnings
 
+    from ..safety import captured_fd2, cpp_reason
+
     text: str | None = None
     if keep_links is not None and xml_root is not None:
         trimmed = copy.deepcopy(xml_root)
@@ -387,22 +389,41 @@ def _load_geometry(
         text = ET.tostring(trimmed, encoding="unicode")
     out: list[pin.GeometryModel | None] = []
     for kind in (pin.GeometryType.VISUAL, pin.GeometryType.COLLISION):
+        printed: list[str] = []
         try:
             loader = _mesh_loader()
-            if text is None:
-                geom = pin.buildGeomFromUrdf(
-                    model, str(path), kind, package_dirs=dirs, mesh_loader=loader
-                )
-            else:
-                geom = pin.buildGeomFromUrdfString(
-                    model, text, kind, package_dirs=dirs, mesh_loader=loader
-                )
+            with captured_fd2() as printed:  # urdfdom's own "Error:" lines (fd 2)
+                if text is None:
+                    geom = pin.buildGeomFromUrdf(
+                        model, str(path), kind, package_dirs=dirs, mesh_loader=loader
+                    )
+                else:
+                    geom = pin.buildGeomFromUrdfString(
+                        model, text, kind, package_dirs=dirs, mesh_loader=loader
+                    )
             out.append(geom)
         except Exception as exc:  # a missing mesh must not stop an analysis
             warnings.warn(
                 f"hand: {kind.name.lower()} geometry of '{path.name}' not loaded: "
-                f"{str(exc).strip().splitlines()[0] if str(exc).strip() else exc}",
+                f"{_geometry_reason(exc)}",
                 stacklevel=3,
             )
             out.append(None)
+        if printed and kind == pin.GeometryType.VISUAL:  # the same remarks for both kinds
+            warnings.warn(
+                f"hand: URDF parser on '{path.name}': {cpp_reason(printed)}", stacklevel=3
+            )
     return out[0], out[1]
+
+
+def _geometry_reason(exc: BaseException) -> str:
+    """The reason a mesh loader gave, without coal's C++ source location (issue 13.13).
+
+    coal reports ``From file: .../assimp.cpp``, ``in function: ...``, ``at line: 91``,
+    ``message: Could not load resource ...`` and the loader's own reason: the location
+    lines are dropped, the message kept (one line).
+    """
+    from ..safety import cpp_reason
+
+    reason = cpp_reason(str(exc))
+    return reason or type(exc).__name__
