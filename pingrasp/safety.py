@@ -147,6 +147,9 @@ def read_toml_file(
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ModelLoadError(f"{what} '{file}' is not valid TOML: {exc}") from None
+    except ValueError as exc:  # an integer literal over Python's 4300-digit limit
+        detail = " ".join(str(exc).split(";")[0].split())
+        raise ModelLoadError(f"{what} '{file}' is not valid TOML: {detail}") from None
     except RecursionError:  # pragma: no cover - the depth check refuses this first
         raise ModelLoadError(
             f"{what} '{file}': arrays or inline tables nested too deep to parse"

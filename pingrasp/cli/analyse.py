@@ -24,6 +24,7 @@ from ..exceptions import InputError
 from ..io.atomic import atomic_write_text
 from ..io.grasp_reader import GraspFile, _relabel, load_grasp_file
 from ..model.grasp import Grasp
+from ..model.spatial import safe_unit
 from .common import add_direction_argument
 
 Array = NDArray[np.float64]
@@ -145,7 +146,7 @@ def _directions(gf: GraspFile, grasp: Grasp, given: list[list[float]] | None) ->
                 f"expected {space.n_object} components {space.dof_names}, got {len(comps)}",
             )
         d = np.asarray(comps, dtype=float)
-        if not np.all(np.isfinite(d)) or float(np.linalg.norm(d)) < 1e-12:
+        if safe_unit(d) is None:  # finite, non-zero (a huge one is scaled, not overflowed)
             raise InputError(field, "expected finite components with a non-zero norm")
         direction_6d(grasp, d, field)  # 6 components: none outside the free motions
         out.append(d)

@@ -44,6 +44,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import InputError, UnknownNameError
+from ..model.spatial import safe_norm, safe_unit
+
+#: Largest waypoint coordinate [m] (as object positions in grasps).
+MAX_COORDINATE = 1e6
 
 Array = NDArray[np.float64]
 Profile = Literal["bang-bang", "sine"]
@@ -78,12 +82,15 @@ class Segment:
     @property
     def length(self) -> float:
         """Length of the segment [m]."""
-        return float(np.linalg.norm(self.end - self.start))
+        return safe_norm(self.end - self.start)
 
     @property
     def direction(self) -> Array:
         """Unit vector of the motion (world axes), shape (dim,)."""
-        return np.asarray((self.end - self.start) / self.length)
+        unit = safe_unit(self.end - self.start)  # scaled first: no overflow
+        if unit is None:
+            raise InputError("waypoints", f"segment {self.name} has zero length")
+        return unit
 
     def acceleration_directions(self) -> Array:
         """Unit accelerations at the beginning (along the motion) and end, shape (2, dim)."""
@@ -120,7 +127,13 @@ class Task:
             )
         if not np.all(np.isfinite(w)):
             raise InputError("waypoints", "positions must be finite (no NaN or inf)")
-        lengths = np.linalg.norm(np.diff(w, axis=0), axis=1)
+        if np.max(np.abs(w)) > MAX_COORDINATE:
+            raise InputError(
+                "waypoints",
+                f"expected coordinates of magnitude <= {MAX_COORDINATE:g} m, got "
+                f"{float(np.max(np.abs(w))):g}",
+            )
+        lengths = np.array([safe_norm(d) for d in np.diff(w, axis=0)])
         if np.any(lengths <= 1e-12):
             k = int(np.argmin(lengths))
             raise InputError("waypoints", f"waypoints {k} and {k + 1} coincide (zero length)")

@@ -8,7 +8,6 @@ the shared field readers of :mod:`pingrasp.io.fields`.
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -21,11 +20,17 @@ from ..exceptions import (
     InputError,
     UnknownNameError,
 )
+from ..io.fields import _kind, _number
 from ..safety import read_toml_file
 from .task import Task
 
 #: Largest task file read [bytes] (1 MiB).
 MAX_TASK_BYTES = 1 << 20
+#: Largest waypoint coordinate and gravity component [m, m/s²] (as object positions): a
+#: 1e200 m waypoint overflows the segment lengths and the acceleration directions.
+MAX_TASK_COORDINATE = 1e6
+#: Largest object mass [kg] (its weight stays below the grasps' force cap, 1e12 N).
+MAX_TASK_MASS = 1e10
 
 # --------------------------------------------------------------------------- tasks
 _TASK_KEYS = ("name", "mass", "gravity", "waypoints", "threshold")
@@ -113,7 +118,8 @@ def task_file_from_dict(
         raise InputError("name", f"expected a string, got {name!r}")
     mass = data["mass"]
     if isinstance(mass, bool) or not isinstance(mass, int | float):
-        raise InputError("mass", f"expected a mass [kg], got {mass!r}")
+        raise InputError("mass", f"expected a mass [kg], got {_kind(mass)}")
+    mass = _number(mass, "mass", positive=True, maximum=MAX_TASK_MASS)
     waypoints = data["waypoints"]
     if not isinstance(waypoints, list) or len(waypoints) < 2:
         raise InputError("waypoints", "expected at least two [[waypoints]] tables")
@@ -143,17 +149,22 @@ def task_file_from_dict(
     threshold = data.get("threshold")
     if threshold is not None:
         if isinstance(threshold, bool) or not isinstance(threshold, int | float):
-            raise InputError("threshold", f"expected a force [N], got {threshold!r}")
-        if not (math.isfinite(threshold) and threshold >= 0):
-            raise InputError("threshold", f"expected a force >= 0 N, got {threshold}")
-        threshold = float(threshold)
+            raise InputError("threshold", f"expected a force [N], got {_kind(threshold)}")
+        threshold = _number(threshold, "threshold", minimum=0.0)
     task = Task(np.array(positions), float(mass), tuple(names), **kwargs)
     return TaskFile(task, name, threshold, path)
 
 
-def _numbers(value: Any, field: str) -> list[float]:
+def _numbers(value: Any, field: str, limit: float = MAX_TASK_COORDINATE) -> list[float]:
+    """A list of finite numbers of magnitude at most ``limit`` (positions, gravity)."""
     if not isinstance(value, list) or not all(
         isinstance(x, int | float) and not isinstance(x, bool) for x in value
     ):
-        raise InputError(field, f"expected a list of numbers, got {value!r}")
-    return [float(x) for x in value]
+        raise InputError(field, f"expected a list of numbers, got {_kind(value)}")
+    out = [_number(x, f"{field}[{i}]") for i, x in enumerate(value)]
+    big = [i for i, x in enumerate(out) if abs(x) > limit]
+    if big:
+        raise InputError(
+            f"{field}[{big[0]}]", f"expected a magnitude <= {limit:g}, got {out[big[0]]:g}"
+        )
+    return out

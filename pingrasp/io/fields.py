@@ -28,9 +28,17 @@ def _kind(value: Any) -> str:
         return "a table"
     if isinstance(value, list):
         return f"a list of {len(value)}"
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**20:
+        return _big(value)
     if isinstance(value, int | float):
         return f"a number ({value!r})"
     return type(value).__name__
+
+
+def _big(value: int) -> str:
+    """A huge integer described by its size (printing it may exceed Python's digit limit)."""
+    digits = int(abs(value).bit_length() * math.log10(2)) + 1
+    return f"an integer of about {digits} digits"
 
 
 def _list(value: Any, field: str) -> list[Any]:
@@ -60,6 +68,20 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
+#: Largest integer accepted where an integer is expected (a count, an index).
+MAX_INTEGER = 10**9
+
+
+def _float(value: int | float, field: str) -> float:
+    """``float(value)``; a TOML integer too large for a double (400 digits) is an InputError."""
+    try:
+        return float(value)
+    except OverflowError:
+        raise InputError(
+            field, f"expected a number of magnitude below 1.8e308, got {_big(int(value))}"
+        ) from None
+
+
 def _number(
     value: Any,
     field: str,
@@ -71,7 +93,7 @@ def _number(
     """A finite float; ``positive``: > 0; ``minimum``: >= minimum; ``maximum``: <= it."""
     if not _is_number(value):
         raise InputError(field, f"expected a number, got {_kind(value)}")
-    x = float(value)
+    x = _float(value, field)
     if not math.isfinite(x):
         raise InputError(field, f"expected a finite number, got {x}")
     if positive and x <= 0:
@@ -83,11 +105,15 @@ def _number(
     return x
 
 
-def _integer(value: Any, field: str, minimum: int | None = None) -> int:
+def _integer(value: Any, field: str, minimum: int | None = None, maximum: int = MAX_INTEGER) -> int:
     if not isinstance(value, int) or isinstance(value, bool):
         raise InputError(field, f"expected an integer, got {_kind(value)}")
     if minimum is not None and value < minimum:
-        raise InputError(field, f"expected an integer >= {minimum}, got {value}")
+        shown = value if abs(value) < 10**20 else _big(value)
+        raise InputError(field, f"expected an integer >= {minimum}, got {shown}")
+    if value > maximum:
+        shown = value if value < 10**20 else _big(value)
+        raise InputError(field, f"expected an integer <= {maximum}, got {shown}")
     return value
 
 
@@ -102,8 +128,9 @@ def _vector(value: Any, field: str, size: int | Sequence[int], what: str | None 
     for i, v in enumerate(value):
         if not _is_number(v):
             raise InputError(f"{field}[{i}]", f"expected a number, got {_kind(v)}")
-        if not math.isfinite(float(v)):
-            raise InputError(f"{field}[{i}]", f"expected a finite number, got {float(v)}")
+        x = _float(v, f"{field}[{i}]")
+        if not math.isfinite(x):
+            raise InputError(f"{field}[{i}]", f"expected a finite number, got {x}")
     return np.array(value, dtype=float)
 
 

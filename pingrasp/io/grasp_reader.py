@@ -82,6 +82,7 @@ from ..model.fingers import FingerSpec
 from ..model.grasp import MAX_COMPLIANCE, MAX_MU, MIN_COMPLIANCE, Grasp
 from ..model.hand import Hand
 from ..model.objects import SHAPES, Pose, Shape, shape_from_dict
+from ..model.spatial import safe_unit
 from ..safety import check_urdf_file, read_toml_file
 from .fields import _choice, _integer, _is_number, _kind, _list, _matrix, _number, _string, _vector
 from .toml_writer import _join, _key_text
@@ -616,7 +617,7 @@ def _read_analysis(
                 "analysis.directions", "expected at least one direction, or remove the key"
             )
         for i, d in enumerate(directions):
-            if float(np.linalg.norm(d)) < 1e-12:
+            if safe_unit(d) is None:  # any finite non-zero vector is a direction
                 raise InputError(
                     f"analysis.directions[{i}]", "a direction must have a non-zero norm"
                 )

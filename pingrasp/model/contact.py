@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import null_space
 
 from ..exceptions import InputError
+from .spatial import safe_unit
 
 Array = NDArray[np.float64]
 ConeModel = Literal["exact", "pyramid"]
@@ -41,10 +42,10 @@ def contact_frame(normal: ArrayLike) -> Array:
         The rotation whose columns are ``t1, t2, n``.
     """
     n = np.asarray(normal, dtype=float)
-    norm = np.linalg.norm(n)
-    if not np.isfinite(norm) or norm < 1e-12:
+    unit = safe_unit(n)  # scaled first: no overflow to a zero normal
+    if unit is None:
         raise InputError("normal", f"expected a non-zero finite 3-vector, got {n}")
-    n = n / norm
+    n = unit
     t1 = np.cross([0.0, 0.0, 1.0], n)
     if np.linalg.norm(t1) < 1e-9:
         t1 = np.cross([0.0, 1.0, 0.0], n)

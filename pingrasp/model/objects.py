@@ -30,6 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from ..exceptions import InputError, UnknownNameError
+from .spatial import safe_unit
 
 Array = NDArray[np.float64]
 
@@ -182,10 +183,10 @@ class Pose:
         """
         position = _array(xyz, (3,), "xyz", "a position of shape (3,) [m]")
         quat = _array(quat_xyzw, (4,), "quat_xyzw", "a quaternion (x, y, z, w) of shape (4,)")
-        norm = float(np.linalg.norm(quat))
-        if norm < 1e-12:
+        unit = safe_unit(quat)  # scaled first: a 1e200 quaternion is not a zero one
+        if unit is None:
             raise InputError("quat_xyzw", "expected a non-zero quaternion (x, y, z, w)")
-        return cls(position, _rotation_matrix(Rotation.from_quat(quat / norm)))
+        return cls(position, _rotation_matrix(Rotation.from_quat(unit)))
 
     # -- maps -------------------------------------------------------------------------
 

@@ -24,6 +24,7 @@ from scipy.spatial.transform import Rotation
 
 from ..exceptions import InputError, SolverError, UnknownNameError
 from ..model.grasp import Grasp
+from ..model.spatial import safe_unit
 from .equilibrium import EquilibriumSolver
 from .result import StabilityResult
 from .solver import METHODS, direction_6d, max_disturbance
@@ -225,14 +226,16 @@ class _Sampler:
 
     def vector(self, direction: Array) -> Array:
         """Unit sample vector (k,) of a reduced wrench direction (mo,)."""
-        other = np.delete(direction, self.index)
-        if other.size and np.any(np.abs(other) > 1e-12 * np.linalg.norm(direction)):
-            raise InputError("samples", "force-space samples must have zero moment components")
-        v = direction[self.index] / self.scale
-        norm = float(np.linalg.norm(v))
-        if not np.isfinite(norm) or norm < 1e-12:
+        unit_d = safe_unit(direction)  # user samples: scaled first, no overflow
+        if unit_d is None:
             raise InputError("samples", "sample directions must be finite and non-zero")
-        return np.asarray(v / norm)
+        other = np.delete(unit_d, self.index)
+        if other.size and np.any(np.abs(other) > 1e-12):
+            raise InputError("samples", "force-space samples must have zero moment components")
+        v = safe_unit(unit_d[self.index] / self.scale)
+        if v is None:
+            raise InputError("samples", "sample directions must be finite and non-zero")
+        return v
 
     def solve(self, v: Array) -> StabilityResult | None:
         """The result along ``v`` (cached); None when the solver fails there (recorded)."""

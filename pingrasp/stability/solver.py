@@ -15,6 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import InputError
 from ..model.grasp import Grasp
+from ..model.spatial import safe_unit
 from .equilibrium import EquilibriumSolver, solve_equilibrium
 from .incremental import solve_incremental
 from .linear import solve_linear
@@ -59,10 +60,10 @@ def direction_6d(grasp: Grasp, direction: ArrayLike, field: str = "direction") -
     fixed = [i for i in range(6) if i not in space.object_dofs]
     if np.any(np.abs(d6[fixed]) > 0):
         raise InputError(field, f"components outside the analysed motions {space.dof_names}")
-    norm = float(np.linalg.norm(d6))
-    if norm < 1e-12:
+    unit = safe_unit(d6)  # scaled first: (1e155, 0, 0) is (1, 0, 0), not a zero vector
+    if unit is None:
         raise InputError(field, "a direction must have a non-zero norm")
-    return d6 / norm
+    return unit
 
 
 def max_disturbance(
