@@ -17,6 +17,7 @@ See ``docs/hands.md``.
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -61,6 +62,20 @@ from .urdf import (
 
 Array = NDArray[np.float64]
 
+#: Largest accepted deviation of a continuous joint's (cos, sin) pair from unit length
+#: (six printed digits give ~1e-6); such a pair is normalised, any other is refused.
+UNIT_PAIR_TOL = 1e-5
+
+
+def _continuous_pairs(model: pin.Model) -> NDArray[np.int_]:
+    """Indices ``(i, i + 1)`` in q of every (cos, sin) pair (continuous joints), (p, 2)."""
+    pairs = [
+        (int(model.joints[j].idx_q), int(model.joints[j].idx_q) + 1)
+        for j in range(1, model.njoints)
+        if model.joints[j].nq == 2 and model.joints[j].nv == 1
+    ]
+    return np.array(pairs, dtype=int).reshape(-1, 2)
+
 
 @dataclass
 class Hand:
@@ -104,9 +119,13 @@ class Hand:
     )
     _ext_cols: dict[int, NDArray[np.int_]] = field(default_factory=dict, repr=False)
     _ext_scale: Array = field(default_factory=lambda: np.zeros(0), repr=False)
+    _unit_pairs: NDArray[np.int_] = field(
+        default_factory=lambda: np.zeros((0, 2), dtype=int), repr=False, init=False
+    )
 
     def __post_init__(self) -> None:
         self._coupling, self._ext_scale = _coupling_matrix(self.model)
+        self._unit_pairs = _continuous_pairs(self.model)
         self._anc_ext_t = _extended_ancestors(self.model).T
         self._ext_cols = {}
 
@@ -467,13 +486,47 @@ class Hand:
         return np.asarray(pin.difference(self.model, np.asarray(q0, float), np.asarray(q1, float)))
 
     def check_configuration(self, q: ArrayLike, field: str = "q") -> Array:
-        """Validate a configuration: shape (nq,), finite; returns it as a float array."""
-        arr = np.asarray(q, dtype=float)
+        """Validate a configuration: shape (nq,), finite, unit (cos, sin) pairs.
+
+        A continuous joint is two entries ``(cos θ, sin θ)``; Pinocchio uses them as they
+        are, so a pair of length 2 scales the link instead of rotating it. A pair within
+        :data:`UNIT_PAIR_TOL` of unit length (round-off, six printed digits) is
+        normalised; any other is refused.
+
+        Returns:
+            The configuration as a new float array (pairs normalised).
+
+        Raises:
+            InputError: wrong shape, NaN/inf, or a (cos, sin) pair not of unit length
+                (the message names the joint and the angle the pair points to).
+        """
+        arr = np.array(q, dtype=float)
         if arr.shape != (self.nq,):
             raise InputError(field, f"expected {self.nq} joint values, got shape {arr.shape}")
         if not np.all(np.isfinite(arr)):
             raise InputError(field, "joint values must be finite (no NaN or inf)")
+        self._check_pairs(arr, field)
+        for i, j in self._unit_pairs:
+            arr[[i, j]] /= math.hypot(arr[i], arr[j])
         return arr
+
+    def _check_pairs(self, q: Array, field: str) -> None:
+        """Refuse a continuous joint's (cos, sin) pair that is not of unit length."""
+        for i, j in self._unit_pairs:
+            length = math.hypot(q[i], q[j])
+            if abs(length - 1.0) > UNIT_PAIR_TOL:
+                name = next(
+                    self.model.names[k]
+                    for k in range(1, self.model.njoints)
+                    if self.model.joints[k].nq == 2 and self.model.joints[k].idx_q == i
+                )
+                angle = math.atan2(q[j], q[i]) if length > 0 else 0.0
+                raise InputError(
+                    field,
+                    f"entries {i}, {j}: continuous joint '{name}' is given as (cos, sin) = "
+                    f"({q[i]:g}, {q[j]:g}) of length {length:g}; expected unit length "
+                    f"(for {angle:.6g} rad: ({math.cos(angle):.6g}, {math.sin(angle):.6g}))",
+                )
 
     # ----------------------------------------------------------------- coupling
     def coupling_matrix(self) -> Array:
@@ -514,6 +567,7 @@ class Hand:
         if key != self._cache_q:
             if not np.all(np.isfinite(q)):
                 raise InputError("q", "joint values must be finite (no NaN or inf)")
+            self._check_pairs(q, "q")  # every configuration entering the kinematics
             pin.computeJointJacobians(self.model, self.data, q)  # includes the placements
             pin.updateFramePlacements(self.model, self.data)
             self._cache_q = key
