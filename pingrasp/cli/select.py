@@ -37,6 +37,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import math
 import sys
 from collections.abc import Iterator, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor
@@ -93,6 +94,13 @@ def register(subparsers: Any) -> list[argparse.ArgumentParser]:
     )
     sweep.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
     sweep.add_argument("--resume", action="store_true", help="continue the sweep in DIR")
+    sweep.add_argument(
+        "--max-points",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="largest design accepted (default: 1000000 points)",
+    )
     sweep.set_defaults(func=cmd_sweep)
 
     opt: argparse.ArgumentParser = subparsers.add_parser(
@@ -208,12 +216,42 @@ def parse_param(text: str) -> tuple[str, tuple[float, ...] | list[float]]:
         ) from None
 
 
-def build_design(specs: Sequence[str], kind: str, samples: int | None, seed: int) -> Any:
+def build_design(
+    specs: Sequence[str],
+    kind: str,
+    samples: int | None,
+    seed: int,
+    max_points: int | None = None,
+) -> Any:
     """The :class:`~pingrasp.selection.Design` of the ``--param`` options.
 
+    Args:
+        specs: the ``--param`` texts.
+        kind: the ``--design`` kind.
+        samples: ``--samples``.
+        seed: ``--seed``.
+        max_points: ``--max-points`` (None: ``designs.MAX_DESIGN_POINTS``).
+
     Raises:
-        InputError: a parameter twice, a form that does not fit the design kind.
+        InputError: a parameter twice, a form that does not fit the design kind, a design
+            of more than ``max_points`` points (checked before any point is made).
     """
+    from ..design.designs import MAX_DESIGN_POINTS, check_design_size
+
+    limit = MAX_DESIGN_POINTS if max_points is None else max_points
+    try:
+        return _build_design(specs, kind, samples, seed, limit, check_design_size)
+    except InputError as exc:
+        if exc.field not in ("design", "samples"):
+            raise
+        body = str(exc).split(": ", 1)[1].replace("max_points / --max-points", "--max-points")
+        field = "--samples" if exc.field == "samples" else "--param"
+        raise InputError(field, body) from None
+
+
+def _build_design(
+    specs: Sequence[str], kind: str, samples: int | None, seed: int, limit: int, check: Any
+) -> Any:
     from ..design.designs import Design
 
     parsed = [parse_param(s) for s in specs]
@@ -224,6 +262,10 @@ def build_design(specs: Sequence[str], kind: str, samples: int | None, seed: int
     if kind == "grid":
         if samples is not None:
             raise InputError("--samples", "is for a sampled design (--design sobol|halton|random)")
+        sizes = [
+            len(s) if isinstance(s, list) else int(s[2]) if len(s) == 3 else 1 for _, s in parsed
+        ]
+        check(math.prod(sizes), limit)  # before np.linspace allocates anything
         axes: dict[str, Any] = {}
         for name, spec in parsed:
             if isinstance(spec, list):
@@ -239,8 +281,8 @@ def build_design(specs: Sequence[str], kind: str, samples: int | None, seed: int
                 )
         bounds_given = all(not isinstance(s, list) and len(s) == 3 for _, s in parsed)
         if bounds_given:
-            return Design.from_bounds({n: s for n, s in parsed})
-        return Design.grid(axes)
+            return Design.from_bounds({n: s for n, s in parsed}, max_points=limit)
+        return Design.grid(axes, max_points=limit)
     if samples is None:
         raise InputError("--samples", f"a {kind} design needs --samples K")
     bounds: dict[str, tuple[float, float]] = {}
@@ -248,7 +290,7 @@ def build_design(specs: Sequence[str], kind: str, samples: int | None, seed: int
         if isinstance(spec, list) or len(spec) != 2:
             raise InputError("--param", f"{name}: a {kind} design takes NAME=LO:HI")
         bounds[name] = (spec[0], spec[1])
-    return Design.from_bounds(bounds, kind, samples, seed)
+    return Design.from_bounds(bounds, kind, samples, seed, max_points=limit)
 
 
 def _sha256(path: Path) -> str:
@@ -339,7 +381,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from ..design.sweep import DEFAULT_FALLBACKS, SweepInterrupted, sweep
 
     gf, _, directions, threshold, method, meta = _inputs(args)
-    design = build_design(args.param, args.design, args.samples, args.seed)
+    design = build_design(args.param, args.design, args.samples, args.seed, args.max_points)
     build = Parameterisation(gf.grasp, design.names)
     with _executor(args) as executor:
         try:

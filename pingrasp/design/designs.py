@@ -29,6 +29,29 @@ Array = NDArray[np.float64]
 #: Kinds of :class:`Design`.
 DESIGNS: tuple[str, ...] = ("grid", "sobol", "halton", "random")
 
+#: Largest design built by default [points]: a million points is a day of sweeping on a
+#: laptop and about 1 GB of rows; ``--param gain=1:2:100000000`` must not allocate until
+#: MemoryError. Raise it per call (``max_points=``) or with ``pingrasp sweep --max-points``.
+MAX_DESIGN_POINTS = 1_000_000
+
+
+def _count(n: int) -> str:
+    return str(n) if n < 10**15 else f"about 10^{len(str(n)) - 1}" if n < 10**4000 else "> 10^4000"
+
+
+def check_design_size(points: int, limit: int | None, field: str = "design") -> None:
+    """Refuse a design of more than ``limit`` points (None: no limit), before building it.
+
+    Raises:
+        InputError: one line giving the size and the limit.
+    """
+    if limit is not None and points > limit:
+        raise InputError(
+            field,
+            f"the design has {_count(points)} points; the limit is {limit} "
+            "(raise it with max_points / --max-points)",
+        )
+
 
 # ====================================================================== designs
 @dataclass(frozen=True)
@@ -58,13 +81,20 @@ class Design:
     seed: int | None = None
 
     @classmethod
-    def grid(cls, axes: Mapping[str, ArrayLike]) -> Design:
+    def grid(
+        cls, axes: Mapping[str, ArrayLike], max_points: int | None = MAX_DESIGN_POINTS
+    ) -> Design:
         """The Cartesian product of the given axis values (C order).
 
+        Args:
+            axes: parameter name → 1D values.
+            max_points: largest accepted number of points (None: no limit).
+
         Raises:
-            InputError: an empty grid, or an axis that is not a non-empty 1D sequence.
+            InputError: an empty grid, an axis that is not a non-empty 1D sequence, or
+                more than ``max_points`` points.
         """
-        names, arrays, points = grid_points(axes)
+        names, arrays, points = grid_points(axes, max_points)
         return cls(names, tuple(points), "grid", arrays)
 
     @classmethod
@@ -74,6 +104,7 @@ class Design:
         kind: str = "grid",
         samples: int | None = None,
         seed: int | None = 0,
+        max_points: int | None = MAX_DESIGN_POINTS,
     ) -> Design:
         """A grid or a sample within bounds.
 
@@ -85,9 +116,11 @@ class Design:
                 (uniform, seeded).
             samples: number of points of a sampled design.
             seed: seed of a sampled design.
+            max_points: largest accepted number of points (None: no limit), checked
+                before any point is made.
 
         Raises:
-            InputError: bad bounds, sample count or seed.
+            InputError: bad bounds, sample count or seed; more than ``max_points``.
             UnknownNameError: an unknown kind.
         """
         if kind not in DESIGNS:
@@ -118,16 +151,18 @@ class Design:
                 counts.append(int(n))
         box = tuple(zip(lows, highs, strict=True))
         if kind == "grid":
+            check_design_size(math.prod(counts), max_points)
             if samples is not None:
                 raise InputError("samples", "a grid takes n per parameter, not samples")
             axes = {
                 n: np.linspace(lo, hi, c)
                 for n, lo, hi, c in zip(names, lows, highs, counts, strict=True)
             }
-            _, arrays, points = grid_points(axes)
+            _, arrays, points = grid_points(axes, max_points)
             return cls(names, tuple(points), "grid", arrays, box)
         if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
             raise InputError("samples", f"expected a positive number of points, got {samples!r}")
+        check_design_size(samples, max_points, "samples")
         if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
             raise InputError("seed", f"expected a non-negative integer, got {seed!r}")
         unit = _unit_sample(kind, len(names), samples, seed)
@@ -193,12 +228,13 @@ def _unit_sample(kind: str, d: int, n: int, seed: int | None) -> Array:
 
 
 def grid_points(
-    grid: Mapping[str, ArrayLike],
+    grid: Mapping[str, ArrayLike], max_points: int | None = MAX_DESIGN_POINTS
 ) -> tuple[tuple[str, ...], tuple[NDArray[Any], ...], list[dict[str, Any]]]:
     """Names, axes and the parameter dicts of a Cartesian grid (C order: last axis fastest).
 
     Raises:
-        InputError: an empty grid, or an axis that is not a non-empty 1D sequence.
+        InputError: an empty grid, an axis that is not a non-empty 1D sequence, or more
+            than ``max_points`` points (checked before the product is made).
     """
     if not grid:
         raise InputError("grid", "expected at least one parameter axis")
@@ -211,6 +247,7 @@ def grid_points(
                 f"grid.{name}", f"expected a non-empty 1D sequence, got shape {arr.shape}"
             )
         axes.append(arr)
+    check_design_size(math.prod(a.size for a in axes), max_points)
     points = [
         {n: _plain(v) for n, v in zip(names, combo, strict=True)}
         for combo in itertools.product(*axes)
