@@ -40,7 +40,7 @@ import json
 import math
 import sys
 from collections.abc import Iterator, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -340,7 +340,7 @@ def _inputs(args: argparse.Namespace) -> tuple[Any, Any, Array | Any, float, str
 @contextmanager
 def _executor(args: argparse.Namespace) -> Iterator[Executor | None]:
     """The executor of ``--jobs`` / ``--dask`` (None: the library's default pool)."""
-    from ..design.executors import SerialExecutor
+    from ..design.executors import SerialExecutor, process_pool
 
     if args.dask is not None:
         if args.jobs is not None:
@@ -367,7 +367,7 @@ def _executor(args: argparse.Namespace) -> Iterator[Executor | None]:
     elif args.jobs is None:
         yield None
     else:
-        pool = ProcessPoolExecutor(max_workers=args.jobs)
+        pool = process_pool(args.jobs)  # workers exit if this process is killed
         try:
             yield pool
         finally:

@@ -30,7 +30,7 @@ import math
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -44,7 +44,7 @@ from ..io.sweep_store import SweepRow
 from ..model.grasp import Grasp
 from ..stability import METHODS, StabilityResult, analyse, min_destabilising_energy
 from .designs import Design
-from .executors import executor_workers
+from .executors import executor_workers, process_pool
 from .sweep import (
     _cached_build,
     _directions_and_build,
@@ -532,9 +532,7 @@ def optimise(
             points.insert(0, base_point)
 
     own = executor is None
-    pool: Executor = (
-        ProcessPoolExecutor(max_workers=os.cpu_count()) if executor is None else executor
-    )
+    pool: Executor = process_pool(os.cpu_count()) if executor is None else executor
     try:
         token, payload = build_payload(build, pool)
     except InputError:

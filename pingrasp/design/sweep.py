@@ -53,7 +53,6 @@ from concurrent.futures import (
     FIRST_COMPLETED,
     Executor,
     Future,
-    ProcessPoolExecutor,
     wait,
 )
 from dataclasses import dataclass, field
@@ -85,7 +84,14 @@ from ..stability import METHODS, StabilityResult, direction_6d, max_disturbance
 from ..stability.equilibrium import EquilibriumSolver
 from ..stability.incremental import solve_incremental
 from .designs import Design
-from .executors import CHUNKS_PER_WORKER, MAX_CHUNK, SerialExecutor, T, executor_workers
+from .executors import (
+    CHUNKS_PER_WORKER,
+    MAX_CHUNK,
+    SerialExecutor,
+    T,
+    executor_workers,
+    process_pool,
+)
 from .task import Task
 
 Array = NDArray[np.float64]
@@ -673,9 +679,7 @@ def sweep(
 
     start = time.perf_counter()
     own = executor is None
-    pool: Executor = (
-        ProcessPoolExecutor(max_workers=os.cpu_count()) if executor is None else executor
-    )
+    pool: Executor = process_pool(os.cpu_count()) if executor is None else executor
     workers = executor_workers(pool)
     size = chunksize or max(
         1, min(MAX_CHUNK, math.ceil(len(points) / (CHUNKS_PER_WORKER * workers)))

@@ -11,10 +11,10 @@ import io
 import json
 import os
 import time
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor
 from pathlib import Path
 
-from ..design.executors import SerialExecutor
+from ..design.executors import SerialExecutor, process_pool
 from ..design.sweep import SweepResult
 from ..exceptions import InputError
 from ..io.atomic import atomic_write_text, output_error
@@ -59,9 +59,7 @@ def main(out: Path, quick: bool = False, jobs: int | None = None) -> int:
     if jobs is not None and not (isinstance(jobs, int) and jobs >= 1):
         raise InputError("jobs", f"expected a positive number of processes, got {jobs!r}")
     settings = Settings.coarse() if quick else Settings.full()
-    executor: Executor = (
-        SerialExecutor() if jobs == 1 else ProcessPoolExecutor(max_workers=jobs or os.cpu_count())
-    )
+    executor: Executor = SerialExecutor() if jobs == 1 else process_pool(jobs or os.cpu_count())
     try:
         results, sweeps = run(settings, executor)
     finally:
