@@ -48,7 +48,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..exceptions import InputError
+from ..exceptions import InputError, OutputError
 from ..io.atomic import atomic_write_text
 from .common import positive_int
 
@@ -404,6 +404,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         except SweepInterrupted as exc:
             print(f"pingrasp: {exc}", file=sys.stderr)
             return 130
+        except OutputError as exc:  # the library names its argument: say the option
+            if exc.field != "out":
+                raise
+            raise OutputError("--out", exc.path, str(exc).split(": ", 1)[1]) from None
     _print_sweep(res, args.out)
     return 0
 
