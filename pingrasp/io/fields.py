@@ -37,8 +37,10 @@ def _kind(value: Any) -> str:
 
 def _big(value: int) -> str:
     """A huge integer described by its size (printing it may exceed Python's digit limit)."""
-    digits = int(abs(value).bit_length() * math.log10(2)) + 1
-    return f"an integer of about {digits} digits"
+    try:
+        return f"an integer of {len(str(abs(value)))} digits"
+    except ValueError:  # beyond Python's int-to-text digit limit (4300)
+        return f"an integer of about {int(abs(value).bit_length() * math.log10(2)) + 1} digits"
 
 
 def _list(value: Any, field: str) -> list[Any]:

@@ -163,7 +163,7 @@ class Hand:
         """
         text = str(spec)
         path = Path(text).expanduser()
-        if path.suffix.lower() == ".urdf" or path.is_file():
+        if path.suffix.lower() == ".urdf" or path.is_file() or (path.exists() and "/" in text):
             return cls.from_urdf(path, fingers=fingers, root_link=root_link, locked=locked)
         if text in EXAMPLE_ROBOT_DATA_HANDS:
             share = example_robot_data_share()
