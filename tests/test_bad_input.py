@@ -357,18 +357,440 @@ CASES: list[Case] = [
 # fmt: on
 
 
+# --------------------------------------------------------------------------- issue 13
+
+# Makers for the cases of issue 13 ("Reliability II"): raw text edits, task files,
+# continuous joints, deep nesting, huge integers, non-regular files, sizes, writes.
+BIG = "1" * 400  # a 400-digit integer (OverflowError in float() before the fix)
+
+
+def text_edit(old: str, new: str, *extra: str, command: str = "analyse") -> Maker:
+    """A case: the example's TOML text with ``old`` replaced by ``new`` (no round trip)."""
+
+    def make(tmp: Path) -> list[str]:
+        text = EXAMPLE.read_text(encoding="utf-8")
+        assert old in text, old
+        path = tmp / "edited.toml"
+        path.write_text(text.replace(old, new, 1), encoding="utf-8")
+        return [command, str(path), *extra]
+
+    return make
+
+
+TASK = (ROOT / "examples" / "paper_task.toml").read_text(encoding="utf-8")
+
+
+def task(body: str | Callable[[str], str], *extra: str) -> Maker:
+    """A case: ``pingrasp sweep EXAMPLE --task FILE`` with a task file ``body``."""
+
+    def make(tmp: Path) -> list[str]:
+        path = tmp / "task.toml"
+        path.write_text(body(TASK) if callable(body) else body, encoding="utf-8")
+        return ["sweep", str(EXAMPLE), "--param", "gain=4:6:2", "--task", str(path),
+                "--out", str(tmp / "sweep"), *extra]  # fmt: skip
+
+    return make
+
+
+def sweep_args(*args: str) -> Maker:
+    """A case: ``pingrasp sweep EXAMPLE ARGS --out TMP/sweep`` (``{tmp}`` expanded)."""
+
+    def make(tmp: Path) -> list[str]:
+        rest = [a.replace("{tmp}", str(tmp)) for a in args]
+        if "--out" not in rest:
+            rest += ["--out", str(tmp / "sweep")]
+        return ["sweep", str(EXAMPLE), *rest]
+
+    return make
+
+
+def with_tmp(*args: str, setup: Callable[[Path], None] | None = None) -> Maker:
+    """A case: a command line with ``{tmp}`` and ``{example}`` expanded, after ``setup``."""
+
+    def make(tmp: Path) -> list[str]:
+        if setup is not None:
+            setup(tmp)
+        return [a.replace("{tmp}", str(tmp)).replace("{example}", str(EXAMPLE)) for a in args]
+
+    return make
+
+
+def deep(open_: str, close: str, n: int) -> bytes:
+    inner = "1" if open_ == "{a = " else ""
+    return f"x = {open_ * n}{inner}{close * n}\n".encode()
+
+
+def _planted_sweep(tmp: Path) -> None:
+    (tmp / "sweep").mkdir()
+    (tmp / "sweep" / "rows.csv").symlink_to(tmp / "victim")
+
+
+def _fifo(tmp: Path) -> None:
+    os.mkfifo(tmp / "fifo.toml")
+
+
+def _continuous(scale: float) -> Maker:
+    """The example on a continuous-joint copy of its hand, the first (cos, sin) scaled."""
+    import math
+    import re
+
+    def make(tmp: Path) -> list[str]:
+        text = re.sub(r"\s*<limit[^>]*/>", "", URDF.replace('type="revolute"', 'type="continuous"'))
+        (tmp / "cont.urdf").write_text(text, encoding="utf-8")
+        angles = [-math.pi / 6, math.pi / 6, math.pi / 6, math.pi / 6, -math.pi / 6, -math.pi / 6]
+        q = [v for a in angles for v in (math.cos(a), math.sin(a))]
+        q[0], q[1] = scale * q[0], scale * q[1]
+        return ["stiffness", str(write_grasp(tmp, both(put("hand.urdf", "cont.urdf"),
+                                                       put("grasp.q", q))))]  # fmt: skip
+
+    return make
+
+
+def _no_limit(text: str) -> str:
+    return sub('<limit lower="-2.0944" upper="2.0944" effort="5.0" velocity="3.0"/>', "")(text)
+
+
+VIEW = ("--no-server", "--html", "{tmp}/scene.html")
+
+# fmt: off
+CASES += [
+    # ---------------------------------------------------------------- 7. deep TOML
+    Case("toml-500-nested-arrays", raw(deep("[", "]", 500)), ("nested more than 32 deep",)),
+    Case("toml-2000-nested-inline-tables", raw(deep("{a = ", "}", 2000)),
+         ("nested more than 32 deep",)),
+    Case("toml-33-nested-arrays", raw(deep("[", "]", 33)), ("line 1", "the limit is 32")),
+    Case("toml-nested-directions", toml(put("analysis.directions", [[[1.0], [2.0], [3.0]]])),
+         ("analysis.directions[0][0]:", "expected a number")),
+    Case("task-500-nested-arrays", task("x = " + "[" * 500 + "]" * 500 + "\n"),
+         ("task file", "nested more than 32 deep")),
+    Case("task-nested-inline-tables", task("x = " + "{a = " * 100 + "1" + "}" * 100 + "\n"),
+         ("task file", "nested more than 32 deep")),
+    # ---------------------------------------------------------------- 8. huge integers
+    Case("int400-radius", text_edit("radius = 0.1 ", f"radius = {BIG} "),
+         ("object.radius:", "400 digits")),
+    Case("int400-mass", text_edit("mass = 1.0 ", f"mass = {BIG} "), ("object.mass:", "400 digits")),
+    Case("int400-gains", text_edit("gains = 5.0 ", f"gains = {BIG} "),
+         ("grasp.gains:", "400 digits")),
+    Case("int400-mu", text_edit("mu = 1.0 ", f"mu = -{BIG} "), ("grasp.mu:", "400 digits")),
+    Case("int400-compliance", text_edit("compliance = 0.0 ", f"compliance = {BIG} "),
+         ("grasp.compliance:", "400 digits")),
+    Case("int400-q", text_edit("    -0.5235987755982988, 0.5235987755982988, 0.5235987755982988,\n",
+                               f"    {BIG}, 0.5235987755982988, 0.5235987755982988,\n"),
+         ("grasp.q[0]:", "400 digits")),
+    Case("int400-position", text_edit("position = [0.0, ", f"position = [{BIG}, "),
+         ("object.position[0]:", "400 digits")),
+    Case("int400-preload", text_edit("preload = [0.0, 5.0] ", f"preload = [0.0, {BIG}] "),
+         ("contacts[0].preload[1]:", "400 digits")),
+    Case("int400-gravity", text_edit("gravity = [0.0, -9.81, 0.0]", f"gravity = [0, -{BIG}, 0]"),
+         ("load.gravity[1]:", "400 digits")),
+    Case("int400-direction", text_edit("    [-1.0, 0.0, 0.0],", f"    [-{BIG}, 0, 0],"),
+         ("analysis.directions[2][0]:", "400 digits")),
+    Case("int400-step", text_edit("step = 0.01 ", f"step = {BIG} "),
+         ("analysis.incremental.step:", "400 digits")),
+    Case("int400-max-newton", toml(put("analysis.equilibrium", {"max_newton": int(BIG)})),
+         ("analysis.equilibrium.max_newton:", "<= 1000000000", "400 digits")),
+    Case("int400-contact-tol", toml(put("grasp.contact_tol", int(BIG))),
+         ("grasp.contact_tol:", "400 digits")),
+    Case("int400-squeeze", toml(both(drop("contacts.0.preload"), drop("contacts.1.preload"),
+                                     put("grasp.squeeze", int(BIG)))),
+         ("grasp.squeeze:", "400 digits")),
+    Case("int400-gains-table", toml(put("grasp.gains", {"default": 5.0, "finger1_joint1": int(BIG)})),  # noqa: E501
+         ("grasp.gains.finger1_joint1:", "400 digits")),
+    Case("int400-locked", toml(put("hand.locked", {"finger1_joint1": int(BIG)})),
+         ("hand.locked.finger1_joint1:", "400 digits")),
+    Case("int5000-literal", raw(b"x = " + b"9" * 5000 + b"\n"), ("not valid TOML", "4300 digits")),
+    Case("task-int400-mass", task(sub("mass = 1.0 ", f"mass = {BIG} ")), ("mass:", "400 digits")),
+    Case("task-int400-threshold", task(sub("threshold = 0.7 ", f"threshold = {BIG} ")),
+         ("threshold:", "400 digits")),
+    Case("task-int400-waypoint", task(sub("position = [0.0, 0.0]", f"position = [{BIG}, 0.0]")),
+         ("waypoints[0].position[0]:", "400 digits")),
+    # ---------------------------------------------------------------- 9/14. non-regular files
+    Case("task-dev-zero", argv("sweep", "{example}", "--param", "gain=1:2:2", "--task",
+                               "/dev/zero", "--out", "/nonexistent/o"),
+         ("task file", "/dev/zero", "not a regular file")),
+    Case("task-directory", lambda tmp: ["sweep", str(EXAMPLE), "--param", "gain=1:2:2", "--task",
+                                        str(tmp), "--out", str(tmp / "o")],
+         ("task file", "not a regular file")),
+    Case("task-fifo", with_tmp("sweep", "{example}", "--param", "gain=1:2:2", "--task",
+                               "{tmp}/fifo.toml", "--out", "{tmp}/o", setup=_fifo),
+         ("task file", "not a regular file")),
+    Case("task-missing", argv("sweep", "{example}", "--param", "gain=1:2:2", "--task",
+                              "no_such_task.toml", "--out", "/nonexistent/o"),
+         ("task file", "not found")),
+    Case("grasp-file-fifo", with_tmp("stiffness", "{tmp}/fifo.toml", setup=_fifo),
+         ("not a regular file",)),
+    Case("hand-urdf-dev-zero", toml(put("hand.urdf", "/dev/zero")),
+         ("hand.urdf:", "/dev/zero", "not a regular file")),
+    Case("hand-urdf-directory", toml(put("hand.urdf", "/tmp")), ("hand.urdf:", "not a regular file")),  # noqa: E501
+    Case("hand-urdf-fifo", lambda tmp: (_fifo(tmp), ["stiffness", str(write_grasp(
+        tmp, put("hand.urdf", str(tmp / "fifo.toml"))))])[1], ("hand.urdf:", "not a regular file")),
+    Case("inspect-dev-zero", argv("inspect", "/dev/zero"), ("not a regular file",)),
+    Case("grasp-file-empty", raw(b""), ("hand:", "missing required table")),
+    Case("grasp-file-bom", raw(b'\xef\xbb\xbfname = "x"\n'), ("not valid TOML", "line 1")),
+    Case("grasp-file-nul", raw(b'name = "a\x00b"\n'), ("not valid TOML",)),
+    Case("grasp-file-duplicate-key", raw(b'name = "a"\nname = "b"\n'), ("not valid TOML",)),
+    # ---------------------------------------------------------------- 5. continuous joints
+    Case("continuous-pair-length-2", _continuous(2.0),
+         ("grasp.q:", "finger1_joint1", "length 2", "unit length")),
+    Case("continuous-pair-length-0.5", _continuous(0.5), ("grasp.q:", "length 0.5")),
+    Case("continuous-pair-zero", _continuous(0.0), ("grasp.q:", "length 0")),
+    # ---------------------------------------------------------------- 11. urdfdom's own errors
+    Case("urdf-unknown-joint-type", urdf(sub('type="revolute"', 'type="wobble"')),
+         ("hand.urdf:", "finger1_joint1", "unknown type 'wobble'")),
+    Case("urdf-missing-joint-type", urdf(sub(' type="revolute"', "")),
+         ("hand.urdf:", "finger1_joint1", "has no type")),
+    Case("urdf-empty-joint-type", urdf(sub('type="revolute"', 'type=""')), ("has no type",)),
+    Case("urdf-revolute-without-limit", urdf(_no_limit),
+         ("hand.urdf:", "finger1_joint1", "is revolute but has no <limit>")),
+    Case("urdf-prismatic-without-limit",
+         urdf(lambda s: _no_limit(sub('type="revolute"', 'type="prismatic"')(s))),
+         ("is prismatic but has no <limit>",)),
+    Case("urdf-limit-without-effort", urdf(sub(' effort="5.0"', "")), ("missing effort=",)),
+    Case("urdf-limit-without-velocity", urdf(sub(' velocity="3.0"', "")), ("missing velocity=",)),
+    Case("urdf-joint-without-parent", urdf(sub('<parent link="palm"/>', "")),
+         ("finger1_joint1", "has no <parent link=...>")),
+    Case("urdf-joint-child-undefined", urdf(sub('<child link="finger1_link1"/>',
+                                                '<child link="nowhere"/>')),
+         ("child link 'nowhere' is not defined",)),
+    Case("urdf-link-without-name", urdf(sub('<link name="finger1_tip">', "<link>")),
+         ("has no name",)),
+    Case("urdf-joint-twice", urdf(sub('<joint name="finger2_joint1"', '<joint name="finger1_joint1"')),  # noqa: E501
+         ("joint 'finger1_joint1' is defined twice",)),
+    Case("urdf-stray-link", urdf(sub("</robot>", '<link name="stray"/></robot>')),
+         ("expected one root link, got 2",)),
+    Case("urdf-negative-mass", urdf(lambda s: sub("</robot>", '<link name="m"><inertial><mass '
+                                    'value="-1"/></inertial></link><joint name="jm" type="fixed">'
+                                    '<parent link="palm"/><child link="m"/></joint></robot>')(s)),
+         ("link 'm' <mass>", "mass >= 0")),
+    Case("urdf-axis-two-numbers", urdf(sub('<axis xyz="0 0 1"/>', '<axis xyz="0 1"/>')),
+         ("<axis>", "3 finite number")),
+    Case("urdf-rpy-text", urdf(sub('<origin xyz="0.1 0 0" rpy="0 0 0"/>',
+                                   '<origin xyz="0.1 0 0" rpy="a b c"/>')),
+         ("<origin>", 'rpy="a b c"')),
+    Case("urdf-limit-inf", urdf(sub('upper="2.0944"', 'upper="inf"')), ("<limit>", "finite")),
+    Case("urdf-external-dtd", urdf('<?xml version="1.0"?>\n<!DOCTYPE robot SYSTEM '
+                                   '"http://example.invalid/r.dtd">\n<robot name="r"/>'),
+         ("DOCTYPE", "refuses")),
+    Case("urdf-no-links", urdf('<?xml version="1.0"?>\n<robot name="r"></robot>'),
+         ("no <link> elements",)),
+    Case("urdf-empty-file", urdf(""), ("not well-formed XML",)),
+    Case("urdf-over-16-mib", lambda tmp: (
+        (tmp / "hand.urdf").open("wb").truncate(MAX_URDF_BYTES + 1),
+        ["stiffness", str(write_grasp(tmp, put("hand.urdf", "hand.urdf")))])[1],
+         ("hand.urdf:", "16 MiB")),
+    Case("inspect-unknown-joint-type",
+         lambda tmp: ((tmp / "h.urdf").write_text(sub('type="revolute"', 'type="wobble"')(URDF)),
+                      ["inspect", str(tmp / "h.urdf")])[1], ("unknown type 'wobble'",)),
+    Case("inspect-revolute-without-limit",
+         lambda tmp: ((tmp / "h.urdf").write_text(_no_limit(URDF)),
+                      ["inspect", str(tmp / "h.urdf")])[1], ("has no <limit>",)),
+    # ---------------------------------------------------------------- more grasp-file values
+    Case("quaternion-zero", toml(both(drop("object.rpy"), put("object.quat_xyzw", [0.0] * 4))),
+         ("object.quat_xyzw:", "non-zero quaternion")),
+    Case("rpy-and-quaternion", toml(put("object.quat_xyzw", [0.0, 0.0, 0.0, 1.0])),
+         ("give one rotation",)),
+    Case("rotation-not-orthonormal", toml(both(drop("object.rpy"),
+                                              put("object.rotation", [[2.0, 0, 0], [0, 1.0, 0],
+                                                                      [0, 0, 1.0]]))),
+         ("object.rotation",)),
+    Case("contact-finger-twice", toml(put("contacts.1.finger", "finger1_tip")),
+         ("contacts[1].finger:", "already used")),
+    Case("surface-with-q", toml(put("contacts.0.surface", [0.0])),
+         ("contacts[0].surface:", "only used when grasp.q is absent")),
+    Case("q-start-with-q", toml(put("grasp.q_start", [0.0] * 6)), ("grasp.q_start:", "remove one")),
+    Case("cone-unknown", toml(put("grasp.cone", "pyramidal")), ("grasp.cone:", "did you mean")),
+    Case("object-dofs-planar", toml(put("grasp.object_dofs", [0, 1])), ("grasp.object_dofs:",)),
+    Case("contact-tol-negative", toml(put("grasp.contact_tol", -1e-3)), ("grasp.contact_tol:", "> 0")),  # noqa: E501
+    Case("compliance-subnormal", toml(put("grasp.compliance", 1e-14)),
+         ("grasp.compliance:", "rigid")),
+    Case("compliance-wrong-length", toml(put("grasp.compliance", [1e-3, 1e-3, 1e-3])),
+         ("grasp.compliance:",)),
+    Case("gains-unknown-joint", toml(put("grasp.gains", {"default": 5.0, "finger9_joint1": 1.0})),
+         ("grasp.gains.finger9_joint1:", "did you mean")),
+    Case("gains-list-negative", toml(put("grasp.gains", [5.0] * 5 + [-1.0])),
+         ("grasp.gains:", "finger2_joint3")),
+    Case("wrench-wrong-length", toml(put("load.wrench", [1.0, 2.0])), ("load.wrench:",)),
+    Case("gravity-without-mass", toml(drop("object.mass")), ("object.mass:", "missing")),
+    Case("directions-empty", toml(put("analysis.directions", [])),
+         ("analysis.directions:", "at least one")),
+    Case("analysis-unknown-table", toml(put("analysis.exact", {})),
+         ("analysis.exact:", "not found")),
+    Case("option-step-negative", toml(put("analysis.incremental", {"step": -0.1})),
+         ("analysis.incremental.step:", "> 0")),
+    Case("option-max-steps-float", toml(put("analysis.equilibrium", {"max_steps": 10.5})),
+         ("analysis.equilibrium.max_steps:", "integer")),
+    Case("option-record-path", toml(put("analysis.equilibrium", {"record_path": True})),
+         ("analysis.equilibrium.record_path:", "not found")),
+    Case("name-with-newline", toml(put("name", "a\nb")), ("name:", "control characters")),
+    Case("space-unknown", toml(put("space", "3d")), ("space:", "not found")),
+    Case("fingers-empty", toml(put("hand.fingers", [])), ("hand.fingers:", "at least one")),
+    Case("root-link-unknown", toml(put("hand.root_link", "wrist")), ("hand.root_link:",)),
+    Case("locked-unknown-joint", toml(put("hand.locked", {"elbow": 0.0})), ("hand.locked:",)),
+    Case("hand-name-unknown", toml(put("hand.urdf", "allegro_rigth_hand")),
+         ("hand.urdf:", "did you mean 'allegro_right_hand'")),
+    Case("radius-datetime", text_edit("radius = 0.1 ", "radius = 1979-05-27 "),
+         ("object.radius:", "expected a number")),
+    Case("radius-table", toml(put("object.radius", {"r": 0.1})), ("object.radius:", "a table")),
+    Case("radius-negative", toml(put("object.radius", -0.1)), ("object.radius",)),
+    Case("q-inf", toml(put("grasp.q.3", INF)), ("grasp.q[3]:", "finite")),
+    Case("q-too-long", toml(put("grasp.q", [0.1] * 7)), ("grasp.q:", "6")),
+    Case("mu-list", toml(put("grasp.mu", [1.0, 1.0])), ("grasp.mu:", "expected a number")),
+    Case("mass-string", toml(put("object.mass", "1 kg")), ("object.mass:", "a string")),
+    # ---------------------------------------------------------------- CLI: analyse / stiffness
+    Case("cli-direction-inf", argv("analyse", "{example}", "--direction", "inf", "0", "0"),
+         ("--direction:", "finite")),
+    Case("cli-direction-1e400", argv("analyse", "{example}", "--direction", "1e400", "0", "0"),
+         ("--direction:", "finite")),
+    Case("cli-direction-4-components",
+         argv("analyse", "{example}", "--direction", "1", "0", "0", "0"), ("--direction:",)),
+    Case("cli-second-direction-zero", argv("analyse", "{example}", "--direction", "1", "0", "0",
+                                           "--direction", "0", "0", "0"),
+         ("--direction[1]:", "non-zero norm")),
+    Case("cli-step-nan", argv("analyse", "{example}", "--method", "incremental", "--step", "nan"),
+         ("--step:", "> 0")),
+    Case("cli-step-zero", argv("analyse", "{example}", "--method", "incremental", "--step", "0"),
+         ("--step:", "> 0")),
+    Case("cli-step-inf", argv("analyse", "{example}", "--method", "incremental", "--step", "inf"),
+         ("--step:", "> 0")),
+    Case("cli-json-dev-full", argv("analyse", "{example}", "--method", "linear", "--json",
+                                   "/dev/full"), ("--json:", "'/dev/full'", "not a regular file")),
+    Case("cli-json-missing-folder", argv("analyse", "{example}", "--method", "linear", "--json",
+                                         "/nonexistent/r.json"),
+         ("--json:", "/nonexistent/r.json", "does not exist")),
+    Case("cli-json-directory", with_tmp("analyse", "{example}", "--method", "linear", "--json",
+                                        "{tmp}"), ("--json:", "not a regular file")),
+    Case("cli-stiffness-extra-argument", argv("stiffness", "{example}", "more"),
+         ("unrecognized arguments: more",)),
+    Case("cli-stiffness-deep-toml", raw(deep("[", "]", 100)), ("nested more than 32 deep",)),
+    # ---------------------------------------------------------------- CLI: sweep / optimise
+    Case("sweep-param-no-equals", sweep_args("--param", "gain"), ("--param:", "NAME=LO:HI:N")),
+    Case("sweep-param-n-zero", sweep_args("--param", "gain=1:2:0"), ("--param:", "N >= 1")),
+    Case("sweep-param-not-numbers", sweep_args("--param", "gain=a:b:3"), ("--param:", "gain")),
+    Case("sweep-param-twice", sweep_args("--param", "gain=1:2:2", "--param", "gain=1:3:2"),
+         ("--param:", "given twice")),
+    Case("sweep-grid-1e8-points", sweep_args("--param", "gain=1:2:100000000"),
+         ("--param:", "100000000 points", "limit is 1000000")),
+    Case("sweep-grid-product", sweep_args("--param", "gain=1:2:2000", "--param", "mu=0.5:1:2000"),
+         ("--param:", "4000000 points")),
+    Case("sweep-grid-400-digit-n", sweep_args("--param", f"gain=1:2:{BIG}"),
+         ("--param:", "about 10^399 points")),
+    Case("sweep-sobol-1e8-samples", sweep_args("--param", "gain=1:2", "--design", "sobol",
+                                               "--samples", "100000000"),
+         ("--samples:", "100000000 points")),
+    Case("sweep-max-points-configured", sweep_args("--param", "gain=1:2:30", "--max-points", "10"),
+         ("--param:", "30 points", "limit is 10")),
+    Case("sweep-max-points-zero", sweep_args("--param", "gain=1:2:3", "--max-points", "0"),
+         ("argument --max-points", "positive integer")),
+    Case("sweep-samples-with-grid", sweep_args("--param", "gain=1:2:3", "--samples", "4"),
+         ("--samples:", "sampled design")),
+    Case("sweep-sobol-without-samples", sweep_args("--param", "gain=1:2", "--design", "sobol"),
+         ("--samples:", "needs --samples")),
+    Case("sweep-grid-with-bounds-only", sweep_args("--param", "gain=1:2"), ("--param:", "LO:HI:N")),
+    Case("sweep-threshold-negative", sweep_args("--param", "gain=1:2:2", "--threshold", "-1"),
+         ("--threshold:", ">= 0")),
+    Case("sweep-threshold-nan", sweep_args("--param", "gain=1:2:2", "--threshold", "nan"),
+         ("--threshold:",)),
+    Case("sweep-seed-negative", sweep_args("--param", "gain=1:2", "--seed", "-1"),
+         ("argument --seed", ">= 0")),
+    Case("sweep-chunksize-zero", sweep_args("--param", "gain=1:2:2", "--chunksize", "0"),
+         ("argument --chunksize",)),
+    Case("sweep-jobs-zero", sweep_args("--param", "gain=1:2:2", "--jobs", "0"),
+         ("argument --jobs",)),
+    Case("sweep-dask-and-jobs", sweep_args("--param", "gain=1:2:2", "--dask", "tcp://x:1",
+                                           "--jobs", "2"), ("--jobs:", "drop --jobs")),
+    Case("sweep-method-unknown", sweep_args("--param", "gain=1:2:2", "--method", "exact"),
+         ("argument --method",)),
+    Case("sweep-param-unknown", sweep_args("--param", "gian=1:2:2", "--jobs", "1"),
+         ("gian",)),
+    Case("sweep-out-dev-full", sweep_args("--param", "gain=1:2:2", "--out", "/dev/full"),
+         ("--out:", "/dev/full", "not a folder")),
+    Case("sweep-out-is-a-file", with_tmp("sweep", "{example}", "--param", "gain=1:2:2", "--out",
+                                         "{example}"), ("--out:", "not a folder")),
+    Case("sweep-resume-nothing", sweep_args("--param", "gain=1:2:2", "--resume"),
+         ("resume:", "no sweep to resume")),
+    Case("sweep-planted-rows-symlink", with_tmp("sweep", "{example}", "--param", "gain=1:2:2",
+                                                "--out", "{tmp}/sweep", setup=_planted_sweep),
+         ("out:", "already holds a sweep")),
+    Case("sweep-task-and-direction", task(TASK, "--direction", "1", "0", "0"),
+         ("--direction:", "from --task")),
+    Case("task-waypoint-1e200", task(sub("position = [0.0, 0.0]", "position = [1e200, 0.0]")),
+         ("waypoints[0].position[0]:", "magnitude <= 1e+06")),
+    Case("task-gravity-length", task(sub("gravity = [0.0, -9.81]", "gravity = [0.0, -9.81, 0.0]")),
+         ("gravity:", "components like the waypoints")),
+    Case("task-one-waypoint", task('mass = 1.0\n[[waypoints]]\nposition = [0.0, 0.0]\n'),
+         ("waypoints:", "at least two")),
+    Case("task-coincident-waypoints", task(sub("position = [-0.1414213562373095, "
+                                               "-0.1414213562373095]", "position = [0.0, 0.0]")),
+         ("waypoints:", "coincide")),
+    Case("task-unknown-key", task(sub("threshold = 0.7 ", "treshold = 0.7 ")),
+         ("task:", "did you mean 'threshold'")),
+    Case("task-mass-negative", task(sub("mass = 1.0 ", "mass = -1.0 ")), ("mass:", "> 0")),
+    Case("task-threshold-negative", task(sub("threshold = 0.7 ", "threshold = -0.7 ")),
+         ("threshold:", ">= 0")),
+    Case("task-mass-string", task(sub("mass = 1.0 ", 'mass = "heavy" ')), ("mass:", "a string")),
+    Case("task-not-utf8", lambda tmp: ((tmp / "t.toml").write_bytes(b'name = "\xe9"\n'),
+                                       ["sweep", str(EXAMPLE), "--param", "gain=1:2:2", "--task",
+                                        str(tmp / "t.toml"), "--out", str(tmp / "o")])[1],
+         ("task file", "not UTF-8")),
+    Case("optimise-grid-form", argv("optimise", "{example}", "--param", "gain=1:2:3"),
+         ("--param:", "NAME=LO:HI")),
+    Case("optimise-objective-unknown", argv("optimise", "{example}", "--param", "gain=1:2",
+                                            "--objective", "best"), ("argument --objective",)),
+    Case("optimise-samples-zero", argv("optimise", "{example}", "--param", "gain=1:2",
+                                       "--samples", "0"), ("argument --samples",)),
+    Case("optimise-param-twice", argv("optimise", "{example}", "--param", "gain=1:2",
+                                      "--param", "gain=1:3"), ("--param:", "given twice")),
+    # ---------------------------------------------------------------- CLI: hands, paper
+    Case("inspect-unknown-hand", argv("inspect", "allegro_rigth_hand"),
+         ("hand:", "did you mean 'allegro_right_hand'")),
+    Case("grasp-object-unknown", argv("grasp", "planar_two_finger", "--object", "cube"),
+         ("argument --object", "invalid choice")),
+    Case("paper-jobs-zero", argv("paper", "--out", "/nonexistent/p", "--jobs", "0"),
+         ("argument --jobs",)),
+    Case("paper-out-dev-full", argv("paper", "--out", "/dev/full", "--quick"),
+         ("--out:", "/dev/full", "not a folder")),
+    Case("paper-out-missing", argv("paper"), ("required: --out",)),
+    # ---------------------------------------------------------------- CLI: the viewer command
+    Case("view-no-server-without-html", argv("view", "{example}", "--no-server"),
+         ("--no-server:", "add --html FILE")),
+    Case("view-missing-grasp", argv("view"), ("view:", "required: GRASP")),
+    Case("view-method-unknown", argv("view", "{example}", "--method", "exact"),
+         ("argument --method",)),
+    Case("view-grasp-not-found", argv("view", "no_such_grasp.toml", "--no-server", "--html",
+                                      "/nonexistent/s.html"), ("not found",)),
+    Case("view-zero-direction", with_tmp("view", "{example}", "--direction", "0", "0", "0", *VIEW),
+         ("non-zero norm",)),
+    Case("view-nan-direction", with_tmp("view", "{example}", "--direction", "nan", "0", "0",
+                                        *VIEW), ("finite",)),
+    Case("view-deep-toml", lambda tmp: ((tmp / "d.toml").write_bytes(deep("[", "]", 200)),
+                                        ["view", str(tmp / "d.toml"), "--no-server", "--html",
+                                         str(tmp / "s.html")])[1], ("nested more than 32 deep",)),
+    Case("view-dev-zero-hand", lambda tmp: ["view", str(write_grasp(
+        tmp, put("hand.urdf", "/dev/zero"))), "--no-server", "--html", str(tmp / "s.html")],
+         ("hand.urdf:", "not a regular file")),
+    Case("view-unknown-joint-type", lambda tmp: [
+        "view", urdf(sub('type="revolute"', 'type="wobble"'))(tmp)[1], "--no-server", "--html",
+        str(tmp / "s.html")], ("unknown type 'wobble'",)),
+    Case("view-continuous-pair", lambda tmp: [
+        "view", _continuous(2.0)(tmp)[1], "--no-server", "--html", str(tmp / "s.html")],
+         ("grasp.q:", "length 2")),
+]
+# fmt: on
+
+
 def test_the_table_is_large_and_distinct() -> None:
-    assert len({c.id for c in CASES}) == len(CASES) >= 40
+    assert len({c.id for c in CASES}) == len(CASES) >= 150
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
 def test_bad_input_exits_2_with_one_line(
-    case: Case, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    case: Case, tmp_path: Path, capfd: pytest.CaptureFixture[str]
 ) -> None:
+    # capfd, not capsys: what Pinocchio's C++ side prints on file descriptor 2 counts too
     args = case.make(tmp_path)
-    capsys.readouterr()
+    capfd.readouterr()
     status = main(args)
-    captured = capsys.readouterr()
+    captured = capfd.readouterr()
     assert status == 2, (status, captured.err)
     lines = captured.err.splitlines()
     assert len(lines) == 1, captured.err

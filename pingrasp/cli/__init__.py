@@ -46,6 +46,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     func: Callable[[argparse.Namespace], int] = args.func
     with warnings.catch_warnings():
         warnings.showwarning = _show_warning  # restored on exit
+        # a dependency's deprecation notice is not for the user of the command (pyzmq's
+        # ioloop notice made `pingrasp view` errors two lines under pytest's filters)
+        warnings.filterwarnings("ignore", category=DeprecationWarning)
+        warnings.filterwarnings("ignore", category=PendingDeprecationWarning)
         return _run(func, args)
 
 

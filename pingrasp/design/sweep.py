@@ -64,7 +64,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..constants import FAILED_AT_REST
 from ..exceptions import DegenerateGraspError, IKError, InputError, SolverError, UnknownNameError
-from ..io.atomic import atomic_write_bytes, atomic_write_text, output_error
+from ..io.atomic import atomic_write_bytes, atomic_write_text, make_folder
 from ..io.sweep_store import (
     FILE_FORMAT,
     JSON_FILE,
@@ -322,10 +322,7 @@ class SweepResult:
             ``{"csv": ..., "npz": ..., "json": ...}`` paths.
         """
         out = Path(folder)
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise output_error("out", out, exc) from None
+        make_folder(out, "out")
         paths = {"csv": write_rows(out / ROWS_FILE, self.names, self.rows)}
         if self.complete:
             paths["npz"] = out / NPZ_FILE
@@ -790,10 +787,7 @@ def _prepare_folder(
     folder: Path, meta: dict[str, Any], design: Design, k: int, resume: bool
 ) -> list[SweepRow]:
     """Check or create the output folder; the rows already done (resume)."""
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise output_error("out", folder, exc) from None
+    make_folder(folder, "out")
     meta_file, rows_file = folder / META_FILE, folder / ROWS_FILE
     if not resume:
         if os.path.lexists(rows_file) or os.path.lexists(meta_file):

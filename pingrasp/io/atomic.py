@@ -34,7 +34,7 @@ from typing import TextIO
 
 from ..exceptions import OutputError
 
-__all__ = ["atomic_write_bytes", "atomic_write_text", "open_append", "output_error"]
+__all__ = ["atomic_write_bytes", "atomic_write_text", "make_folder", "open_append", "output_error"]
 
 _NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
 _CLOEXEC = getattr(os, "O_CLOEXEC", 0)
@@ -149,6 +149,22 @@ def open_append(path: str | os.PathLike[str], option: str | None = None) -> Text
     except BaseException:
         os.close(fd)
         raise
+
+
+def make_folder(path: str | os.PathLike[str], option: str | None = None) -> Path:
+    """Create a folder (and its parents) if needed.
+
+    Raises:
+        OutputError: it exists and is not a folder (``/dev/full``), or cannot be created.
+    """
+    folder = Path(path)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise output_error(option, folder, "it exists and is not a folder") from None
+    except OSError as exc:
+        raise output_error(option, folder, exc) from None
+    return folder
 
 
 def _fsync_folder(folder: Path) -> None:

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from ..constants import ERROR_MODES, FAILED_AT_REST
 from ..exceptions import InputError
-from .atomic import atomic_write_text, open_append, output_error
+from .atomic import atomic_write_text, make_folder, open_append, output_error
 
 Array = NDArray[np.float64]
 
@@ -206,10 +206,7 @@ def write_rows(
         OutputError: the file cannot be written (the message names ``option`` and it).
     """
     file = Path(path)
-    try:
-        file.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise output_error(option, file.parent, exc) from None
+    make_folder(file.parent, option)
     buffer = io.StringIO(newline="")
     writer = csv.writer(buffer)
     writer.writerow(_csv_header(names))

@@ -17,7 +17,7 @@ from pathlib import Path
 from ..design.executors import SerialExecutor, process_pool
 from ..design.sweep import SweepResult
 from ..exceptions import InputError
-from ..io.atomic import atomic_write_text, output_error
+from ..io.atomic import atomic_write_text, make_folder
 from .experiments import Settings, _jsonable, run
 from .figures import make_figures
 from .report import discussion, render_report
@@ -27,10 +27,7 @@ def _write_csv(path: Path, result: SweepResult) -> None:
     rows = result.table()
     if not rows:
         return
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise output_error("--out", path.parent, exc) from None
+    make_folder(path.parent, "--out")
     buffer = io.StringIO(newline="")
     writer = csv.DictWriter(buffer, fieldnames=list(rows[0]))
     writer.writeheader()
@@ -52,10 +49,7 @@ def main(out: Path, quick: bool = False, jobs: int | None = None) -> int:
     """
     start = time.perf_counter()
     out = Path(out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise output_error("--out", out, exc) from None
+    make_folder(out, "--out")
     if jobs is not None and not (isinstance(jobs, int) and jobs >= 1):
         raise InputError("jobs", f"expected a positive number of processes, got {jobs!r}")
     settings = Settings.coarse() if quick else Settings.full()
