@@ -778,8 +778,54 @@ CASES += [
 # fmt: on
 
 
+_NUMERIC = (
+    "nan",
+    "inf",
+    "huge",
+    "overflow",
+    "zero",
+    "negative",
+    "int400",
+    "int5000",
+    "1e200",
+    "1e8",
+    "1e400",
+    "continuous",
+    "stretched",
+    "one-contact",
+    "solver-",
+    "preload",
+    "compliance",
+    "mu-",
+    "subnormal",
+    "quaternion",
+    "rotation",
+    "points",
+    "digit",
+)
+_CLI = ("cli-", "sweep-", "optimise-", "paper-", "grasp-object", "task-")
+
+
+def case_group(case_id: str) -> str:
+    """The group a case counts in (docs/reliability.md): the first rule that matches."""
+    if case_id.startswith("view-"):
+        return "viewer"
+    if case_id.startswith(("urdf-", "inspect-", "hand-urdf-")):
+        return "urdf"
+    if any(word in case_id for word in _NUMERIC):
+        return "numerics"
+    if case_id.startswith(_CLI):
+        return "cli"
+    return "toml"
+
+
 def test_the_table_is_large_and_distinct() -> None:
     assert len({c.id for c in CASES}) == len(CASES) >= 150
+    groups: dict[str, int] = {}
+    for c in CASES:
+        groups[case_group(c.id)] = groups.get(case_group(c.id), 0) + 1
+    assert set(groups) == {"toml", "urdf", "cli", "numerics", "viewer"}
+    assert min(groups.values()) >= 10, groups
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
