@@ -575,7 +575,7 @@ def test_12_exit_with_parent_starts_the_watcher() -> None:
     ("content", "reason"),
     [
         (b"not an STL file\n" * 20, "Failed to determine STL storage representation"),
-        pytest.param(b"", "File is too small", marks=pytest.mark.slow),
+        pytest.param(b"", "File is empty", marks=pytest.mark.slow),
     ],
     ids=["garbage-stl", "empty-stl"],
 )
