@@ -6,6 +6,7 @@ Usage::
                    [--design grid|sobol|halton|random --samples K --seed S]
                    [--threshold T] [--task TASK.toml | --direction C ...]
                    [--method M] [--jobs N] [--chunksize C] [--dask ADDRESS] [--resume]
+                   [--max-points N]
     pingrasp optimise GRASP --param NAME=LO:HI ... [--task TASK.toml | --direction C ...]
                    [--objective worst|margin|energy] [--threshold T] [--method M]
                    [--samples K] [--seed S] [--starts N] [--local nelder-mead|powell]
