@@ -40,6 +40,7 @@ import pinocchio as pin
 
 from ..constants import DEFAULT_GAINS, DEFAULT_GRAVITY, DEFAULT_MU, DEFAULT_SQUEEZE
 from ..exceptions import GraspCheckError, InputError, PinGraspError, UnknownNameError
+from ..io.atomic import atomic_write_text
 from ..model.authoring import close_fingers, open_configuration
 from ..model.fingers import FingerSpec
 from ..model.hand import Hand
@@ -318,7 +319,7 @@ def cmd_grasp(args: argparse.Namespace, out: TextIO | None = None) -> int:
     for line in [*problems, *risks]:
         warnings.warn(f"grasp: {line}", stacklevel=2)
     if args.output:
-        args.output.write_text(text, encoding="utf-8")
+        atomic_write_text(args.output, text, "--output")
         _summary(grasp, stream)
     else:
         stream.write(text)

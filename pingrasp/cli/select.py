@@ -6,6 +6,7 @@ Usage::
                    [--design grid|sobol|halton|random --samples K --seed S]
                    [--threshold T] [--task TASK.toml | --direction C ...]
                    [--method M] [--jobs N] [--chunksize C] [--dask ADDRESS] [--resume]
+                   [--max-points N]
     pingrasp optimise GRASP --param NAME=LO:HI ... [--task TASK.toml | --direction C ...]
                    [--objective worst|margin|energy] [--threshold T] [--method M]
                    [--samples K] [--seed S] [--starts N] [--local nelder-mead|powell]
@@ -37,9 +38,10 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import math
 import sys
 from collections.abc import Iterator, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -47,7 +49,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..exceptions import InputError
+from ..exceptions import InputError, OutputError
+from ..io.atomic import atomic_write_text
 from .common import positive_int, whole_number
 
 Array = NDArray[np.float64]
@@ -93,6 +96,13 @@ def register(subparsers: Any) -> list[argparse.ArgumentParser]:
     )
     sweep.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
     sweep.add_argument("--resume", action="store_true", help="continue the sweep in DIR")
+    sweep.add_argument(
+        "--max-points",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="largest design accepted (default: 1000000 points)",
+    )
     sweep.set_defaults(func=cmd_sweep)
 
     opt: argparse.ArgumentParser = subparsers.add_parser(
@@ -198,12 +208,42 @@ def parse_param(text: str) -> tuple[str, tuple[float, ...] | list[float]]:
         ) from None
 
 
-def build_design(specs: Sequence[str], kind: str, samples: int | None, seed: int) -> Any:
+def build_design(
+    specs: Sequence[str],
+    kind: str,
+    samples: int | None,
+    seed: int,
+    max_points: int | None = None,
+) -> Any:
     """The :class:`~pingrasp.design.designs.Design` of the ``--param`` options.
 
+    Args:
+        specs: the ``--param`` texts.
+        kind: the ``--design`` kind.
+        samples: ``--samples``.
+        seed: ``--seed``.
+        max_points: ``--max-points`` (None: ``designs.MAX_DESIGN_POINTS``).
+
     Raises:
-        InputError: a parameter twice, a form that does not fit the design kind.
+        InputError: a parameter twice, a form that does not fit the design kind, a design
+            of more than ``max_points`` points (checked before any point is made).
     """
+    from ..design.designs import MAX_DESIGN_POINTS, check_design_size
+
+    limit = MAX_DESIGN_POINTS if max_points is None else max_points
+    try:
+        return _build_design(specs, kind, samples, seed, limit, check_design_size)
+    except InputError as exc:
+        if exc.field not in ("design", "samples"):
+            raise
+        body = str(exc).split(": ", 1)[1].replace("max_points / --max-points", "--max-points")
+        field = "--samples" if exc.field == "samples" else "--param"
+        raise InputError(field, body) from None
+
+
+def _build_design(
+    specs: Sequence[str], kind: str, samples: int | None, seed: int, limit: int, check: Any
+) -> Any:
     from ..design.designs import Design
 
     parsed = [parse_param(s) for s in specs]
@@ -214,6 +254,10 @@ def build_design(specs: Sequence[str], kind: str, samples: int | None, seed: int
     if kind == "grid":
         if samples is not None:
             raise InputError("--samples", "is for a sampled design (--design sobol|halton|random)")
+        sizes = [
+            len(s) if isinstance(s, list) else int(s[2]) if len(s) == 3 else 1 for _, s in parsed
+        ]
+        check(math.prod(sizes), limit)  # before np.linspace allocates anything
         axes: dict[str, Any] = {}
         for name, spec in parsed:
             if isinstance(spec, list):
@@ -229,8 +273,8 @@ def build_design(specs: Sequence[str], kind: str, samples: int | None, seed: int
                 )
         bounds_given = all(not isinstance(s, list) and len(s) == 3 for _, s in parsed)
         if bounds_given:
-            return Design.from_bounds({n: s for n, s in parsed})
-        return Design.grid(axes)
+            return Design.from_bounds({n: s for n, s in parsed}, max_points=limit)
+        return Design.grid(axes, max_points=limit)
     if samples is None:
         raise InputError("--samples", f"a {kind} design needs --samples K")
     bounds: dict[str, tuple[float, float]] = {}
@@ -238,7 +282,7 @@ def build_design(specs: Sequence[str], kind: str, samples: int | None, seed: int
         if isinstance(spec, list) or len(spec) != 2:
             raise InputError("--param", f"{name}: a {kind} design takes NAME=LO:HI")
         bounds[name] = (spec[0], spec[1])
-    return Design.from_bounds(bounds, kind, samples, seed)
+    return Design.from_bounds(bounds, kind, samples, seed, max_points=limit)
 
 
 def _sha256(path: Path) -> str:
@@ -288,7 +332,7 @@ def _inputs(args: argparse.Namespace) -> tuple[Any, Any, Array | Any, float, str
 @contextmanager
 def _executor(args: argparse.Namespace) -> Iterator[Executor | None]:
     """The executor of ``--jobs`` / ``--dask`` (None: the library's default pool)."""
-    from ..design.executors import SerialExecutor
+    from ..design.executors import SerialExecutor, process_pool
 
     if args.dask is not None:
         if args.jobs is not None:
@@ -315,7 +359,7 @@ def _executor(args: argparse.Namespace) -> Iterator[Executor | None]:
     elif args.jobs is None:
         yield None
     else:
-        pool = ProcessPoolExecutor(max_workers=args.jobs)
+        pool = process_pool(args.jobs)  # workers exit if this process is killed
         try:
             yield pool
         finally:
@@ -329,7 +373,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from ..design.sweep import DEFAULT_FALLBACKS, SweepInterrupted, sweep
 
     gf, _, directions, threshold, method, meta = _inputs(args)
-    design = build_design(args.param, args.design, args.samples, args.seed)
+    design = build_design(args.param, args.design, args.samples, args.seed, args.max_points)
     build = Parameterisation(gf.grasp, design.names)
     with _executor(args) as executor:
         try:
@@ -352,6 +396,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         except SweepInterrupted as exc:
             print(f"pingrasp: {exc}", file=sys.stderr)
             return 130
+        except OutputError as exc:  # the library names its argument: say the option
+            if exc.field != "out":
+                raise
+            raise OutputError("--out", exc.path, str(exc).split(": ", 1)[1]) from None
     _print_sweep(res, args.out)
     return 0
 
@@ -435,9 +483,15 @@ def cmd_optimise(args: argparse.Namespace) -> int:
         f"{res.solves} stability solves, {res.elapsed:.1f} s"
     )
     if args.out is not None:
-        args.out.write_text(json.dumps(res.to_dict(), indent=1) + "\n", encoding="utf-8")
+        atomic_write_text(args.out, json.dumps(res.to_dict(), indent=1) + "\n", "--out")
         print(f"wrote {args.out}")
     if args.save_grasp is not None:
-        dump_grasp(res.grasp, args.save_grasp, directions=res.directions, method=method)
+        dump_grasp(
+            res.grasp,
+            args.save_grasp,
+            directions=res.directions,
+            method=method,
+            option="--save-grasp",
+        )
         print(f"wrote {args.save_grasp}")
     return 0

@@ -40,6 +40,7 @@ the points already there, after checking that ``DIR/sweep.json`` describes the s
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import math
 import os
@@ -52,7 +53,6 @@ from concurrent.futures import (
     FIRST_COMPLETED,
     Executor,
     Future,
-    ProcessPoolExecutor,
     wait,
 )
 from dataclasses import dataclass, field
@@ -64,6 +64,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..constants import FAILED_AT_REST
 from ..exceptions import DegenerateGraspError, IKError, InputError, SolverError, UnknownNameError
+from ..io.atomic import atomic_write_bytes, atomic_write_text, make_folder
 from ..io.sweep_store import (
     FILE_FORMAT,
     JSON_FILE,
@@ -81,7 +82,14 @@ from ..io.sweep_store import (
 from ..model.grasp import Grasp
 from ..stability import METHODS, StabilityResult, make_solver
 from .designs import Design
-from .executors import CHUNKS_PER_WORKER, MAX_CHUNK, SerialExecutor, T, executor_workers
+from .executors import (
+    CHUNKS_PER_WORKER,
+    MAX_CHUNK,
+    SerialExecutor,
+    T,
+    executor_workers,
+    process_pool,
+)
 from .task import Task
 
 Array = NDArray[np.float64]
@@ -312,14 +320,16 @@ class SweepResult:
             ``{"csv": ..., "npz": ..., "json": ...}`` paths.
         """
         out = Path(folder)
-        out.mkdir(parents=True, exist_ok=True)
+        make_folder(out, "out")
         paths = {"csv": write_rows(out / ROWS_FILE, self.names, self.rows)}
         if self.complete:
             paths["npz"] = out / NPZ_FILE
-            np.savez_compressed(paths["npz"], **self.arrays())  # type: ignore[arg-type]
+            buffer = io.BytesIO()  # written whole, then moved in place (io.atomic)
+            np.savez_compressed(buffer, **self.arrays())  # type: ignore[arg-type]
+            atomic_write_bytes(paths["npz"], buffer.getvalue(), "out")
         paths["json"] = out / JSON_FILE
-        paths["json"].write_text(
-            json.dumps(self.to_dict(), indent=1, allow_nan=False) + "\n", encoding="utf-8"
+        atomic_write_text(
+            paths["json"], json.dumps(self.to_dict(), indent=1, allow_nan=False) + "\n", "out"
         )
         return paths
 
@@ -659,9 +669,7 @@ def sweep(
 
     start = time.perf_counter()
     own = executor is None
-    pool: Executor = (
-        ProcessPoolExecutor(max_workers=os.cpu_count()) if executor is None else executor
-    )
+    pool: Executor = process_pool(os.cpu_count()) if executor is None else executor
     workers = executor_workers(pool)
     size = chunksize or max(
         1, min(MAX_CHUNK, math.ceil(len(points) / (CHUNKS_PER_WORKER * workers)))
@@ -769,10 +777,10 @@ def _prepare_folder(
     folder: Path, meta: dict[str, Any], design: Design, k: int, resume: bool
 ) -> list[SweepRow]:
     """Check or create the output folder; the rows already done (resume)."""
-    folder.mkdir(parents=True, exist_ok=True)
+    make_folder(folder, "out")
     meta_file, rows_file = folder / META_FILE, folder / ROWS_FILE
     if not resume:
-        if rows_file.exists() or meta_file.exists():
+        if os.path.lexists(rows_file) or os.path.lexists(meta_file):
             raise InputError(
                 "out",
                 f"{folder} already holds a sweep; resume it (--resume) or choose another folder",

@@ -18,6 +18,7 @@ See ``docs/hands.md``.
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import types
 import warnings
@@ -66,6 +67,20 @@ from .urdf import (
 )
 
 Array = NDArray[np.float64]
+
+#: Largest accepted deviation of a continuous joint's (cos, sin) pair from unit length
+#: (six printed digits give ~1e-6); such a pair is normalised, any other is refused.
+UNIT_PAIR_TOL = 1e-5
+
+
+def _continuous_pairs(model: pin.Model) -> NDArray[np.int_]:
+    """Indices ``(i, i + 1)`` in q of every (cos, sin) pair (continuous joints), (p, 2)."""
+    pairs = [
+        (int(model.joints[j].idx_q), int(model.joints[j].idx_q) + 1)
+        for j in range(1, model.njoints)
+        if model.joints[j].nq == 2 and model.joints[j].nv == 1
+    ]
+    return np.array(pairs, dtype=int).reshape(-1, 2)
 
 
 class PointJacobians(NamedTuple):
@@ -169,6 +184,7 @@ class Hand:
     _anc_ext_t: NDArray[np.bool_] = field(init=False, repr=False)
     _ext_cols: dict[int, NDArray[np.int_]] = field(init=False, repr=False)
     _ext_scale: Array = field(init=False, repr=False)
+    _unit_pairs: NDArray[np.int_] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         self._init_caches()
@@ -180,6 +196,7 @@ class Hand:
         object.__setattr__(self, "_cache_q", b"")
         object.__setattr__(self, "_coupling", coupling)
         object.__setattr__(self, "_ext_scale", ext_scale)
+        object.__setattr__(self, "_unit_pairs", _continuous_pairs(self.model))
         object.__setattr__(self, "_anc_ext_t", extended_ancestors(self.model).T)
         object.__setattr__(self, "_ext_cols", {})
 
@@ -242,7 +259,7 @@ class Hand:
         path = Path(text).expanduser()
         if path.suffix.lower() == ".xml":  # an MJCF file (pingrasp.model.mjcf)
             return cls.from_mjcf(path, fingers=fingers)
-        if path.suffix.lower() == ".urdf" or path.is_file():
+        if path.suffix.lower() == ".urdf" or path.is_file() or (path.exists() and "/" in text):
             return cls.from_urdf(
                 path, fingers=fingers, root_link=root_link, locked=locked, tips=tips
             )
@@ -376,10 +393,11 @@ class Hand:
         """
         path = Path(path).expanduser()
         if not path.is_file():
-            raise ModelLoadError(f"hand: URDF file '{path}' not found")
+            what = "is not a regular file" if path.exists() else "not found"
+            raise ModelLoadError(f"hand: URDF file '{path}' {what}")
         # a URDF may come from anywhere: size cap, no DOCTYPE/ENTITY, a valid tree, before
         # the C++ URDF parser reads it (pingrasp.safety)
-        from ..safety import check_urdf_file
+        from ..safety import captured_fd2, check_urdf_file, cpp_reason
 
         check_urdf_file(path, field="hand")
         dirs = [str(p) for p in (package_dirs or [])]
@@ -389,11 +407,20 @@ class Hand:
                 dirs.append(str(example_robot_data_share()))
             except ModelLoadError:
                 pass
+        printed: list[str] = []
         try:
-            model = pin.buildModelFromUrdf(str(path))
+            # urdfdom prints "Error: ... at line N in /project/..." on fd 2: captured, and
+            # its reason put into the one-line message (pingrasp.safety.captured_fd2)
+            with captured_fd2() as printed:
+                model = pin.buildModelFromUrdf(str(path))
         except Exception as exc:  # Pinocchio raises bare RuntimeError/ValueError
             msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise ModelLoadError(f"hand: cannot parse URDF '{path}': {msg}") from exc
+            reason = cpp_reason(printed)
+            raise ModelLoadError(f"hand: cannot parse URDF '{path}': {reason or msg}") from exc
+        if printed:  # parsed, with remarks: one warning line
+            warnings.warn(
+                f"hand: URDF parser on '{path.name}': {cpp_reason(printed)}", stacklevel=2
+            )
         try:
             xml_root: ET.Element | None = ET.parse(path).getroot()
         except ET.ParseError:  # Pinocchio read it; keep going without <mimic> tags
@@ -613,13 +640,47 @@ class Hand:
         return np.asarray(pin.difference(self.model, np.asarray(q0, float), np.asarray(q1, float)))
 
     def check_configuration(self, q: ArrayLike, field: str = "q") -> Array:
-        """Validate a configuration: shape (nq,), finite; returns it as a float array."""
-        arr = np.asarray(q, dtype=float)
+        """Validate a configuration: shape (nq,), finite, unit (cos, sin) pairs.
+
+        A continuous joint is two entries ``(cos θ, sin θ)``; Pinocchio uses them as they
+        are, so a pair of length 2 scales the link instead of rotating it. A pair within
+        :data:`UNIT_PAIR_TOL` of unit length (round-off, six printed digits) is
+        normalised; any other is refused.
+
+        Returns:
+            The configuration as a new float array (pairs normalised).
+
+        Raises:
+            InputError: wrong shape, NaN/inf, or a (cos, sin) pair not of unit length
+                (the message names the joint and the angle the pair points to).
+        """
+        arr = np.array(q, dtype=float)
         if arr.shape != (self.nq,):
             raise InputError(field, f"expected {self.nq} joint values, got shape {arr.shape}")
         if not np.all(np.isfinite(arr)):
             raise InputError(field, "joint values must be finite (no NaN or inf)")
+        self._check_pairs(arr, field)
+        for i, j in self._unit_pairs:
+            arr[[i, j]] /= math.hypot(arr[i], arr[j])
         return arr
+
+    def _check_pairs(self, q: Array, field: str) -> None:
+        """Refuse a continuous joint's (cos, sin) pair that is not of unit length."""
+        for i, j in self._unit_pairs:
+            length = math.hypot(q[i], q[j])
+            if abs(length - 1.0) > UNIT_PAIR_TOL:
+                name = next(
+                    self.model.names[k]
+                    for k in range(1, self.model.njoints)
+                    if self.model.joints[k].nq == 2 and self.model.joints[k].idx_q == i
+                )
+                angle = math.atan2(q[j], q[i]) if length > 0 else 0.0
+                raise InputError(
+                    field,
+                    f"entries {i}, {j}: continuous joint '{name}' is given as (cos, sin) = "
+                    f"({q[i]:g}, {q[j]:g}) of length {length:g}; expected unit length "
+                    f"(for {angle:.6g} rad: ({math.cos(angle):.6g}, {math.sin(angle):.6g}))",
+                )
 
     # ----------------------------------------------------------------- coupling
     def coupling_matrix(self) -> Array:
@@ -660,6 +721,7 @@ class Hand:
         if key != self._cache_q:
             if not np.all(np.isfinite(q)):
                 raise InputError("q", "joint values must be finite (no NaN or inf)")
+            self._check_pairs(q, "q")  # every configuration entering the kinematics
             pin.computeJointJacobians(self.model, self.data, q)  # includes the placements
             pin.updateFramePlacements(self.model, self.data)
             object.__setattr__(self, "_cache_q", key)
