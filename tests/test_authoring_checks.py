@@ -168,17 +168,17 @@ def test_grasp_unstable_at_rest_is_refused_then_marked_by_analyse(
 def test_method_all_prints_the_others_when_one_fails(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from pingrasp import stability
     from pingrasp.exceptions import SolverError
+    from pingrasp.stability.solver import Solver
 
-    real = stability.analyse
+    real = Solver.solve
 
-    def failing(grasp: object, directions: object, method: str = "equilibrium", **kw: object):  # type: ignore[no-untyped-def]
-        if method == "incremental":
+    def failing(self: Solver, direction: object, field: str = "direction"):  # type: ignore[no-untyped-def]
+        if self.method == "incremental":
             raise SolverError("incremental: the IK did not converge at step 3")
-        return real(grasp, directions, method=method, **kw)  # type: ignore[arg-type]
+        return real(self, direction, field)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(stability, "analyse", failing)
+    monkeypatch.setattr(Solver, "solve", failing)
     assert main(["analyse", "paper_planar", "--method", "all", "--direction", "1", "0", "0"]) == 0
     text = capsys.readouterr().out
     assert "incremental: failed: incremental: the IK did not converge at step 3" in text
