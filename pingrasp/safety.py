@@ -55,8 +55,18 @@ _JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "pla
 #: needs 3 (``analysis.directions`` is a list of lists); :mod:`tomllib` recurses once per
 #: level and overflows Python's stack (RecursionError) near a few hundred.
 MAX_TOML_DEPTH = 32
+#: Largest integer accepted where an integer is expected (a count, an index, an option).
+MAX_INTEGER = 10**9
 #: The error factory each check gets: a closure that names the file.
 _Fail = Callable[[str], ModelLoadError]
+
+
+def describe_big_integer(value: int) -> str:
+    """A huge integer described by its size (printing it may exceed Python's digit limit)."""
+    try:
+        return f"an integer of {len(str(abs(value)))} digits"
+    except ValueError:  # beyond Python's int-to-text digit limit (4300)
+        return f"an integer of about {int(abs(value).bit_length() * math.log10(2)) + 1} digits"
 
 
 def read_capped(path: str | os.PathLike[str], limit: int, field: str) -> bytes:

@@ -623,8 +623,10 @@ CASES += [
          ("analysis.incremental.step:", "> 0")),
     Case("option-max-steps-float", toml(put("analysis.equilibrium", {"max_steps": 10.5})),
          ("analysis.equilibrium.max_steps:", "integer")),
-    Case("option-record-path", toml(put("analysis.equilibrium", {"record_path": True})),
-         ("analysis.equilibrium.record_path:", "not found")),
+    # record_path is an option of the solver protocol (a grasp file may set it): a
+    # non-boolean value is the bad input
+    Case("option-record-path", toml(put("analysis.equilibrium", {"record_path": "yes"})),
+         ("analysis.equilibrium.record_path:", "True or False")),
     Case("name-with-newline", toml(put("name", "a\nb")), ("name:", "control characters")),
     Case("space-unknown", toml(put("space", "3d")), ("space:", "not found")),
     Case("fingers-empty", toml(put("hand.fingers", [])), ("hand.fingers:", "at least one")),

@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..exceptions import InputError, UnknownNameError
+from ..safety import MAX_INTEGER, describe_big_integer
 
 Array = NDArray[np.float64]
 
@@ -30,18 +31,10 @@ def describe_value(value: Any) -> str:
     if isinstance(value, list):
         return f"a list of {len(value)}"
     if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**20:
-        return _big(value)
+        return describe_big_integer(value)
     if isinstance(value, int | float):
         return f"a number ({value!r})"
     return type(value).__name__
-
-
-def _big(value: int) -> str:
-    """A huge integer described by its size (printing it may exceed Python's digit limit)."""
-    try:
-        return f"an integer of {len(str(abs(value)))} digits"
-    except ValueError:  # beyond Python's int-to-text digit limit (4300)
-        return f"an integer of about {int(abs(value).bit_length() * math.log10(2)) + 1} digits"
 
 
 def list_value(value: Any, field: str) -> list[Any]:
@@ -75,17 +68,14 @@ def is_number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
-#: Largest integer accepted where an integer is expected (a count, an index).
-MAX_INTEGER = 10**9
-
-
 def _float(value: int | float, field: str) -> float:
     """``float(value)``; a TOML integer too large for a double (400 digits) is an InputError."""
     try:
         return float(value)
     except OverflowError:
         raise InputError(
-            field, f"expected a number of magnitude below 1.8e308, got {_big(int(value))}"
+            field,
+            f"expected a number of magnitude below 1.8e308, got {describe_big_integer(int(value))}",
         ) from None
 
 
@@ -117,10 +107,10 @@ def integer(value: Any, field: str, minimum: int | None = None, maximum: int = M
     if not isinstance(value, int) or isinstance(value, bool):
         raise InputError(field, f"expected an integer, got {describe_value(value)}")
     if minimum is not None and value < minimum:
-        shown = value if abs(value) < 10**20 else _big(value)
+        shown = value if abs(value) < 10**20 else describe_big_integer(value)
         raise InputError(field, f"expected an integer >= {minimum}, got {shown}")
     if value > maximum:
-        shown = value if value < 10**20 else _big(value)
+        shown = value if value < 10**20 else describe_big_integer(value)
         raise InputError(field, f"expected an integer <= {maximum}, got {shown}")
     return value
 

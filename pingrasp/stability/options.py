@@ -21,6 +21,7 @@ from typing import Any, ClassVar, TypeVar
 import numpy as np
 
 from ..exceptions import InputError, UnknownNameError
+from ..safety import MAX_INTEGER, describe_big_integer
 
 OptionsT = TypeVar("OptionsT", bound="SolverOptions")
 
@@ -79,20 +80,36 @@ def _check(field: dataclasses.Field[Any], value: Any, path: str) -> float | int 
         return bool(value)
     if kind is int:
         if isinstance(value, bool) or not isinstance(value, int | np.integer):
-            raise InputError(path, f"expected {describe(field)}, got {value!r}")
+            raise InputError(path, f"expected {describe(field)}, got {_shown(value)}")
         out: float | int = int(value)
+        if out > MAX_INTEGER:  # a 400-digit TOML integer is not a count
+            raise InputError(path, f"expected an integer <= {MAX_INTEGER}, got {_shown(value)}")
     else:
         if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
             raise InputError(path, f"expected a number, got {value!r}")
-        if not math.isfinite(float(value)):
-            raise InputError(path, f"expected a finite number, got {value}")
+        try:
+            finite = math.isfinite(float(value))
+        except OverflowError:  # an integer beyond the double range (400 digits)
+            raise InputError(
+                path, f"expected a number of magnitude below 1.8e308, got {_shown(value)}"
+            ) from None
+        if not finite:
+            what = describe(field).removeprefix("a ")
+            raise InputError(path, f"expected a finite {what}, got {value}")
         out = value  # type: ignore[assignment]  # kept as given (an int stays an int: bit-identical arithmetic)
     lo, above, below = meta["minimum"], meta["above"], meta["below"]
     if (lo is not None and out < lo) or (above is not None and out <= above):
-        raise InputError(path, f"expected {describe(field)}, got {value!r}")
+        raise InputError(path, f"expected {describe(field)}, got {_shown(value)}")
     if below is not None and out >= below:
-        raise InputError(path, f"expected {describe(field)}, got {value!r}")
+        raise InputError(path, f"expected {describe(field)}, got {_shown(value)}")
     return out
+
+
+def _shown(value: Any) -> str:
+    """``repr(value)``, or its size for a huge integer (Python refuses to print 4300 digits)."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**20:
+        return describe_big_integer(value)
+    return repr(value)
 
 
 @dataclasses.dataclass(frozen=True)
