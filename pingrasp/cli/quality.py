@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from ..exceptions import InputError
+from ..io.atomic import atomic_write_text
 from .common import positive_int
 
 
@@ -120,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
         if to_stdout:
             print(text)
         else:
-            Path(args.json).write_text(text + "\n", encoding="utf-8")
+            atomic_write_text(args.json, text + "\n", "--json")
     if not to_stdout:
         _print_report(report, UNITS, sys.stdout)
         if args.json is not None:

@@ -23,13 +23,13 @@ import argparse
 import json
 import math
 import sys
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..exceptions import InputError
+from ..io.atomic import atomic_write_text
 from .common import add_direction_argument
 
 Array = NDArray[np.float64]
@@ -175,7 +175,7 @@ def run(args: argparse.Namespace) -> int:
         print(text)
         return 0
     if args.json is not None:
-        Path(args.json).write_text(text + "\n", encoding="utf-8")
+        atomic_write_text(args.json, text + "\n", "--json")
     how = (
         "extrapolated to a point tip, zero rate and stiff contact"
         if args.extrapolate

@@ -26,7 +26,7 @@ import math
 import os
 import time
 from collections.abc import Mapping, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -35,8 +35,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.stats import spearmanr
 
-from ..design.executors import SerialExecutor
+from ..design.executors import SerialExecutor, process_pool
 from ..exceptions import IKError, InputError, PinGraspError
+from ..io.atomic import atomic_write_text, make_folder
 from ..model.grasp import Grasp
 
 Array = NDArray[np.float64]
@@ -316,7 +317,7 @@ def run(settings: StudySettings, executor: Executor | None = None) -> dict[str, 
 
     own = executor is None
     if executor is None:
-        executor = ProcessPoolExecutor(settings.jobs) if settings.jobs > 1 else SerialExecutor()
+        executor = process_pool(settings.jobs) if settings.jobs > 1 else SerialExecutor()
     t0 = time.perf_counter()
     try:
         grid = fig4_grid(*settings.fig4_grid)
@@ -506,9 +507,9 @@ def main(out: Path, quick: bool = False, jobs: int | None = None) -> int:
     elif not quick:
         settings = StudySettings(**{**asdict(settings), "jobs": min(2, os.cpu_count() or 1)})
     results = run(settings)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "compare_metrics.json").write_text(
-        json.dumps(_jsonable(results), indent=1) + "\n", encoding="utf-8"
+    make_folder(out, "--out")
+    atomic_write_text(
+        out / "compare_metrics.json", json.dumps(_jsonable(results), indent=1) + "\n", "--out"
     )
     figures = _figures(results, out)
     text = render(results)
@@ -520,7 +521,7 @@ def main(out: Path, quick: bool = False, jobs: int | None = None) -> int:
         )
     else:
         text += '\n(No figures: matplotlib is not installed, `pip install "pingrasp[plots]"`.)\n'
-    (out / "compare_metrics.md").write_text(text, encoding="utf-8")
+    atomic_write_text(out / "compare_metrics.md", text, "--out")
     print(text)
     print(f"written: {out / 'compare_metrics.md'}, {out / 'compare_metrics.json'}")
     return 0
