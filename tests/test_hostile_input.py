@@ -659,8 +659,12 @@ def test_15_dev_full_names_the_option_and_the_file(tmp_path: Path) -> None:
         (["optimise", "{example}", "--param", "gain=1:20", "--samples", "2", "--starts", "1",
           "--maxfev", "2", "--jobs", "1", "--no-progress", "--method", "linear",
           "--save-grasp", "{tmp}/best.toml"], ("--save-grasp:", "best.toml", "File too large")),
-        (["grasp", "planar_two_finger", "--object", "sphere", "--radius", "0.1", "--position",
-          "0", "0.2732", "0", "--fingers", "finger1_tip", "finger2_tip", "-o", "{tmp}/g.toml"],
+        # a grasp the authoring checks accept (two tips on a sphere leave a rotation free
+        # and are refused before any write): the Allegro grasp of tests/test_authoring.py
+        (["grasp", "allegro_right_hand", "--object", "sphere", "--radius", "0.035",
+          "--position", "0.08", "0.04", "0.05", "--fingers", "link_15.0_tip", "link_3.0_tip",
+          "link_7.0_tip", "--squeeze", "3", "--gains", "3", "--mass", "0.05", "--gravity", "0",
+          "0", "-9.81", "-o", "{tmp}/g.toml"],
          ("--output:", "g.toml", "File too large")),
     ],
     ids=["json", "sweep-out", "save-grasp", "grasp-output"],
