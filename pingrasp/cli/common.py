@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 from ..exceptions import InputError
 from ..io.grasp_reader import GraspFile
 from ..model.grasp import Grasp
+from ..model.spatial import safe_unit
 from ..stability import Solver, default_directions, direction_6d, make_solver, parse_options
 
 Array = NDArray[np.float64]
@@ -96,7 +97,7 @@ def request_directions(
                 f"expected {space.n_object} components {space.dof_names}, got {len(comps)}",
             )
         d = np.asarray(comps, dtype=float)
-        if not np.all(np.isfinite(d)) or float(np.linalg.norm(d)) < 1e-12:
+        if safe_unit(d) is None:  # finite, non-zero (a huge one is scaled, not overflowed)
             raise InputError(field, "expected finite components with a non-zero norm")
         direction_6d(grasp, d, field)  # 6 components: none outside the free motions
         out.append(d)

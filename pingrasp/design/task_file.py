@@ -8,9 +8,7 @@ the shared field readers of :mod:`pingrasp.io.fields`.
 
 from __future__ import annotations
 
-import math
 import os
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,10 +19,19 @@ import numpy as np
 from ..constants import STANDARD_GRAVITY
 from ..exceptions import (
     InputError,
-    ModelLoadError,
     UnknownNameError,
 )
+from ..io.fields import describe_value, number
+from ..safety import read_toml_file
 from .task import Task
+
+#: Largest task file read [bytes] (1 MiB).
+MAX_TASK_BYTES = 1 << 20
+#: Largest waypoint coordinate and gravity component [m, m/s²] (as object positions): a
+#: 1e200 m waypoint overflows the segment lengths and the acceleration directions.
+MAX_TASK_COORDINATE = 1e6
+#: Largest object mass [kg] (its weight stays below the grasps' force cap, 1e12 N).
+MAX_TASK_MASS = 1e10
 
 # --------------------------------------------------------------------------- tasks
 _TASK_KEYS = ("name", "mass", "gravity", "waypoints", "threshold")
@@ -86,16 +93,9 @@ def load_task_file(path: str | os.PathLike[str]) -> TaskFile:
         shipped = Path(str(files("pingrasp.examples").joinpath(f"{file.stem}.toml")))
         if shipped.is_file():
             file = shipped
-    try:
-        raw = file.read_bytes()
-    except OSError as exc:
-        raise ModelLoadError(f"task file '{file}' cannot be read: {exc.strerror}") from exc
-    if len(raw) > 1 << 20:
-        raise ModelLoadError(f"task file '{file}' is larger than 1 MiB")
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise ModelLoadError(f"task file '{file}' is not valid TOML: {exc}") from exc
+    # a regular file (not /dev/zero) of at most 1 MiB, read at most that far; UTF-8;
+    # nesting checked before tomllib recurses (pingrasp.safety)
+    data = read_toml_file(file, MAX_TASK_BYTES, "task file")
     try:
         return task_file_from_dict(data, default_name=file.stem, path=file)
     except UnknownNameError:
@@ -119,7 +119,8 @@ def task_file_from_dict(
         raise InputError("name", f"expected a string, got {name!r}")
     mass = data["mass"]
     if isinstance(mass, bool) or not isinstance(mass, int | float):
-        raise InputError("mass", f"expected a mass [kg], got {mass!r}")
+        raise InputError("mass", f"expected a mass [kg], got {describe_value(mass)}")
+    mass = number(mass, "mass", positive=True, maximum=MAX_TASK_MASS)
     waypoints = data["waypoints"]
     if not isinstance(waypoints, list) or len(waypoints) < 2:
         raise InputError("waypoints", "expected at least two [[waypoints]] tables")
@@ -149,17 +150,22 @@ def task_file_from_dict(
     threshold = data.get("threshold")
     if threshold is not None:
         if isinstance(threshold, bool) or not isinstance(threshold, int | float):
-            raise InputError("threshold", f"expected a force [N], got {threshold!r}")
-        if not (math.isfinite(threshold) and threshold >= 0):
-            raise InputError("threshold", f"expected a force >= 0 N, got {threshold}")
-        threshold = float(threshold)
+            raise InputError("threshold", f"expected a force [N], got {describe_value(threshold)}")
+        threshold = number(threshold, "threshold", minimum=0.0)
     task = Task(np.array(positions), float(mass), tuple(names), **kwargs)
     return TaskFile(task, name, threshold, path)
 
 
-def _numbers(value: Any, field: str) -> list[float]:
+def _numbers(value: Any, field: str, limit: float = MAX_TASK_COORDINATE) -> list[float]:
+    """A list of finite numbers of magnitude at most ``limit`` (positions, gravity)."""
     if not isinstance(value, list) or not all(
         isinstance(x, int | float) and not isinstance(x, bool) for x in value
     ):
-        raise InputError(field, f"expected a list of numbers, got {value!r}")
-    return [float(x) for x in value]
+        raise InputError(field, f"expected a list of numbers, got {describe_value(value)}")
+    out = [number(x, f"{field}[{i}]") for i, x in enumerate(value)]
+    big = [i for i, x in enumerate(out) if abs(x) > limit]
+    if big:
+        raise InputError(
+            f"{field}[{big[0]}]", f"expected a magnitude <= {limit:g}, got {out[big[0]]:g}"
+        )
+    return out

@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..exceptions import InputError, UnknownNameError
+from ..safety import MAX_INTEGER, describe_big_integer
 
 Array = NDArray[np.float64]
 
@@ -29,6 +30,8 @@ def describe_value(value: Any) -> str:
         return "a table"
     if isinstance(value, list):
         return f"a list of {len(value)}"
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**20:
+        return describe_big_integer(value)
     if isinstance(value, int | float):
         return f"a number ({value!r})"
     return type(value).__name__
@@ -65,6 +68,17 @@ def is_number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
+def _float(value: int | float, field: str) -> float:
+    """``float(value)``; a TOML integer too large for a double (400 digits) is an InputError."""
+    try:
+        return float(value)
+    except OverflowError:
+        raise InputError(
+            field,
+            f"expected a number of magnitude below 1.8e308, got {describe_big_integer(int(value))}",
+        ) from None
+
+
 def number(
     value: Any,
     field: str,
@@ -76,7 +90,7 @@ def number(
     """A finite float; ``positive``: > 0; ``minimum``: >= minimum; ``maximum``: <= it."""
     if not is_number(value):
         raise InputError(field, f"expected a number, got {describe_value(value)}")
-    x = float(value)
+    x = _float(value, field)
     if not math.isfinite(x):
         raise InputError(field, f"expected a finite number, got {x}")
     if positive and x <= 0:
@@ -88,12 +102,16 @@ def number(
     return x
 
 
-def integer(value: Any, field: str, minimum: int | None = None) -> int:
-    """``value`` as an integer >= ``minimum``, or :class:`InputError` at ``field``."""
+def integer(value: Any, field: str, minimum: int | None = None, maximum: int = MAX_INTEGER) -> int:
+    """``value`` as an integer in [``minimum``, ``maximum``], else :class:`InputError`."""
     if not isinstance(value, int) or isinstance(value, bool):
         raise InputError(field, f"expected an integer, got {describe_value(value)}")
     if minimum is not None and value < minimum:
-        raise InputError(field, f"expected an integer >= {minimum}, got {value}")
+        shown = value if abs(value) < 10**20 else describe_big_integer(value)
+        raise InputError(field, f"expected an integer >= {minimum}, got {shown}")
+    if value > maximum:
+        shown = value if value < 10**20 else describe_big_integer(value)
+        raise InputError(field, f"expected an integer <= {maximum}, got {shown}")
     return value
 
 
@@ -108,8 +126,9 @@ def vector(value: Any, field: str, size: int | Sequence[int], what: str | None =
     for i, v in enumerate(value):
         if not is_number(v):
             raise InputError(f"{field}[{i}]", f"expected a number, got {describe_value(v)}")
-        if not math.isfinite(float(v)):
-            raise InputError(f"{field}[{i}]", f"expected a finite number, got {float(v)}")
+        x = _float(v, f"{field}[{i}]")
+        if not math.isfinite(x):
+            raise InputError(f"{field}[{i}]", f"expected a finite number, got {x}")
     return np.array(value, dtype=float)
 
 

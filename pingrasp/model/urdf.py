@@ -397,6 +397,8 @@ def load_geometry(
     """
     import warnings
 
+    from ..safety import captured_fd2, cpp_reason
+
     # --- mesh files (issue 13 items 1 and 6; pingrasp.model.meshes): each URI resolved to
     # a real path inside the hand's folders (or mesh_dirs) and pre-loaded; refused or
     # unreadable meshes are skipped with one warning; Pinocchio reads only accepted files.
@@ -412,22 +414,41 @@ def load_geometry(
     # --- end of the mesh checks
     out: list[pin.GeometryModel | None] = []
     for kind in (pin.GeometryType.VISUAL, pin.GeometryType.COLLISION):
+        printed: list[str] = []
         try:
             loader = _mesh_loader()
-            if text is None:
-                geom = pin.buildGeomFromUrdf(
-                    model, str(path), kind, package_dirs=dirs, mesh_loader=loader
-                )
-            else:
-                geom = pin.buildGeomFromUrdfString(
-                    model, text, kind, package_dirs=dirs, mesh_loader=loader
-                )
+            with captured_fd2() as printed:  # urdfdom's own "Error:" lines (fd 2)
+                if text is None:
+                    geom = pin.buildGeomFromUrdf(
+                        model, str(path), kind, package_dirs=dirs, mesh_loader=loader
+                    )
+                else:
+                    geom = pin.buildGeomFromUrdfString(
+                        model, text, kind, package_dirs=dirs, mesh_loader=loader
+                    )
             out.append(geom)
         except Exception as exc:  # a missing mesh must not stop an analysis
             warnings.warn(
                 f"hand: {kind.name.lower()} geometry of '{path.name}' not loaded: "
-                f"{str(exc).strip().splitlines()[0] if str(exc).strip() else exc}",
+                f"{_geometry_reason(exc)}",
                 stacklevel=3,
             )
             out.append(None)
+        if printed and kind == pin.GeometryType.VISUAL:  # the same remarks for both kinds
+            warnings.warn(
+                f"hand: URDF parser on '{path.name}': {cpp_reason(printed)}", stacklevel=3
+            )
     return out[0], out[1]
+
+
+def _geometry_reason(exc: BaseException) -> str:
+    """The reason a mesh loader gave, without coal's C++ source location (issue 13.13).
+
+    coal reports ``From file: .../assimp.cpp``, ``in function: ...``, ``at line: 91``,
+    ``message: Could not load resource ...`` and the loader's own reason: the location
+    lines are dropped, the message kept (one line).
+    """
+    from ..safety import cpp_reason
+
+    reason = cpp_reason(str(exc))
+    return reason or type(exc).__name__

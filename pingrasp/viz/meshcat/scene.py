@@ -46,7 +46,6 @@ is built.
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import math
 import os
@@ -61,6 +60,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ...exceptions import InputError
+from ...io.atomic import atomic_write_bytes
 from ...model.grasp import Grasp
 from ...model.objects import Box, Cylinder, Disc, Sphere
 from ...stability.result import StabilityResult
@@ -203,9 +203,9 @@ class GraspView:
         return self.recorder.get_scene()
 
     def save_html(self, path: str | os.PathLike[str]) -> Path:
-        """Write :meth:`static_html` to ``path`` (atomically: :func:`write_atomic`)."""
+        """Write :meth:`static_html` to ``path`` (atomically: :mod:`pingrasp.io.atomic`)."""
         out = Path(path)
-        write_atomic(out, self.static_html().encode("utf-8"))
+        atomic_write_bytes(out, self.static_html().encode("utf-8"), "--html")
         return out
 
     def open(self) -> GraspView:
@@ -886,37 +886,6 @@ def _draw(
         hand_faces=tuple((p.sub, p.faces, p.source_faces) for p in drawer.parts),
         camera=drawer.camera_position(),
     )
-
-
-def write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a new temporary file in the same folder.
-
-    The temporary file is created with ``O_EXCL`` (:func:`tempfile.mkstemp`, never an
-    existing name or a planted symbolic link), flushed to disk, then renamed over
-    ``path`` (:func:`os.replace`); on any error it is removed and ``path`` is untouched.
-    (Local to the viewer until the shared ``pingrasp.io.atomic`` is merged.)
-    """
-    import tempfile
-
-    folder = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 # ======================================================================================
