@@ -741,7 +741,7 @@ CASES += [
     Case("optimise-grid-form", argv("optimise", "{example}", "--param", "gain=1:2:3"),
          ("--param:", "NAME=LO:HI")),
     Case("optimise-objective-unknown", argv("optimise", "{example}", "--param", "gain=1:2",
-                                            "--objective", "best"), ("argument --objective",)),
+                                            "--objective", "best"), ("--objective", "not found")),
     Case("optimise-samples-zero", argv("optimise", "{example}", "--param", "gain=1:2",
                                        "--samples", "0"), ("argument --samples",)),
     Case("optimise-param-twice", argv("optimise", "{example}", "--param", "gain=1:2",

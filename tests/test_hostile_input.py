@@ -586,7 +586,8 @@ def test_13_mesh_warning_keeps_the_reason(tmp_path: Path, content: bytes, reason
     proc = run_cli("stiffness", str(grasp_with_urdf(tmp_path, text)))
     assert proc.returncode == 0, proc.stderr
     lines = proc.stderr.splitlines()
-    assert len(lines) == 1 and lines[0].startswith("pingrasp: warning: hand: visual geometry")
+    # one warning (the mesh check of pingrasp.model.meshes loads each mesh first) naming it
+    assert len(lines) == 1 and lines[0].startswith("pingrasp: warning: hand: mesh")
     assert reason in lines[0] and "tip.stl" in lines[0]
     for location in ("From file", ".cpp", "in function", "at line"):
         assert location not in lines[0]

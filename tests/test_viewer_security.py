@@ -33,6 +33,7 @@ pytest.importorskip("meshcat", reason="meshcat (pingrasp[viz]) is not installed"
 import umsgpack  # a meshcat dependency
 
 import pingrasp
+from pingrasp.exceptions import OutputError
 from pingrasp.model.hand import Hand
 from pingrasp.model.meshes import loader_reason, mesh_roots, resolve_mesh_uri
 from pingrasp.viz import meshcat as mv
@@ -434,6 +435,6 @@ def test_save_html_is_atomic_and_replaces_a_planted_link(tmp_path, allegro_resul
     assert out.is_file() and not out.is_symlink()
     assert out.read_text(encoding="utf-8").lstrip().startswith("<!DOCTYPE html>")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["page.html", "victim.txt"]
-    with pytest.raises(OSError):
+    with pytest.raises(OutputError, match="does not exist"):  # one line naming --html
         mv.save_html(g, results[:1], tmp_path / "no" / "such" / "dir.html")
     shutil.rmtree(tmp_path / "no", ignore_errors=True)
