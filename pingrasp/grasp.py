@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -25,6 +25,11 @@ from .objects import Pose, Shape
 
 Array = NDArray[np.float64]
 
+#: What a finger's tip radius r means when a grasp is built (docs/model.md, "Rolling
+#: fingertips"): "centre": the finger's tip point is the sphere centre, r from the surface;
+#: "surface": the tip point is on the surface and the centre r outward along the normal.
+TipGeometry = Literal["centre", "surface"]
+TIP_GEOMETRIES: tuple[str, ...] = ("centre", "surface")
 #: Tolerance on the fingertip-to-surface distance when a grasp is given by its configuration [m].
 CONTACT_TOL = 1e-6
 #: Largest force accepted as a base load, weight, preload or squeeze [N]. Beyond it the
@@ -80,6 +85,11 @@ class Contact:
         compliance: fingertip compliance ``(cs_t1, cs_t2, cs_n)`` in the contact frame
             [m/N], shape (3,); zeros = rigid fingertip.
         preload: internal contact force at rest ``φ₀ = (t1, t2, n)`` [N], shape (3,).
+        tip_radius: radius of the fingertip sphere [m] (0: a point tip). Its centre is
+            ``local_point − tip_radius · n`` (in the world at the grasp's configuration).
+        rolling: a tip sphere (``tip_radius > 0``) rolls without slipping on the object
+            in the equilibrium solver (docs/model.md, "Rolling fingertips"); False keeps
+            the contact at the fixed material point ``local_point`` of the tip.
     """
 
     finger: str
@@ -89,12 +99,19 @@ class Contact:
     mu: float
     compliance: Array
     preload: Array
+    tip_radius: float = 0.0
+    rolling: bool = True
 
     def __post_init__(self) -> None:
         for name in ("point", "frame", "local_point", "compliance", "preload"):
             object.__setattr__(self, name, _readonly(getattr(self, name)))
         if not (np.isfinite(self.mu) and self.mu > 0):
             raise InputError(f"contacts[{self.finger}].mu", f"expected μ > 0, got {self.mu}")
+        if not (np.isfinite(self.tip_radius) and 0.0 <= self.tip_radius <= MAX_LENGTH):
+            raise InputError(
+                f"contacts[{self.finger}].tip_radius",
+                f"expected a tip radius >= 0 m, got {self.tip_radius}",
+            )
         if self.mu > MAX_MU:
             raise InputError(
                 f"contacts[{self.finger}].mu", f"expected μ <= {MAX_MU:g}, got {self.mu:g}"
@@ -227,6 +244,8 @@ class Grasp:
         cone: ConeModel = "exact",
         contact_tol: float = CONTACT_TOL,
         name: str = "grasp",
+        tip_geometry: TipGeometry = "centre",
+        rolling: bool = True,
     ) -> Grasp:
         """Build a grasp from a joint configuration whose fingertips touch the object.
 
@@ -254,6 +273,13 @@ class Grasp:
             cone: friction cone model.
             contact_tol: allowed gap/penetration between a tip and the surface [m].
             name: a label.
+            tip_geometry: what a finger's tip radius r means (docs/model.md, "Rolling
+                fingertips"): ``"centre"`` (default): the finger's tip point is the
+                sphere's centre, which must be r from the surface; ``"surface"``: the tip
+                point touches the surface and the sphere's centre is r outward along the
+                normal there (same joints and object as a point tip).
+            rolling: tip spheres roll on the object (the default); False keeps each
+                contact at a fixed material point of the tip.
 
         Raises:
             ContactError: a fingertip misses the surface by more than ``contact_tol``.
@@ -273,13 +299,18 @@ class Grasp:
             raise InputError("mu", f"expected one μ or {n} (one per contact), got {mu_arr.shape}")
         mus = np.broadcast_to(mu_arr, (n,))
         cs = _compliance_per_contact(compliance, n, space)
+        if tip_geometry not in TIP_GEOMETRIES:
+            raise InputError(
+                "tip_geometry", f"expected one of {', '.join(TIP_GEOMETRIES)}, got {tip_geometry!r}"
+            )
         contacts = []
         for k, fname in enumerate(fingers):
             finger = hand.finger(fname)
             centre_w = hand.tip_center(qa, finger)
             centre_o = pose.inverse_point(centre_w)
             point_o, normal_o, dist = shape.closest_point(centre_o)
-            gap = dist - finger.tip_radius
+            # "surface": the tip point itself touches; the sphere lies outside it
+            gap = dist - (finger.tip_radius if tip_geometry == "centre" else 0.0)
             if abs(gap) > contact_tol:
                 what = "misses the object by" if gap > 0 else "penetrates the object by"
                 raise ContactError(
@@ -300,6 +331,8 @@ class Grasp:
                     mu=float(mus[k]),
                     compliance=cs[k],
                     preload=np.zeros(3),
+                    tip_radius=float(finger.tip_radius),
+                    rolling=bool(rolling),
                 )
             )
         grasp_base = _base_wrench(mass, gravity, base_load)
@@ -360,7 +393,8 @@ class Grasp:
             finger = hand.finger(fname)
             p_o, n_o = shape.surface_point(params)
             _check_length("object", p_o, f"the contact point of {fname} (object frame)")
-            centre_o = p_o - finger.tip_radius * np.asarray(n_o)
+            radius = finger.tip_radius if kwargs.get("tip_geometry", "centre") == "centre" else 0.0
+            centre_o = p_o - radius * np.asarray(n_o)
             targets[fname] = pose.transform_point(centre_o)
         q = hand.solve_ik(targets, q0, tol=ik_tol)
         return cls.from_configuration(hand, q, shape, pose, list(contacts), **kwargs)

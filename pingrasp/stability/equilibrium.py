@@ -27,6 +27,7 @@ from scipy.optimize import brentq
 from ..exceptions import InputError, SolverError
 from ..grasp import Grasp
 from .model import EquilibriumModel, Evaluation, State
+from .rolling import make_model
 from .result import StabilityResult
 
 Array = NDArray[np.float64]
@@ -169,12 +170,12 @@ class _Path:
     def events(self, state: State, ev: Evaluation) -> Array:
         """Event functions (>= 0 while the grasp holds): cones, stability, joint limits."""
         model = self.model
+        phi = model.contact_forces(state)  # in the current contact frames (rolling tips)
         if self.exact_cone:
-            phi = state.phi
             tang = np.sqrt(np.sum(phi[:, :-1] ** 2, axis=1))
             cones = (self.mu * phi[:, -1] - tang) / self.force_scale
         else:
-            cones = model.grasp.cone_margins(state.phi.ravel()) / self.force_scale
+            cones = model.grasp.cone_margins(phi.ravel()) / self.force_scale
         stab = np.array([model.stability_margin(ev.T)])
         if self.limited.size:
             v = model.hand.to_tangent(state.q)[self.limited]
@@ -252,7 +253,7 @@ def _event_info(path: _Path, index: int, pt: _Point) -> tuple[str, str | None, s
     n = model.n
     if index < n:
         finger = model.grasp.contacts[index].finger
-        fn = float(pt.state.phi[index, -1])
+        fn = float(model.contact_forces(pt.state)[index, -1])
         mode = "separation" if fn <= 1e-6 * path.force_scale else "slip"
         return mode, finger, None
     if index == n:
@@ -489,7 +490,7 @@ def _result(
         displacement=model.displacement(final.state, reference.state),
         pose=final.state.pose.matrix(),
         q=final.state.q,
-        contact_forces=final.state.phi,
+        contact_forces=model.contact_forces(final.state),
         energy=energy,
         limiting_contact=contact,
         limiting_joint=joint,
@@ -499,7 +500,7 @@ def _result(
         path_alpha=np.array([p.alpha for p in pts]),
         path_q=np.array([p.state.q for p in pts]).reshape(len(pts), model.q0.size),
         path_pose=np.array([p.state.pose.matrix() for p in pts]).reshape(len(pts), 4, 4),
-        path_forces=np.array([p.state.phi for p in pts]).reshape(len(pts), model.n, model.m),
+        path_forces=np.array([model.contact_forces(p.state) for p in pts]).reshape(len(pts), model.n, model.m),
     )
 
 
@@ -540,7 +541,7 @@ class EquilibriumSolver:
             return self._prepared
         grasp, opts = self.grasp, self.opts
         grasp.check_determinate("equilibrium")
-        model = EquilibriumModel(grasp)
+        model = make_model(grasp)  # rolling tips: pingrasp.stability.rolling
         zero = np.zeros(6)
         diag: dict[str, Any] = {}
         rest_path = _Path(model, zero, zero, opts)

@@ -179,6 +179,10 @@ class EquilibriumModel:
             phi=state.phi + dz[self.slices[2]].reshape(self.n, self.m),
         )
 
+    def contact_forces(self, state: State) -> Array:
+        """Contact forces in the contact frames at ``state`` [N], shape (n, m)."""
+        return state.phi
+
     def displacement(self, state: State, reference: State) -> Array:
         """Object displacement from ``reference``: ``(dp, rotation vector)`` reduced, (mo,)."""
         dth = pin.log3(state.rotation @ reference.rotation.T)

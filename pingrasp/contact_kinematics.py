@@ -1,0 +1,106 @@
+"""Contact kinematics of a spherical fingertip on the object shapes (docs/model.md, "Rolling").
+
+A fingertip sphere of radius ``r`` and centre ``y`` (object frame) touches a convex shape at
+the surface point nearest to its centre. :func:`sphere_contact` returns that point, the
+inward normal there, the signed distance of the centre from the surface and the derivative
+of the normal with respect to the centre, ``∂n/∂y = −∇²d(y)``: the curvature of the surface
+offset by the distance, the term that makes a rolling contact differ from a fixed one. For
+a surface with principal curvatures ``κ_i`` the non-zero eigenvalues of ``−∂n/∂y`` are
+``κ_i / (1 + κ_i d)`` (a sphere or a disc of radius R: ``1 / (R + d)``; a flat face: 0).
+
+The tip touches (rigid) when ``d = r``; the penetration is ``r − d``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .exceptions import InputError
+from .objects import Box, Cylinder, Disc, Shape, Sphere
+
+Array = NDArray[np.float64]
+
+_PLANE = np.diag([1.0, 1.0, 0.0])
+
+
+class SphereContact(NamedTuple):
+    """Where a sphere centred at ``y`` touches a shape (everything in the object frame o).
+
+    Attributes:
+        point: the surface point nearest to the centre [m], shape (3,).
+        normal: the unit inward normal there, shape (3,).
+        distance: signed distance of the centre from the surface [m] (> 0 outside).
+        normal_derivative: ``∂normal/∂y`` [1/m], shape (3, 3), symmetric.
+    """
+
+    point: Array
+    normal: Array
+    distance: float
+    normal_derivative: Array
+
+
+def _radial_derivative(e: Array, rho: float) -> Array:
+    """``∂(−e)/∂y`` for ``e`` the in-plane radial unit vector at distance ``rho`` from z."""
+    return np.asarray(-(_PLANE - np.outer(e, e)) / rho)
+
+
+def _gap_derivative(normal: Array, dpoint: Array, distance: float) -> Array:
+    """``∂n/∂y`` for ``n = (c(y) − y) / |c(y) − y|`` with ``∂c/∂y = dpoint`` (an edge)."""
+    proj = np.eye(3) - np.outer(normal, normal)
+    out = proj @ (dpoint - np.eye(3)) / distance
+    return np.asarray(0.5 * (out + out.T))
+
+
+def sphere_contact(shape: Shape, y: Array) -> SphereContact:
+    """Contact of a sphere centred at ``y`` (object frame) with ``shape``.
+
+    Args:
+        shape: a :class:`Disc` (in the o x-y plane, z ignored), :class:`Sphere`,
+            :class:`Cylinder` or :class:`Box`.
+        y: the sphere centre in o [m], shape (3,).
+
+    Returns:
+        The contact point, inward normal, signed distance and normal derivative.
+
+    Raises:
+        InputError: a shape this module does not know, or a centre on the shape's axis or
+            centre (where the nearest point is not unique).
+    """
+    y = np.asarray(y, dtype=float)
+    if isinstance(shape, Disc | Sphere):
+        v = y * np.array([1.0, 1.0, 0.0]) if isinstance(shape, Disc) else y
+        rho = float(np.linalg.norm(v))
+        if rho <= 1e-12 * shape.radius:
+            raise InputError("tip_radius", "the fingertip centre is at the object's centre")
+        e = v / rho
+        proj = _PLANE if isinstance(shape, Disc) else np.eye(3)
+        dn = -(proj - np.outer(e, e)) / rho
+        return SphereContact(shape.radius * e, -e, rho - shape.radius, np.asarray(dn))
+    if isinstance(shape, Cylinder):
+        half = 0.5 * shape.length
+        rho = math.hypot(y[0], y[1])
+        point, normal, distance = shape.closest_point(y)
+        out_side, out_cap = rho - shape.radius, abs(y[2]) - half
+        if out_side > 0.0 and out_cap > 0.0:  # the rim circle
+            e = np.array([y[0] / rho, y[1] / rho, 0.0])
+            dpoint = shape.radius * (_PLANE - np.outer(e, e)) / rho
+            return SphereContact(point, normal, distance, _gap_derivative(normal, dpoint, distance))
+        if out_side >= out_cap:  # the side
+            if rho <= 1e-12 * shape.radius:
+                raise InputError("tip_radius", "the fingertip centre is on the cylinder's axis")
+            e = np.array([y[0] / rho, y[1] / rho, 0.0])
+            return SphereContact(point, normal, distance, _radial_derivative(e, rho))
+        return SphereContact(point, normal, distance, np.zeros((3, 3)))  # a cap (flat)
+    if isinstance(shape, Box):
+        half = shape.half_sizes
+        point, normal, distance = shape.closest_point(y)
+        clipped = np.abs(y) > half
+        if distance > 0.0 and int(np.count_nonzero(clipped)) > 1:  # an edge or a corner
+            dpoint = np.diag((~clipped).astype(float))
+            return SphereContact(point, normal, distance, _gap_derivative(normal, dpoint, distance))
+        return SphereContact(point, normal, distance, np.zeros((3, 3)))  # a face (flat)
+    raise InputError("object.shape", f"rolling fingertips on a {shape.name} are not supported")
