@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 from ..contact import contact_frame, skew
 from ..contact_kinematics import sphere_contact
 from ..grasp import Grasp
+from ..objects import Cylinder, Disc, Sphere
 from .model import EquilibriumModel, Evaluation, State
 
 Array = NDArray[np.float64]
@@ -53,12 +54,16 @@ class RollingAnchor:
         object_points: the object's material contact points in the object frame [m], (n, 3).
         frames: contact frames ``(t1, t2, n)`` there, object axes, shape (n, 3, 3).
         slip: tangential deflection of the tip springs there [m], shape (n, m − 1).
+        rotation: the object's rotation there, shape (3, 3).
+        tip_rotations: the tip frames' rotations there, shape (n, 3, 3).
     """
 
     tip_points: Array
     object_points: Array
     frames: Array
     slip: Array
+    rotation: Array
+    tip_rotations: Array
 
 
 @dataclass(frozen=True)
@@ -106,15 +111,29 @@ class RollingModel(EquilibriumModel):
             point_w = oMf.act(np.asarray(c.local_point, dtype=float))
             centres.append(oMf.actInv(point_w - c.tip_radius * frames_w[k][:, 2]))
         self.centres = np.array(centres)  # sphere centres in the tip frames (n, 3)
+        # in the plane, rolling on a circle is holonomic: the exact slip function is used
+        self.planar_exact = (
+            grasp.space.is_planar
+            and isinstance(grasp.shape, Disc | Sphere | Cylinder)
+            and not hand.has_coupling
+        )
+        self._circle_radius = float(getattr(grasp.shape, "radius", 0.0))
         super().__init__(grasp)
 
     # ------------------------------------------------------------ states
+    def _tip_rotations(self, q: Array) -> Array:
+        return np.array(
+            [self.hand.frame_placement(q, f.tip_frame_id).rotation for f in self.fingers]
+        )
+
     def _grasp_anchor(self) -> RollingAnchor:
         return RollingAnchor(
             tip_points=np.array(self.local_points, dtype=float),
             object_points=np.asarray(self.points_o, dtype=float).copy(),
             frames=np.asarray(self.frames_o, dtype=float).copy(),
             slip=np.zeros((self.n, self.m - 1)),
+            rotation=np.asarray(self.grasp.pose.rotation, dtype=float).copy(),
+            tip_rotations=self._tip_rotations(self.q0),
         )
 
     def initial_state(self) -> RollingState:
@@ -141,7 +160,13 @@ class RollingModel(EquilibriumModel):
                 n_w = rot @ sc.normal
                 points[k] = sc.point
                 frames[k] = self._frame_o(n_w, rot)
-                lam[k] = fa[:, :-1] @ state.phi[k, :-1] + n_w * state.phi[k, -1]
+                if self.planar_exact:  # φ_t along κ t, κ = (R + r) / ρ (1 when touching)
+                    y = rot.T @ (p - state.position)
+                    kappa = (self._circle_radius + self.radius[k]) / float(np.hypot(y[0], y[1]))
+                    tang = kappa * np.cross([0.0, 0.0, 1.0], n_w)
+                    lam[k] = tang * state.phi[k, 0] + n_w * state.phi[k, -1]
+                else:
+                    lam[k] = fa[:, :-1] @ state.phi[k, :-1] + n_w * state.phi[k, -1]
             else:
                 lam[k] = fa @ state.phi[k]
         return points, frames, lam, np.zeros(0)
@@ -177,12 +202,19 @@ class RollingModel(EquilibriumModel):
             centre = oMf.act(self.centres[k])
             n_w = state.rotation @ frames[k][:, 2]
             tips[k] = oMf.actInv(centre + self.radius[k] * n_w)
-            slip[k] = self.cs[k, :-1] * (phi[k, :-1] - self.phi0[k, :-1])
+            if self.planar_exact:  # the exact (holonomic) slip, the same multipliers
+                y = state.rotation.T @ (centre - state.position)
+                slip[k, 0] = self._planar_slip(state, anchor, k, y, oMf.rotation)
+                phi[k] = state.phi[k]
+            else:
+                slip[k] = self.cs[k, :-1] * (phi[k, :-1] - self.phi0[k, :-1])
         keep = ~self.rolls
         phi[keep] = state.phi[keep]
         frames[keep] = anchor.frames[keep]
         points[keep] = anchor.object_points[keep]
-        new = RollingAnchor(tips, points, frames, slip)
+        new = RollingAnchor(
+            tips, points, frames, slip, state.rotation.copy(), self._tip_rotations(state.q)
+        )
         return RollingState(state.q, state.position, state.rotation, phi, new)
 
     def retract(self, state: State, dz: Array) -> RollingState:
@@ -205,87 +237,99 @@ class RollingModel(EquilibriumModel):
         m1 = jv.T @ skew(lam) @ jw
         return np.asarray(np.where(self.anc_t, m1, m1.T))
 
+    def _planar_slip(
+        self, state: State, anchor: RollingAnchor, k: int, y: Array, tip_rot: Array
+    ) -> float:
+        """Exact planar slip ``s_a + S(z) − S(z_a)`` of contact k [m] (see the module doc)."""
+        rc = self._circle_radius
+        a = float(np.arctan2(y[1], y[0]))
+        c_a = anchor.object_points[k]
+        da = float(np.angle(np.exp(1j * (a - np.arctan2(c_a[1], c_a[0])))))
+        rel_o = state.rotation @ anchor.rotation.T
+        rel_f = tip_rot @ anchor.tip_rotations[k].T
+        d_o = float(np.arctan2(rel_o[1, 0], rel_o[0, 0]))
+        d_f = float(np.arctan2(rel_f[1, 0], rel_f[0, 0]))
+        return float(anchor.slip[k, 0] - (rc + self.radius[k]) * da - self.radius[k] * (d_o - d_f))
+
     def evaluate(self, state: State, wrench: Array) -> Evaluation:
         """Residual and tangent at ``state`` (anchor fixed) under the world wrench (6,)."""
         anchor = self._anchor_of(state)
-        m, n, nv, mo = self.m, self.n, self.nv, self.mo
+        m, n, nv = self.m, self.n, self.nv
         sx, sq, sf = self.slices
         b_lin, b_rot = self.B[:3], self.B[3:]
         rot, o = state.rotation, state.position
         r = np.zeros(self.size)
         t = np.zeros((self.size, self.size))
         r[sq] = self.kq * self.joint_deflection(state)
-        hq = np.zeros((nv, nv))
-        force = np.asarray(wrench, dtype=float)[:3].copy()
-        moment = np.asarray(wrench, dtype=float)[3:].copy()
-        txx = np.zeros((6, 6))  # ∂(f; m)/∂(δo, δθ)
-        txq = np.zeros((6, nv))  # ∂(f; m)/∂q
-        txf = np.zeros((6, n * m))
+        acc = _Accumulator(nv, n * m, np.asarray(wrench, dtype=float))
         points = np.empty((n, 3))
         for k in range(n):
             finger = self.fingers[k]
-            f0 = sf.start + k * m
-            tcols = slice(f0, f0 + m - 1)
+            f0 = k * m  # first force column of contact k (relative to the φ block)
+            tcols = list(range(f0, f0 + m - 1))
             ncol = f0 + m - 1
             fa = rot @ anchor.frames[k][:, self.comp]  # anchored contact axes, world (3, m)
-            ta = fa[:, :-1]
-            big_p, jp_a, jw = self.hand.point_jacobians(state.q, finger, anchor.tip_points[k])
-            big_c = o + rot @ anchor.object_points[k]
             phi_t, phi_n = state.phi[k, :-1], float(state.phi[k, -1])
-            lam_t = ta @ phi_t
-            if self.rolls[k]:
-                pn, jn, _ = self.hand.point_jacobians(state.q, finger, self.centres[k])
-                sc = sphere_contact(self.shape, rot.T @ (pn - o))
-                normal = rot @ sc.normal
-                hmat = phi_n * (rot @ sc.normal_derivative @ rot.T)  # φ_n ∂n/∂p
-                gap_n = self.radius[k] - sc.distance
-            else:
-                pn, jn = big_p, jp_a
-                normal = fa[:, -1]
-                hmat = np.zeros((3, 3))
-                gap_n = float(normal @ (big_p - big_c))
-            points[k] = pn if self.rolls[k] else big_p
-            lam_n = normal * phi_n
-            arm_t, arm_n = big_p - o, pn - o
-            sk_t, sk_n = skew(arm_t), skew(arm_n)
-            lx_t, lx_n = skew(lam_t), skew(lam_n)
-            # joint equations: Kq Δq + J_Pᵀ λ_t + J_pᵀ λ_n
-            r[sq] += jp_a.T @ lam_t + jn.T @ lam_n
-            hq += self._joint_hessian(state.q, k, jp_a, jw, anchor.tip_points[k], lam_t)
-            local_n = self.centres[k] if self.rolls[k] else anchor.tip_points[k]
-            hq += self._joint_hessian(state.q, k, jn, jw, local_n, lam_n)
-            hq += jn.T @ hmat @ jn
-            t[sq, sx] += (
-                -jp_a.T @ lx_t @ b_rot - jn.T @ lx_n @ b_rot + jn.T @ hmat @ (sk_n @ b_rot - b_lin)
-            )
-            t[sq, tcols] = jp_a.T @ ta
-            t[sq, ncol] = jn.T @ normal
-            # object equations: −Bᵀ (W + Σ (f; m))
-            force += lam_t + lam_n
-            moment += np.cross(arm_t, lam_t) + np.cross(arm_n, lam_n)
-            txq[:3] += hmat @ jn
-            txq[3:] += -lx_t @ jp_a - lx_n @ jn + sk_n @ hmat @ jn
-            txx[:3, :3] += -hmat
-            txx[:3, 3:] += -lx_t - lx_n + hmat @ sk_n
-            txx[3:, :3] += lx_t + lx_n - sk_n @ hmat
-            txx[3:, 3:] += -sk_t @ lx_t - sk_n @ lx_n + sk_n @ hmat @ sk_n
-            txf[:3, tcols.start - sf.start : tcols.stop - sf.start] = ta
-            txf[3:, tcols.start - sf.start : tcols.stop - sf.start] = sk_t @ ta
-            txf[:3, ncol - sf.start] = normal
-            txf[3:, ncol - sf.start] = sk_n @ normal
-            # constraint equations
             dphi = state.phi[k] - self.phi0[k]
-            r[tcols] = anchor.slip[k] + ta.T @ (big_p - big_c) - self.cs[k, :-1] * dphi[:-1]
-            r[ncol] = gap_n - self.cs[k, -1] * dphi[-1]
-            t[tcols, sq] = ta.T @ jp_a
-            t[tcols, sx] = ta.T @ (sk_t @ b_rot - b_lin)
-            t[ncol, sq] = normal @ jn
-            t[ncol, sx] = normal @ (sk_n @ b_rot - b_lin)
-        t[sq, sq] = self._kq_diag + hq
-        r[sx] = -self.B.T @ np.concatenate([force, moment])
-        t[sx, sx] = -self.B.T @ txx @ self.B
-        t[sx, sq] = -self.B.T @ txq
-        t[sx, sf] = -self.B.T @ txf
+            big_p, jp_a, jw = self.hand.point_jacobians(state.q, finger, anchor.tip_points[k])
+            if not self.rolls[k]:  # the fixed-point model
+                big_c = o + rot @ anchor.object_points[k]
+                acc.force(self, state, k, big_p, jp_a, jw, anchor.tip_points[k], fa, state.phi[k], tcols + [ncol])
+                gap = fa.T @ (big_p - big_c)
+                rows = [sf.start + c for c in tcols + [ncol]]
+                r[rows] = gap - self.cs[k] * dphi
+                t[rows, sq] = fa.T @ jp_a
+                t[rows, sx] = fa.T @ (skew(big_p - o) @ b_rot - b_lin)
+                points[k] = big_p
+                continue
+            pn, jn, _ = self.hand.point_jacobians(state.q, finger, self.centres[k])
+            y = rot.T @ (pn - o)
+            sc = sphere_contact(self.shape, y)
+            normal = rot @ sc.normal
+            dn = rot @ sc.normal_derivative @ rot.T  # ∂n/∂p, world
+            points[k] = pn + self.radius[k] * normal
+            arm_n = skew(pn - o)
+            # normal: φ_n along n(y) through the centre; row r − d − cs_n (φ_n − φ₀n)
+            acc.force(self, state, k, pn, jn, jw, self.centres[k], normal[:, None], np.array([phi_n]), [ncol], phi_n * dn)
+            row = sf.start + ncol
+            r[row] = self.radius[k] - sc.distance - self.cs[k, -1] * dphi[-1]
+            t[row, sq] = normal @ jn
+            t[row, sx] = normal @ (arm_n @ b_rot - b_lin)
+            rows = [sf.start + c for c in tcols]
+            if self.planar_exact:
+                # tangential: φ_t along v = κ t through the centre, plus the couple r φ_t e_z
+                rc = self._circle_radius
+                rho = float(np.hypot(y[0], y[1]))
+                tang = np.cross([0.0, 0.0, 1.0], normal)
+                v = (rc + self.radius[k]) / rho * tang
+                hess_a = np.zeros((3, 3))
+                hess_a[:2, :2] = np.array(
+                    [[2 * y[0] * y[1], y[1] ** 2 - y[0] ** 2], [y[1] ** 2 - y[0] ** 2, -2 * y[0] * y[1]]]
+                ) / rho**4
+                ha = (rc + self.radius[k]) * rot @ hess_a @ rot.T
+                acc.force(self, state, k, pn, jn, jw, self.centres[k], v[:, None], phi_t, tcols, -float(phi_t[0]) * ha)
+                ez = np.array([0.0, 0.0, 1.0])
+                acc.couple(self, state.q, jw, self.radius[k] * ez, float(phi_t[0]), tcols[0])
+                tip_rot = self.hand.frame_placement(state.q, finger.tip_frame_id).rotation
+                r[rows[0]] = self._planar_slip(state, anchor, k, y, tip_rot) - self.cs[k, 0] * dphi[0]
+                t[rows[0], sq] = v @ jn + self.radius[k] * ez @ jw
+                t[rows[0], sx] = v @ (arm_n @ b_rot - b_lin) - self.radius[k] * ez @ b_rot
+            else:
+                # tangential: anchored material points, anchored axes (rotating with o)
+                ta = fa[:, :-1]
+                big_c = o + rot @ anchor.object_points[k]
+                acc.force(self, state, k, big_p, jp_a, jw, anchor.tip_points[k], ta, phi_t, tcols)
+                r[rows] = anchor.slip[k] + ta.T @ (big_p - big_c) - self.cs[k, :-1] * dphi[:-1]
+                t[rows, sq] = ta.T @ jp_a
+                t[rows, sx] = ta.T @ (skew(big_p - o) @ b_rot - b_lin)
+        t[sq, sq] = self._kq_diag + acc.hq
+        r[sq] += acc.rq
+        t[sq, sx] = acc.tqx @ self.B
+        t[sq, sf] = acc.tqf
+        r[sx] = -self.B.T @ np.concatenate([acc.f, acc.m])
+        t[sx, sx] = -self.B.T @ acc.txx @ self.B
+        t[sx, sq] = -self.B.T @ acc.txq
+        t[sx, sf] = -self.B.T @ acc.txf
         t[sf, sf] = self._neg_cs_diag
         if self.inactive_idx.size:
             idx = self.inactive_idx
@@ -293,5 +337,89 @@ class RollingModel(EquilibriumModel):
             t[idx, :] = 0.0
             t[:, idx] = 0.0
             t[idx, idx] = 1.0
-        del mo
         return Evaluation(r=r, T=t, points=points)
+
+
+class _Accumulator:
+    """Sums the joint and object equations of contact forces and their derivatives.
+
+    A force ``λ = D φ`` (``D`` the world directions of some force columns) acts at a point
+    ``x`` of a fingertip (Jacobian ``J``) and on the object at the same place. Its
+    direction may depend on the tip centre relative to the object: ``δλ = −[λ]× δθ +
+    Hλ u + D δφ`` with ``u = J_p δq − δo + [p − o]× δθ`` and ``Hλ`` given (0 for axes
+    rotating with the object); then ``x`` is the centre p.
+    """
+
+    def __init__(self, nv: int, nf: int, wrench: Array) -> None:
+        self.rq = np.zeros(nv)
+        self.hq = np.zeros((nv, nv))
+        self.tqx = np.zeros((nv, 6))  # ∂r_q/∂(δo, δθ)
+        self.tqf = np.zeros((nv, nf))
+        self.f = wrench[:3].copy()
+        self.m = wrench[3:].copy()
+        self.txx = np.zeros((6, 6))  # ∂(f; m)/∂(δo, δθ)
+        self.txq = np.zeros((6, nv))
+        self.txf = np.zeros((6, nf))
+
+    def force(
+        self,
+        model: RollingModel,
+        state: State,
+        k: int,
+        x: Array,
+        jx: Array,
+        jw: Array,
+        local: Array,
+        dirs: Array,
+        phis: Array,
+        cols: list[int],
+        h_lam: Array | None = None,
+    ) -> None:
+        """Add the force ``dirs @ phis`` (force columns ``cols``) acting at ``x``.
+
+        Args:
+            model: the model (joint Hessians).
+            state: the state.
+            k: the contact.
+            x: the point of the tip where the force acts, world [m], shape (3,).
+            jx: its linear-velocity Jacobian, shape (3, nv).
+            jw: the tip's angular-velocity Jacobian, shape (3, nv).
+            local: ``x`` in the tip frame [m], shape (3,).
+            dirs: world directions of the force columns, shape (3, c).
+            phis: the force components, shape (c,) [N].
+            cols: the force columns (in the φ block), length c.
+            h_lam: ``Hλ`` (see the class doc), shape (3, 3); None: 0.
+        """
+        h_lam = np.zeros((3, 3)) if h_lam is None else h_lam
+        lam = dirs @ phis
+        o = state.position
+        sk = skew(x - o)
+        lx = skew(lam)
+        self.rq += jx.T @ lam
+        self.hq += model._joint_hessian(state.q, k, jx, jw, local, lam) + jx.T @ h_lam @ jx
+        self.tqx[:, 3:] += -jx.T @ lx
+        self.tqx[:, :3] += -jx.T @ h_lam
+        self.tqx[:, 3:] += jx.T @ h_lam @ sk
+        self.tqf[:, cols] += jx.T @ dirs
+        self.f += lam
+        self.m += np.cross(x - o, lam)
+        self.txq[:3] += h_lam @ jx
+        self.txq[3:] += -lx @ jx + sk @ h_lam @ jx
+        self.txx[:3, :3] += -h_lam
+        self.txx[:3, 3:] += -lx + h_lam @ sk
+        self.txx[3:, :3] += lx - sk @ h_lam
+        self.txx[3:, 3:] += -sk @ lx + sk @ h_lam @ sk
+        self.txf[:3, cols] += dirs
+        self.txf[3:, cols] += sk @ dirs
+
+    def couple(self, model: RollingModel, q: Array, jw: Array, arm: Array, phi: float, col: int) -> None:
+        """Add a world-fixed couple ``φ · arm`` on the tip (reaction on the object)."""
+        tau = phi * arm
+        self.rq += jw.T @ tau
+        # ∂(J_wᵀ τ)/∂q: each joint axis is turned by the joints before it (0 in the plane,
+        # where every axis is +z)
+        m1 = jw.T @ skew(tau) @ jw  # m1[i, j] = τ·(w_j × w_i)
+        self.hq += np.where(model.anc_t, m1, 0.0)
+        self.tqf[:, col] += jw.T @ arm
+        self.m += tau
+        self.txf[3:, col] += arm
