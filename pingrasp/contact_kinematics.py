@@ -96,11 +96,43 @@ def sphere_contact(shape: Shape, y: Array) -> SphereContact:
             return SphereContact(point, normal, distance, _radial_derivative(e, rho))
         return SphereContact(point, normal, distance, np.zeros((3, 3)))  # a cap (flat)
     if isinstance(shape, Box):
-        half = shape.half_sizes
+        halves = shape.half_sizes
         point, normal, distance = shape.closest_point(y)
-        clipped = np.abs(y) > half
+        clipped = np.abs(y) > halves
         if distance > 0.0 and int(np.count_nonzero(clipped)) > 1:  # an edge or a corner
             dpoint = np.diag((~clipped).astype(float))
             return SphereContact(point, normal, distance, _gap_derivative(normal, dpoint, distance))
         return SphereContact(point, normal, distance, np.zeros((3, 3)))  # a face (flat)
     raise InputError("object.shape", f"rolling fingertips on a {shape.name} are not supported")
+
+
+def frame_derivative(normal: Array) -> Array:
+    """Derivative of :func:`pingrasp.contact.contact_frame` with respect to the normal.
+
+    The frame ``(t1, t2, n)``: ``t1 = (e × n)/|e × n|`` with ``e = e_z`` (``e_y`` when n is
+    along ±z), ``t2 = n × t1``; for a unit normal ``n``.
+
+    Args:
+        normal: the unit normal, shape (3,).
+
+    Returns:
+        ``D`` with ``D[:, c, j] = ∂F[:, c]/∂n_j``, shape (3, 3, 3).
+    """
+    n = np.asarray(normal, dtype=float)
+    e = np.array([0.0, 0.0, 1.0])
+    u = np.cross(e, n)
+    if np.linalg.norm(u) < 1e-9:
+        e = np.array([0.0, 1.0, 0.0])
+        u = np.cross(e, n)
+    norm = float(np.linalg.norm(u))
+    t1 = u / norm
+    cross_e = np.array([np.cross(e, col) for col in np.eye(3)]).T  # ∂u/∂n = [e]×
+    dt1 = (np.eye(3) - np.outer(t1, t1)) @ cross_e / norm
+    skew_n = np.array([[0.0, -n[2], n[1]], [n[2], 0.0, -n[0]], [-n[1], n[0], 0.0]])
+    skew_t1 = np.array([[0.0, -t1[2], t1[1]], [t1[2], 0.0, -t1[0]], [-t1[1], t1[0], 0.0]])
+    dt2 = -skew_t1 + skew_n @ dt1  # d(n × t1) = dn × t1 + n × dt1
+    out = np.empty((3, 3, 3))
+    out[:, 0, :] = dt1
+    out[:, 1, :] = dt2
+    out[:, 2, :] = np.eye(3)
+    return out

@@ -35,6 +35,11 @@ Schema (the full reference, with every default, is ``docs/grasp_file.md``)::
     cone = "exact"                 # optional: "exact" or "pyramid"
     object_dofs = [0, 1, 2, 3, 4, 5]   # optional, spatial only
     contact_tol = 1e-6             # optional [m]: allowed tip-surface gap
+    tip_geometry = "centre"        # optional: what hand.fingers[].tip_radius r means:
+                                   #   "centre" (default): the finger's tip point is the
+                                   #   sphere centre, r from the surface; "surface": the
+                                   #   tip point touches, the centre is r outward
+    rolling = true                 # optional: tip spheres roll (default) or stay fixed
 
     [[contacts]]                   # one table per contact
     finger = "finger1_tip"
@@ -80,7 +85,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .exceptions import IKError, InputError, ModelLoadError, PinGraspError, UnknownNameError
-from .grasp import CONTACT_TOL, MAX_COMPLIANCE, MAX_MU, MIN_COMPLIANCE, Grasp
+from .grasp import CONTACT_TOL, MAX_COMPLIANCE, MAX_MU, MIN_COMPLIANCE, TIP_GEOMETRIES, Grasp
 from .hand import EXAMPLE_ROBOT_DATA_HANDS, HAND_ROOT_LINKS, FingerSpec, Hand, available_hands
 from .objects import SHAPES, Pose, Shape, shape_from_dict
 from .safety import check_urdf_file
@@ -122,6 +127,8 @@ _GRASP_KEYS = (
     "cone",
     "object_dofs",
     "contact_tol",
+    "tip_geometry",
+    "rolling",
 )
 _CONTACT_KEYS = ("finger", "preload", "surface", "mu", "compliance")
 _LOAD_KEYS = ("gravity", "wrench")
@@ -553,6 +560,14 @@ def _grasp_kwargs(
         kwargs["object_dofs"] = _dofs(t["object_dofs"], "grasp.object_dofs")
     if "contact_tol" in t:
         kwargs["contact_tol"] = _number(t["contact_tol"], "grasp.contact_tol", positive=True)
+    if "tip_geometry" in t:  # what a tip radius means (docs/model.md, "Rolling fingertips")
+        kwargs["tip_geometry"] = _choice(
+            t["tip_geometry"], "grasp.tip_geometry", TIP_GEOMETRIES, "tip geometry"
+        )
+    if "rolling" in t:
+        if not isinstance(t["rolling"], bool):
+            raise InputError("grasp.rolling", f"expected true or false, got {t['rolling']!r}")
+        kwargs["rolling"] = t["rolling"]
     return kwargs
 
 
@@ -955,6 +970,11 @@ def grasp_to_dict(
     gap = _max_gap(grasp)
     if gap > CONTACT_TOL:
         g["contact_tol"] = float(2.0 * gap)
+    geometry = _tip_geometry(grasp)
+    if geometry != "centre":
+        g["tip_geometry"] = geometry
+    if any(not c.rolling for c in grasp.contacts):
+        g["rolling"] = False
     out["grasp"] = g
 
     contacts = []
@@ -1056,6 +1076,17 @@ def _hand_spec(hand: Hand, base_dir: str | os.PathLike[str] | None) -> str:
         return Path(os.path.relpath(urdf, Path(base_dir).resolve())).as_posix()
     except ValueError:  # another drive (Windows)
         return str(urdf)
+
+
+def _tip_geometry(grasp: Grasp) -> str:
+    """``"surface"`` when every tip sphere's finger point is its contact point, else centre."""
+    rounded = [c for c in grasp.contacts if c.tip_radius > 0]
+    if rounded and all(
+        np.allclose(grasp.hand.finger(c.finger).tip_center, c.local_point, rtol=0, atol=1e-9)
+        for c in rounded
+    ):
+        return "surface"
+    return "centre"
 
 
 def _finger_dict(finger: Any) -> dict[str, Any]:

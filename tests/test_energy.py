@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from canonical import allegro, paper
 
 from pingrasp.casestudy import TASK_DIRECTIONS
 from pingrasp.exceptions import InputError, SolverError, UnknownNameError
+from pingrasp.grasp import Grasp
 from pingrasp.stability import max_disturbance
 from pingrasp.stability.energy import MinEnergyResult, min_destabilising_energy, work_along_path
 
@@ -38,9 +41,16 @@ def test_work_equals_energy_through_a_fold_and_with_compliant_tips() -> None:
     assert res.mode == "instability"
 
 
+def _fixed_tips(grasp: Grasp) -> Grasp:
+    """The grasp with its tip spheres kept at fixed contact points (no rolling): these
+    tests check the work rule; rolling tips are path-dependent in 3D, and their energy
+    balance holds to the discretisation of the path (tests/test_rolling.py)."""
+    return grasp.replace(contacts=[dataclasses.replace(c, rolling=False) for c in grasp.contacts])
+
+
 def test_work_equals_energy_in_3d() -> None:
     """Allegro, a force along −y with the weight along −z (the object turns in 3D)."""
-    grasp = allegro(3)
+    grasp = _fixed_tips(allegro(3))
     d = np.array([0.0, -1.0, 0.0, 0.0, 0.0, 0.0])
     res = max_disturbance(grasp, d, **DENSE)
     assert np.linalg.norm(res.displacement[3:]) > 1e-3  # a real rotation [rad]
@@ -52,7 +62,7 @@ def test_work_of_a_moment_in_3d_uses_the_angular_velocity(d: list[float]) -> Non
     """A moment does work m·ω with ω = J_l(θ) θ' the world angular velocity, not m·θ'
     (the rotation here is ~0.14 rad about a turning axis: m·θ' is off by 5e-5 to 1e-3).
     With it, work = energy again (the weight has no moment), measured ≤ 5e-9."""
-    grasp = allegro(3)
+    grasp = _fixed_tips(allegro(3))
     res = max_disturbance(grasp, d, step=0.004, max_step=0.004)
     assert np.linalg.norm(res.displacement[3:]) > 0.1
     assert work_along_path(res, grasp) == pytest.approx(res.energy, rel=WORK_REL)

@@ -16,7 +16,8 @@ from pingrasp.grasp import Grasp
 from pingrasp.hand import Hand, example_robot_data_share
 from pingrasp.objects import Pose
 from pingrasp.stability import MODE_DESCRIPTIONS, StabilityResult, max_disturbance
-from pingrasp.stability.model import EquilibriumModel, State
+from pingrasp.stability.model import State
+from pingrasp.stability.rolling import RollingModel, make_model
 
 METHODS = ("equilibrium", "linear", "incremental")
 OPTIONS = {"equilibrium": {}, "linear": {}, "incremental": {"step": 0.05}}
@@ -63,9 +64,12 @@ def test_allegro_runs_through_every_method(
             assert hi - lo == pytest.approx(0.05, rel=1e-9)
         if method == "equilibrium":
             # an equilibrium at the limit (residual forces ≪ the 1e-7 N cone tolerance;
-            # Newton stops at a 1e-6 scaled step, leaving ~1e-10 N), contact on its cone
-            model = EquilibriumModel(grasp)
+            # Newton stops at a 1e-6 scaled step, leaving ~1e-10 N), contact on its cone;
+            # the tips roll: the model anchored at the limit's own touching points
+            model = make_model(grasp)
             state = State(res.q, res.pose[:3, 3], res.pose[:3, :3], res.contact_forces)
+            if isinstance(model, RollingModel):
+                state = model.reanchor(state)
             wrench = grasp.base_load + grasp.space.object_basis @ res.wrench
             assert np.max(np.abs(model.evaluate(state, wrench).r)) < 1e-8
             margins = grasp.cone_margins(res.contact_forces.ravel())
@@ -121,8 +125,11 @@ def test_results_are_invariant_under_a_rigid_motion_of_the_scene(
     n_fingers: int,
 ) -> None:
     """Hand mounted through a random rotation + translation; object pose, gravity and
-    directions moved alike. Equilibrium: α to 1e-6 relative (measured ≤ 2e-10; the two
-    runs differ by round-off, located to 1e-8); linear and incremental to round-off."""
+    directions moved alike. Equilibrium: α to 2e-5 relative: the tips roll (12 mm spheres)
+    and in 3D rolling is path-dependent, so the answer carries the continuation's
+    discretisation error, and the two runs take different steps (the step scale is set in
+    world axes): measured 9e-6 (with fixed contact points ≤ 2e-10); linear and incremental
+    to round-off."""
     transform, hand = moved_scene
     rot, trans = transform[:3, :3], transform[:3, 3]
     base = allegro(n_fingers)
@@ -140,7 +147,7 @@ def test_results_are_invariant_under_a_rigid_motion_of_the_scene(
         gravity=rot @ np.array([0.0, 0.0, -9.81]),
     )
     np.testing.assert_allclose(moved.preload_vector(), base.preload_vector(), atol=1e-12)
-    for method, rel in (("equilibrium", 1e-6), ("linear", 1e-12), ("incremental", 1e-12)):
+    for method, rel in (("equilibrium", 2e-5), ("linear", 1e-12), ("incremental", 1e-12)):
         indices = range(6) if method != "incremental" else (1, 4)  # Algorithm 1 is slow
         for k in indices:
             a = allegro_results[n_fingers, method, k]

@@ -27,8 +27,8 @@ from scipy.optimize import brentq
 from ..exceptions import InputError, SolverError
 from ..grasp import Grasp
 from .model import EquilibriumModel, Evaluation, State
-from .rolling import make_model
 from .result import StabilityResult
+from .rolling import make_model
 
 Array = NDArray[np.float64]
 
@@ -300,7 +300,10 @@ def _follow(
             ds_used = min(ds, (target - anchor.alpha) / (tau[-1] * path.sigma[-1]))
             new = path.correct(anchor, tau, ds_used, alpha_fixed=target)
         else:
-            new = path.correct(anchor, tau, ds, guess=guess, newton_tol=opts.path_tol)
+            # a path-dependent model (3D rolling tips) keeps every point as history: those
+            # are corrected as tightly as the limit
+            tol = opts.newton_tol if getattr(path.model, "path_dependent", False) else opts.path_tol
+            new = path.correct(anchor, tau, ds, guess=guess, newton_tol=tol)
             if new is not None and new.y is not None:
                 # a corrector that lands far from its predictor may be on another branch
                 # of solutions (or past an event and back): take a shorter step instead
@@ -500,7 +503,9 @@ def _result(
         path_alpha=np.array([p.alpha for p in pts]),
         path_q=np.array([p.state.q for p in pts]).reshape(len(pts), model.q0.size),
         path_pose=np.array([p.state.pose.matrix() for p in pts]).reshape(len(pts), 4, 4),
-        path_forces=np.array([model.contact_forces(p.state) for p in pts]).reshape(len(pts), model.n, model.m),
+        path_forces=np.array([model.contact_forces(p.state) for p in pts]).reshape(
+            len(pts), model.n, model.m
+        ),
     )
 
 

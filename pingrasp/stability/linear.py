@@ -18,6 +18,7 @@ from ..exceptions import InputError
 from ..grasp import Grasp
 from ..stiffness import saddle_solve
 from .result import StabilityResult
+from .rolling import rolling_linear_solve, uses_rolling
 
 Array = NDArray[np.float64]
 
@@ -92,7 +93,8 @@ def linear_limits(grasp: Grasp, directions: Array) -> dict[str, Array]:
     Returns:
         Dict of arrays: ``alpha`` (k,), ``contact`` (k,) index of the limiting contact,
         ``separation`` (k,) bool, ``phi_base`` (n m,), ``phi_dir`` (k, n m), ``dx_dir``
-        (k, mo) displacement per unit α, ``dx_base`` (mo,), ``base_ok`` bool.
+        (k, mo) displacement per unit α, ``dx_base`` (mo,), ``base_ok`` bool; with rolling
+        tips also ``dq_dir`` (k, nv) and ``dq_base`` (nv,), the joint deflections.
 
     Raises:
         DegenerateGraspError: an object motion is unresisted, a contact force is
@@ -104,8 +106,14 @@ def linear_limits(grasp: Grasp, directions: Array) -> dict[str, Array]:
     basis = grasp.space.object_basis
     w0 = basis.T @ grasp.base_load
     g, c = grasp.grasp_map(), grasp.contact_compliance()
-    dx0, dphi0 = saddle_solve(g, c, w0[None, :])
-    dxd, dphid = saddle_solve(g, c, d)
+    extra: dict[str, Array] = {}
+    if uses_rolling(grasp):  # the first-order rolling stiffness (docs/model.md)
+        dx0, dq0, dphi0 = rolling_linear_solve(grasp, w0[None, :])
+        dxd, dqd, dphid = rolling_linear_solve(grasp, d)
+        extra = {"dq_base": dq0[0], "dq_dir": dqd}
+    else:
+        dx0, dphi0 = saddle_solve(g, c, w0[None, :])
+        dxd, dphid = saddle_solve(g, c, d)
     n, m = grasp.n_contacts, grasp.space.n_components
     phib = grasp.preload_vector() + dphi0[0]
     base_ok = bool(np.all(grasp.cone_margins(phib) >= 0))
@@ -150,6 +158,7 @@ def linear_limits(grasp: Grasp, directions: Array) -> dict[str, Array]:
         "dx_dir": dxd,
         "dx_base": dx0[0],
         "base_ok": np.array(base_ok),
+        **extra,
     }
 
 
@@ -184,6 +193,8 @@ def solve_linear(
     jc = grasp.hand_jacobian()
     dphi = phi - grasp.preload_vector()
     dq = -(jc.T @ dphi) / grasp.gains
+    if "dq_dir" in lim:  # rolling tips: the joints from the full first-order system
+        dq = lim["dq_base"] + alpha * lim["dq_dir"][0]
     q = grasp.hand.from_tangent(grasp.hand.to_tangent(grasp.q) + dq)
     pose = grasp.pose.moved(basis @ (lim["dx_base"] + dx)).matrix()
     energy = 0.5 * alpha**2 * float(d @ lim["dx_dir"][0])

@@ -37,7 +37,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..contact import contact_frame, skew
-from ..contact_kinematics import sphere_contact
+from ..contact_kinematics import frame_derivative, sphere_contact
 from ..grasp import Grasp
 from ..objects import Cylinder, Disc, Sphere
 from .model import EquilibriumModel, Evaluation, State
@@ -77,9 +77,23 @@ class RollingState(State):
     anchor: RollingAnchor | None = None
 
 
+def rolls(grasp: Grasp) -> list[bool]:
+    """Which contacts roll: a tip sphere (``r > 0``), ``rolling`` set, rigid in shear.
+
+    A tip compliant in shear (``cs_t > 0``) keeps the fixed-point model: its contact patch
+    sticks to the object while the tip shears, which this model does not describe
+    (docs/model.md, "Rolling fingertips").
+    """
+    tang = list(grasp.space.contact_components)[:-1]
+    return [
+        bool(c.rolling and c.tip_radius > 0 and not np.any(np.asarray(c.compliance)[tang] > 0))
+        for c in grasp.contacts
+    ]
+
+
 def uses_rolling(grasp: Grasp) -> bool:
-    """True when some contact of ``grasp`` has a rolling tip sphere (``r > 0``)."""
-    return any(c.rolling and c.tip_radius > 0 for c in grasp.contacts)
+    """True when some contact of ``grasp`` rolls (see :func:`rolls`)."""
+    return any(rolls(grasp))
 
 
 def make_model(grasp: Grasp) -> EquilibriumModel:
@@ -99,9 +113,13 @@ class RollingModel(EquilibriumModel):
     def __init__(self, grasp: Grasp, roll_all: bool = False) -> None:
         self.shape = grasp.shape
         self.radius = np.array([c.tip_radius for c in grasp.contacts], dtype=float)
-        self.rolls = np.array(
-            [roll_all or (c.rolling and c.tip_radius > 0) for c in grasp.contacts], dtype=bool
-        )
+        self.rolls = np.array(rolls(grasp), dtype=bool) | roll_all
+        #: contacts whose tip sphere would roll but is compliant in shear (kept fixed)
+        self.fixed_sheared = [
+            c.finger
+            for c, rolling in zip(grasp.contacts, self.rolls, strict=True)
+            if c.rolling and c.tip_radius > 0 and not rolling
+        ]
         hand = grasp.hand
         frames_w = grasp.contact_frames()
         centres = []
@@ -118,6 +136,9 @@ class RollingModel(EquilibriumModel):
             and not hand.has_coupling
         )
         self._circle_radius = float(getattr(grasp.shape, "radius", 0.0))
+        #: the states carry history (the anchors) unless every rolling contact is planar
+        #: exact: the continuation then corrects every point to the final tolerance
+        self.path_dependent = bool(np.any(self.rolls)) and not self.planar_exact
         super().__init__(grasp)
 
     # ------------------------------------------------------------ states
@@ -145,31 +166,36 @@ class RollingModel(EquilibriumModel):
         anchor = getattr(state, "anchor", None)
         return anchor if anchor is not None else self._grasp_anchor()
 
-    def _current(self, state: State) -> tuple[Array, Array, Array, Array]:
-        """Current contact points (object frame), frames (object axes), world forces, (n, 3)."""
+    def _current(self, state: State) -> tuple[Array, Array, Array]:
+        """Contact points, frames and world contact forces at ``state``.
+
+        Returns:
+            The contact points in the object frame (n, 3) [m] (the touching points for
+            rolling contacts), the frames in object axes (n, 3, 3) and the world contact
+            forces (n, 3) [N].
+        """
         anchor = self._anchor_of(state)
         rot = state.rotation
         points = anchor.object_points.copy()
         frames = anchor.frames.copy()
         lam = np.empty((self.n, 3))
         for k in range(self.n):
-            fa = rot @ anchor.frames[k][:, self.comp]
-            if self.rolls[k]:
-                p = self.hand.point_position(state.q, self.fingers[k], self.centres[k])
-                sc = sphere_contact(self.shape, rot.T @ (p - state.position))
-                n_w = rot @ sc.normal
-                points[k] = sc.point
-                frames[k] = self._frame_o(n_w, rot)
-                if self.planar_exact:  # φ_t along κ t, κ = (R + r) / ρ (1 when touching)
-                    y = rot.T @ (p - state.position)
-                    kappa = (self._circle_radius + self.radius[k]) / float(np.hypot(y[0], y[1]))
-                    tang = kappa * np.cross([0.0, 0.0, 1.0], n_w)
-                    lam[k] = tang * state.phi[k, 0] + n_w * state.phi[k, -1]
-                else:
-                    lam[k] = fa[:, :-1] @ state.phi[k, :-1] + n_w * state.phi[k, -1]
+            if not self.rolls[k]:
+                lam[k] = (rot @ anchor.frames[k])[:, self.comp] @ state.phi[k]
+                continue
+            p = self.hand.point_position(state.q, self.fingers[k], self.centres[k])
+            y = rot.T @ (p - state.position)
+            sc = sphere_contact(self.shape, y)
+            n_w = rot @ sc.normal
+            points[k] = sc.point
+            frames[k] = self._frame_o(n_w, rot)
+            if self.planar_exact:  # φ_t along κ t, κ = (R + r) / ρ (1 when touching)
+                kappa = (self._circle_radius + self.radius[k]) / float(np.hypot(y[0], y[1]))
+                tang = kappa * np.cross([0.0, 0.0, 1.0], n_w)
+                lam[k] = tang * state.phi[k, 0] + n_w * state.phi[k, -1]
             else:
-                lam[k] = fa @ state.phi[k]
-        return points, frames, lam, np.zeros(0)
+                lam[k] = (rot @ frames[k])[:, self.comp] @ state.phi[k]
+        return points, frames, lam
 
     def _frame_o(self, normal_w: Array, rotation: Array) -> Array:
         """Contact frame (object axes) for a world normal, with the grasp's convention."""
@@ -179,43 +205,43 @@ class RollingModel(EquilibriumModel):
 
     def contact_forces(self, state: State) -> Array:
         """Contact forces in the current contact frames [N], shape (n, m)."""
-        _, frames, lam, _ = self._current(state)
+        _, frames, lam = self._current(state)
         out = np.empty((self.n, self.m))
         for k in range(self.n):
             out[k] = (state.rotation @ frames[k][:, self.comp]).T @ lam[k]
         return out
 
     def reanchor(self, state: State) -> RollingState:
-        """The same physical state, anchored at its own contact points.
+        """The same physical state, anchored at its own touching points.
 
-        The world contact force is kept: its components are taken in the new frames, and
-        the tangential spring deflection is the one that force implies.
+        The multipliers are kept (they are components in the current contact frame); the
+        slip there is carried over (the exact one in the plane, the anchored increment
+        added in 3D).
         """
         anchor = self._anchor_of(state)
-        points, frames, _, _ = self._current(state)
-        phi = self.contact_forces(state)
+        points, frames, _ = self._current(state)
         tips = anchor.tip_points.copy()
         slip = anchor.slip.copy()
-        for k in np.flatnonzero(self.rolls):
+        rot, o = state.rotation, state.position
+        for k in map(int, np.flatnonzero(self.rolls)):
             finger = self.fingers[k]
             oMf = self.hand.frame_placement(state.q, finger.tip_frame_id)
             centre = oMf.act(self.centres[k])
-            n_w = state.rotation @ frames[k][:, 2]
+            n_w = rot @ frames[k][:, 2]
             tips[k] = oMf.actInv(centre + self.radius[k] * n_w)
-            if self.planar_exact:  # the exact (holonomic) slip, the same multipliers
-                y = state.rotation.T @ (centre - state.position)
+            if self.planar_exact:
+                y = rot.T @ (centre - o)
                 slip[k, 0] = self._planar_slip(state, anchor, k, y, oMf.rotation)
-                phi[k] = state.phi[k]
             else:
-                slip[k] = self.cs[k, :-1] * (phi[k, :-1] - self.phi0[k, :-1])
+                ta = (rot @ anchor.frames[k][:, self.comp])[:, :-1]
+                big_p = oMf.act(anchor.tip_points[k])
+                big_c = o + rot @ anchor.object_points[k]
+                slip[k] = anchor.slip[k] + ta.T @ (big_p - big_c)
         keep = ~self.rolls
-        phi[keep] = state.phi[keep]
         frames[keep] = anchor.frames[keep]
         points[keep] = anchor.object_points[keep]
-        new = RollingAnchor(
-            tips, points, frames, slip, state.rotation.copy(), self._tip_rotations(state.q)
-        )
-        return RollingState(state.q, state.position, state.rotation, phi, new)
+        new = RollingAnchor(tips, points, frames, slip, rot.copy(), self._tip_rotations(state.q))
+        return RollingState(state.q, state.position, state.rotation, state.phi.copy(), new)
 
     def retract(self, state: State, dz: Array) -> RollingState:
         """The state moved by ``dz = (ξ, dq, dφ)`` from ``state``, anchored at ``state``."""
@@ -230,7 +256,9 @@ class RollingModel(EquilibriumModel):
         )
 
     # ------------------------------------------------------------ residual
-    def _joint_hessian(self, q: Array, k: int, jv: Array, jw: Array, local: Array, lam: Array) -> Array:
+    def _joint_hessian(
+        self, q: Array, k: int, jv: Array, jw: Array, local: Array, lam: Array
+    ) -> Array:
         """``∂(Jvᵀ λ)/∂q`` for a constant world force λ on a point of finger k's tip."""
         if self.coupled:
             return self.hand.contact_hessian_term(q, self.fingers[k], local, lam)
@@ -274,9 +302,20 @@ class RollingModel(EquilibriumModel):
             big_p, jp_a, jw = self.hand.point_jacobians(state.q, finger, anchor.tip_points[k])
             if not self.rolls[k]:  # the fixed-point model
                 big_c = o + rot @ anchor.object_points[k]
-                acc.force(self, state, k, big_p, jp_a, jw, anchor.tip_points[k], fa, state.phi[k], tcols + [ncol])
+                acc.force(
+                    self,
+                    state,
+                    k,
+                    big_p,
+                    jp_a,
+                    jw,
+                    anchor.tip_points[k],
+                    fa,
+                    state.phi[k],
+                    [*tcols, ncol],
+                )
                 gap = fa.T @ (big_p - big_c)
-                rows = [sf.start + c for c in tcols + [ncol]]
+                rows = [sf.start + c for c in [*tcols, ncol]]
                 r[rows] = gap - self.cs[k] * dphi
                 t[rows, sq] = fa.T @ jp_a
                 t[rows, sx] = fa.T @ (skew(big_p - o) @ b_rot - b_lin)
@@ -289,39 +328,95 @@ class RollingModel(EquilibriumModel):
             dn = rot @ sc.normal_derivative @ rot.T  # ∂n/∂p, world
             points[k] = pn + self.radius[k] * normal
             arm_n = skew(pn - o)
-            # normal: φ_n along n(y) through the centre; row r − d − cs_n (φ_n − φ₀n)
-            acc.force(self, state, k, pn, jn, jw, self.centres[k], normal[:, None], np.array([phi_n]), [ncol], phi_n * dn)
+            # normal row: r − d − cs_n (φ_n − φ₀n)
             row = sf.start + ncol
             r[row] = self.radius[k] - sc.distance - self.cs[k, -1] * dphi[-1]
             t[row, sq] = normal @ jn
             t[row, sx] = normal @ (arm_n @ b_rot - b_lin)
             rows = [sf.start + c for c in tcols]
             if self.planar_exact:
+                # normal force φ_n along n(y) through the centre (the gradient of the row)
+                acc.force(
+                    self,
+                    state,
+                    k,
+                    pn,
+                    jn,
+                    jw,
+                    self.centres[k],
+                    normal[:, None],
+                    np.array([phi_n]),
+                    [ncol],
+                    phi_n * dn,
+                )
                 # tangential: φ_t along v = κ t through the centre, plus the couple r φ_t e_z
                 rc = self._circle_radius
                 rho = float(np.hypot(y[0], y[1]))
                 tang = np.cross([0.0, 0.0, 1.0], normal)
                 v = (rc + self.radius[k]) / rho * tang
                 hess_a = np.zeros((3, 3))
-                hess_a[:2, :2] = np.array(
-                    [[2 * y[0] * y[1], y[1] ** 2 - y[0] ** 2], [y[1] ** 2 - y[0] ** 2, -2 * y[0] * y[1]]]
-                ) / rho**4
+                hess_a[:2, :2] = (
+                    np.array(
+                        [
+                            [2 * y[0] * y[1], y[1] ** 2 - y[0] ** 2],
+                            [y[1] ** 2 - y[0] ** 2, -2 * y[0] * y[1]],
+                        ]
+                    )
+                    / rho**4
+                )
                 ha = (rc + self.radius[k]) * rot @ hess_a @ rot.T
-                acc.force(self, state, k, pn, jn, jw, self.centres[k], v[:, None], phi_t, tcols, -float(phi_t[0]) * ha)
+                acc.force(
+                    self,
+                    state,
+                    k,
+                    pn,
+                    jn,
+                    jw,
+                    self.centres[k],
+                    v[:, None],
+                    phi_t,
+                    tcols,
+                    -float(phi_t[0]) * ha,
+                )
                 ez = np.array([0.0, 0.0, 1.0])
-                acc.couple(self, state.q, jw, self.radius[k] * ez, float(phi_t[0]), tcols[0])
+                acc.couple(self, jw, self.radius[k] * ez, float(phi_t[0]), tcols[0])
                 tip_rot = self.hand.frame_placement(state.q, finger.tip_frame_id).rotation
-                r[rows[0]] = self._planar_slip(state, anchor, k, y, tip_rot) - self.cs[k, 0] * dphi[0]
+                r[rows[0]] = (
+                    self._planar_slip(state, anchor, k, y, tip_rot) - self.cs[k, 0] * dphi[0]
+                )
                 t[rows[0], sq] = v @ jn + self.radius[k] * ez @ jw
                 t[rows[0], sx] = v @ (arm_n @ b_rot - b_lin) - self.radius[k] * ez @ b_rot
+                continue
+            # 3D (non-holonomic): the force λ = F φ at the touching point c = p + r n, in
+            # the current frame F(n) (d'Alembert: the reaction of the no-slip condition at
+            # the current contact), i.e. λ through the centre plus the couple r n × λ; the
+            # slip rows integrate the condition from the anchor
+            frame_o = self._frame_o(normal, rot)
+            fw = (rot @ frame_o)[:, self.comp]  # current contact axes, world (3, m)
+            lam = fw @ state.phi[k]
+            grad = (
+                frame_derivative(rot.T @ normal)
+                if not self.space.is_planar
+                else frame_derivative(normal)
+            )
+            sphi = np.zeros(3)
+            sphi[self.comp] = state.phi[k]
+            g_o = np.einsum("acj,c->aj", grad, sphi)
+            if self.space.is_planar:  # the frame is built in world axes
+                h_lam = g_o @ dn
             else:
-                # tangential: anchored material points, anchored axes (rotating with o)
-                ta = fa[:, :-1]
-                big_c = o + rot @ anchor.object_points[k]
-                acc.force(self, state, k, big_p, jp_a, jw, anchor.tip_points[k], ta, phi_t, tcols)
-                r[rows] = anchor.slip[k] + ta.T @ (big_p - big_c) - self.cs[k, :-1] * dphi[:-1]
-                t[rows, sq] = ta.T @ jp_a
-                t[rows, sx] = ta.T @ (skew(big_p - o) @ b_rot - b_lin)
+                h_lam = rot @ g_o @ rot.T @ dn
+            acc.force(
+                self, state, k, pn, jn, jw, self.centres[k], fw, state.phi[k], [*tcols, ncol], h_lam
+            )
+            acc.torque(
+                self, state, pn, jn, jw, self.radius[k], normal, dn, lam, h_lam, fw, [*tcols, ncol]
+            )
+            ta = (rot @ anchor.frames[k][:, self.comp])[:, :-1]  # anchored tangent axes
+            big_c = o + rot @ anchor.object_points[k]
+            r[rows] = anchor.slip[k] + ta.T @ (big_p - big_c) - self.cs[k, :-1] * dphi[:-1]
+            t[rows, sq] = ta.T @ jp_a
+            t[rows, sx] = ta.T @ (skew(big_p - o) @ b_rot - b_lin)
         t[sq, sq] = self._kq_diag + acc.hq
         r[sq] += acc.rq
         t[sq, sx] = acc.tqx @ self.B
@@ -412,7 +507,7 @@ class _Accumulator:
         self.txf[:3, cols] += dirs
         self.txf[3:, cols] += sk @ dirs
 
-    def couple(self, model: RollingModel, q: Array, jw: Array, arm: Array, phi: float, col: int) -> None:
+    def couple(self, model: RollingModel, jw: Array, arm: Array, phi: float, col: int) -> None:
         """Add a world-fixed couple ``φ · arm`` on the tip (reaction on the object)."""
         tau = phi * arm
         self.rq += jw.T @ tau
@@ -423,3 +518,94 @@ class _Accumulator:
         self.tqf[:, col] += jw.T @ arm
         self.m += tau
         self.txf[3:, col] += arm
+
+    def torque(
+        self,
+        model: RollingModel,
+        state: State,
+        centre: Array,
+        jp: Array,
+        jw: Array,
+        radius: float,
+        normal: Array,
+        dn: Array,
+        lam: Array,
+        h_lam: Array,
+        dirs: Array,
+        cols: list[int],
+    ) -> None:
+        """Add the couple ``τ = r n × λ`` of a force λ at ``p + r n`` moved to the centre p.
+
+        ``δn = −[n]× δθ + (∂n/∂p) u`` and ``δλ = −[λ]× δθ + Hλ u + D δφ`` (class doc).
+        """
+        o = state.position
+        tau = radius * np.cross(normal, lam)
+        self.rq += jw.T @ tau
+        self.m += tau
+        m1 = jw.T @ skew(tau) @ jw  # ∂(J_wᵀ τ)/∂q at constant τ, m1[i, j] = τ·(w_j × w_i)
+        self.hq += np.where(model.anc_t, m1, 0.0)
+        mw = radius * (-skew(lam) @ dn + skew(normal) @ h_lam)  # ∂τ/∂u
+        arm = skew(centre - o)
+        dtau_dq = mw @ jp
+        dtau_do = -mw
+        dtau_dth = mw @ arm + radius * skew(np.cross(lam, normal))
+        dtau_df = radius * skew(normal) @ dirs
+        self.hq += jw.T @ dtau_dq
+        self.tqx[:, :3] += jw.T @ dtau_do
+        self.tqx[:, 3:] += jw.T @ dtau_dth
+        self.tqf[:, cols] += jw.T @ dtau_df
+        self.txq[3:] += dtau_dq
+        self.txx[3:, :3] += dtau_do
+        self.txx[3:, 3:] += dtau_dth
+        self.txf[3:, cols] += dtau_df
+
+
+def rolling_stiffness(grasp: Grasp) -> Array:
+    """The first-order rolling stiffness at rest, ``ΔH = ∇²L_rolling − ∇²L_fixed``.
+
+    The Hessian of the Lagrangian on the primal unknowns ``(X, q)`` (reduced object
+    motions, then joints) at the grasp at rest with ``φ = φ₀``, rolling contacts minus the
+    same contacts fixed on the tips: the part of the paper's ``Kj`` that the motion of the
+    contact points over the surfaces adds (docs/model.md, "What each solver includes").
+
+    Returns:
+        Symmetric matrix, shape (mo + nv, mo + nv) [N/m, N, N·m/rad]; 0 without rolling.
+    """
+    fixed = EquilibriumModel(grasp)
+    npr = fixed.mo + fixed.nv
+    if not uses_rolling(grasp):
+        return np.zeros((npr, npr))
+    rolling = RollingModel(grasp)
+    zero = np.zeros(6)
+    t_roll = rolling.evaluate(rolling.initial_state(), zero).T[:npr, :npr]
+    t_fix = fixed.evaluate(fixed.initial_state(), zero).T[:npr, :npr]
+    diff = t_roll - t_fix
+    return np.asarray(0.5 * (diff + diff.T))
+
+
+def rolling_linear_solve(grasp: Grasp, wrenches: Array) -> tuple[Array, Array, Array]:
+    """First-order response to reduced wrenches with the rolling stiffness (linear model).
+
+    Solves ``[[ΔH + diag(0, Kq), Aᵀ], [A, −Cs]] (dX, dq, dφ) = (W, 0, 0)`` at rest, A the
+    contact constraints (``−Gᵀ``, ``J_c``); with ``ΔH = 0`` this is the saddle-point system
+    of the point model (:func:`pingrasp.stiffness.saddle_solve`).
+
+    Args:
+        grasp: the grasp.
+        wrenches: reduced world wrenches, shape (k, mo).
+
+    Returns:
+        ``(dX, dq, dφ)``: shapes (k, mo), (k, nv), (k, n m).
+    """
+    model = EquilibriumModel(grasp)
+    sx, sq, sf = model.slices
+    npr = model.mo + model.nv
+    tangent = model.evaluate(model.initial_state(), np.zeros(6)).T.copy()
+    primal = np.zeros((npr, npr))
+    primal[sq, sq] = np.diag(model.kq)
+    tangent[:npr, :npr] = primal + rolling_stiffness(grasp)
+    w = np.atleast_2d(np.asarray(wrenches, dtype=float))
+    rhs = np.zeros((model.size, w.shape[0]))
+    rhs[sx] = w.T
+    sol = np.linalg.solve(tangent, rhs).T
+    return np.asarray(sol[:, sx]), np.asarray(sol[:, sq]), np.asarray(sol[:, sf])
