@@ -460,3 +460,31 @@ def test_contact_refuses_a_negative_tip_radius() -> None:
     c = paper_tipped(1e-3).contacts[0]
     with pytest.raises(InputError, match="tip_radius"):
         dataclasses.replace(c, tip_radius=-1.0)
+
+
+def test_coupled_hand_tangent_matches_finite_differences(tmp_path: object) -> None:
+    """Mimic joints (tests/test_mimic.py's hand) with 5 mm tips: the anchored scheme (the
+    exact planar one needs uncoupled joints) and the coupled joint Hessians."""
+    from pathlib import Path
+
+    from test_mimic import A1, B1, SQUEEZE, Q, tip_and_js, write_hand
+
+    r = 5e-3
+    hand = Hand.load(
+        write_hand(Path(str(tmp_path))),
+        fingers=[FingerSpec("f1_tip", tip_radius=r), FingerSpec("f2_tip", tip_radius=r)],
+    )
+    tip1, _ = tip_and_js(0.1, Q[0], Q[1], A1, B1)
+    grasp = Grasp.from_configuration(
+        hand,
+        Q,
+        Disc(float(tip1[0]) - r),
+        Pose(np.array([0.0, tip1[1], 0.0]), np.eye(3)),
+        ["f1_tip", "f2_tip"],
+        gains=2.0,
+        squeeze=SQUEEZE,
+        mu=0.8,
+    )
+    model = RollingModel(grasp)
+    assert model.coupled and not model.planar_exact
+    _check_tangent(model, _off_anchor(model, 4, 1e-2), np.array([0.3, -2.0, 0, 0, 0, 0.05]))

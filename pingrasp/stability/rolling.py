@@ -265,6 +265,22 @@ class RollingModel(EquilibriumModel):
         m1 = jv.T @ skew(lam) @ jw
         return np.asarray(np.where(self.anc_t, m1, m1.T))
 
+    def torque_hessian(self, q: Array, k: int, jw: Array, tau: Array) -> Array:
+        """``∂(J_wᵀ τ)/∂q`` for a constant world couple τ on finger k's tip, (nv, nv).
+
+        Each joint axis is turned by the joints before it: the entry (i, j) is
+        ``τ·(w_j × w_i)`` when joint j is before joint i, else 0 (0 in the plane, where
+        every axis is +z); with coupled joints over every joint, then ``Sᵀ H S``.
+        """
+        if not self.coupled:
+            m1 = jw.T @ skew(tau) @ jw  # m1[i, j] = τ·(w_j × w_i)
+            return np.asarray(np.where(self.anc_t, m1, 0.0))
+        _, _, jw_full = self.hand.extended_point_jacobians(q, self.fingers[k], np.zeros(3))
+        m1 = jw_full.T @ skew(tau) @ jw_full
+        h = np.where(self.hand.extended_strict_ancestors().T, m1, 0.0)
+        s = self.hand.coupling_matrix()
+        return np.asarray(s.T @ h @ s)
+
     def _planar_slip(
         self, state: State, anchor: RollingAnchor, k: int, y: Array, tip_rot: Array
     ) -> float:
@@ -379,7 +395,7 @@ class RollingModel(EquilibriumModel):
                     -float(phi_t[0]) * ha,
                 )
                 ez = np.array([0.0, 0.0, 1.0])
-                acc.couple(self, jw, self.radius[k] * ez, float(phi_t[0]), tcols[0])
+                acc.couple(self, state.q, k, jw, self.radius[k] * ez, float(phi_t[0]), tcols[0])
                 tip_rot = self.hand.frame_placement(state.q, finger.tip_frame_id).rotation
                 r[rows[0]] = (
                     self._planar_slip(state, anchor, k, y, tip_rot) - self.cs[k, 0] * dphi[0]
@@ -410,7 +426,19 @@ class RollingModel(EquilibriumModel):
                 self, state, k, pn, jn, jw, self.centres[k], fw, state.phi[k], [*tcols, ncol], h_lam
             )
             acc.torque(
-                self, state, pn, jn, jw, self.radius[k], normal, dn, lam, h_lam, fw, [*tcols, ncol]
+                self,
+                state,
+                k,
+                pn,
+                jn,
+                jw,
+                self.radius[k],
+                normal,
+                dn,
+                lam,
+                h_lam,
+                fw,
+                [*tcols, ncol],
             )
             ta = (rot @ anchor.frames[k][:, self.comp])[:, :-1]  # anchored tangent axes
             big_c = o + rot @ anchor.object_points[k]
@@ -507,14 +535,15 @@ class _Accumulator:
         self.txf[:3, cols] += dirs
         self.txf[3:, cols] += sk @ dirs
 
-    def couple(self, model: RollingModel, jw: Array, arm: Array, phi: float, col: int) -> None:
+    def couple(
+        self, model: RollingModel, q: Array, k: int, jw: Array, arm: Array, phi: float, col: int
+    ) -> None:
         """Add a world-fixed couple ``φ · arm`` on the tip (reaction on the object)."""
         tau = phi * arm
         self.rq += jw.T @ tau
         # ∂(J_wᵀ τ)/∂q: each joint axis is turned by the joints before it (0 in the plane,
         # where every axis is +z)
-        m1 = jw.T @ skew(tau) @ jw  # m1[i, j] = τ·(w_j × w_i)
-        self.hq += np.where(model.anc_t, m1, 0.0)
+        self.hq += model.torque_hessian(q, k, jw, tau)
         self.tqf[:, col] += jw.T @ arm
         self.m += tau
         self.txf[3:, col] += arm
@@ -523,6 +552,7 @@ class _Accumulator:
         self,
         model: RollingModel,
         state: State,
+        k: int,
         centre: Array,
         jp: Array,
         jw: Array,
@@ -542,8 +572,7 @@ class _Accumulator:
         tau = radius * np.cross(normal, lam)
         self.rq += jw.T @ tau
         self.m += tau
-        m1 = jw.T @ skew(tau) @ jw  # ∂(J_wᵀ τ)/∂q at constant τ, m1[i, j] = τ·(w_j × w_i)
-        self.hq += np.where(model.anc_t, m1, 0.0)
+        self.hq += model.torque_hessian(state.q, k, jw, tau)
         mw = radius * (-skew(lam) @ dn + skew(normal) @ h_lam)  # ∂τ/∂u
         arm = skew(centre - o)
         dtau_dq = mw @ jp

@@ -1,0 +1,176 @@
+"""How the tip radius changes the paper grasp's limit: α_max against r, rolling tips.
+
+The paper's grasp (kp = 5 N·m/rad, μ = 1, φ₀ = 5 N, rigid tips) with fingertip spheres of
+radius r in [0, 10] mm, in both tip geometries of docs/model.md ("Rolling fingertips"):
+``"centre"`` (the same tip centres, the disc shrunk to 0.1 − r) and ``"surface"`` (the same
+joints and disc, the spheres' centres moved r outward), rolling (the exact model) and, for
+comparison, with the contact kept at a fixed material point of the tip. With and without
+the 1 kg weight. :func:`tip_radius_study` returns the table; :func:`render_markdown`
+writes it as a short report section. Run it as
+
+    python -m pingrasp.tip_radius_study [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .casestudy import GRAVITY, PAPER_CENTRE, PAPER_FINGERS, PAPER_MASS, PAPER_Q, PAPER_RADIUS
+from .exceptions import PinGraspError
+from .grasp import Grasp, TipGeometry
+from .hand import FingerSpec, Hand
+from .objects import Disc, Pose
+from .stability import max_disturbance
+
+#: Tip radii of the study [m] (0 to 10 mm).
+RADII = tuple(float(r) for r in np.array([0.0, 0.1, 0.3, 1.0, 2.0, 3.0, 5.0, 7.0, 10.0]) * 1e-3)
+#: Fewer radii for a quick run [m].
+QUICK_RADII = (0.0, 1e-3, 5e-3, 1e-2)
+#: The load direction of the study: (−1, −1)/√2, the paper's first task direction.
+DIRECTION = np.array([-1.0, -1.0, 0.0, 0.0, 0.0, 0.0]) / np.sqrt(2.0)
+
+
+@dataclass(frozen=True)
+class TipRadiusRow:
+    """One grasp of the study.
+
+    Attributes:
+        radius: tip radius [m].
+        geometry: ``"centre"`` or ``"surface"``.
+        weight: the 1 kg weight acts (gravity −y).
+        rolling: the tips roll (False: fixed contact points on the tips).
+        alpha_max: the limit along :data:`DIRECTION` [N] (None: the grasp failed to build).
+        mode: how it ends (``slip``, ``instability``, ...) or the error.
+    """
+
+    radius: float
+    geometry: str
+    weight: bool
+    rolling: bool
+    alpha_max: float | None
+    mode: str
+
+
+def paper_grasp_with_tips(
+    radius: float, geometry: TipGeometry = "centre", *, rolling: bool = True, weight: bool = True
+) -> Grasp:
+    """The paper's grasp with fingertip spheres of radius ``radius`` [m].
+
+    Args:
+        radius: tip radius [m] (0: point tips, the paper's grasp).
+        geometry: ``"centre"``: same tip centres, disc radius 0.1 − r; ``"surface"``: same
+            joints and disc, the spheres' centres r outward along the normals.
+        rolling: the tips roll (default) or keep fixed contact points.
+        weight: include the 1 kg weight.
+    """
+    hand = Hand.load(
+        "planar_two_finger", fingers=[FingerSpec(f, tip_radius=radius) for f in PAPER_FINGERS]
+    )
+    disc = Disc(PAPER_RADIUS - radius if geometry == "centre" else PAPER_RADIUS)
+    return Grasp.from_configuration(
+        hand,
+        PAPER_Q,
+        disc,
+        Pose(PAPER_CENTRE, np.eye(3)),
+        PAPER_FINGERS,
+        gains=5.0,
+        mu=1.0,
+        preload=[[0.0, 5.0], [0.0, 5.0]],
+        mass=PAPER_MASS,
+        gravity=[0.0, -GRAVITY, 0.0] if weight else None,
+        tip_geometry=geometry,
+        rolling=rolling,
+        name=f"paper, tips r = {radius * 1e3:g} mm ({geometry})",
+    )
+
+
+def tip_radius_study(radii: Sequence[float] = RADII) -> list[TipRadiusRow]:
+    """α_max along (−1, −1)/√2 of the paper grasp for each radius, geometry, weight, model.
+
+    Args:
+        radii: tip radii [m].
+
+    Returns:
+        One row per (radius, geometry, weight, rolling), in that nesting order.
+    """
+    rows = []
+    for weight in (True, False):
+        for geometry in ("centre", "surface"):
+            for radius in radii:
+                for rolling in (True, False):
+                    try:
+                        grasp = paper_grasp_with_tips(
+                            radius, geometry, rolling=rolling, weight=weight
+                        )
+                        res = max_disturbance(grasp, DIRECTION)
+                        alpha, mode = float(res.alpha_max), str(res.mode)
+                    except PinGraspError as exc:  # reported, not hidden
+                        alpha, mode = None, f"error: {exc}"
+                    rows.append(TipRadiusRow(radius, geometry, weight, rolling, alpha, mode))
+    return rows
+
+
+def render_markdown(rows: Sequence[TipRadiusRow]) -> str:
+    """The study as a Markdown section (one table per weight case)."""
+    lines = [
+        "## α_max against the fingertip radius (rolling tips)",
+        "",
+        "The paper's grasp along (−1, −1)/√2 with fingertip spheres of radius r, rigid "
+        "tips, kp = 5 N·m/rad. *centre*: the same tip centres, the disc shrunk to 0.1 − r; "
+        "*surface*: the same joints and disc, the spheres' centres r outward. *rolling*: "
+        "the exact model (docs/model.md, Rolling fingertips); *fixed*: the contact kept at "
+        "a material point of the tip (the model before rolling). α_max [N] and how it ends.",
+        "",
+    ]
+    for weight in (True, False):
+        lines += [
+            f"### {'With' if weight else 'Without'} the 1 kg weight",
+            "",
+            "| r [mm] | centre, rolling | centre, fixed | surface, rolling | surface, fixed |",
+            "|---|---|---|---|---|",
+        ]
+        radii = sorted({r.radius for r in rows if r.weight == weight})
+        for radius in radii:
+            cells = []
+            for geometry in ("centre", "surface"):
+                for rolling in (True, False):
+                    row = next(
+                        x
+                        for x in rows
+                        if x.weight == weight
+                        and x.radius == radius
+                        and x.geometry == geometry
+                        and x.rolling == rolling
+                    )
+                    cells.append(
+                        f"{row.alpha_max:.4f} ({row.mode})"
+                        if row.alpha_max is not None
+                        else row.mode
+                    )
+            lines.append(f"| {radius * 1e3:g} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def as_dicts(rows: Sequence[TipRadiusRow]) -> list[dict[str, Any]]:
+    """The rows as JSON-ready dicts."""
+    return [dict(vars(r)) for r in rows]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Print the study as Markdown (``--quick``: four radii)."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="radii 0, 1, 5, 10 mm only")
+    args = parser.parse_args(argv)
+    sys.stdout.write(render_markdown(tip_radius_study(QUICK_RADII if args.quick else RADII)))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
