@@ -302,6 +302,10 @@ def test_compliant_shear_keeps_the_fixed_point() -> None:
     assert isinstance(make_model(grasp), EquilibriumModel)
     normal_only = paper_tipped(1e-3, compliance=(0.0, 1e-3))
     assert uses_rolling(normal_only)
+    notes = max_disturbance(grasp, D_DOWN_LEFT).diagnostics
+    assert notes["kept_fixed_compliant_in_shear"] == list(PAPER_FINGERS)
+    assert notes["rolling_contacts"] == []
+    assert "rolling_contacts" not in max_disturbance(paper_tipped(0.0), D_DOWN_LEFT).diagnostics
 
 
 def test_normal_compliance_small_radius_equals_the_point_model() -> None:

@@ -28,7 +28,7 @@ from ..exceptions import InputError, SolverError
 from ..grasp import Grasp
 from .model import EquilibriumModel, Evaluation, State
 from .result import StabilityResult
-from .rolling import make_model
+from .rolling import make_model, rolling_notes
 
 Array = NDArray[np.float64]
 
@@ -548,7 +548,7 @@ class EquilibriumSolver:
         grasp.check_determinate("equilibrium")
         model = make_model(grasp)  # rolling tips: pingrasp.stability.rolling
         zero = np.zeros(6)
-        diag: dict[str, Any] = {}
+        diag: dict[str, Any] = dict(rolling_notes(grasp))
         rest_path = _Path(model, zero, zero, opts)
         rest = rest_path.point(model.initial_state(), 0.0)
         diag["stability_margin_at_rest"] = float(rest.events[model.n])

@@ -1,31 +1,30 @@
 """The exact model with rolling fingertips (docs/model.md, "Rolling fingertips").
 
 A contact whose fingertip is a sphere of radius ``r > 0`` (``Contact.tip_radius``, with
-``Contact.rolling``) rolls without slipping on the object: the contact point is where the
-sphere touches the surface (the surface point nearest to the sphere centre ``p(q)``), the
-contact frame follows it and the contact force acts there. The no-slip condition is a
-constraint on velocities (non-holonomic in 3D), so the quasi-static path carries the
-contact coordinates as state: every state holds an *anchor*, the pair of material points
-(one on the tip, one on the object) in contact at the state it was reached from, with the
-contact frame there and the tangential deflection of the tip spring there. Between the
-anchor and the state the mixed Lagrangian of :mod:`pingrasp.stability.model` becomes
+``Contact.rolling``, rigid in shear) rolls without slipping on the object: the contact
+point is where the sphere touches the surface (the surface point nearest to the sphere
+centre ``p(q)``, :func:`pingrasp.contact_kinematics.sphere_contact`), the contact frame
+follows it and the contact force acts there. With ``y = Rᵀ (p − o)`` the centre in the
+object frame and ``d(y)`` its distance from the surface, the normal equation is
+``r − d(y) = cs_n (φ_n − φ₀n)`` (holonomic) and the tangential one
+``s = cs_t (φ_t − φ₀t)`` with ``s`` the slip:
 
-    L = ½ Δqᵀ Kq Δq − W·X
-        + Σ_k [ φ_tᵀ (s_a + T_aᵀ (P_a(q) − C_a(X))) + φ_n (r − d(y(X, q)))
-                − ½ (φ − φ₀)ᵀ Cs (φ − φ₀) ]
+- in the plane, on a circle of radius R (disc, sphere, cylinder), exactly
+  ``s = s_a − (R + r) Δa − r (Δθ_o − Δθ_f)`` (the arc lengths on both bodies), a
+  Lagrangian model whose tangential force is ``φ_t κ t`` through the centre plus the
+  couple ``r φ_t e_z`` (the force at the touching point);
+- otherwise (3D: non-holonomic) every state holds an *anchor*, the material points in
+  contact at the state its step started from: ``s = s_a + T_aᵀ (P_a(q) − C_a(X))``, exact
+  to ``O(h³)`` per step, and the contact force is ``λ = F(n) φ`` at the current touching
+  point in the current frame (the reaction of the no-slip condition there); the residual
+  is then not a gradient and its exact tangent not symmetric.
 
-with ``T_a`` the anchor's tangent axes (rotating with the object), ``P_a`` and ``C_a`` the
-anchored material points, ``y = Rᵀ (p − o)`` the sphere centre in the object frame and
-``d`` its distance from the surface (:func:`pingrasp.contact_kinematics.sphere_contact`).
-The normal part is exact (holonomic); the tangential part integrates the no-slip condition
-step by step (the anchored points part by ``O(h³)`` per step of length h, so the path
-converges as ``O(h²)``). :meth:`RollingModel.retract` moves the anchor to the state a
-step starts from, keeping the world contact force. Contacts that do not roll (a point tip
-or ``rolling = False``) keep one anchor, the grasp's: the fixed-point model exactly.
-
-The tangent is exact: besides the fixed-point terms it carries the curvature term
-``φ_n uᵀ (∂n/∂p) u``, ``u = δp − δo − δθ × (p − o)`` (the motion of the tip centre relative
-to the object), from the second derivative of the distance.
+:meth:`RollingModel.retract` moves the anchor to the state a step starts from. Contacts
+that do not roll keep the grasp's anchor for ever: the fixed-point model exactly. The
+tangent carries, besides the fixed-point terms, the curvature term
+``φ_n uᵀ (∂n/∂p) u``, ``u = δp − δo − δθ × (p − o)``, the turning of the frame with the
+normal and the joint derivatives of the couples; all are checked by finite differences
+(tests/test_rolling.py).
 """
 
 from __future__ import annotations
@@ -96,6 +95,27 @@ def uses_rolling(grasp: Grasp) -> bool:
     return any(rolls(grasp))
 
 
+def rolling_notes(grasp: Grasp) -> dict[str, list[str]]:
+    """Solver diagnostics for a grasp with tip spheres (empty without any).
+
+    Returns:
+        ``rolling_contacts``: the fingers whose tips roll; ``kept_fixed_compliant_in_shear``:
+        those whose tip sphere is kept at a fixed point because it is compliant in shear.
+    """
+    spheres = [c for c in grasp.contacts if c.rolling and c.tip_radius > 0]
+    if not spheres:
+        return {}
+    flags = rolls(grasp)
+    return {
+        "rolling_contacts": [c.finger for c, f in zip(grasp.contacts, flags, strict=True) if f],
+        "kept_fixed_compliant_in_shear": [
+            c.finger
+            for c, f in zip(grasp.contacts, flags, strict=True)
+            if c.rolling and c.tip_radius > 0 and not f
+        ],
+    }
+
+
 def make_model(grasp: Grasp) -> EquilibriumModel:
     """The exact model of ``grasp``: :class:`RollingModel` when a tip rolls, else the base."""
     return RollingModel(grasp) if uses_rolling(grasp) else EquilibriumModel(grasp)
@@ -114,12 +134,6 @@ class RollingModel(EquilibriumModel):
         self.shape = grasp.shape
         self.radius = np.array([c.tip_radius for c in grasp.contacts], dtype=float)
         self.rolls = np.array(rolls(grasp), dtype=bool) | roll_all
-        #: contacts whose tip sphere would roll but is compliant in shear (kept fixed)
-        self.fixed_sheared = [
-            c.finger
-            for c, rolling in zip(grasp.contacts, self.rolls, strict=True)
-            if c.rolling and c.tip_radius > 0 and not rolling
-        ]
         hand = grasp.hand
         frames_w = grasp.contact_frames()
         centres = []
