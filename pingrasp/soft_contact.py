@@ -201,3 +201,43 @@ def soft_linear_limit(
     alpha = float(roots[k])
     at = fb + (alpha if np.isfinite(alpha) else 0.0) * fd
     return alpha, k, at
+
+
+def soft_finger_study(
+    grasp: Grasp,
+    directions: ArrayLike,
+    torsion_mu: float = 0.01,
+    torsion_compliances: tuple[float, ...] = (10.0, 1.0, 0.1),
+) -> str:
+    """Markdown table: linear α_max with point contacts and with soft fingers.
+
+    The first-order model only (docs/model.md, "Soft-finger contacts"), the point column
+    by :func:`pingrasp.stability.linear.solve_linear` on the same grasp. Rolling tips are
+    fixed for the comparison (the soft-finger algebra has no rolling stiffness).
+
+    Args:
+        grasp: a spatial grasp.
+        directions: unit world wrench directions (f, m), shape (k, 6).
+        torsion_mu: γ [m].
+        torsion_compliances: the pads' torsional compliances c_τ [rad/(N·m)].
+    """
+    import dataclasses
+
+    from .stability.linear import solve_linear
+
+    fixed = grasp.replace(contacts=[dataclasses.replace(c, rolling=False) for c in grasp.contacts])
+    dirs = np.atleast_2d(np.asarray(directions, dtype=float))
+    head = " | ".join(f"soft, c_τ = {c:g}" for c in torsion_compliances)
+    lines = [
+        f"Linear α_max [N, N·m] of {grasp.name!r}, point contacts and soft fingers "
+        f"(γ = {torsion_mu * 1e3:g} mm, elliptic cone).",
+        "",
+        f"| direction (f, m) | point | {head} |",
+        "|---" * (2 + len(torsion_compliances)) + "|",
+    ]
+    for d in dirs:
+        point = solve_linear(fixed, d).alpha_max
+        soft = [soft_linear_limit(fixed, d, torsion_mu, c)[0] for c in torsion_compliances]
+        label = "(" + ", ".join(f"{x:g}" for x in d) + ")"
+        lines.append(f"| {label} | {point:.4f} | " + " | ".join(f"{a:.4f}" for a in soft) + " |")
+    return "\n".join(lines) + "\n"

@@ -268,6 +268,16 @@ def test_paper_grasp_with_tip_spheres_matches_the_issue(
     assert res.alpha_max == pytest.approx(alpha, rel=rel)
 
 
+def test_surface_geometry_slips_early_along_x() -> None:
+    """Issue 19: along (1, 0) the grasp that folds at 6.27 N with point tips slips at
+    3.49 N with a 1 mm tip (the sphere moved outward, MuJoCo); measured 3.49324 N."""
+    d = np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    point = max_disturbance(paper_tipped(0.0), d)
+    assert point.mode == "instability" and point.alpha_max == pytest.approx(6.2708, abs=1e-4)
+    rolled = max_disturbance(paper_tipped(1e-3, "surface"), d)
+    assert rolled.mode == "slip" and rolled.alpha_max == pytest.approx(3.49, abs=5e-3)
+
+
 def test_planar_rolling_does_not_depend_on_the_step() -> None:
     """In the plane rolling is holonomic and the model exact: the limit is the same for
     any continuation step (1e-9 relative; with the 3D scheme it would be ~1e-6)."""

@@ -17,6 +17,7 @@ from canonical import allegro, paper
 from pingrasp.exceptions import InputError
 from pingrasp.grasp import Grasp
 from pingrasp.soft_contact import (
+    soft_finger_study,
     soft_friction_margin,
     soft_grasp_map,
     soft_internal_force_basis,
@@ -128,3 +129,8 @@ def test_elliptic_margin() -> None:
 def test_planar_grasps_refuse_soft_contacts() -> None:
     with pytest.raises(InputError, match="spatial"):
         soft_grasp_map(paper(weight=False))
+
+
+def test_soft_finger_study_table() -> None:
+    text = soft_finger_study(allegro(3), np.eye(6)[[0, 5]], torsion_compliances=(1.0,))
+    assert "| (0, 0, 0, 0, 0, 1) | 0.0848 | 0.0907 |" in text
