@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from canonical import FINGER1, FINGER2, allegro, paper, paper_in_3d
@@ -109,8 +111,11 @@ def test_linear_energy_is_the_quadratic_form(weight: bool) -> None:
 
 @pytest.mark.parametrize("n_fingers", [3, 4])
 def test_spatial_exact_cone_matches_the_independent_computation(n_fingers: int) -> None:
-    """Allegro (exact 3D cone: a quadratic per contact) vs bisection on the margins."""
+    """Allegro (exact 3D cone: a quadratic per contact) vs bisection on the margins; the
+    contacts kept at fixed points (the independent computation has no rolling stiffness,
+    tested in tests/test_rolling.py)."""
     grasp = allegro(n_fingers)
+    grasp = grasp.replace(contacts=[dataclasses.replace(c, rolling=False) for c in grasp.contacts])
     for axis in range(3):
         for sign in (1.0, -1.0):
             d = np.zeros(6)

@@ -257,6 +257,28 @@ class RollingModel(EquilibriumModel):
         new = RollingAnchor(tips, points, frames, slip, rot.copy(), self._tip_rotations(state.q))
         return RollingState(state.q, state.position, state.rotation, state.phi.copy(), new)
 
+    def anchored_at(self, state: State) -> RollingState:
+        """``state`` (e.g. rebuilt from a result) anchored at its own touching points.
+
+        The slip there is the one its forces imply, ``Cs_t (φ_t − φ₀_t)`` (0 for rigid
+        tips): the residual then checks the equilibrium without the path's history.
+        """
+        anchored = self.reanchor(RollingState(state.q, state.position, state.rotation, state.phi))
+        anchor = anchored.anchor
+        if anchor is None:  # pragma: no cover - reanchor always sets one
+            return anchored
+        slip = self.cs[:, :-1] * (state.phi[:, :-1] - self.phi0[:, :-1])
+        slip[~self.rolls] = anchor.slip[~self.rolls]
+        fixed = RollingAnchor(
+            anchor.tip_points,
+            anchor.object_points,
+            anchor.frames,
+            slip,
+            anchor.rotation,
+            anchor.tip_rotations,
+        )
+        return RollingState(state.q, state.position, state.rotation, state.phi.copy(), fixed)
+
     def retract(self, state: State, dz: Array) -> RollingState:
         """The state moved by ``dz = (ξ, dq, dφ)`` from ``state``, anchored at ``state``."""
         start = self.reanchor(state)
