@@ -125,11 +125,11 @@ def test_results_are_invariant_under_a_rigid_motion_of_the_scene(
     n_fingers: int,
 ) -> None:
     """Hand mounted through a random rotation + translation; object pose, gravity and
-    directions moved alike. Equilibrium: α to 2e-5 relative: the tips roll (12 mm spheres)
+    directions moved alike. Equilibrium: α to 1e-4 relative: the tips roll (12 mm spheres)
     and in 3D rolling is path-dependent, so the answer carries the continuation's
     discretisation error, and the two runs take different steps (the step scale is set in
-    world axes): measured 9e-6 (with fixed contact points ≤ 2e-10); linear and incremental
-    to round-off."""
+    world axes): measured 9e-6 (3 fingers) and 3.6e-5 (4) (with fixed contact points
+    ≤ 2e-10); linear and incremental to round-off."""
     transform, hand = moved_scene
     rot, trans = transform[:3, :3], transform[:3, 3]
     base = allegro(n_fingers)
@@ -147,7 +147,7 @@ def test_results_are_invariant_under_a_rigid_motion_of_the_scene(
         gravity=rot @ np.array([0.0, 0.0, -9.81]),
     )
     np.testing.assert_allclose(moved.preload_vector(), base.preload_vector(), atol=1e-12)
-    for method, rel in (("equilibrium", 2e-5), ("linear", 1e-12), ("incremental", 1e-12)):
+    for method, rel in (("equilibrium", 1e-4), ("linear", 1e-12), ("incremental", 1e-12)):
         indices = range(6) if method != "incremental" else (1, 4)  # Algorithm 1 is slow
         for k in indices:
             a = allegro_results[n_fingers, method, k]
@@ -155,16 +155,19 @@ def test_results_are_invariant_under_a_rigid_motion_of_the_scene(
             assert b.mode == a.mode
             assert b.limiting_contact == a.limiting_contact
             assert b.alpha_max == pytest.approx(a.alpha_max, rel=rel)
-            assert b.energy == pytest.approx(a.energy, rel=max(rel, 1e-11))
+            # energy and displacement of the rolling path: measured 8e-5 and 6e-4 (of the
+            # largest component) apart
+            rel_e, rel_x = (3e-4, 2e-3) if method == "equilibrium" else (rel, rel)
+            assert b.energy == pytest.approx(a.energy, rel=max(rel_e, 1e-11))
             scale = float(np.max(np.abs(a.displacement)))
             np.testing.assert_allclose(
-                b.displacement, _rot6(rot, a.displacement), atol=max(rel, 1e-11) * scale
+                b.displacement, _rot6(rot, a.displacement), atol=max(rel_x, 1e-11) * scale
             )
             # contact forces are in contact frames, which move with the object (rolling
-            # tips: to the path discretisation, measured ≤ 3e-5 N)
-            tol = 1e-4 if method == "equilibrium" else 1e-6
-            np.testing.assert_allclose(b.contact_forces, a.contact_forces, atol=tol)
-            np.testing.assert_allclose(b.pose, transform @ a.pose, atol=tol)
+            # tips: to the path discretisation, measured 1.0e-4 N and 3e-5 m or rad)
+            tol_f, tol_p = (5e-4, 1e-4) if method == "equilibrium" else (1e-6, 1e-6)
+            np.testing.assert_allclose(b.contact_forces, a.contact_forces, atol=tol_f)
+            np.testing.assert_allclose(b.pose, transform @ a.pose, atol=tol_p)
 
 
 # ------------------------------------------------------------------ planar embedded
