@@ -131,3 +131,23 @@ def test_quick_settings_and_stability_findings(run: tuple[Path, dict[str, Any]])
     assert fig5["unstable_at_rest"] and fig5["task_directions_held"] == 0
     reach = results["reach"]
     assert 0.2 < reach["max_angle"] <= reach["workspace_angle"] < 0.3
+
+
+def test_tip_radius_section(run: tuple[Path, dict[str, Any]]) -> None:
+    """The quick run's tip-radius study (pingrasp.paper.tip_radius_study, QUICK_RADII) is
+    in results.json and the report; r = 0 is the paper's grasp (MODEL.md: 2.0225 N with the
+    weight) and 1 mm rolling tips give tests/test_tip_radius_study.py's 2.1575 N (centre)
+    and 1.8628 N (surface), to the 1e-4 N those tests use."""
+    out, results = run
+    rows = results["tip_radius"]["rows"]
+    assert results["tip_radius"]["radii"] == [0.0, 1e-3, 5e-3, 1e-2]
+    assert len(rows) == 4 * 2 * 2 * 2  # radius x geometry x weight x rolling
+    held = {(r["radius"], r["geometry"], r["rolling"]): r for r in rows if r["weight"]}
+    for geometry in ("centre", "surface"):
+        for rolling in (True, False):
+            assert held[0.0, geometry, rolling]["alpha_max"] == pytest.approx(2.0225, abs=1e-4)
+    assert held[1e-3, "centre", True]["alpha_max"] == pytest.approx(2.1575, abs=1e-4)
+    assert held[1e-3, "surface", True]["alpha_max"] == pytest.approx(1.8628, abs=1e-4)
+    report = (out / "report.md").read_text()
+    assert "## α_max against the fingertip radius (rolling tips)" in report
+    assert "| 1 | 2.1575 (slip) |" in report

@@ -23,6 +23,7 @@ from .experiments import (
     alphas,
     direction_label,
 )
+from .tip_radius_study import TipRadiusRow, render_markdown
 
 
 def ring_note(entry: Mapping[str, Any], method: str) -> str:
@@ -300,6 +301,10 @@ def render_report(results: Mapping[str, Any]) -> str:
         f"to {_g(results['critical_kp']['weight_xtol'])} N·m/rad."
     )
     add("")
+    if "tip_radius" in results:  # pingrasp.paper.tip_radius_study (rolling fingertips)
+        rows = [TipRadiusRow(**row) for row in results["tip_radius"]["rows"]]
+        add(render_markdown(rows).rstrip("\n"))
+        add("")
     add("## Discussion")
     add("")
     for paragraph in results["discussion"]:

@@ -56,6 +56,7 @@ from ..model.grasp import Grasp
 from .model import EquilibriumModel, Evaluation, State
 from .options import SolverOptions, option
 from .result import StabilityResult
+from .rolling import make_model, rolling_notes
 
 Array = NDArray[np.float64]
 
@@ -207,12 +208,12 @@ class _Path:
         ``ev`` None: the stability margin is not computed (+inf).
         """
         model = self.model
+        phi = model.contact_forces(state)  # in the current contact frames (rolling tips)
         if self.exact_cone:
-            phi = state.phi
             tang = np.sqrt(np.sum(phi[:, :-1] ** 2, axis=1))
             cones = (self.mu * phi[:, -1] - tang) / self.force_scale
         else:
-            cones = model.grasp.cone_margins(state.phi.ravel()) / self.force_scale
+            cones = model.grasp.cone_margins(phi.ravel()) / self.force_scale
         if ev is None:
             stab = np.array([np.inf])
         else:
@@ -344,7 +345,7 @@ def _event_info(path: _Path, index: int, pt: _Point) -> tuple[str, str | None, s
     n = model.n
     if index < n:
         finger = model.grasp.contacts[index].finger
-        fn = float(pt.state.phi[index, -1])
+        fn = float(model.contact_forces(pt.state)[index, -1])
         mode = "separation" if fn <= 1e-6 * path.force_scale else "slip"
         return mode, finger, None
     if index == n:
@@ -408,7 +409,10 @@ def _follow(
             ds_used = min(ds, (target - anchor.alpha) / (tau[-1] * path.sigma[-1]))
             new = path.correct(anchor, tau, ds_used, alpha_fixed=target)
         else:
-            new = path.correct(anchor, tau, ds, guess=guess, newton_tol=opts.path_tol, lazy=True)
+            # a path-dependent model (3D rolling tips) keeps every point as history: those
+            # are corrected as tightly as the limit
+            tol = opts.newton_tol if getattr(path.model, "path_dependent", False) else opts.path_tol
+            new = path.correct(anchor, tau, ds, guess=guess, newton_tol=tol, lazy=True)
             if new is not None and new.y is not None:
                 # a corrector that lands far from its predictor may be on another branch
                 # of solutions (or past an event and back): take a shorter step instead
@@ -816,7 +820,7 @@ def _result(
         displacement=model.displacement(final.state, reference.state),
         pose=final.state.pose.matrix(),
         q=final.state.q,
-        contact_forces=final.state.phi,
+        contact_forces=model.contact_forces(final.state),
         energy=energy,
         limiting_contact=contact,
         limiting_joint=joint,
@@ -826,7 +830,9 @@ def _result(
         path_alpha=np.array([p.alpha for p in pts]),
         path_q=np.array([p.state.q for p in pts]).reshape(len(pts), model.q0.size),
         path_pose=_pose_matrices(pts),
-        path_forces=np.array([p.state.phi for p in pts]).reshape(len(pts), model.n, model.m),
+        path_forces=np.array([model.contact_forces(p.state) for p in pts]).reshape(
+            len(pts), model.n, model.m
+        ),
     )
 
 
@@ -888,9 +894,9 @@ class EquilibriumSolver:
             return self._prepared
         grasp, opts = self.grasp, self.opts
         grasp.check_determinate("equilibrium")
-        model = EquilibriumModel(grasp)
+        model = make_model(grasp)  # rolling tips: pingrasp.stability.rolling
         zero = np.zeros(6)
-        diag: dict[str, Any] = {}
+        diag: dict[str, Any] = dict(rolling_notes(grasp))
         rest_path = _Path(model, zero, zero, opts)
         rest = rest_path.point(model.initial_state(), 0.0)
         diag["stability_margin_at_rest"] = float(rest.events[model.n])
