@@ -35,6 +35,11 @@ Schema (the full reference, with every default, is ``docs/grasp_file.md``)::
     cone = "exact"                 # optional: "exact" or "pyramid"
     object_dofs = [0, 1, 2, 3, 4, 5]   # optional, spatial only
     contact_tol = 1e-6             # optional [m]: allowed tip-surface gap
+    tip_geometry = "centre"        # optional: what hand.fingers[].tip_radius r means:
+                                   #   "centre" (default): the finger's tip point is the
+                                   #   sphere centre, r from the surface; "surface": the
+                                   #   tip point touches, the centre is r outward
+    rolling = true                 # optional: tip spheres roll (default) or stay fixed
 
     [[contacts]]                   # one table per contact
     finger = "finger1_tip"
@@ -79,7 +84,7 @@ from numpy.typing import NDArray
 
 from ..exceptions import IKError, InputError, ModelLoadError, PinGraspError, UnknownNameError
 from ..model.fingers import FingerSpec
-from ..model.grasp import MAX_COMPLIANCE, MAX_MU, MIN_COMPLIANCE, Grasp
+from ..model.grasp import MAX_COMPLIANCE, MAX_MU, MIN_COMPLIANCE, TIP_GEOMETRIES, Grasp
 from ..model.hand import Hand
 from ..model.objects import SHAPES, Pose, Shape, shape_from_dict
 from ..model.spatial import safe_unit
@@ -120,6 +125,8 @@ _GRASP_KEYS = (
     "cone",
     "object_dofs",
     "contact_tol",
+    "tip_geometry",
+    "rolling",
 )
 _CONTACT_KEYS = ("finger", "preload", "surface", "mu", "compliance")
 _LOAD_KEYS = ("gravity", "wrench")
@@ -544,6 +551,14 @@ def _grasp_kwargs(
         kwargs["object_dofs"] = _dofs(t["object_dofs"], "grasp.object_dofs")
     if "contact_tol" in t:
         kwargs["contact_tol"] = number(t["contact_tol"], "grasp.contact_tol", positive=True)
+    if "tip_geometry" in t:  # what a tip radius means (docs/model.md, "Rolling fingertips")
+        kwargs["tip_geometry"] = choice(
+            t["tip_geometry"], "grasp.tip_geometry", TIP_GEOMETRIES, "tip geometry"
+        )
+    if "rolling" in t:
+        if not isinstance(t["rolling"], bool):
+            raise InputError("grasp.rolling", f"expected true or false, got {t['rolling']!r}")
+        kwargs["rolling"] = t["rolling"]
     return kwargs
 
 

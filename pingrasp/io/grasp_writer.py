@@ -88,6 +88,11 @@ def grasp_to_dict(
     gap = _max_gap(grasp)
     if gap > CONTACT_TOL:
         g["contact_tol"] = float(2.0 * gap)
+    geometry = _tip_geometry(grasp)
+    if geometry != "centre":
+        g["tip_geometry"] = geometry
+    if any(not c.rolling for c in grasp.contacts):
+        g["rolling"] = False
     out["grasp"] = g
 
     contacts = []
@@ -190,6 +195,17 @@ def _hand_spec(hand: Hand, base_dir: str | os.PathLike[str] | None) -> str:
         return Path(os.path.relpath(urdf, Path(base_dir).resolve())).as_posix()
     except ValueError:  # another drive (Windows)
         return str(urdf)
+
+
+def _tip_geometry(grasp: Grasp) -> str:
+    """``"surface"`` when every tip sphere's finger point is its contact point, else centre."""
+    rounded = [c for c in grasp.contacts if c.tip_radius > 0]
+    if rounded and all(
+        np.allclose(grasp.hand.finger(c.finger).tip_center, c.local_point, rtol=0, atol=1e-9)
+        for c in rounded
+    ):
+        return "surface"
+    return "centre"
 
 
 def _finger_dict(finger: Any) -> dict[str, Any]:

@@ -840,6 +840,14 @@ class Hand:
         anc_ext = self._anc_ext_t.T
         return np.asarray((s.T.astype(int) @ anc_ext.astype(int) @ s.astype(int)) > 0)
 
+    def extended_strict_ancestors(self) -> NDArray[np.bool_]:
+        """:meth:`strict_ancestors` over every joint (rows of :meth:`coupling_matrix`).
+
+        Shape (nv_full, nv_full); used by the rolling torque Hessian of coupled joints
+        (``pingrasp.stability.rolling``).
+        """
+        return np.asarray(self._anc_ext_t.T.copy())
+
     def contact_hessian_term(
         self, q: ArrayLike, finger: Finger, local_point: ArrayLike, lam: ArrayLike
     ) -> Array:

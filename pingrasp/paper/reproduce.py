@@ -1,7 +1,9 @@
 """``pingrasp paper``: compute the case study, write its tables, figures and report.
 
-:func:`main` runs :func:`pingrasp.paper.experiments.run` on a process pool and writes
-``DIR/report.md``, ``DIR/results.json``, the PNG figures and ``DIR/tables/*.csv``.
+:func:`main` runs :func:`pingrasp.paper.experiments.run` on a process pool, then the
+tip-radius study (:mod:`pingrasp.paper.tip_radius_study`: the radii ``RADII``, or
+``QUICK_RADII`` with ``--quick``), and writes ``DIR/report.md``, ``DIR/results.json``,
+the PNG figures and ``DIR/tables/*.csv``.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from ..io.atomic import atomic_write_text, make_folder
 from .experiments import Settings, jsonable, run
 from .figures import make_figures
 from .report import discussion, render_report
+from .tip_radius_study import QUICK_RADII, RADII, as_dicts, tip_radius_study
 
 
 def _write_csv(path: Path, result: SweepResult) -> None:
@@ -58,6 +61,10 @@ def main(out: Path, quick: bool = False, jobs: int | None = None) -> int:
         results, sweeps = run(settings, executor)
     finally:
         executor.shutdown(wait=True, cancel_futures=True)
+    t0 = time.perf_counter()
+    radii = QUICK_RADII if quick else RADII
+    results["tip_radius"] = {"radii": list(radii), "rows": as_dicts(tip_radius_study(radii))}
+    results["timing"]["tip_radius"] = time.perf_counter() - t0
     tables = out / "tables"
     for group in ("fig4", "rings", "sensitivity"):
         for method, res in sweeps[group].items():

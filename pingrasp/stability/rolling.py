@@ -1,0 +1,677 @@
+"""The exact model with rolling fingertips (docs/model.md, "Rolling fingertips").
+
+A contact whose fingertip is a sphere of radius ``r > 0`` (``Contact.tip_radius``, with
+``Contact.rolling``, rigid in shear) rolls without slipping on the object: the contact
+point is where the sphere touches the surface (the surface point nearest to the sphere
+centre ``p(q)``, :func:`pingrasp.model.contact_kinematics.sphere_contact`), the contact frame
+follows it and the contact force acts there. With ``y = Rᵀ (p − o)`` the centre in the
+object frame and ``d(y)`` its distance from the surface, the normal equation is
+``r − d(y) = cs_n (φ_n − φ₀n)`` (holonomic) and the tangential one
+``s = cs_t (φ_t − φ₀t)`` with ``s`` the slip:
+
+- in the plane, on a circle of radius R (disc, sphere, cylinder), exactly
+  ``s = s_a − (R + r) Δa − r (Δθ_o − Δθ_f)`` (the arc lengths on both bodies), a
+  Lagrangian model whose tangential force is ``φ_t κ t`` through the centre plus the
+  couple ``r φ_t e_z`` (the force at the touching point);
+- otherwise (3D: non-holonomic) every state holds an *anchor*, the material points in
+  contact at the state its step started from: ``s = s_a + T_aᵀ (P_a(q) − C_a(X))``, exact
+  to ``O(h³)`` per step, and the contact force is ``λ = F(n) φ`` at the current touching
+  point in the current frame (the reaction of the no-slip condition there); the residual
+  is then not a gradient and its exact tangent not symmetric.
+
+:meth:`RollingModel.retract` moves the anchor to the state a step starts from. Contacts
+that do not roll keep the grasp's anchor for ever: the fixed-point model exactly. The
+tangent carries, besides the fixed-point terms, the curvature term
+``φ_n uᵀ (∂n/∂p) u``, ``u = δp − δo − δθ × (p − o)``, the turning of the frame with the
+normal and the joint derivatives of the couples; all are checked by finite differences
+(tests/test_rolling.py).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from ..model.contact import contact_frame
+from ..model.contact_kinematics import frame_derivative, sphere_contact
+from ..model.grasp import Grasp
+from ..model.objects import Cylinder, Disc, Sphere
+from ..model.spatial import skew
+from .model import EquilibriumModel, Evaluation, State
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class RollingAnchor:
+    """The material points in contact where a continuation step starts.
+
+    Attributes:
+        tip_points: the tip's material contact points in the tip frames [m], shape (n, 3).
+        object_points: the object's material contact points in the object frame [m], (n, 3).
+        frames: contact frames ``(t1, t2, n)`` there, object axes, shape (n, 3, 3).
+        slip: tangential deflection of the tip springs there [m], shape (n, m − 1).
+        rotation: the object's rotation there, shape (3, 3).
+        tip_rotations: the tip frames' rotations there, shape (n, 3, 3).
+    """
+
+    tip_points: Array
+    object_points: Array
+    frames: Array
+    slip: Array
+    rotation: Array
+    tip_rotations: Array
+
+
+@dataclass(frozen=True)
+class RollingState(State):
+    """A :class:`State` with the anchor its rolling constraints refer to.
+
+    Attributes:
+        anchor: the anchor (see :class:`RollingAnchor`).
+    """
+
+    anchor: RollingAnchor | None = None
+
+
+def rolls(grasp: Grasp) -> list[bool]:
+    """Which contacts roll: a tip sphere (``r > 0``), ``rolling`` set, rigid in shear.
+
+    A tip compliant in shear (``cs_t > 0``) keeps the fixed-point model: its contact patch
+    sticks to the object while the tip shears, which this model does not describe
+    (docs/model.md, "Rolling fingertips").
+    """
+    tang = list(grasp.space.contact_components)[:-1]
+    return [
+        bool(c.rolling and c.tip_radius > 0 and not np.any(np.asarray(c.compliance)[tang] > 0))
+        for c in grasp.contacts
+    ]
+
+
+def uses_rolling(grasp: Grasp) -> bool:
+    """True when some contact of ``grasp`` rolls (see :func:`rolls`)."""
+    return any(rolls(grasp))
+
+
+def rolling_notes(grasp: Grasp) -> dict[str, list[str]]:
+    """Solver diagnostics for a grasp with tip spheres (empty without any).
+
+    Returns:
+        ``rolling_contacts``: the fingers whose tips roll; ``kept_fixed_compliant_in_shear``:
+        those whose tip sphere is kept at a fixed point because it is compliant in shear.
+    """
+    spheres = [c for c in grasp.contacts if c.rolling and c.tip_radius > 0]
+    if not spheres:
+        return {}
+    flags = rolls(grasp)
+    return {
+        "rolling_contacts": [c.finger for c, f in zip(grasp.contacts, flags, strict=True) if f],
+        "kept_fixed_compliant_in_shear": [
+            c.finger
+            for c, f in zip(grasp.contacts, flags, strict=True)
+            if c.rolling and c.tip_radius > 0 and not f
+        ],
+    }
+
+
+def make_model(grasp: Grasp) -> EquilibriumModel:
+    """The exact model of ``grasp``: :class:`RollingModel` when a tip rolls, else the base."""
+    return RollingModel(grasp) if uses_rolling(grasp) else EquilibriumModel(grasp)
+
+
+class RollingModel(EquilibriumModel):
+    """Residual, tangent, stability and energy of a grasp with rolling fingertips.
+
+    Args:
+        grasp: the grasp at rest.
+        roll_all: treat every contact as rolling, point tips included (``r = 0``: the
+            contact point then follows the finger point; used to check the limit r → 0).
+    """
+
+    def __init__(self, grasp: Grasp, roll_all: bool = False) -> None:
+        self.shape = grasp.shape
+        self.radius = np.array([c.tip_radius for c in grasp.contacts], dtype=float)
+        self.rolls = np.array(rolls(grasp), dtype=bool) | roll_all
+        hand = grasp.hand
+        frames_w = grasp.contact_frames()
+        centres = []
+        for k, c in enumerate(grasp.contacts):
+            finger = hand.finger(c.finger)
+            oMf = hand.frame_placement(grasp.q, finger.tip_frame_id)
+            point_w = oMf.act(np.asarray(c.local_point, dtype=float))
+            centres.append(oMf.actInv(point_w - c.tip_radius * frames_w[k][:, 2]))
+        self.centres = np.array(centres)  # sphere centres in the tip frames (n, 3)
+        # in the plane, rolling on a circle is holonomic: the exact slip function is used
+        self.planar_exact = (
+            grasp.space.is_planar
+            and isinstance(grasp.shape, Disc | Sphere | Cylinder)
+            and not hand.has_coupling
+        )
+        self._circle_radius = float(getattr(grasp.shape, "radius", 0.0))
+        #: the states carry history (the anchors) unless every rolling contact is planar
+        #: exact: the continuation then corrects every point to the final tolerance
+        self.path_dependent = bool(np.any(self.rolls)) and not self.planar_exact
+        super().__init__(grasp)
+
+    # ------------------------------------------------------------ states
+    def _tip_rotations(self, q: Array) -> Array:
+        return np.array(
+            [self.hand.frame_placement(q, f.tip_frame_id).rotation for f in self.fingers]
+        )
+
+    def _grasp_anchor(self) -> RollingAnchor:
+        return RollingAnchor(
+            tip_points=np.array(self.local_points, dtype=float),
+            object_points=np.asarray(self.points_o, dtype=float).copy(),
+            frames=np.asarray(self.frames_o, dtype=float).copy(),
+            slip=np.zeros((self.n, self.m - 1)),
+            rotation=np.asarray(self.grasp.pose.rotation, dtype=float).copy(),
+            tip_rotations=self._tip_rotations(self.q0),
+        )
+
+    def initial_state(self) -> RollingState:
+        """The grasp at rest, anchored at its contacts."""
+        base = super().initial_state()
+        return RollingState(base.q, base.position, base.rotation, base.phi, self._grasp_anchor())
+
+    def _anchor_of(self, state: State) -> RollingAnchor:
+        anchor = getattr(state, "anchor", None)
+        return anchor if anchor is not None else self._grasp_anchor()
+
+    def _current(self, state: State) -> tuple[Array, Array, Array]:
+        """Contact points, frames and world contact forces at ``state``.
+
+        Returns:
+            The contact points in the object frame (n, 3) [m] (the touching points for
+            rolling contacts), the frames in object axes (n, 3, 3) and the world contact
+            forces (n, 3) [N].
+        """
+        anchor = self._anchor_of(state)
+        rot = state.rotation
+        points = anchor.object_points.copy()
+        frames = anchor.frames.copy()
+        lam = np.empty((self.n, 3))
+        for k in range(self.n):
+            if not self.rolls[k]:
+                lam[k] = (rot @ anchor.frames[k])[:, self.comp] @ state.phi[k]
+                continue
+            p = self.hand.point_position(state.q, self.fingers[k], self.centres[k])
+            y = rot.T @ (p - state.position)
+            sc = sphere_contact(self.shape, y)
+            n_w = rot @ sc.normal
+            points[k] = sc.point
+            frames[k] = self._frame_o(n_w, rot)
+            if self.planar_exact:  # φ_t along κ t, κ = (R + r) / ρ (1 when touching)
+                kappa = (self._circle_radius + self.radius[k]) / float(np.hypot(y[0], y[1]))
+                tang = kappa * np.cross([0.0, 0.0, 1.0], n_w)
+                lam[k] = tang * state.phi[k, 0] + n_w * state.phi[k, -1]
+            else:
+                lam[k] = (rot @ frames[k])[:, self.comp] @ state.phi[k]
+        return points, frames, lam
+
+    def _frame_o(self, normal_w: Array, rotation: Array) -> Array:
+        """Contact frame (object axes) for a world normal, with the grasp's convention."""
+        if self.space.is_planar:  # t = Rz(+90°) n in the world plane, t2 = +z world
+            return np.asarray(rotation.T @ contact_frame(normal_w))
+        return contact_frame(rotation.T @ normal_w)
+
+    def contact_forces(self, state: State) -> Array:
+        """Contact forces in the current contact frames [N], shape (n, m)."""
+        _, frames, lam = self._current(state)
+        out = np.empty((self.n, self.m))
+        for k in range(self.n):
+            out[k] = (state.rotation @ frames[k][:, self.comp]).T @ lam[k]
+        return out
+
+    def reanchor(self, state: State) -> RollingState:
+        """The same physical state, anchored at its own touching points.
+
+        The multipliers are kept (they are components in the current contact frame); the
+        slip there is carried over (the exact one in the plane, the anchored increment
+        added in 3D).
+        """
+        anchor = self._anchor_of(state)
+        points, frames, _ = self._current(state)
+        tips = anchor.tip_points.copy()
+        slip = anchor.slip.copy()
+        rot, o = state.rotation, state.position
+        for k in map(int, np.flatnonzero(self.rolls)):
+            finger = self.fingers[k]
+            oMf = self.hand.frame_placement(state.q, finger.tip_frame_id)
+            centre = oMf.act(self.centres[k])
+            n_w = rot @ frames[k][:, 2]
+            tips[k] = oMf.actInv(centre + self.radius[k] * n_w)
+            if self.planar_exact:
+                y = rot.T @ (centre - o)
+                slip[k, 0] = self._planar_slip(state, anchor, k, y, oMf.rotation)
+            else:
+                ta = (rot @ anchor.frames[k][:, self.comp])[:, :-1]
+                big_p = oMf.act(anchor.tip_points[k])
+                big_c = o + rot @ anchor.object_points[k]
+                slip[k] = anchor.slip[k] + ta.T @ (big_p - big_c)
+        keep = ~self.rolls
+        frames[keep] = anchor.frames[keep]
+        points[keep] = anchor.object_points[keep]
+        new = RollingAnchor(tips, points, frames, slip, rot.copy(), self._tip_rotations(state.q))
+        return RollingState(state.q, state.position, state.rotation, state.phi.copy(), new)
+
+    def anchored_at(self, state: State) -> RollingState:
+        """``state`` (e.g. rebuilt from a result) anchored at its own touching points.
+
+        The slip there is the one its forces imply, ``Cs_t (φ_t − φ₀_t)`` (0 for rigid
+        tips): the residual then checks the equilibrium without the path's history.
+        """
+        anchored = self.reanchor(RollingState(state.q, state.position, state.rotation, state.phi))
+        anchor = anchored.anchor
+        if anchor is None:  # pragma: no cover - reanchor always sets one
+            return anchored
+        slip = self.cs[:, :-1] * (state.phi[:, :-1] - self.phi0[:, :-1])
+        slip[~self.rolls] = anchor.slip[~self.rolls]
+        fixed = RollingAnchor(
+            anchor.tip_points,
+            anchor.object_points,
+            anchor.frames,
+            slip,
+            anchor.rotation,
+            anchor.tip_rotations,
+        )
+        return RollingState(state.q, state.position, state.rotation, state.phi.copy(), fixed)
+
+    def retract(self, state: State, dz: Array) -> RollingState:
+        """The state moved by ``dz = (ξ, dq, dφ)`` from ``state``, anchored at ``state``."""
+        start = self.reanchor(state)
+        xi = self.B @ dz[self.slices[0]]
+        return RollingState(
+            q=pin.integrate(self.hand.model, start.q, dz[self.slices[1]]),
+            position=start.position + xi[:3],
+            rotation=pin.exp3(xi[3:]) @ start.rotation,
+            phi=start.phi + dz[self.slices[2]].reshape(self.n, self.m),
+            anchor=start.anchor,
+        )
+
+    # ------------------------------------------------------------ residual
+    def _joint_hessian(
+        self, q: Array, k: int, jv: Array, jw: Array, local: Array, lam: Array
+    ) -> Array:
+        """``∂(Jvᵀ λ)/∂q`` for a constant world force λ on a point of finger k's tip."""
+        if self.coupled:
+            return self.hand.contact_hessian_term(q, self.fingers[k], local, lam)
+        m1 = jv.T @ skew(lam) @ jw
+        return np.asarray(np.where(self.anc_t, m1, m1.T))
+
+    def torque_hessian(self, q: Array, k: int, jw: Array, tau: Array) -> Array:
+        """``∂(J_wᵀ τ)/∂q`` for a constant world couple τ on finger k's tip, (nv, nv).
+
+        Each joint axis is turned by the joints before it: the entry (i, j) is
+        ``τ·(w_j × w_i)`` when joint j is before joint i, else 0 (0 in the plane, where
+        every axis is +z); with coupled joints over every joint, then ``Sᵀ H S``.
+        """
+        if not self.coupled:
+            m1 = jw.T @ skew(tau) @ jw  # m1[i, j] = τ·(w_j × w_i)
+            return np.asarray(np.where(self.anc_t, m1, 0.0))
+        _, _, jw_full = self.hand.extended_point_jacobians(q, self.fingers[k], np.zeros(3))
+        m1 = jw_full.T @ skew(tau) @ jw_full
+        h = np.where(self.hand.extended_strict_ancestors().T, m1, 0.0)
+        s = self.hand.coupling_matrix()
+        return np.asarray(s.T @ h @ s)
+
+    def _planar_slip(
+        self, state: State, anchor: RollingAnchor, k: int, y: Array, tip_rot: Array
+    ) -> float:
+        """Exact planar slip ``s_a + S(z) − S(z_a)`` of contact k [m] (see the module doc)."""
+        rc = self._circle_radius
+        a = float(np.arctan2(y[1], y[0]))
+        c_a = anchor.object_points[k]
+        da = float(np.angle(np.exp(1j * (a - np.arctan2(c_a[1], c_a[0])))))
+        rel_o = state.rotation @ anchor.rotation.T
+        rel_f = tip_rot @ anchor.tip_rotations[k].T
+        d_o = float(np.arctan2(rel_o[1, 0], rel_o[0, 0]))
+        d_f = float(np.arctan2(rel_f[1, 0], rel_f[0, 0]))
+        return float(anchor.slip[k, 0] - (rc + self.radius[k]) * da - self.radius[k] * (d_o - d_f))
+
+    def evaluate(self, state: State, wrench: Array) -> Evaluation:
+        """Residual and tangent at ``state`` (anchor fixed) under the world wrench (6,)."""
+        anchor = self._anchor_of(state)
+        m, n, nv = self.m, self.n, self.nv
+        sx, sq, sf = self.slices
+        b_lin, b_rot = self.B[:3], self.B[3:]
+        rot, o = state.rotation, state.position
+        r = np.zeros(self.size)
+        t = np.zeros((self.size, self.size))
+        r[sq] = self.kq * self.joint_deflection(state)
+        acc = _Accumulator(nv, n * m, np.asarray(wrench, dtype=float))
+        points = np.empty((n, 3))
+        for k in range(n):
+            finger = self.fingers[k]
+            f0 = k * m  # first force column of contact k (relative to the φ block)
+            tcols = list(range(f0, f0 + m - 1))
+            ncol = f0 + m - 1
+            fa = rot @ anchor.frames[k][:, self.comp]  # anchored contact axes, world (3, m)
+            phi_t, phi_n = state.phi[k, :-1], float(state.phi[k, -1])
+            dphi = state.phi[k] - self.phi0[k]
+            big_p, jp_a, jw = self.hand.point_jacobians(state.q, finger, anchor.tip_points[k])
+            if not self.rolls[k]:  # the fixed-point model
+                big_c = o + rot @ anchor.object_points[k]
+                acc.force(
+                    self,
+                    state,
+                    k,
+                    big_p,
+                    jp_a,
+                    jw,
+                    anchor.tip_points[k],
+                    fa,
+                    state.phi[k],
+                    [*tcols, ncol],
+                )
+                gap = fa.T @ (big_p - big_c)
+                rows = [sf.start + c for c in [*tcols, ncol]]
+                r[rows] = gap - self.cs[k] * dphi
+                t[rows, sq] = fa.T @ jp_a
+                t[rows, sx] = fa.T @ (skew(big_p - o) @ b_rot - b_lin)
+                points[k] = big_p
+                continue
+            pn, jn, _ = self.hand.point_jacobians(state.q, finger, self.centres[k])
+            y = rot.T @ (pn - o)
+            sc = sphere_contact(self.shape, y)
+            normal = rot @ sc.normal
+            dn = rot @ sc.normal_derivative @ rot.T  # ∂n/∂p, world
+            points[k] = pn + self.radius[k] * normal
+            arm_n = skew(pn - o)
+            # normal row: r − d − cs_n (φ_n − φ₀n)
+            row = sf.start + ncol
+            r[row] = self.radius[k] - sc.distance - self.cs[k, -1] * dphi[-1]
+            t[row, sq] = normal @ jn
+            t[row, sx] = normal @ (arm_n @ b_rot - b_lin)
+            rows = [sf.start + c for c in tcols]
+            if self.planar_exact:
+                # normal force φ_n along n(y) through the centre (the gradient of the row)
+                acc.force(
+                    self,
+                    state,
+                    k,
+                    pn,
+                    jn,
+                    jw,
+                    self.centres[k],
+                    normal[:, None],
+                    np.array([phi_n]),
+                    [ncol],
+                    phi_n * dn,
+                )
+                # tangential: φ_t along v = κ t through the centre, plus the couple r φ_t e_z
+                rc = self._circle_radius
+                rho = float(np.hypot(y[0], y[1]))
+                tang = np.cross([0.0, 0.0, 1.0], normal)
+                v = (rc + self.radius[k]) / rho * tang
+                hess_a = np.zeros((3, 3))
+                hess_a[:2, :2] = (
+                    np.array(
+                        [
+                            [2 * y[0] * y[1], y[1] ** 2 - y[0] ** 2],
+                            [y[1] ** 2 - y[0] ** 2, -2 * y[0] * y[1]],
+                        ]
+                    )
+                    / rho**4
+                )
+                ha = (rc + self.radius[k]) * rot @ hess_a @ rot.T
+                acc.force(
+                    self,
+                    state,
+                    k,
+                    pn,
+                    jn,
+                    jw,
+                    self.centres[k],
+                    v[:, None],
+                    phi_t,
+                    tcols,
+                    -float(phi_t[0]) * ha,
+                )
+                ez = np.array([0.0, 0.0, 1.0])
+                acc.couple(self, state.q, k, jw, self.radius[k] * ez, float(phi_t[0]), tcols[0])
+                tip_rot = self.hand.frame_placement(state.q, finger.tip_frame_id).rotation
+                r[rows[0]] = (
+                    self._planar_slip(state, anchor, k, y, tip_rot) - self.cs[k, 0] * dphi[0]
+                )
+                t[rows[0], sq] = v @ jn + self.radius[k] * ez @ jw
+                t[rows[0], sx] = v @ (arm_n @ b_rot - b_lin) - self.radius[k] * ez @ b_rot
+                continue
+            # 3D (non-holonomic): the force λ = F φ at the touching point c = p + r n, in
+            # the current frame F(n) (d'Alembert: the reaction of the no-slip condition at
+            # the current contact), i.e. λ through the centre plus the couple r n × λ; the
+            # slip rows integrate the condition from the anchor
+            frame_o = self._frame_o(normal, rot)
+            fw = (rot @ frame_o)[:, self.comp]  # current contact axes, world (3, m)
+            lam = fw @ state.phi[k]
+            grad = (
+                frame_derivative(rot.T @ normal)
+                if not self.space.is_planar
+                else frame_derivative(normal)
+            )
+            sphi = np.zeros(3)
+            sphi[self.comp] = state.phi[k]
+            g_o = np.einsum("acj,c->aj", grad, sphi)
+            if self.space.is_planar:  # the frame is built in world axes
+                h_lam = g_o @ dn
+            else:
+                h_lam = rot @ g_o @ rot.T @ dn
+            acc.force(
+                self, state, k, pn, jn, jw, self.centres[k], fw, state.phi[k], [*tcols, ncol], h_lam
+            )
+            acc.torque(
+                self,
+                state,
+                k,
+                pn,
+                jn,
+                jw,
+                self.radius[k],
+                normal,
+                dn,
+                lam,
+                h_lam,
+                fw,
+                [*tcols, ncol],
+            )
+            ta = (rot @ anchor.frames[k][:, self.comp])[:, :-1]  # anchored tangent axes
+            big_c = o + rot @ anchor.object_points[k]
+            r[rows] = anchor.slip[k] + ta.T @ (big_p - big_c) - self.cs[k, :-1] * dphi[:-1]
+            t[rows, sq] = ta.T @ jp_a
+            t[rows, sx] = ta.T @ (skew(big_p - o) @ b_rot - b_lin)
+        t[sq, sq] = self._kq_diag + acc.hq
+        r[sq] += acc.rq
+        t[sq, sx] = acc.tqx @ self.B
+        t[sq, sf] = acc.tqf
+        r[sx] = -self.B.T @ np.concatenate([acc.f, acc.m])
+        t[sx, sx] = -self.B.T @ acc.txx @ self.B
+        t[sx, sq] = -self.B.T @ acc.txq
+        t[sx, sf] = -self.B.T @ acc.txf
+        t[sf, sf] = self._neg_cs_diag
+        if self.inactive_idx.size:
+            idx = self.inactive_idx
+            r[idx] = 0.0
+            t[idx, :] = 0.0
+            t[:, idx] = 0.0
+            t[idx, idx] = 1.0
+        return Evaluation(r=r, T=t, points=points)
+
+
+class _Accumulator:
+    """Sums the joint and object equations of contact forces and their derivatives.
+
+    A force ``λ = D φ`` (``D`` the world directions of some force columns) acts at a point
+    ``x`` of a fingertip (Jacobian ``J``) and on the object at the same place. Its
+    direction may depend on the tip centre relative to the object: ``δλ = −[λ]× δθ +
+    Hλ u + D δφ`` with ``u = J_p δq − δo + [p − o]× δθ`` and ``Hλ`` given (0 for axes
+    rotating with the object); then ``x`` is the centre p.
+    """
+
+    def __init__(self, nv: int, nf: int, wrench: Array) -> None:
+        self.rq = np.zeros(nv)
+        self.hq = np.zeros((nv, nv))
+        self.tqx = np.zeros((nv, 6))  # ∂r_q/∂(δo, δθ)
+        self.tqf = np.zeros((nv, nf))
+        self.f = wrench[:3].copy()
+        self.m = wrench[3:].copy()
+        self.txx = np.zeros((6, 6))  # ∂(f; m)/∂(δo, δθ)
+        self.txq = np.zeros((6, nv))
+        self.txf = np.zeros((6, nf))
+
+    def force(
+        self,
+        model: RollingModel,
+        state: State,
+        k: int,
+        x: Array,
+        jx: Array,
+        jw: Array,
+        local: Array,
+        dirs: Array,
+        phis: Array,
+        cols: list[int],
+        h_lam: Array | None = None,
+    ) -> None:
+        """Add the force ``dirs @ phis`` (force columns ``cols``) acting at ``x``.
+
+        Args:
+            model: the model (joint Hessians).
+            state: the state.
+            k: the contact.
+            x: the point of the tip where the force acts, world [m], shape (3,).
+            jx: its linear-velocity Jacobian, shape (3, nv).
+            jw: the tip's angular-velocity Jacobian, shape (3, nv).
+            local: ``x`` in the tip frame [m], shape (3,).
+            dirs: world directions of the force columns, shape (3, c).
+            phis: the force components, shape (c,) [N].
+            cols: the force columns (in the φ block), length c.
+            h_lam: ``Hλ`` (see the class doc), shape (3, 3); None: 0.
+        """
+        h_lam = np.zeros((3, 3)) if h_lam is None else h_lam
+        lam = dirs @ phis
+        o = state.position
+        sk = skew(x - o)
+        lx = skew(lam)
+        self.rq += jx.T @ lam
+        self.hq += model._joint_hessian(state.q, k, jx, jw, local, lam) + jx.T @ h_lam @ jx
+        self.tqx[:, 3:] += -jx.T @ lx
+        self.tqx[:, :3] += -jx.T @ h_lam
+        self.tqx[:, 3:] += jx.T @ h_lam @ sk
+        self.tqf[:, cols] += jx.T @ dirs
+        self.f += lam
+        self.m += np.cross(x - o, lam)
+        self.txq[:3] += h_lam @ jx
+        self.txq[3:] += -lx @ jx + sk @ h_lam @ jx
+        self.txx[:3, :3] += -h_lam
+        self.txx[:3, 3:] += -lx + h_lam @ sk
+        self.txx[3:, :3] += lx - sk @ h_lam
+        self.txx[3:, 3:] += -sk @ lx + sk @ h_lam @ sk
+        self.txf[:3, cols] += dirs
+        self.txf[3:, cols] += sk @ dirs
+
+    def couple(
+        self, model: RollingModel, q: Array, k: int, jw: Array, arm: Array, phi: float, col: int
+    ) -> None:
+        """Add a world-fixed couple ``φ · arm`` on the tip (reaction on the object)."""
+        tau = phi * arm
+        self.rq += jw.T @ tau
+        # ∂(J_wᵀ τ)/∂q: each joint axis is turned by the joints before it (0 in the plane,
+        # where every axis is +z)
+        self.hq += model.torque_hessian(q, k, jw, tau)
+        self.tqf[:, col] += jw.T @ arm
+        self.m += tau
+        self.txf[3:, col] += arm
+
+    def torque(
+        self,
+        model: RollingModel,
+        state: State,
+        k: int,
+        centre: Array,
+        jp: Array,
+        jw: Array,
+        radius: float,
+        normal: Array,
+        dn: Array,
+        lam: Array,
+        h_lam: Array,
+        dirs: Array,
+        cols: list[int],
+    ) -> None:
+        """Add the couple ``τ = r n × λ`` of a force λ at ``p + r n`` moved to the centre p.
+
+        ``δn = −[n]× δθ + (∂n/∂p) u`` and ``δλ = −[λ]× δθ + Hλ u + D δφ`` (class doc).
+        """
+        o = state.position
+        tau = radius * np.cross(normal, lam)
+        self.rq += jw.T @ tau
+        self.m += tau
+        self.hq += model.torque_hessian(state.q, k, jw, tau)
+        mw = radius * (-skew(lam) @ dn + skew(normal) @ h_lam)  # ∂τ/∂u
+        arm = skew(centre - o)
+        dtau_dq = mw @ jp
+        dtau_do = -mw
+        dtau_dth = mw @ arm + radius * skew(np.cross(lam, normal))
+        dtau_df = radius * skew(normal) @ dirs
+        self.hq += jw.T @ dtau_dq
+        self.tqx[:, :3] += jw.T @ dtau_do
+        self.tqx[:, 3:] += jw.T @ dtau_dth
+        self.tqf[:, cols] += jw.T @ dtau_df
+        self.txq[3:] += dtau_dq
+        self.txx[3:, :3] += dtau_do
+        self.txx[3:, 3:] += dtau_dth
+        self.txf[3:, cols] += dtau_df
+
+
+def rolling_stiffness(grasp: Grasp) -> Array:
+    """The first-order rolling stiffness at rest, ``ΔH = ∇²L_rolling − ∇²L_fixed``.
+
+    The Hessian of the Lagrangian on the primal unknowns ``(X, q)`` (reduced object
+    motions, then joints) at the grasp at rest with ``φ = φ₀``, rolling contacts minus the
+    same contacts fixed on the tips: the part of the paper's ``Kj`` that the motion of the
+    contact points over the surfaces adds (docs/model.md, "What each solver includes").
+
+    Returns:
+        Symmetric matrix, shape (mo + nv, mo + nv) [N/m, N, N·m/rad]; 0 without rolling.
+    """
+    fixed = EquilibriumModel(grasp)
+    npr = fixed.mo + fixed.nv
+    if not uses_rolling(grasp):
+        return np.zeros((npr, npr))
+    rolling = RollingModel(grasp)
+    zero = np.zeros(6)
+    t_roll = rolling.evaluate(rolling.initial_state(), zero).T[:npr, :npr]
+    t_fix = fixed.evaluate(fixed.initial_state(), zero).T[:npr, :npr]
+    diff = t_roll - t_fix
+    return np.asarray(0.5 * (diff + diff.T))
+
+
+def rolling_linear_solve(grasp: Grasp, wrenches: Array) -> tuple[Array, Array, Array]:
+    """First-order response to reduced wrenches with the rolling stiffness (linear model).
+
+    Solves ``[[ΔH + diag(0, Kq), Aᵀ], [A, −Cs]] (dX, dq, dφ) = (W, 0, 0)`` at rest, A the
+    contact constraints (``−Gᵀ``, ``J_c``); with ``ΔH = 0`` this is the saddle-point system
+    of the point model (:func:`pingrasp.model.stiffness.saddle_solve`).
+
+    Args:
+        grasp: the grasp.
+        wrenches: reduced world wrenches, shape (k, mo).
+
+    Returns:
+        ``(dX, dq, dφ)``: shapes (k, mo), (k, nv), (k, n m).
+    """
+    model = EquilibriumModel(grasp)
+    sx, sq, sf = model.slices
+    npr = model.mo + model.nv
+    tangent = model.evaluate(model.initial_state(), np.zeros(6)).T.copy()
+    primal = np.zeros((npr, npr))
+    primal[sq, sq] = np.diag(model.kq)
+    tangent[:npr, :npr] = primal + rolling_stiffness(grasp)
+    w = np.atleast_2d(np.asarray(wrenches, dtype=float))
+    rhs = np.zeros((model.size, w.shape[0]))
+    rhs[sx] = w.T
+    sol = np.linalg.solve(tangent, rhs).T
+    return np.asarray(sol[:, sx]), np.asarray(sol[:, sq]), np.asarray(sol[:, sf])
