@@ -66,6 +66,7 @@ from .exceptions import (
     UnknownNameError,
 )
 from .model.grasp import Grasp
+from .stability.result import json_value
 
 Array = NDArray[np.float64]
 
@@ -273,28 +274,13 @@ class QualityReport:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly dict (tuples as lists, inf as the string ``"inf"``), with units."""
-        out = {f.name: _jsonable(getattr(self, f.name)) for f in fields(self)}
+        out = {f.name: json_value(getattr(self, f.name)) for f in fields(self)}
         out["units"] = {name: UNITS[name] for name in self.metrics}
         return out
 
     def to_json(self, indent: int | None = 2) -> str:
         """The report as a JSON string."""
         return json.dumps(self.to_dict(), indent=indent)
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, tuple | list | np.ndarray):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, bool | np.bool_):
-        return bool(value)
-    if isinstance(value, float | np.floating):
-        v = float(value)
-        return v if math.isfinite(v) else str(v)
-    if isinstance(value, np.integer):
-        return int(value)
-    return value
 
 
 # ======================================================================== helpers

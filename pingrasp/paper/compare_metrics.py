@@ -39,6 +39,7 @@ from ..design.executors import SerialExecutor, process_pool
 from ..exceptions import IKError, InputError, PinGraspError
 from ..io.atomic import atomic_write_text, make_folder
 from ..model.grasp import Grasp
+from ..stability.result import json_value
 
 Array = NDArray[np.float64]
 
@@ -509,7 +510,7 @@ def main(out: Path, quick: bool = False, jobs: int | None = None) -> int:
     results = run(settings)
     make_folder(out, "--out")
     atomic_write_text(
-        out / "compare_metrics.json", json.dumps(_jsonable(results), indent=1) + "\n", "--out"
+        out / "compare_metrics.json", json.dumps(json_value(results), indent=1) + "\n", "--out"
     )
     figures = _figures(results, out)
     text = render(results)
@@ -548,19 +549,6 @@ def _figures(results: Mapping[str, Any], out: Path) -> list[str]:
     return names
 
 
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, float | np.floating):
-        v = float(value)
-        return v if math.isfinite(v) else str(v)
-    if isinstance(value, np.bool_):
-        return bool(value)
-    if isinstance(value, np.integer):
-        return int(value)
-    return value
 
 
 __all__ = [

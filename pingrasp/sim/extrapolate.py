@@ -27,9 +27,10 @@ from numpy.typing import NDArray
 from ..exceptions import InputError
 from ..model.grasp import Grasp
 from ..stability import StabilityResult, direction_6d, max_disturbance
+from ..stability.result import json_value
 from .mujoco_model import SimSettings, build_model
 from .protocol import RampProtocol, simulate
-from .result import SimulationResult, _jsonable
+from .result import SimulationResult
 
 Array = NDArray[np.float64]
 
@@ -78,7 +79,7 @@ class Extrapolation:
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly dict (the runs as :meth:`SimulationResult.to_dict`)."""
         out = {
-            f.name: _jsonable(getattr(self, f.name))
+            f.name: json_value(getattr(self, f.name))
             for f in dataclasses.fields(self)
             if f.name != "runs"
         }

@@ -9,6 +9,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..stability.result import json_value
+
 Array = NDArray[np.float64]
 
 #: What each engine mode means (the modes of :data:`pingrasp.stability.MODE_DESCRIPTIONS`
@@ -26,21 +28,6 @@ def _frozen(a: Any) -> Array:
     arr = np.array(a, dtype=float)
     arr.setflags(write=False)
     return arr
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, float | np.floating):
-        v = float(value)
-        return v if np.isfinite(v) else str(v)
-    if isinstance(value, np.integer):
-        return int(value)
-    return value
 
 
 def _floats(value: Any) -> Any:
@@ -118,7 +105,7 @@ class SimulationResult:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly dict (arrays as lists, non-finite floats as strings)."""
-        return {f.name: _jsonable(getattr(self, f.name)) for f in fields(self)}
+        return {f.name: json_value(getattr(self, f.name)) for f in fields(self)}
 
     def to_json(self) -> str:
         """The result as a JSON string."""

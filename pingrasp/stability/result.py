@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any, Literal
 
@@ -137,7 +138,7 @@ class StabilityResult:
         for f in fields(self):
             if f.name.startswith("path_") and not path:
                 continue
-            out[f.name] = _jsonable(getattr(self, f.name))
+            out[f.name] = json_value(getattr(self, f.name))
         return out
 
     def to_json(self, path: bool = False) -> str:
@@ -145,13 +146,20 @@ class StabilityResult:
         return json.dumps(self.to_dict(path=path))
 
 
-def _jsonable(value: Any) -> Any:
+def json_value(value: Any) -> Any:
+    """``value`` as plain JSON data (the convention of every result's ``to_dict``).
+
+    Numpy arrays and scalars become Python lists and numbers, mappings get string keys,
+    non-finite floats become the strings ``"nan"``, ``"inf"``, ``"-inf"``.
+    """
     if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
+        return json_value(value.tolist())
+    if isinstance(value, Mapping):
+        return {str(k): json_value(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
+        return [json_value(v) for v in value]
+    if isinstance(value, bool | np.bool_):
+        return bool(value)
     if isinstance(value, float | np.floating):
         v = float(value)
         return v if np.isfinite(v) else str(v)
