@@ -599,8 +599,13 @@ def test_cli_view_serves_until_ctrl_c_and_exits_cleanly():
             pytest.fail(f"no viewer URL (exit {proc.returncode}); stdout {seen}; stderr {err}")
         assert url.startswith("http://127.0.0.1:")
         proc.send_signal(signal.SIGINT)
-        rest, err = proc.communicate(timeout=60)
-        out = "".join(seen) + rest
+        proc.wait(timeout=60)
+        # stdout belongs to the reader thread (communicate() would race it for the last
+        # lines): take what it read up to end of file
+        while (line := lines.get(timeout=30)) != "":
+            seen.append(line)
+        out = "".join(seen)
+        err = proc.stderr.read()
     finally:
         if proc.poll() is None:
             proc.kill()
