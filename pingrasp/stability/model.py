@@ -366,13 +366,17 @@ class EquilibriumModel:
         t[sf, sx] = t_xf.T
         r[sf] = rc.T @ (p - c).ravel() - (self.cs * (state.phi - self.phi0)).ravel()
         t[sf, sf] = self._neg_cs_diag
+        self._pin_inactive(r, t)
+        return Evaluation(r=r, T=t, points=p)
+
+    def _pin_inactive(self, r: Array, t: Array) -> None:
+        """Pin the unknowns of inactive contact components (``r = 0``, unit rows/columns)."""
         if self.inactive_idx.size:
             idx = self.inactive_idx
             r[idx] = 0.0
             t[idx, :] = 0.0
             t[:, idx] = 0.0
             t[idx, idx] = 1.0
-        return Evaluation(r=r, T=t, points=p)
 
     def evaluate_reference(self, state: State, wrench: Array) -> Evaluation:
         """:meth:`evaluate` written contact by contact (the check of the fast assembly).
@@ -429,12 +433,7 @@ class EquilibriumModel:
         t[sf, sq] = (rst @ jv).reshape(n * m, nv)
         t[sf, sx] = (rst @ (sxm @ b_rot - b_lin)).reshape(n * m, mo)
         t[sf, sf] = self._neg_cs_diag
-        if self.inactive_idx.size:
-            idx = self.inactive_idx
-            r[idx] = 0.0
-            t[idx, :] = 0.0
-            t[:, idx] = 0.0
-            t[idx, idx] = 1.0
+        self._pin_inactive(r, t)
         return Evaluation(r=r, T=t, points=p)
 
     def load_derivative(self, direction: Array) -> Array:

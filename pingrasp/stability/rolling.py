@@ -491,12 +491,7 @@ class RollingModel(EquilibriumModel):
         t[sx, sq] = -self.B.T @ acc.txq
         t[sx, sf] = -self.B.T @ acc.txf
         t[sf, sf] = self._neg_cs_diag
-        if self.inactive_idx.size:
-            idx = self.inactive_idx
-            r[idx] = 0.0
-            t[idx, :] = 0.0
-            t[:, idx] = 0.0
-            t[idx, idx] = 1.0
+        self._pin_inactive(r, t)
         return Evaluation(r=r, T=t, points=points)
 
 
