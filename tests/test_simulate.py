@@ -422,3 +422,17 @@ def test_mjcf_hand_is_simulated(tmp_path, capsys):
     assert entry["simulation"]["mode"] == entry["exact"]["mode"] == "slip"
     err = entry["simulation"]["alpha"] / entry["exact"]["alpha_max"] - 1
     assert abs(err) < MJCF_TOL
+
+
+def test_cli_view_draws_the_engine_trajectories_of_a_simulate_json(tmp_path, capsys):
+    pytest.importorskip("meshcat")
+    sim = tmp_path / "sim.json"
+    sim.write_text(json.dumps({"results": [{"simulation": _result_with_positions().to_dict()}]}))
+    page = tmp_path / "page.html"
+    argv = ["view", str(PAPER), "--direction", "1", "0", "0", "--html", str(page)]
+    assert main([*argv, "--sim", str(sim)]) == 0
+    assert "engine trajectories drawn: 1" in capsys.readouterr().out and page.is_file()
+    sim.write_text('{"results": [{"exact": {}}]}')  # no simulation run in it
+    assert main([*argv, "--sim", str(sim)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and err.startswith("pingrasp: error: --sim:")

@@ -99,6 +99,12 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--open", action="store_true", help="open the viewer in a web browser")
     p.add_argument("--epsilon", action="store_true", help="draw the L1 Ferrari–Canny ε direction")
     p.add_argument(
+        "--sim",
+        metavar="FILE",
+        help="draw the engine's object trajectories of `pingrasp simulate --json FILE` "
+        "beside the quasi-static path",
+    )
+    p.add_argument(
         "--no-weight", action="store_true", help="drop the base load (weight and load.wrench)"
     )
     p.set_defaults(func=run)
@@ -148,11 +154,13 @@ def run(args: argparse.Namespace) -> int:
     if args.html is not None and not args.serve:
         view = meshcat.scene(grasp, results, **options)
         _epsilon(args, view, grasp)
+        _sim_traces(args, view)
         path = view.save_html(args.html)
         print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
         return 0
     view = meshcat.show(grasp, results, open=args.open, **options)  # prints the URL
     _epsilon(args, view, grasp)
+    _sim_traces(args, view)
     try:
         if args.html is not None:
             path = view.save_html(args.html)
@@ -175,3 +183,29 @@ def _epsilon(args: argparse.Namespace, view: Any, grasp: Any) -> None:
         from ..viz.quality_view import add_epsilon_direction
 
         print(f"Ferrari–Canny ε (L1): {add_epsilon_direction(view.vis, grasp).epsilon:.6g}")
+
+
+def _sim_traces(args: argparse.Namespace, view: Any) -> None:
+    """``--sim FILE``: each simulated direction's trace (:mod:`pingrasp.viz.sim_trace`)."""
+    if args.sim is None:
+        return
+    import json
+
+    from ..safety import read_capped
+    from ..sim.result import SimulationResult
+    from ..viz.sim_trace import add_sim_trace
+
+    try:
+        data = json.loads(read_capped(Path(args.sim), 64 << 20, "--sim"))
+        runs = [e["simulation"] for e in data["results"] if "simulation" in e]
+        sims = [SimulationResult.from_dict(r) for r in runs]
+    except (ValueError, KeyError, TypeError) as exc:
+        raise InputError(
+            "--sim", f"'{args.sim}' is not a `pingrasp simulate --json` file ({exc})"
+        ) from None
+    if not sims:
+        raise InputError("--sim", f"'{args.sim}' holds no simulation run")
+    for k, sim in enumerate(sims):
+        add_sim_trace(view, sim, name=f"sim_trace/{k}")
+    print(f"engine trajectories drawn: {len(sims)} (from {args.sim})")
+
