@@ -22,6 +22,8 @@ from . import contact as ct
 from . import stiffness as st
 from .contact import ConeModel, Space
 from .hand import Hand, PointJacobians
+from .link_geometry import link_touch
+from .links import LinkPoint, check_link_point, is_link_site
 from .objects import Pose, Shape
 
 Array = NDArray[np.float64]
@@ -273,6 +275,7 @@ class Grasp:
         name: str = "grasp",
         tip_geometry: TipGeometry = "centre",
         rolling: bool = True,
+        link_points: Mapping[str, LinkPoint] | None = None,
     ) -> Grasp:
         """Build a grasp from a joint configuration whose fingertips touch the object.
 
@@ -307,6 +310,11 @@ class Grasp:
                 normal there (same joints and object as a point tip).
             rolling: tip spheres roll on the object (the default); False keeps each
                 contact at a fixed material point of the tip.
+            link_points: where each contact on a link (a name in ``fingers`` that is a
+                link, ``"link"`` or ``"link#k"``, :mod:`pingrasp.model.links`) lies on it:
+                a point in the link frame or, for a name not given here, the closest point
+                of the link's collision geometry to the object (docs/model.md, "Contacts
+                on any link").
 
         Raises:
             ContactError: a fingertip misses the surface by more than ``contact_tol``.
@@ -333,16 +341,26 @@ class Grasp:
         contacts = []
         for k, fname in enumerate(fingers):
             finger = hand.finger(fname)
-            centre_w = hand.tip_center(qa, finger)
-            centre_o = pose.inverse_point(centre_w)
-            point_o, normal_o, dist = shape.closest_point(centre_o)
-            # "surface": the tip point itself touches; the sphere lies outside it
-            gap = dist - (finger.tip_radius if tip_geometry == "centre" else 0.0)
+            radius = float(finger.tip_radius)
+            if is_link_site(finger):  # a contact on any link (issue 15)
+                spec = check_link_point(
+                    (link_points or {}).get(fname) or LinkPoint(), f"contacts[{fname}]"
+                )
+                point_o, normal_o, gap, radius = link_touch(
+                    hand, qa, finger, shape, pose, spec, f"contacts[{fname}]"
+                )
+            else:
+                centre_w = hand.tip_center(qa, finger)
+                centre_o = pose.inverse_point(centre_w)
+                point_o, normal_o, dist = shape.closest_point(centre_o)
+                # "surface": the tip point itself touches; the sphere lies outside it
+                gap = dist - (finger.tip_radius if tip_geometry == "centre" else 0.0)
             if abs(gap) > contact_tol:
                 what = "misses the object by" if gap > 0 else "penetrates the object by"
+                body = "link" if is_link_site(finger) else "fingertip"
                 raise ContactError(
                     f"contacts[{fname}]",
-                    f"fingertip {what} {abs(gap):.3g} m (tolerance {contact_tol:g} m); "
+                    f"{body} {what} {abs(gap):.3g} m (tolerance {contact_tol:g} m); "
                     "move the object or the joints, or place the contact by IK",
                 )
             point_w = pose.transform_point(point_o)
@@ -358,7 +376,7 @@ class Grasp:
                     mu=float(mus[k]),
                     compliance=cs[k],
                     preload=np.zeros(3),
-                    tip_radius=float(finger.tip_radius),
+                    tip_radius=radius,
                     rolling=bool(rolling),
                 )
             )

@@ -45,6 +45,7 @@ from .catalogue import (
 )
 from .fingers import Finger, FingerSpec, detect_fingertips, make_finger
 from .ik import IKResult
+from .links import body_frame_id, link_finger, site_link
 from .spatial import skew
 from .tips import TipEstimate, TipWarning, tip_warning
 from .urdf import (
@@ -188,6 +189,7 @@ class Hand:
     _ext_cols: dict[int, NDArray[np.int_]] = field(init=False, repr=False)
     _ext_scale: Array = field(init=False, repr=False)
     _unit_pairs: NDArray[np.int_] = field(init=False, repr=False)
+    _sites: dict[str, Finger] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         self._init_caches()
@@ -202,6 +204,7 @@ class Hand:
         object.__setattr__(self, "_unit_pairs", _continuous_pairs(self.model))
         object.__setattr__(self, "_anc_ext_t", extended_ancestors(self.model).T)
         object.__setattr__(self, "_ext_cols", {})
+        object.__setattr__(self, "_sites", {})  # link contact sites (issue 15), by name
 
     # pickling: the model, fingers and collision geometry travel; the Pinocchio data is
     # rebuilt from the model and the caches recomputed; the visual meshes (tens of MB for
@@ -611,7 +614,11 @@ class Hand:
         return lo, hi
 
     def finger(self, name: str) -> Finger:
-        """The finger called ``name``.
+        """The finger called ``name``, or the contact site on the link ``name``.
+
+        A name that is not a finger but a link of the model (``"link_2.0"``, or
+        ``"link_2.0#2"`` for a further contact on it) is a link site
+        (:func:`pingrasp.model.links.link_finger`): its "tip frame" is that link.
 
         Raises:
             UnknownNameError: no such finger (the message lists the fingers).
@@ -619,6 +626,13 @@ class Hand:
         for f in self.fingers:
             if f.name == name:
                 return f
+        site = self._sites.get(name)
+        if site is None and body_frame_id(self.model, site_link(name)) is not None:
+            # a contact on any link (issue 15): the link itself, or "link#k"
+            site = link_finger(self.model, name, field="finger")
+            self._sites[name] = site
+        if site is not None:
+            return site
         raise UnknownNameError("finger", name, self.finger_names, what="finger")
 
     def frame_id(self, name: str) -> int:
