@@ -86,6 +86,14 @@ from ..exceptions import IKError, InputError, ModelLoadError, PinGraspError, Unk
 from ..model.fingers import FingerSpec
 from ..model.grasp import MAX_COMPLIANCE, MAX_MU, MIN_COMPLIANCE, TIP_GEOMETRIES, Grasp
 from ..model.hand import Hand
+from ..model.links import (
+    SITE_SEPARATOR,
+    LinkPoint,
+    body_frame_id,
+    check_link_point,
+    link_names,
+    site_name,
+)
 from ..model.objects import SHAPES, Pose, Shape, shape_from_dict
 from ..model.spatial import safe_unit
 from ..safety import check_urdf_file, read_toml_file
@@ -111,8 +119,10 @@ MAX_FILE_BYTES = 1 << 20
 #: Solver options each ``[analysis.<method>]`` table accepts (every option of the method).
 METHOD_OPTIONS: dict[str, tuple[str, ...]] = {m: o.names() for m, o in OPTIONS.items()}
 
+#: Keys of [hand] that give the hand base frame's pose in the world (issue 15).
+_BASE_POSE_KEYS = ("position", "rpy", "quat_xyzw", "rotation")
 _TOP_KEYS = ("name", "space", "hand", "object", "grasp", "contacts", "load", "analysis")
-_HAND_KEYS = ("urdf", "fingers", "root_link", "locked")
+_HAND_KEYS = ("urdf", "fingers", "root_link", "locked", *_BASE_POSE_KEYS)
 _FINGER_KEYS = ("frame", "name", "tip_radius", "tip_center")
 _POSE_KEYS = ("position", "rpy", "quat_xyzw", "rotation")
 _GRASP_KEYS = (
@@ -128,7 +138,9 @@ _GRASP_KEYS = (
     "tip_geometry",
     "rolling",
 )
-_CONTACT_KEYS = ("finger", "preload", "surface", "mu", "compliance")
+#: Keys of a [[contacts]] table on any link and in world axes (issue 15).
+_LINK_CONTACT_KEYS = ("link", "point", "radius", "preload_world")
+_CONTACT_KEYS = ("finger", "preload", "surface", "mu", "compliance", *_LINK_CONTACT_KEYS)
 _LOAD_KEYS = ("gravity", "wrench")
 _ANALYSIS_KEYS = ("method", "directions", *METHOD_OPTIONS)
 _TABLES = ("hand", "object", "grasp", "load", "analysis", *METHOD_OPTIONS)
@@ -257,12 +269,27 @@ def grasp_file_from_dict(
     fingers = [c["finger"] for c in contacts]
     kwargs = _grasp_kwargs(grasp_t, hand, contacts, is_planar, m)
     gravity, wrench = _read_load(top.get("load"), is_planar, has_mass=mass is not None)
+    base = _read_base_pose(top["hand"])  # the hand base in the world (issue 15)
+    rot = np.eye(3)
+    if base is not None:
+        pose, rot = _to_base(base, pose, is_planar)
+        gravity = None if gravity is None else rot @ gravity
+        wrench = None if wrench is None else np.concatenate([rot @ wrench[:3], rot @ wrench[3:]])
+        for c in contacts:
+            if "preload_world" in c:
+                c["preload_world"] = rot @ c["preload_world"]
     kwargs.update(mass=mass or 0.0, gravity=gravity, base_load=wrench, name=name, planar=is_planar)
+    links = {c["finger"]: c["link_point"] for c in contacts if "link_point" in c}
+    if links:
+        kwargs["link_points"] = links
     labels = _library_labels(fingers, squeeze="squeeze" in grasp_t)
     with _labelled(labels):
         if "q" in grasp_t:
-            q = vector(grasp_t["q"], "grasp.q", hand.nq)
+            q = _configuration(grasp_t["q"], hand)
             grasp = Grasp.from_configuration(hand, q, shape, pose, fingers, **kwargs)
+            if any("preload_world" in c for c in contacts):
+                _world_preloads(grasp, contacts, kwargs)
+                grasp = Grasp.from_configuration(hand, q, shape, pose, fingers, **kwargs)
         else:
             q_start = (
                 vector(grasp_t["q_start"], "grasp.q_start", hand.nq)
@@ -275,6 +302,11 @@ def grasp_file_from_dict(
             except IKError as exc:
                 raise IKError(f"contacts[*].surface: {exc}", exc.residual, exc.q) from exc
     method, directions, options = _read_analysis(top.get("analysis"), grasp)
+    if base is not None and directions is not None:  # world axes -> the hand base's
+        directions = _rotate_wrenches(
+            directions, rot, grasp.space.object_dofs, "analysis.directions"
+        )
+        directions.setflags(write=False)
     return GraspFile(grasp, directions, method, options, path)
 
 
@@ -471,18 +503,38 @@ def _read_contacts(
     seen: dict[str, int] = {}
     for k, item in enumerate(items):
         field = f"contacts[{k}]"
-        t = _table(item, field, _CONTACT_KEYS, required=("finger",))
-        finger = string(t["finger"], f"{field}.finger")
-        if finger not in hand.finger_names:
-            raise UnknownNameError(f"{field}.finger", finger, hand.finger_names, what="finger")
+        t = _table(item, field, _CONTACT_KEYS)
+        c: dict[str, Any]
+        if "link" in t or "finger" not in t:
+            c = _link_contact(t, field, hand, seen, has_q)  # a contact on any link (issue 15)
+        else:
+            for key in ("point", "radius"):
+                if key in t:
+                    raise InputError(
+                        f"{field}.{key}",
+                        "only for a contact on a link (contacts[].link); a finger's contact "
+                        "point is its tip sphere's",
+                    )
+            finger = string(t["finger"], f"{field}.finger")
+            if finger not in hand.finger_names:
+                raise UnknownNameError(f"{field}.finger", finger, hand.finger_names, what="finger")
+            c = {"finger": finger}
+        finger = c["finger"]
         if finger in seen:
             raise InputError(
                 f"{field}.finger", f"finger '{finger}' is already used by contacts[{seen[finger]}]"
             )
         seen[finger] = k
-        c: dict[str, Any] = {"finger": finger}
+        if "preload" in t and "preload_world" in t:
+            raise InputError(
+                f"{field}.preload_world", "give either preload or preload_world, not both"
+            )
         if "preload" in t:
             c["preload"] = vector(t["preload"], f"{field}.preload", m, what=_components(m) + " [N]")
+        if "preload_world" in t:  # world axes (issue 15), turned into contact axes later
+            c["preload_world"] = vector(
+                t["preload_world"], f"{field}.preload_world", 3, what="(fx, fy, fz) [N]"
+            )
         if "mu" in t:
             c["mu"] = number(t["mu"], f"{field}.mu", positive=True, maximum=MAX_MU)
         if "compliance" in t:
@@ -513,6 +565,134 @@ def _read_contacts(
     return out
 
 
+def _link_contact(
+    t: Mapping[str, Any], field: str, hand: Hand, seen: Mapping[str, int], has_q: bool
+) -> dict[str, Any]:
+    """A ``[[contacts]]`` table on a link (issue 15): its site name and :class:`LinkPoint`.
+
+    The site is the link's name, or ``link#2``, ``link#3``, ... for further contacts on
+    the same link (and for a contact on a fingertip link named like its finger).
+    """
+    if "link" not in t:
+        raise InputError(f"{field}.finger", "missing: name the contact's finger or its link")
+    if "finger" in t:
+        raise InputError(f"{field}.link", "give either finger or link, not both")
+    link = string(t["link"], f"{field}.link")
+    if SITE_SEPARATOR in link or body_frame_id(hand.model, link) is None:
+        raise UnknownNameError(f"{field}.link", link, link_names(hand.model), what="link")
+    if not has_q:
+        raise InputError(
+            f"{field}.link",
+            "a contact on a link needs grasp.q (IK places fingertips only); give the "
+            "configuration, or author the grasp with `pingrasp grasp --links`",
+        )
+    point = None
+    if "point" in t:
+        arr = vector(
+            t["point"], f"{field}.point", 3, what="a point (x, y, z) in the link frame [m]"
+        )
+        point = (float(arr[0]), float(arr[1]), float(arr[2]))
+    radius = number(t["radius"], f"{field}.radius", minimum=0.0) if "radius" in t else None
+    spec = check_link_point(LinkPoint(point, radius), field)
+    index = 0
+    while site_name(link, index) in seen or site_name(link, index) in hand.finger_names:
+        index += 1
+    return {"finger": site_name(link, index), "link_point": spec}
+
+
+def _configuration(value: Any, hand: Hand) -> Array:
+    """``grasp.q``: nq values, or a table joint name -> value (issue 15) [rad or m].
+
+    A table names the actuated joints (``pingrasp inspect`` lists them); ``default``
+    gives the value of the joints it does not name.
+    """
+    field = "grasp.q"
+    if not isinstance(value, Mapping):
+        return vector(value, field, hand.nq)
+    names = hand.joint_names
+    valid = ["default", *names]
+    v = np.full(hand.nv, np.nan)
+    for key, val in value.items():
+        if key not in valid:
+            shown = key_text(str(key))
+            raise UnknownNameError(f"{field}.{shown}", shown, valid, what="joint")
+        if key != "default":
+            v[names.index(key)] = number(val, f"{field}.{key_text(str(key))}")
+    if "default" in value:
+        v[np.isnan(v)] = number(value["default"], f"{field}.default")
+    missing = [names[i] for i in np.flatnonzero(np.isnan(v))]
+    if missing:
+        raise InputError(field, f"no value for joints {missing}; give 'default' or each joint")
+    return hand.from_tangent(v)
+
+
+def _read_base_pose(t: Mapping[str, Any]) -> Pose | None:
+    """``[hand] position/rpy/quat_xyzw/rotation``: the hand base frame in the world, or None."""
+    given = [k for k in _BASE_POSE_KEYS if k in t]
+    if not given:
+        return None
+    if given[0] != "position" and "position" not in t:
+        position = np.zeros(3)
+    else:
+        position = vector(t["position"], "hand.position", 3)
+    rotations = [k for k in given if k != "position"]
+    if len(rotations) > 1:
+        raise InputError(
+            f"hand.{rotations[1]}", f"give one rotation, not both {' and '.join(rotations)}"
+        )
+    with _labelled({"pose": f"hand.{given[-1]}", "quat_xyzw": "hand.quat_xyzw"}):
+        if "rpy" in t:
+            return Pose.from_xyz_rpy(position, vector(t["rpy"], "hand.rpy", 3))
+        if "quat_xyzw" in t:
+            return Pose.from_xyz_quat(position, vector(t["quat_xyzw"], "hand.quat_xyzw", 4))
+        if "rotation" in t:
+            return Pose(position, matrix(t["rotation"], "hand.rotation", 3, rows=3))
+        return Pose(position, np.eye(3))
+
+
+def _to_base(base: Pose, pose: Pose, is_planar: bool) -> tuple[Pose, Array]:
+    """The object's pose in the hand base frame and the rotation world -> base axes.
+
+    Raises:
+        InputError: (``hand.rpy``...) a planar grasp whose base is not turned about z only.
+    """
+    rot = base.rotation.T  # world axes -> base axes
+    if is_planar and (abs(rot[2, 2] - 1.0) > 1e-12 or abs(base.position[2]) > 0.0):
+        raise InputError(
+            "hand.position",
+            "a planar grasp's hand base may move in the x-y plane and turn about z only",
+        )
+    return base.inverse().compose(pose), np.asarray(rot)
+
+
+def _rotate_wrenches(rows: Array, rot: Array, dofs: Sequence[int], field: str) -> Array:
+    """World-axis wrench rows (k, n_object) in base axes (forces and moments rotated)."""
+    full = np.zeros((rows.shape[0], 6))
+    full[:, list(dofs)] = rows
+    out = np.hstack([full[:, :3] @ rot.T, full[:, 3:] @ rot.T])
+    rest = [i for i in range(6) if i not in dofs]
+    if rest and np.max(np.abs(out[:, rest])) > 1e-12 * max(1.0, float(np.max(np.abs(out)))):
+        raise InputError(
+            field,
+            "a direction turned into the hand base frame (hand.rpy) has components the "
+            "analysed object motions do not include; give the directions in the base frame",
+        )
+    return np.asarray(out[:, list(dofs)])
+
+
+def _world_preloads(grasp: Grasp, contacts: list[dict[str, Any]], kwargs: dict[str, Any]) -> None:
+    """Turn ``contacts[].preload_world`` (world axes [N]) into contact components in kwargs."""
+    if not any("preload_world" in c for c in contacts):
+        return
+    frames = grasp.contact_frames()  # base axes; preload_world was rotated there
+    sel = grasp.space.component_basis
+    pre = np.array(kwargs["preload"], dtype=float)
+    for k, c in enumerate(contacts):
+        if "preload_world" in c:
+            pre[k] = sel.T @ frames[k].T @ c["preload_world"]
+    kwargs["preload"] = pre
+
+
 def _grasp_kwargs(
     t: Mapping[str, Any], hand: Hand, contacts: list[dict[str, Any]], is_planar: bool, m: int
 ) -> dict[str, Any]:
@@ -526,7 +706,7 @@ def _grasp_kwargs(
         "mu": [c.get("mu", mu) for c in contacts],
         "compliance": np.array([c.get("compliance", cs) for c in contacts]).reshape(n, m),
     }
-    with_preload = [k for k, c in enumerate(contacts) if "preload" in c]
+    with_preload = [k for k, c in enumerate(contacts) if "preload" in c or "preload_world" in c]
     if "squeeze" in t:
         if with_preload:
             raise InputError(
@@ -542,7 +722,7 @@ def _grasp_kwargs(
                 f"contacts[{missing[0]}].preload",
                 f"missing: give {_components(m)} [N] for every contact, or grasp.squeeze [N]",
             )
-        kwargs["preload"] = np.array([c["preload"] for c in contacts])
+        kwargs["preload"] = np.array([c.get("preload", np.zeros(m)) for c in contacts])
     if "cone" in t:
         kwargs["cone"] = choice(t["cone"], "grasp.cone", ("exact", "pyramid"), "cone model")
     if "object_dofs" in t:

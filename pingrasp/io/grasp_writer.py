@@ -20,6 +20,7 @@ from ..exceptions import InputError, ModelLoadError
 from ..model.catalogue import EXAMPLE_ROBOT_DATA_HANDS, HAND_ROOT_LINKS, available_hands
 from ..model.grasp import CONTACT_TOL, Grasp
 from ..model.hand import Hand
+from ..model.links import is_link_site
 from .atomic import atomic_write_text
 from .grasp_reader import wrench_names
 from .toml_writer import dumps_toml
@@ -101,6 +102,12 @@ def grasp_to_dict(
             "finger": c.finger,
             "preload": _floats(np.asarray(c.preload)[comp]),
         }
+        site = hand.finger(c.finger)
+        if is_link_site(site):  # a contact on any link (issue 15): link, point, radius
+            entry = {"link": site.tip_frame, "point": _floats(c.local_point), **entry}
+            del entry["finger"]
+            if c.tip_radius > 0:
+                entry["radius"] = float(c.tip_radius)
         if mus[k] != mus[0]:
             entry["mu"] = mus[k]
         if not np.array_equal(cs[k], cs[0]):
@@ -199,7 +206,11 @@ def _hand_spec(hand: Hand, base_dir: str | os.PathLike[str] | None) -> str:
 
 def _tip_geometry(grasp: Grasp) -> str:
     """``"surface"`` when every tip sphere's finger point is its contact point, else centre."""
-    rounded = [c for c in grasp.contacts if c.tip_radius > 0]
+    rounded = [
+        c
+        for c in grasp.contacts
+        if c.tip_radius > 0 and not is_link_site(grasp.hand.finger(c.finger))
+    ]
     if rounded and all(
         np.allclose(grasp.hand.finger(c.finger).tip_center, c.local_point, rtol=0, atol=1e-9)
         for c in rounded
@@ -233,6 +244,8 @@ def _max_gap(grasp: Grasp) -> float:
     worst = 0.0
     for c in grasp.contacts:
         finger = grasp.hand.finger(c.finger)
+        if is_link_site(finger):  # its point is the object's, to CONTACT_TOL (issue 15)
+            continue
         centre = grasp.pose.inverse_point(grasp.hand.tip_center(grasp.q, finger))
         worst = max(worst, abs(grasp.shape.closest_point(centre)[2] - finger.tip_radius))
     return worst

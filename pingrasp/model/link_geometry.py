@@ -75,8 +75,9 @@ def object_collision_geometry(shape: Shape) -> coal.CollisionGeometry:
     if callable(own):  # shapes that know their own coal geometry (meshes)
         return own()
     raise InputError(
-        "object", f"a contact at the closest point of a link needs a sphere, cylinder, box or "
-        f"disc object, got a {shape.name}; give the contact's point instead"
+        "object",
+        f"a contact at the closest point of a link needs a sphere, cylinder, box or "
+        f"disc object, got a {shape.name}; give the contact's point instead",
     )
 
 
