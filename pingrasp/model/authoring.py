@@ -36,8 +36,11 @@ from scipy.optimize import linprog, minimize
 
 from ..constants import DEFAULT_GAINS, DEFAULT_MU, DEFAULT_SQUEEZE
 from ..exceptions import IKError, InputError, InternalForceError
-from .grasp import Grasp
+from .grasp import CONTACT_TOL, Grasp
 from .hand import Hand
+from .link_closing import close_until_touch
+from .link_geometry import link_gap
+from .links import is_link_site
 from .objects import Pose, Shape
 
 Array = NDArray[np.float64]
@@ -123,6 +126,11 @@ def close_fingers(
     unknown = sorted(set(pts) - set(names))
     if unknown:
         raise InputError("points", f"points given for fingers that do not close: {unknown}")
+    linked = sorted(n for n in pts if is_link_site(hand.finger(n)))
+    if linked:
+        raise InputError(
+            f"points.{linked[0]}", "a link closes until it touches (no point); remove it"
+        )
     if pts:
         q0 = _place_points(hand, shape, pose, pts, q0, tol)
     free = [f for f in objs if f.name not in pts]
@@ -266,6 +274,9 @@ def _tip_residuals(
     gaps = np.empty(len(fingers))
     jac = np.zeros((len(fingers), hand.nv))
     for k, f in enumerate(fingers):
+        if is_link_site(f):  # a link closes until its collision geometry touches (issue 15)
+            gaps[k], jac[k] = link_gap(hand, q, f, shape, pose, f"links.{f.name}")
+            continue
         p, jv, _ = hand.point_jacobians(q, f, f.tip_center)
         _, normal_o, dist = shape.closest_point(pose.inverse_point(p))
         gaps[k] = dist - f.tip_radius
@@ -298,8 +309,29 @@ def _close_free(
     """
     q = q0
     for group in _finger_groups(fingers):
+        if not any(f.v_indices for f in group):  # the palm: no joint moves it (issue 15)
+            _check_immobile(hand, shape, pose, group, q)
+            continue
+        if any(is_link_site(f) for f in group):  # links: close until each touches
+            q = close_until_touch(hand, shape, pose, group, q, tol)
+            continue
         q = _close_group(hand, shape, pose, group, q, tol, independent=len(fingers) > 1)
     return q
+
+
+def _check_immobile(hand: Hand, shape: Shape, pose: Pose, sites: list[Any], q: Array) -> None:
+    """Links no joint moves (the palm) must already touch the object, to CONTACT_TOL."""
+    gaps, _ = _tip_residuals(hand, shape, pose, sites, q)
+    for f, gap in zip(sites, gaps, strict=True):
+        if abs(gap) > CONTACT_TOL:
+            what = "is" if gap > 0 else "penetrates the object by"
+            raise IKError(
+                f"grasp: link {f.tip_frame} does not move (no joint) and {what} "
+                f"{1e3 * abs(float(gap)):.3g} mm {'from the object' if gap > 0 else ''}; "
+                f"place the object touching it (--position), to {CONTACT_TOL:g} m",
+                float(abs(gap)),
+                q,
+            )
 
 
 def _close_group(
