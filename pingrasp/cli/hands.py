@@ -118,9 +118,13 @@ def register(subparsers: Any) -> list[argparse.ArgumentParser]:
         "--rpy", type=float, nargs=3, default=(0.0, 0.0, 0.0), metavar=("R", "P", "Y"),
         help="object orientation, roll pitch yaw [rad]",
     )  # fmt: skip
+    grasp.add_argument("--fingers", nargs="+", metavar="FINGER", help="fingers to close")
     grasp.add_argument(
-        "--fingers", nargs="+", required=True, metavar="FINGER", help="fingers to close"
-    )
+        "--links", nargs="+", metavar="LINK", default=[],
+        help="links that touch the object too (a power grasp): each finger closes, from the "
+        "palm outwards, until each of its links touches; a link no joint moves (the palm) "
+        "must touch already; contacts at the closest point of each link's collision geometry",
+    )  # fmt: skip
     grasp.add_argument(
         "--points", type=float, nargs="+", metavar="C",
         help="contact points, 3 coordinates [m] per finger in --fingers order "
@@ -273,7 +277,10 @@ def cmd_grasp(args: argparse.Namespace, out: TextIO | None = None) -> int:
     hand = load_hand(args.hand, args.hand_root, tips=_tips(args), locked=_locks(args))
     shape = _shape(args)
     pose = Pose.from_xyz_rpy(args.position, args.rpy)
-    fingers = [resolve_finger(hand, f) for f in args.fingers]
+    if not args.fingers and not args.links:
+        raise InputError("--fingers", "choose the fingers to close (--fingers) or links (--links)")
+    fingers = [resolve_finger(hand, f) for f in args.fingers or []]
+    links = [resolve_link(hand, link) for link in args.links]
     points = None
     if args.points is not None:
         if len(args.points) != 3 * len(fingers):
@@ -289,7 +296,7 @@ def cmd_grasp(args: argparse.Namespace, out: TextIO | None = None) -> int:
         hand,
         shape,
         pose,
-        fingers,
+        fingers + links,
         squeeze=args.squeeze,
         gains=args.gains,
         mu=args.mu,
@@ -447,6 +454,22 @@ def resolve_finger(hand: Hand, name: str) -> str:
         return matches[0]
     what = "finger" if not matches else f"finger (ambiguous: {', '.join(matches)})"
     raise UnknownNameError("fingers", name, hand.finger_names, what=what)
+
+
+def resolve_link(hand: Hand, name: str) -> str:
+    """The contact site of ``--links NAME`` (issue 15).
+
+    The link itself, or ``link#2`` for a fingertip link whose name is a finger's.
+
+    Raises:
+        UnknownNameError: no link of that name (the message lists the links).
+    """
+    from ..model.links import body_frame_id, link_names, site_name
+
+    if body_frame_id(hand.model, name) is None:
+        raise UnknownNameError("--links", name, link_names(hand.model), what="link")
+    index = 1 if name in hand.finger_names else 0
+    return site_name(name, index)
 
 
 def hand_table(hand: Hand, table: dict[str, Any]) -> dict[str, Any]:
