@@ -89,6 +89,7 @@ from ..exceptions import (
 )
 from ..model.contact import friction_margin
 from ..model.grasp import Contact, Grasp
+from ..model.links import is_link_site
 from .task import Task
 
 Array = NDArray[np.float64]
@@ -148,6 +149,8 @@ def valid_names(grasp: Grasp) -> list[str]:
     out += [f"gain.{f}" for f in grasp.fingers]
     out += [f"gain.{j}" for j in grasp.hand.joint_names]
     for f in grasp.fingers:
+        if is_link_site(grasp.hand.finger(f)):  # a link contact stays on its link
+            continue
         out += [f"contact.{f}.{p}" for p in _continuous_params(grasp)]
     out += ["compliance", *(f"compliance.{f}" for f in grasp.fingers)]
     out += ["squeeze", "rms_force", "mu", *(f"mu.{f}" for f in grasp.fingers)]
@@ -189,6 +192,12 @@ def parse_parameter(grasp: Grasp, name: str) -> Parameter:
             return Parameter(name, head, "joint", rest, unit=unit)
     if head == "contact" and rest:
         for finger in sorted(fingers, key=len, reverse=True):  # longest match first
+            if rest.startswith(finger + ".") and is_link_site(grasp.hand.finger(finger)):
+                raise InputError(
+                    "params",
+                    f"{name}: a contact on a link (issue 15) keeps its point on the link; "
+                    "sweep the fingertip contacts, gains, compliance, mu or squeeze",
+                )
             if rest.startswith(finger + "."):
                 return _contact_parameter(grasp, name, finger, rest[len(finger) + 1 :])
     raise UnknownNameError("params", name, valid_names(grasp), what="parameter")
@@ -499,6 +508,9 @@ class Parameterisation:
         )
         if not base.space.is_planar:
             kwargs["object_dofs"] = base.space.object_dofs
+        links = base.link_points()  # contacts on links keep their points (issue 15)
+        if links:
+            kwargs["link_points"] = links
         grasp = Grasp.from_configuration(hand, q, shape, pose, list(base.fingers), **kwargs)
         phi = reaim_internal_force(base, grasp)
         return _with_contacts(grasp, phi=phi)

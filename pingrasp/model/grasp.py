@@ -459,6 +459,23 @@ class Grasp:
         """Finger of each contact."""
         return tuple(c.finger for c in self.contacts)
 
+    def link_points(self) -> dict[str, LinkPoint]:
+        """The contacts on links (issue 15) as ``from_configuration``'s ``link_points``.
+
+        Returns:
+            Site name -> its point on the link (``local_point``) and radius, for each
+            contact whose site is a link (:mod:`pingrasp.model.links`); empty for a
+            fingertip grasp.
+        """
+        return {
+            c.finger: LinkPoint(
+                tuple(float(x) for x in c.local_point),  # type: ignore[arg-type]
+                float(c.tip_radius),
+            )
+            for c in self.contacts
+            if is_link_site(self.hand.finger(c.finger))
+        }
+
     def contact_points(self) -> Array:
         """Contact points in the world [m], shape (n, 3)."""
         return np.array([self.pose.transform_point(c.point) for c in self.contacts])

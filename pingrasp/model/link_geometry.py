@@ -178,7 +178,7 @@ def link_touch(
         point_o, normal_o, gap = shape.closest_point(pose.inverse_point(p_w))
         radius = 0.0 if spec.radius is None else spec.radius
         return point_o, normal_o, float(gap), float(radius)
-    near = link_distance(hand, q, finger, shape, pose, field)
+    near = link_distance(hand, q, finger, shape, pose, f"{field}.link")
     point_o, normal_o, _ = shape.closest_point(pose.inverse_point(near.object_point))
     radius = near.radius if spec.radius is None else spec.radius
     return point_o, normal_o, near.distance, float(radius)
