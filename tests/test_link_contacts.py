@@ -8,6 +8,7 @@ named by link + point must give the same grasp and the same α_max in all three 
 
 from __future__ import annotations
 
+import dataclasses
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -377,3 +378,31 @@ def test_cli_grasp_with_links_writes_the_power_grasp(
     assert main(["grasp", "allegro_right_hand", "--radius", "0.03", "--position", "0.05",
                  "0", "0", "--links", "no_link"]) == 2  # fmt: skip
     assert capsys.readouterr().err.startswith("pingrasp: error: --links")
+
+
+def test_exact_model_moves_link_contacts_with_their_links() -> None:
+    """At the limit state the servo torques balance the contact forces applied at the
+    links' material points *at the limit configuration* (fixed material points)."""
+    base = pingrasp.load_grasp(POWER)
+    grasp = base.replace(contacts=[dataclasses.replace(c, rolling=False) for c in base.contacts])
+    hand = grasp.hand
+
+    def torque(q: np.ndarray, forces: list[np.ndarray]) -> np.ndarray:
+        out = np.zeros(hand.nv)
+        for c, f in zip(grasp.contacts, forces, strict=True):
+            out += hand.point_jacobians(q, hand.finger(c.finger), c.local_point).linear.T @ f
+        return out
+
+    kq = np.asarray(grasp.gains)
+    v0 = hand.to_tangent(grasp.q)
+    rest = [grasp.pose.rotation @ c.frame @ c.preload for c in grasp.contacts]
+    v_ref = v0 + torque(grasp.q, rest) / kq  # the servo set points that hold the preload
+    res = analyse(grasp, [np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0])])[0]
+    rot = res.pose[:3, :3]
+    forces = [
+        rot @ c.frame @ phi for c, phi in zip(grasp.contacts, res.contact_forces, strict=True)
+    ]
+    servo = kq * (v_ref - hand.to_tangent(res.q))
+    # the solver's residual tolerance: 1e-10 N·m (measured 5e-16); Jacobians at q0 miss by 1e-2
+    np.testing.assert_allclose(torque(res.q, forces), servo, rtol=0, atol=1e-10)
+    assert np.max(np.abs(torque(grasp.q, forces) - servo)) > 1e-4
