@@ -406,3 +406,54 @@ def test_exact_model_moves_link_contacts_with_their_links() -> None:
     # the solver's residual tolerance: 1e-10 N·m (measured 5e-16); Jacobians at q0 miss by 1e-2
     np.testing.assert_allclose(torque(res.q, forces), servo, rtol=0, atol=1e-10)
     assert np.max(np.abs(torque(grasp.q, forces) - servo)) > 1e-4
+
+
+@pytest.mark.parametrize(
+    ("mutate", "field"),
+    [
+        (lambda d: d["grasp"].update(q={"joint_99": 0.1, "default": 0.0}), "grasp.q.joint_99"),
+        (lambda d: d["grasp"].update(q={"joint_0.0": 0.1}), "grasp.q"),
+        (lambda d: d["contacts"][0].update(preload_world=[0.0, 0.0, 1.0]), "contacts[0]"),
+        (lambda d: d["hand"].update(rpy=[0.0, 0.0]), "hand.rpy"),
+        (lambda d: d["hand"].update(rpy=[0.0, 0.0, 0.0], quat_xyzw=[0, 0, 0, 1.0]), "hand."),
+    ],
+)
+def test_bad_grasp_file_fields_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], mutate: Any, field: str
+) -> None:
+    data = tomllib.loads(ALLEGRO.read_text(encoding="utf-8"))
+    mutate(data)
+    assert main(["analyse", str(_write(tmp_path, data)), "--method", "linear"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"pingrasp: error: {field}"), err
+
+
+def test_planar_hand_base_turned_out_of_the_plane_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    data = tomllib.loads(PAPER.read_text(encoding="utf-8"))
+    data["hand"]["rpy"] = [0.3, 0.0, 0.0]
+    assert main(["analyse", str(_write(tmp_path, data)), "--method", "linear"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "x-y plane and turn about z only" in err[0], err
+
+
+def test_planar_hand_base_turned_about_z_gives_the_same_alpha(tmp_path: Path) -> None:
+    data = tomllib.loads(PAPER.read_text(encoding="utf-8"))
+    ref = grasp_file_from_dict(data, ROOT / "examples")
+    base = Pose.from_xyz_rpy([0.5, -0.2, 0.0], [0.0, 0.0, 0.7])
+    world = base.compose(ref.grasp.pose)
+    data["hand"].update(position=[0.5, -0.2, 0.0], rpy=[0.0, 0.0, 0.7])
+    data["object"]["position"] = world.position.tolist()
+    data["object"]["rpy"] = [0.0, 0.0, 0.7]
+    data["load"]["gravity"] = (base.rotation @ [0.0, -9.81, 0.0]).tolist()
+    assert ref.directions is not None
+    dirs = [[*(base.rotation[:2, :2] @ d[:2]), d[2]] for d in ref.directions]
+    data["analysis"]["directions"] = [[float(x) for x in d] for d in dirs]
+    moved = grasp_file_from_dict(data, ROOT / "examples")
+    assert moved.directions is not None
+    a = analyse(ref.grasp, ref.directions, "linear")
+    b = analyse(moved.grasp, moved.directions, "linear")
+    for x, y in zip(a, b, strict=True):
+        # two rotations by 0.7 rad and back: round-off 1e-15 in every input
+        assert y.alpha_max == pytest.approx(x.alpha_max, rel=1e-9)

@@ -16,6 +16,9 @@ Schema (the full reference, with every default, is ``docs/grasp_file.md``)::
     urdf = "planar_two_finger"     # URDF path (relative to this file) or a hand name
     fingers = ["finger1_tip", "finger2_tip"]   # optional: fingertip frames, or tables
                                    # {frame, name, tip_radius [m], tip_center [m]}
+    position = [0.0, 0.0, 0.0]     # optional: the hand base in the world [m] (and rpy,
+                                   #   quat_xyzw or rotation); object, load, preload_world
+                                   #   and directions are then in world axes (issue 15)
 
     [object]
     shape = "disc"                 # disc | sphere | cylinder | box, sizes as keys below,
@@ -26,6 +29,7 @@ Schema (the full reference, with every default, is ``docs/grasp_file.md``)::
 
     [grasp]
     q = [...]                      # [rad] (nq); absent: IK places each contacts[].surface
+                                   #   or a table {joint = value, default = 0.0} (issue 15)
     q_start = [...]                # optional IK start (only without q)
     gains = 5.0                    # required [N·m/rad]: one, nv values, or a table
                                    #   {default = 5.0, finger1_joint1 = 3.0}
@@ -47,6 +51,13 @@ Schema (the full reference, with every default, is ``docs/grasp_file.md``)::
     surface = [0.0]                # surface parameters; only (and required) without q
     mu = 1.0                       # optional per-contact override
     compliance = 0.0               # optional per-contact override
+
+    [[contacts]]                   # a contact on any link (issue 15), instead of finger
+    link = "palm"                  #   a link of the hand (named "palm", "palm#2", ...)
+    point = [0.0, 0.0, 0.01]       #   optional [m], link frame; absent: the closest point
+                                   #   of the link's collision geometry to the object
+    radius = 0.0                   #   optional [m]: a sphere there (rolls)
+    preload_world = [0.0, 1.0, 0.0]    # [N] instead of preload: world axes
 
     [load]
     gravity = [0.0, -9.81, 0.0]    # optional [m/s²]; the weight is object.mass * gravity
