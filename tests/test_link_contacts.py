@@ -457,3 +457,11 @@ def test_planar_hand_base_turned_about_z_gives_the_same_alpha(tmp_path: Path) ->
     for x, y in zip(a, b, strict=True):
         # two rotations by 0.7 rad and back: round-off 1e-15 in every input
         assert y.alpha_max == pytest.approx(x.alpha_max, rel=1e-9)
+
+
+def test_simulate_refuses_link_contacts(capsys: pytest.CaptureFixture[str]) -> None:
+    pytest.importorskip("mujoco")
+    assert main(["simulate", str(POWER), "--direction", "1", "0", "0", "0", "0", "0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("pingrasp: error: contacts:"), err
+    assert "palm_link" in err[0]

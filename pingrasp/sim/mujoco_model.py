@@ -40,6 +40,7 @@ from numpy.typing import NDArray
 
 from ..exceptions import InputError
 from ..model.grasp import Grasp
+from ..model.links import is_link_site
 from ..model.objects import Box, Cylinder, Disc, Shape, Sphere
 
 Array = NDArray[np.float64]
@@ -282,6 +283,13 @@ def build_xml(grasp: Grasp, settings: SimSettings, q_ref: Array) -> tuple[str, f
         wrench instead of gravity [N, N·m] (6,).
     """
     hand = grasp.hand
+    links = [c.finger for c in grasp.contacts if is_link_site(hand.finger(c.finger))]
+    if links:  # issue 15: the engine model has fingertip spheres only (not checked on links)
+        raise InputError(
+            "contacts",
+            f"the simulation models fingertip contacts only; this grasp has contacts on "
+            f"links ({', '.join(links)}); analyse it with pingrasp's solvers",
+        )
     model = hand.model
     full_q0 = hand.full_configuration(grasp.q)
     act = hand.joint_names
