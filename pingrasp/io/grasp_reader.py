@@ -40,6 +40,8 @@ Schema (the full reference, with every default, is ``docs/grasp_file.md``)::
                                    #   sphere centre, r from the surface; "surface": the
                                    #   tip point touches, the centre is r outward
     rolling = true                 # optional: tip spheres roll (default) or stay fixed
+    effort = {finger1_joint1 = 2.0}    # optional [N·m] torque limits by joint name,
+                                   #   overriding the URDF's effort (inf: no limit)
 
     [[contacts]]                   # one table per contact
     finger = "finger1_tip"
@@ -88,6 +90,7 @@ from ..model.grasp import MAX_COMPLIANCE, MAX_MU, MIN_COMPLIANCE, TIP_GEOMETRIES
 from ..model.hand import Hand
 from ..model.objects import SHAPES, Pose, Shape, shape_from_dict
 from ..model.spatial import safe_unit
+from ..model.torque import effort_overrides
 from ..safety import check_urdf_file, read_toml_file
 from ..stability.options import SolverOptions
 from ..stability.solver import OPTIONS, parse_options
@@ -127,6 +130,7 @@ _GRASP_KEYS = (
     "contact_tol",
     "tip_geometry",
     "rolling",
+    "effort",
 )
 _CONTACT_KEYS = ("finger", "preload", "surface", "mu", "compliance")
 _LOAD_KEYS = ("gravity", "wrench")
@@ -559,7 +563,28 @@ def _grasp_kwargs(
         if not isinstance(t["rolling"], bool):
             raise InputError("grasp.rolling", f"expected true or false, got {t['rolling']!r}")
         kwargs["rolling"] = t["rolling"]
+    if "effort" in t:  # issue 15: torque limits by joint name
+        kwargs["effort"] = _effort(t["effort"], hand)
     return kwargs
+
+
+def _effort(value: Any, hand: Hand) -> Array:
+    """``grasp.effort``: joint name -> torque limit [N·m] (``inf``: none), as an (nv,) array."""
+    if not isinstance(value, Mapping):
+        raise InputError(
+            "grasp.effort",
+            "expected a table of torque limits by joint name {<joint> = limit [N·m]}, got "
+            f"{describe_value(value)}",
+        )
+    table: dict[str, float] = {}
+    for key, limit in value.items():
+        if isinstance(limit, bool) or not isinstance(limit, (int, float)):
+            raise InputError(
+                f"grasp.effort.{key_text(str(key))}",
+                f"expected a torque limit [N·m] > 0 or inf, got {describe_value(limit)}",
+            )
+        table[str(key)] = float(limit)
+    return effort_overrides(hand, table, field="grasp.effort")
 
 
 def _gains(value: Any, hand: Hand) -> float | Array | dict[str, float]:
@@ -752,6 +777,8 @@ def _library_labels(fingers: Sequence[str], squeeze: bool) -> dict[str, str]:
         "object_dofs": "grasp.object_dofs",
         "params": "contacts[*].surface",
         "finger": "contacts[*].finger",
+        "effort": "grasp.effort",
+        "^effort\\.": "grasp.effort.",
     }
     for k, f in enumerate(fingers):
         labels[f"^contacts\\[{re.escape(f)}\\]"] = f"contacts[{k}]"

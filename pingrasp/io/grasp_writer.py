@@ -93,6 +93,13 @@ def grasp_to_dict(
         g["tip_geometry"] = geometry
     if any(not c.rolling for c in grasp.contacts):
         g["rolling"] = False
+    if grasp.effort is not None:  # issue 15: torque-limit overrides (TOML has no inf here:
+        # a lifted limit is written as 1e30, above pingrasp.model.torque.UNLIMITED)
+        g["effort"] = {
+            name: (float(v) if np.isfinite(v) else 1e30)
+            for name, v in zip(grasp.hand.joint_names, grasp.effort, strict=True)
+            if not np.isnan(v)
+        }
     out["grasp"] = g
 
     contacts = []

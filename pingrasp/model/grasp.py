@@ -23,6 +23,7 @@ from . import stiffness as st
 from .contact import ConeModel, Space
 from .hand import Hand, PointJacobians
 from .objects import Pose, Shape
+from .torque import check_preload_torques, effort_overrides
 
 Array = NDArray[np.float64]
 
@@ -186,6 +187,9 @@ class Grasp:
         mass: object mass [kg] (for tasks; the weight is in ``base_load``).
         cone: friction cone model, ``"exact"`` (default) or ``"pyramid"``.
         name: a label.
+        effort: per-joint torque limits overriding the URDF's ``effort`` (issue 15), shape
+            (nv,) [N·m or N]: NaN keeps the URDF's value, ``inf`` lifts it; None: the
+            URDF's limits (:mod:`pingrasp.model.torque`).
     """
 
     hand: Hand
@@ -199,6 +203,7 @@ class Grasp:
     mass: float = 0.0
     cone: ConeModel = "exact"
     name: str = "grasp"
+    effort: Array | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "q", _readonly(self.hand.check_configuration(self.q)))
@@ -247,6 +252,19 @@ class Grasp:
         if self.space.is_planar:
             self._check_planar()
         self._check_preload()
+        self._check_effort()
+
+    def _check_effort(self) -> None:
+        """Torque-limit overrides valid, and the preload within the limits (issue 15)."""
+        if self.effort is not None:
+            effort = np.array(self.effort, dtype=float)
+            if effort.shape != (self.hand.nv,):
+                raise InputError("effort", f"expected shape ({self.hand.nv},), got {effort.shape}")
+            if np.any(effort <= 0):
+                bad = [self.hand.joint_names[i] for i in np.flatnonzero(effort <= 0)]
+                raise InputError("effort", f"expected torque limits > 0 (or inf), got <= 0 for {bad}")
+            object.__setattr__(self, "effort", _readonly(effort))
+        check_preload_torques(self)
 
     # ----------------------------------------------------------- construction
     @classmethod
@@ -273,6 +291,7 @@ class Grasp:
         name: str = "grasp",
         tip_geometry: TipGeometry = "centre",
         rolling: bool = True,
+        effort: Mapping[str, float] | ArrayLike | None = None,
     ) -> Grasp:
         """Build a grasp from a joint configuration whose fingertips touch the object.
 
@@ -307,6 +326,9 @@ class Grasp:
                 normal there (same joints and object as a point tip).
             rolling: tip spheres roll on the object (the default); False keeps each
                 contact at a fixed material point of the tip.
+            effort: torque limits overriding the URDF's ``effort`` [N·m or N]: a mapping
+                joint name -> limit (``inf`` lifts one) or an (nv,) array (NaN keeps the
+                URDF's); None: the URDF's (:mod:`pingrasp.model.torque`).
 
         Raises:
             ContactError: a fingertip misses the surface by more than ``contact_tol``.
@@ -375,6 +397,9 @@ class Grasp:
             mass=float(mass),
             cone=cone,
             name=name,
+            effort=(
+                effort_overrides(hand, effort) if isinstance(effort, Mapping) else effort
+            ),
         )
         phi0 = draft._preload_from(preload, squeeze)
         return draft.replace(

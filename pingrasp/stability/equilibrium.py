@@ -52,7 +52,9 @@ from scipy.optimize import brentq
 
 from ..constants import ALPHA_LIMIT
 from ..exceptions import SolverError
+from ..model.collision import CollisionChecker, check_no_collision
 from ..model.grasp import Grasp
+from ..model.torque import limited_joints, torque_limits, torque_margins
 from .model import EquilibriumModel, Evaluation, State
 from .options import SolverOptions, option
 from .result import StabilityResult
@@ -107,6 +109,13 @@ class EquilibriumOptions(SolverOptions):
         max_steps: continuation steps at most.
         alpha_limit: largest α searched [N]; beyond it the mode is ``search_limit``.
         record_path: keep the solution path in the result.
+        collisions: check collisions (issue 15): hand–object and finger–finger
+            penetration of geometry that is not a declared contact is an event (mode
+            ``collision``; :mod:`pingrasp.model.collision`); a grasp that penetrates at rest
+            is refused. Off by default (docs/model.md, "Collisions": the shipped Allegro
+            example already penetrates its URDF's collision boxes at rest).
+        collision_visual: check the hand's visual primitives instead of its collision
+            geometry (hands whose URDF declares none, e.g. the paper's planar hand).
     """
 
     method: ClassVar[str] = "equilibrium"
@@ -120,6 +129,10 @@ class EquilibriumOptions(SolverOptions):
     max_steps: int = option(2000, "continuation steps at most", kind=int, minimum=1)
     alpha_limit: float = option(ALPHA_LIMIT, "largest alpha searched [N]", above=0)
     record_path: bool = option(True, "keep the solution path in the result", kind=bool)
+    collisions: bool = option(False, "collisions are events (mode collision)", kind=bool)
+    collision_visual: bool = option(
+        False, "check the visual geometry instead of the collision geometry", kind=bool
+    )
 
     @classmethod
     def from_kwargs(cls, **kwargs: Any) -> EquilibriumOptions:
@@ -143,9 +156,15 @@ class _Path:
     """Continuation machinery for one model and one load direction."""
 
     def __init__(
-        self, model: EquilibriumModel, w_base: Array, d6: Array, opts: EquilibriumOptions
+        self,
+        model: EquilibriumModel,
+        w_base: Array,
+        d6: Array,
+        opts: EquilibriumOptions,
+        collision: CollisionChecker | None = None,
     ) -> None:
         self.model = model
+        self.collision = collision  # issue 15: collision events after the torque limits
         self.w_base = w_base
         self.d6 = d6
         self.opts = opts
@@ -169,6 +188,10 @@ class _Path:
         self.rescue = False  # the last-resort retry of _follow (4x Newton budget) is on
         self.locate_failure = ""  # why the last event location failed
         self.last_failure = ""  # what the last failed corrector did not achieve
+        # issue 15: torque limits of the moving dofs (events after the joint limits)
+        moving = np.array(sorted({i for f in model.fingers for i in f.v_indices}), dtype=int)
+        self.torque_limits = torque_limits(grasp)
+        self.torque_idx = limited_joints(self.torque_limits, moving)
 
     # ------------------------------------------------------------ pieces
     def set_scales(self, point: _Point) -> None:
@@ -227,6 +250,14 @@ class _Path:
             dist = np.minimum(v - self._lo_lim, self._hi_lim - v)
         else:
             dist = np.zeros(0)
+        if self.torque_idx.size or self.collision is not None:  # issue 15
+            # servo torques τ = Kq (q_ref ⊖ q) within their limits; signed distances
+            tau = -self.model.kq * model.joint_deflection(state)
+            torque = torque_margins(tau, self.torque_limits, self.torque_idx)
+            if self.collision is None:
+                return np.concatenate([cones, stab, dist, torque])
+            gap = self.collision.margins(state.q, state.position, state.rotation)
+            return np.concatenate([cones, stab, dist, torque, gap])
         return np.concatenate([cones, stab, dist])
 
     def point(self, state: State, alpha: float, newton: int = 0) -> _Point:
@@ -350,8 +381,49 @@ def _event_info(path: _Path, index: int, pt: _Point) -> tuple[str, str | None, s
         return mode, finger, None
     if index == n:
         return "instability", None, None
-    dof = int(path.limited[index - n - 1])
-    return "joint_limit", None, model.hand.joint_names[dof]
+    k = index - n - 1
+    if k < path.limited.size:
+        dof = int(path.limited[k])
+        return "joint_limit", None, model.hand.joint_names[dof]
+    k -= path.limited.size
+    if k < path.torque_idx.size:  # issue 15: after the joint limits
+        dof = int(path.torque_idx[k])
+        return "torque_limit", None, model.hand.joint_names[dof]
+    return "collision", None, None
+
+
+def _collision_info(path: _Path, pt: _Point, index: int) -> dict[str, Any]:
+    """Diagnostics of a collision: the two bodies, their distance [m] and nearest points."""
+    checker = path.collision
+    if checker is None:  # pragma: no cover - only called for collision events
+        return {}
+    k = index - path.model.n - 1 - path.limited.size - path.torque_idx.size
+    pair = checker.pairs[k]
+    dist = checker.distances(pt.state.q, pt.state.position, pt.state.rotation)[k]
+    p1, p2 = checker.nearest_points(k)
+    return {
+        "collision": {
+            "bodies": [pair.first, pair.second],
+            "geometries": list(pair.geometries),
+            "distance": float(dist),
+            "points": [p1.tolist(), p2.tolist()],
+        }
+    }
+
+
+def _torque_info(path: _Path, pt: _Point, joint: str) -> dict[str, Any]:
+    """Diagnostics of a torque limit: the joint, its servo torque and its limit [N·m]."""
+    model = path.model
+    dof = model.hand.joint_names.index(joint)
+    tau = float(-model.kq[dof] * model.joint_deflection(pt.state)[dof])
+    return {
+        "torque_limit": {
+            "joint": joint,
+            "torque": tau,
+            "limit": float(path.torque_limits[dof]),
+            "deflection": float(tau / model.kq[dof]),
+        }
+    }
 
 
 def _follow(
@@ -863,6 +935,7 @@ class _Prepared:
     reference: _Point | None  # settled under the base load; None if it is not held
     failure: _Failure | None
     diagnostics: dict[str, Any]
+    collision: CollisionChecker | None = None  # issue 15 (option collisions)
 
 
 class EquilibriumSolver:
@@ -897,19 +970,25 @@ class EquilibriumSolver:
         model = make_model(grasp)  # rolling tips: pingrasp.stability.rolling
         zero = np.zeros(6)
         diag: dict[str, Any] = dict(rolling_notes(grasp))
-        rest_path = _Path(model, zero, zero, opts)
+        checker = None
+        if opts.collisions:  # issue 15: refused when it penetrates at rest
+            source = "visual" if opts.collision_visual else "collision"
+            check_no_collision(grasp, source)
+            checker = CollisionChecker(grasp, source)
+            diag["collision_pairs"] = checker.size
+        rest_path = _Path(model, zero, zero, opts, checker)
         rest = rest_path.point(model.initial_state(), 0.0)
         diag["stability_margin_at_rest"] = float(rest.events[model.n])
         if rest.events[model.n] <= 0:
             diag.update(steps=0, newton_iterations=0, residual=float(np.max(np.abs(rest.ev.r))))
             failure: _Failure = ("unstable_at_rest", rest_path, rest, [], None, None)
-            self._prepared = _Prepared(model, rest, None, failure, diag)
+            self._prepared = _Prepared(model, rest, None, failure, diag, checker)
             return self._prepared
         reference = rest
         w0 = np.asarray(grasp.base_load, dtype=float)
         w0_norm = float(np.linalg.norm(w0))
         if w0_norm > 0:
-            settle = _Path(model, zero, w0 / w0_norm, opts)
+            settle = _Path(model, zero, w0 / w0_norm, opts, checker)
             start = settle.point(model.initial_state(), 0.0)
             settle.set_scales(start)
             pts, end, event, settle_steps = _follow(settle, start, alpha_end=w0_norm)
@@ -924,10 +1003,12 @@ class EquilibriumSolver:
                     base_load_failure=mode,
                 )
                 failure = ("base_load_not_held", settle, end, pts, contact, joint)
-                self._prepared = _Prepared(model, rest, None, failure, diag)
+                if mode == "collision":
+                    diag.update(_collision_info(settle, end, event))
+                self._prepared = _Prepared(model, rest, None, failure, diag, checker)
                 return self._prepared
             reference = end
-        self._prepared = _Prepared(model, rest, reference, None, diag)
+        self._prepared = _Prepared(model, rest, reference, None, diag, checker)
         return self._prepared
 
     def solve(self, direction: Array) -> StabilityResult:
@@ -942,12 +1023,18 @@ class EquilibriumSolver:
         reference = prep.reference
         if reference is None:
             raise SolverError("equilibrium: no settled reference state (internal error)")
-        path = _Path(model, np.asarray(self.grasp.base_load, dtype=float), d6, opts)
+        path = _Path(
+            model, np.asarray(self.grasp.base_load, dtype=float), d6, opts, prep.collision
+        )
         start = path.point(reference.state, 0.0)
         path.set_scales(start)
         if np.any(start.events < 0):
             idx = int(np.flatnonzero(start.events < 0)[0])
             mode, contact, joint = _event_info(path, idx, start)
+            if mode == "torque_limit" and joint is not None:
+                diag.update(_torque_info(path, start, joint))
+            if mode == "collision":
+                diag.update(_collision_info(path, start, idx))
             return _result(model, path, reference, start, [], mode, contact, joint, diag, d6)
         points, final, event, steps = _follow(path, start, alpha_end=None)
         if event is None or event == -1:
@@ -963,6 +1050,10 @@ class EquilibriumSolver:
             stability_margin_at_limit=float(final.events[model.n]),
             **path.limit_info,
         )
+        if mode == "torque_limit" and joint is not None:
+            diag.update(_torque_info(path, final, joint))
+        if mode == "collision" and event is not None:
+            diag.update(_collision_info(path, final, event))
         return _result(model, path, reference, final, points, mode, contact, joint, diag, d6)
 
 

@@ -35,6 +35,13 @@ from ..model.grasp import Grasp
 from ..model.hand import Hand
 from ..model.objects import Pose
 from ..model.stiffness import contact_compliance, saddle_solve
+from ..model.torque import (
+    limited_joints,
+    reference_configuration,
+    servo_torques,
+    torque_limits,
+    torque_margins,
+)
 from .options import SolverOptions, option
 from .result import StabilityResult
 
@@ -157,6 +164,12 @@ def _algorithm_1(
     points_o = np.array([c.point for c in grasp.contacts])
     frames_o = np.array([c.frame for c in grasp.contacts])
     sel = space.component_basis
+    # issue 15: servo torques τ = Kq (q_ref ⊖ q) within the torque limits of moving joints
+    t_limits = torque_limits(grasp)
+    t_moving = np.array(sorted({i for f in finger_objs for i in f.v_indices}), dtype=np.intp)
+    t_idx = limited_joints(t_limits, t_moving)
+    q_ref = reference_configuration(grasp) if t_idx.size else grasp.q
+    limiting: dict[str, Any] = {}
 
     def advance(dw: Array) -> tuple[str | None, str | None, NDArray[np.floating[Any]]]:
         """One step of NEW_STATE; returns (failure mode, contact, δX)."""
@@ -183,6 +196,20 @@ def _algorithm_1(
             phi = (phi_r + phi_i).reshape(n, m)
             mode = "separation" if phi[k, -1] <= 0 else "slip"
             return mode, grasp.contacts[k].finger, dx
+        if t_idx.size:
+            tau = servo_torques(grasp, q, q_ref)
+            over = torque_margins(tau, t_limits, t_idx)
+            if np.any(over < 0):
+                dof = int(t_idx[int(np.argmin(over))])
+                limiting["joint"] = hand.joint_names[dof]
+                limiting["torque_limit"] = {
+                    "joint": hand.joint_names[dof],
+                    "torque": float(tau[dof]),
+                    "limit": float(t_limits[dof]),
+                    "deflection": float(tau[dof] / grasp.gains[dof]),
+                    "note": "the first step past the limit (the limit lies in the bracket)",
+                }
+                return "torque_limit", None, dx
         return None, None, dx
 
     # the base load, in steps of the same size (once per grasp and step when cached)
@@ -254,6 +281,8 @@ def _algorithm_1(
             path_pose.append(pose.matrix())
             path_forces.append(phi_r + phi_i)
     diag = {"bracket": [alpha, alpha + step], "step": step}
+    if mode == "torque_limit":
+        diag["torque_limit"] = limiting["torque_limit"]
     return _pack(
         grasp,
         d,
@@ -273,6 +302,7 @@ def _algorithm_1(
         path_pose,
         path_forces,
         record_path,
+        joint=limiting.get("joint") if mode == "torque_limit" else None,
     )
 
 
@@ -340,6 +370,7 @@ def _pack(
     path_pose: list[Array],
     path_forces: list[Array],
     record: bool,
+    joint: str | None = None,
 ) -> StabilityResult:
     basis = grasp.space.object_basis
     n, m = grasp.n_contacts, grasp.space.n_components
@@ -358,6 +389,7 @@ def _pack(
         contact_forces=np.asarray(phi).reshape(n, m),
         energy=energy,
         limiting_contact=contact,
+        limiting_joint=joint,
         mode=mode,  # type: ignore[arg-type]
         method="incremental",
         diagnostics=diag,

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from ..constants import ALPHA_LIMIT
 from ..model.grasp import Grasp
 from ..model.stiffness import saddle_solve
+from ..model.torque import limited_joints, torque_limits
 from .options import SolverOptions, option
 from .result import StabilityResult
 from .rolling import rolling_linear_solve, uses_rolling
@@ -210,15 +211,34 @@ def _linear_limit(grasp: Grasp, direction: Array, alpha_limit: float) -> Stabili
     d = basis.T @ np.asarray(direction, dtype=float)
     lim = linear_limits(grasp, d[None, :])
     n, m = grasp.n_contacts, grasp.space.n_components
-    if not bool(lim["base_ok"]):
+    torque = _torque_limit(grasp, lim)  # issue 15: (α, dof, τ_b, τ_d) or None
+    joint: str | None = None
+    diagnostics: dict[str, Any] = {"steps": 0, "newton_iterations": 0, "closed_form": True}
+    # the base load itself may already need more than a limit (first order): not held
+    base_torque_ok = torque is None or torque[0] > 0
+    if not bool(lim["base_ok"]) or not base_torque_ok:
         alpha, mode, contact = 0.0, "base_load_not_held", None
+        if bool(lim["base_ok"]) and torque is not None:
+            diagnostics["base_load_failure"] = "torque_limit"
+            joint = grasp.hand.joint_names[torque[1]]
     else:
         alpha = float(lim["alpha"][0])
         k = int(lim["contact"][0])
         contact = grasp.contacts[k].finger
         mode = "separation" if bool(lim["separation"][0]) else "slip"
+        if torque is not None and torque[0] < alpha:
+            alpha, mode, contact = torque[0], "torque_limit", None
+            joint = grasp.hand.joint_names[torque[1]]
+            tau = torque[2][torque[1]] + alpha * torque[3][torque[1]]
+            diagnostics["torque_limit"] = {
+                "joint": joint,
+                "torque": float(tau),
+                "limit": float(torque_limits(grasp)[torque[1]]),
+                "deflection": float(tau / grasp.gains[torque[1]]),
+            }
         if not np.isfinite(alpha) or alpha > alpha_limit:
-            alpha, mode, contact = alpha_limit, "search_limit", None
+            alpha, mode, contact, joint = alpha_limit, "search_limit", None, None
+            diagnostics.pop("torque_limit", None)
     phi = lim["phi_base"] + alpha * lim["phi_dir"][0]
     dx = alpha * lim["dx_dir"][0]
     # joint deflection, first order: Kq dq = −J_cᵀ Δφ
@@ -241,7 +261,43 @@ def _linear_limit(grasp: Grasp, direction: Array, alpha_limit: float) -> Stabili
         contact_forces=phi.reshape(n, m),
         energy=energy,
         limiting_contact=contact,
+        limiting_joint=joint,
         mode=mode,  # type: ignore[arg-type]
         method="linear",
-        diagnostics={"steps": 0, "newton_iterations": 0, "closed_form": True},
+        diagnostics=diagnostics,
     )
+
+
+def _torque_limit(
+    grasp: Grasp, lim: dict[str, Array]
+) -> tuple[float, int, Array, Array] | None:
+    """First α where a servo torque reaches its limit, first order (issue 15).
+
+    The servo torque is affine in α, ``τ(α) = τ_b + α τ_d`` with ``τ = τ₀ − Kq dq``
+    (``τ₀ = J_cᵀ φ₀``; without rolling tips ``dq = −Kq⁻¹ J_cᵀ Δφ``, so ``τ = J_cᵀ φ``), and
+    each limit ``|τ_i| <= τ̄_i`` gives α in closed form. Returns (α, dof, τ_b, τ_d), or None
+    when no moving joint has a limit.
+    """
+    limits = torque_limits(grasp)
+    moving = np.array(sorted({i for f in grasp.fingers for i in grasp.hand.finger(f).v_indices}))
+    idx = limited_joints(limits, moving.astype(np.intp))
+    if idx.size == 0:
+        return None
+    kq = np.asarray(grasp.gains, dtype=float)
+    jc = grasp.hand_jacobian()
+    tau0 = jc.T @ grasp.preload_vector()
+    if "dq_dir" in lim:  # rolling tips: the joints from the full first-order system
+        dq_b, dq_d = lim["dq_base"], lim["dq_dir"][0]
+    else:
+        dq_b = -(jc.T @ (lim["phi_base"] - grasp.preload_vector())) / kq
+        dq_d = -(jc.T @ lim["phi_dir"][0]) / kq
+    tau_b = tau0 - kq * dq_b
+    tau_d = -kq * dq_d
+    lo = limits[idx]
+    zero = np.zeros(idx.size)
+    up = _first_root(lo - tau_b[idx], -tau_d[idx], zero)  # τ <= τ̄
+    down = _first_root(lo + tau_b[idx], tau_d[idx], zero)  # τ >= −τ̄
+    roots = np.minimum(up, down)
+    j = int(np.argmin(roots))
+    return float(roots[j]), int(idx[j]), tau_b, tau_d
+

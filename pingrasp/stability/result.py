@@ -17,6 +17,8 @@ Mode = Literal[
     "separation",
     "instability",
     "joint_limit",
+    "torque_limit",
+    "collision",
     "unstable_at_rest",
     "base_load_not_held",
     "search_limit",
@@ -29,6 +31,8 @@ MODE_DESCRIPTIONS: dict[str, str] = {
     "separation": "a contact's normal force reached zero (the finger lets go)",
     "instability": "the equilibrium stopped being stable (fold: the object runs away)",
     "joint_limit": "a joint reached its limit",
+    "torque_limit": "a joint servo reached its torque limit (URDF effort or [grasp.effort])",
+    "collision": "two bodies that are not a declared contact touch (hand-object or finger-finger)",
     "unstable_at_rest": "the grasp is unstable with no disturbance at all",
     "base_load_not_held": "the grasp cannot hold its base load (weight)",
     "search_limit": "no limit found up to the search bound (alpha_limit)",
@@ -75,7 +79,8 @@ class StabilityResult:
         contact_forces: contact forces at the limit, contact axes [N], shape (n, m).
         energy: energy stored by the disturbance from the settled state to the limit [J].
         limiting_contact: finger of the contact that limits (None for instability).
-        limiting_joint: joint that reached its limit (mode ``joint_limit``), else None.
+        limiting_joint: joint that reached its limit (mode ``joint_limit``) or its torque
+            limit (mode ``torque_limit``), else None.
         mode: why the limit is reached (see :data:`MODE_DESCRIPTIONS`).
         method: ``"equilibrium"``, ``"incremental"`` or ``"linear"``.
         diagnostics: solver details (steps, Newton iterations, tolerance reached, ...).
