@@ -6,6 +6,11 @@ Usage::
     pingrasp stiffness GRASP [--json]
     pingrasp analyse GRASP [--method equilibrium|incremental|linear|all]
                            [--direction Fx Fy Mz ...] [--json OUT] [--step N] [--no-weight]
+                           [--collisions on|off|visual]
+
+``--collisions`` (issue 15) overrides the file's ``[analysis.equilibrium] collisions``: ``on``
+checks the hand's collision geometry against the object and itself (mode ``collision``),
+``visual`` its visual primitives (hands without collision geometry), ``off`` neither.
 """
 
 from __future__ import annotations
@@ -82,6 +87,17 @@ def _cmd_stiffness(args: argparse.Namespace) -> int:
     return 0
 
 
+def _collision_flags(value: str | None, methods: tuple[str, ...]) -> dict[str, Any]:
+    """Equilibrium options of ``--collisions on|off|visual`` (issue 15)."""
+    if value is None:
+        return {}
+    if "equilibrium" not in methods:
+        raise InputError(
+            "--collisions", "is an option of the equilibrium method; add --method equilibrium"
+        )
+    return {"collisions": value != "off", "collision_visual": value == "visual"}
+
+
 def _cmd_analyse(args: argparse.Namespace) -> int:
     gf = load_grasp_file(args.grasp)
     grasp = gf.grasp
@@ -95,9 +111,10 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
         )
     directions = request_directions(grasp, gf.directions, args.direction)
     step = {"step": args.step} if args.step is not None else {}
+    collide = _collision_flags(args.collisions, methods)
+    flags = {"incremental": step, "equilibrium": collide}
     solvers = {  # every option checked before any solve
-        name: request_solver(gf, grasp, name, step if name == "incremental" else {})
-        for name in methods
+        name: request_solver(gf, grasp, name, flags.get(name, {})) for name in methods
     }
     results: dict[str, list[Any]] = {}
     failed: dict[str, str] = {}
@@ -352,5 +369,11 @@ def register(sub: Any) -> None:
     p.add_argument("--step", type=float, help="load step [N] of the incremental method")
     p.add_argument(
         "--no-weight", action="store_true", help="drop the base load (weight and load.wrench)"
+    )
+    p.add_argument(
+        "--collisions",
+        choices=("on", "off", "visual"),
+        help="collisions as a limit of the equilibrium method (visual: the hand's visual "
+        "geometry); default: the file's [analysis.equilibrium] collisions, else off",
     )
     p.set_defaults(func=_cmd_analyse)

@@ -8,7 +8,8 @@ Usage::
     pingrasp grasp HAND --object sphere --radius R --position X Y Z --fingers A B C
                    [--squeeze N] [--gains KP] [--mu MU] [--compliance CS]
                    [--mass M --gravity X Y Z] [--points X Y Z ...] [--hand-root LINK]
-                   [--tip LINK X Y Z R] [--lock JOINT=VALUE] [--force] [-o FILE]
+                   [--tip LINK X Y Z R] [--lock JOINT=VALUE] [--force] [--no-collisions]
+                   [-o FILE]
 
 ``HAND`` is a URDF path or a hand name (``allegro_right_hand``, ``g1_with_hands:right``,
 ``alex_psyonic_hands:left``, any name ``pingrasp hands`` lists, or ``robot:LINK``).
@@ -16,8 +17,9 @@ Usage::
 world frame). Finger names may be abbreviated to any part that names one finger
 (``thumb``, ``index``). ``pingrasp grasp`` closes the fingertips on the object
 (:func:`pingrasp.model.authoring.author_grasp`), checks it at rest with the exact model
-(:func:`pingrasp.stability.checks.check_at_rest`: refused when unstable at rest or when
-it drops its base load, unless ``--force``) and writes a TOML grasp file that ``pingrasp
+(:func:`pingrasp.stability.checks.check_at_rest`: refused when unstable at rest, when
+it drops its base load or when its collision geometry penetrates at rest (issue 15;
+``--no-collisions`` skips that check), unless ``--force``) and writes a TOML grasp file that ``pingrasp
 analyse`` reads as is (to stdout without ``-o``). Defaults: :mod:`pingrasp.constants`.
 
 :func:`register` adds the three commands to a parser's subparsers; each handler is stored
@@ -140,6 +142,10 @@ def register(subparsers: Any) -> list[argparse.ArgumentParser]:
     grasp.add_argument(
         "--force", action="store_true",
         help="write the grasp even when it fails at rest (unstable, base load not held)",
+    )  # fmt: skip
+    grasp.add_argument(
+        "--no-collisions", action="store_true",
+        help="do not refuse a grasp whose collision geometry penetrates at rest",
     )  # fmt: skip
     grasp.add_argument("--name", help="grasp name (default: the output file stem)")
     grasp.add_argument("-o", "--output", type=Path, metavar="FILE", help="grasp file to write")
@@ -299,7 +305,7 @@ def cmd_grasp(args: argparse.Namespace, out: TextIO | None = None) -> int:
         points=points,
         name=name,
     )
-    check = check_at_rest(grasp)
+    check = check_at_rest(grasp, collisions=not args.no_collisions)
     problems, risks = check.problems(), check.risks()
     if problems and not args.force:
         raise GraspCheckError(

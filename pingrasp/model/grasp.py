@@ -262,7 +262,9 @@ class Grasp:
                 raise InputError("effort", f"expected shape ({self.hand.nv},), got {effort.shape}")
             if np.any(effort <= 0):
                 bad = [self.hand.joint_names[i] for i in np.flatnonzero(effort <= 0)]
-                raise InputError("effort", f"expected torque limits > 0 (or inf), got <= 0 for {bad}")
+                raise InputError(
+                    "effort", f"expected torque limits > 0 (or inf), got <= 0 for {bad}"
+                )
             object.__setattr__(self, "effort", _readonly(effort))
         check_preload_torques(self)
 

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 from ..exceptions import DegenerateGraspError
 from ..model.authoring import nearest_limit
+from ..model.collision import CollisionChecker
 from ..model.grasp import Grasp
 from .equilibrium import EquilibriumSolver
 
@@ -36,6 +37,8 @@ class RestCheck:
         limit_side: ``"lower"`` or ``"upper"``.
         degenerate: a reason when some object motion is unresisted (the rest is not
             checked), else None.
+        collision: the deepest pair of bodies that penetrate at rest (geometry that is
+            not a declared contact, :mod:`pingrasp.model.collision`), else None.
     """
 
     stable_at_rest: bool
@@ -48,10 +51,13 @@ class RestCheck:
     limit_distance: float
     limit_side: str
     degenerate: str | None = None
+    collision: str | None = None
 
     def problems(self) -> list[str]:
         """Reasons the grasp fails before any disturbance (empty: it holds at rest)."""
         out = []
+        if self.collision is not None:
+            out.append(self.collision)
         if self.degenerate is not None:
             out.append(self.degenerate)
         elif not self.stable_at_rest:
@@ -78,23 +84,26 @@ class RestCheck:
         return []
 
 
-def check_at_rest(grasp: Grasp) -> RestCheck:
-    """Stability at rest, base load held, nearest joint limit (exact model).
+def check_at_rest(grasp: Grasp, collisions: bool = True) -> RestCheck:
+    """Stability at rest, base load held, nearest joint limit (exact model), collisions.
 
     Args:
         grasp: the grasp.
+        collisions: check that no geometry that is not a declared contact penetrates at
+            rest (the hand's collision geometry; nothing to check without it).
 
     Returns:
         The check (the equilibrium solver's rest-state analysis, done once).
     """
     limit = nearest_limit(grasp.hand, grasp.q, list(grasp.fingers))
+    collision = _collision_problem(grasp) if collisions else None
     w0 = float(sum(v * v for v in grasp.base_load) ** 0.5)
     try:
         prep = EquilibriumSolver(grasp).prepare()
     except DegenerateGraspError as exc:
         return RestCheck(
             False, float("nan"), w0, False, 0.0, None,
-            limit.joint, limit.distance, limit.side, degenerate=str(exc),
+            limit.joint, limit.distance, limit.side, degenerate=str(exc), collision=collision,
         )  # fmt: skip
     diag = prep.diagnostics
     margin = float(diag.get("stability_margin_at_rest", float("nan")))
@@ -110,4 +119,19 @@ def check_at_rest(grasp: Grasp) -> RestCheck:
         limit_joint=limit.joint,
         limit_distance=limit.distance,
         limit_side=limit.side,
+        collision=collision,
+    )
+
+
+def _collision_problem(grasp: Grasp) -> str | None:
+    """The deepest penetrating pair at rest, as a sentence (issue 15), or None."""
+    found = CollisionChecker(grasp).penetrating(grasp)
+    if not found:
+        return None
+    pair, depth = found[0]
+    more = f" and {len(found) - 1} more pair(s)" if len(found) > 1 else ""
+    return (
+        f"it penetrates at rest: {pair.label()} by {-depth * 1e3:.3g} mm{more} (collision "
+        "geometry that is not a declared contact; move the object or choose other fingers, "
+        "--no-collisions skips the check)"
     )

@@ -22,6 +22,8 @@ Scene tree (toggle any node in the viewer's "Open Controls" -> Scene panel)::
         object/contacts/<finger>/{point,cone,force}   contact forces, friction cones
         load/{base,disturbance}               base load and alpha d at the object centre
         limit/<mode>                          text label: mode, limiting contact, alpha_max
+        collision/{first,second}              mode collision: the nearest points of the
+                                              colliding pair (magenta), at the limit
     /pingrasp/region/{fill,boundary,points}   P_move: object centres at the limits
     /pingrasp/region/wrenches/<k>             max-wrench arrows alpha_max d from the settled
                                               object centre (the paper's Fig. 5a in 3D)
@@ -348,6 +350,9 @@ def direction_label(result: StabilityResult, index: int) -> tuple[str, str]:
         what += f" at {result.limiting_contact}"
     elif result.limiting_joint is not None:
         what += f" at {result.limiting_joint}"
+    hit = result.diagnostics.get("collision") if result.mode == "collision" else None
+    if isinstance(hit, dict) and "bodies" in hit:  # issue 15: the colliding pair
+        what += f" of {' / '.join(str(b) for b in hit['bodies'])}"
     return f"d{index}: {what}", f"α_max = {result.alpha_max:.4g} N"
 
 
@@ -796,6 +801,19 @@ class _Drawer:
         label = f"{base}/limit/{r.mode}"
         self.text(label, line1, width, place)
         self.text(f"{label}/alpha", line2, width, _translate([0.0, -0.14 * width, 0.0]))
+        self.draw_collision(base, r)
+
+    def draw_collision(self, base: str, r: StabilityResult) -> None:
+        """Issue 15: mark the colliding pair at the limit (its two nearest points, world)."""
+        hit = r.diagnostics.get("collision") if r.mode == "collision" else None
+        if not isinstance(hit, dict) or "points" not in hit:
+            return
+        for name, p in zip(("first", "second"), hit["points"], strict=True):
+            path = f"{base}/collision/{name}"
+            self.node(path).set_object(
+                self.mg.Sphere(0.05 * self.size), self.material(LIMIT_POINT_COLOR)
+            )
+            self.node(path).set_transform(_translate(p))
 
     def draw_region(self) -> None:
         mg = self.mg
