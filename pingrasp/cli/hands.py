@@ -19,8 +19,9 @@ world frame). Finger names may be abbreviated to any part that names one finger
 (:func:`pingrasp.model.authoring.author_grasp`), checks it at rest with the exact model
 (:func:`pingrasp.stability.checks.check_at_rest`: refused when unstable at rest, when
 it drops its base load or when its collision geometry penetrates at rest (issue 15;
-``--no-collisions`` skips that check), unless ``--force``) and writes a TOML grasp file that ``pingrasp
-analyse`` reads as is (to stdout without ``-o``). Defaults: :mod:`pingrasp.constants`.
+``--no-collisions`` skips that check), unless ``--force``) and writes a TOML grasp file
+that ``pingrasp analyse`` reads as is (to stdout without ``-o``). Defaults:
+:mod:`pingrasp.constants`.
 
 :func:`register` adds the three commands to a parser's subparsers; each handler is stored
 as the ``func`` default, ``args.func(args) -> int``, and raises

@@ -400,7 +400,11 @@ class Grasp:
             cone=cone,
             name=name,
             effort=(
-                effort_overrides(hand, effort) if isinstance(effort, Mapping) else effort
+                effort_overrides(hand, effort)
+                if isinstance(effort, Mapping)
+                else None
+                if effort is None
+                else np.asarray(effort, dtype=float)
             ),
         )
         phi0 = draft._preload_from(preload, squeeze)

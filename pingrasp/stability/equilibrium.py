@@ -1023,9 +1023,7 @@ class EquilibriumSolver:
         reference = prep.reference
         if reference is None:
             raise SolverError("equilibrium: no settled reference state (internal error)")
-        path = _Path(
-            model, np.asarray(self.grasp.base_load, dtype=float), d6, opts, prep.collision
-        )
+        path = _Path(model, np.asarray(self.grasp.base_load, dtype=float), d6, opts, prep.collision)
         start = path.point(reference.state, 0.0)
         path.set_scales(start)
         if np.any(start.events < 0):

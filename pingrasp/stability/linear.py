@@ -268,9 +268,7 @@ def _linear_limit(grasp: Grasp, direction: Array, alpha_limit: float) -> Stabili
     )
 
 
-def _torque_limit(
-    grasp: Grasp, lim: dict[str, Array]
-) -> tuple[float, int, Array, Array] | None:
+def _torque_limit(grasp: Grasp, lim: dict[str, Array]) -> tuple[float, int, Array, Array] | None:
     """First α where a servo torque reaches its limit, first order (issue 15).
 
     The servo torque is affine in α, ``τ(α) = τ_b + α τ_d`` with ``τ = τ₀ − Kq dq``
@@ -300,4 +298,3 @@ def _torque_limit(
     roots = np.minimum(up, down)
     j = int(np.argmin(roots))
     return float(roots[j]), int(idx[j]), tau_b, tau_d
-
