@@ -92,6 +92,7 @@ COMMANDS: dict[str, tuple[str, list[str]]] = {
             "0",
             "0",
             "-9.81",
+            "--no-collisions",
             "-o",
             "allegro.toml",
         ],

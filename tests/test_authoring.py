@@ -238,7 +238,9 @@ def test_cli_grasp_writes_an_analysable_file(allegro: Hand, tmp_path: Path) -> N
     argv = ["grasp", "allegro_right_hand", "--object", "sphere", "--radius", "0.035"]
     argv += ["--position", "0.08", "0.04", "0.05", "--fingers", *FINGERS]
     argv += ["--squeeze", "3", "--gains", "3", "--mass", "0.05", "--gravity", "0", "0", "-9.81"]
-    argv += ["-o", str(path)]
+    # (issue 15: this grasp's middle links are inside the sphere by the URDF's collision
+    # boxes, refused without --no-collisions; tests/test_collision.py checks the refusal)
+    argv += ["--no-collisions", "-o", str(path)]
     out = io.StringIO()
     assert cmd_grasp(parser().parse_args(argv), out) == 0
     assert f"wrote {path}" in out.getvalue() and "cone margin" in out.getvalue()

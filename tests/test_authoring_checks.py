@@ -30,12 +30,14 @@ def finger(
     k: int, x: float, limits: list[tuple[float, float]], z: float = 0.0, axis: str = "0 0 1"
 ) -> str:
     out, parent = "", "palm"
+    # effort 10 N·m: enough for the preloads here (issue 15 refuses a preload above a
+    # joint's URDF effort; it was a placeholder 1)
     for j, (lo, hi) in enumerate(limits, start=1):
         origin = f"{x} 0 {z}" if j == 1 else f"0 {L} 0"
         out += (
             f'<link name="f{k}_l{j}"/><joint name="f{k}_j{j}" type="revolute">'
             f'<parent link="{parent}"/><child link="f{k}_l{j}"/><origin xyz="{origin}"/>'
-            f'<axis xyz="{axis}"/><limit lower="{lo}" upper="{hi}" effort="1" velocity="1"/>'
+            f'<axis xyz="{axis}"/><limit lower="{lo}" upper="{hi}" effort="10" velocity="1"/>'
             "</joint>"
         )
         parent = f"f{k}_l{j}"

@@ -241,6 +241,25 @@ def test_cli_collisions_flag():
     )
 
 
+def test_cli_grasp_refuses_a_penetrating_grasp(tmp_path):
+    # the README's Allegro grasp: refused naming the pair, written with --no-collisions
+    argv = ["grasp", "allegro_right_hand", "--object", "sphere", "--radius", "0.035",
+            "--position", "0.08", "0.04", "0.05", "--fingers", "link_15.0_tip",
+            "link_3.0_tip", "link_7.0_tip", "--squeeze", "3", "--gains", "3",
+            "-o", str(tmp_path / "g.toml")]  # fmt: skip
+    out = _cli(*argv)
+    assert out.returncode == 2
+    assert "it penetrates at rest: link_2.0 / object by 4.6 mm" in out.stderr
+    assert not (tmp_path / "g.toml").exists()
+    assert _cli(*argv, "--no-collisions").returncode == 0
+
+
+def test_cli_table_names_the_pair():
+    out = _cli("analyse", str(EXAMPLES / "paper_planar.toml"), "--direction", "1", "0", "0",
+               "--collisions", "visual")  # fmt: skip
+    assert "finger1_link2/object  collision" in out.stdout
+
+
 def test_viewer_marks_the_pair(paper_plus_x):
     pytest.importorskip("meshcat")
     from pingrasp.viz.meshcat.scene import direction_label, scene

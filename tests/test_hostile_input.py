@@ -665,7 +665,7 @@ def test_15_dev_full_names_the_option_and_the_file(tmp_path: Path) -> None:
         (["grasp", "allegro_right_hand", "--object", "sphere", "--radius", "0.035",
           "--position", "0.08", "0.04", "0.05", "--fingers", "link_15.0_tip", "link_3.0_tip",
           "link_7.0_tip", "--squeeze", "3", "--gains", "3", "--mass", "0.05", "--gravity", "0",
-          "0", "-9.81", "-o", "{tmp}/g.toml"],
+          "0", "-9.81", "--no-collisions", "-o", "{tmp}/g.toml"],
          ("--output:", "g.toml", "File too large")),
     ],
     ids=["json", "sweep-out", "save-grasp", "grasp-output"],

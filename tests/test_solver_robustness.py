@@ -145,7 +145,10 @@ def never_failing() -> Grasp:
     """Contact 1 moved under the disc (−0.6 rad), μ = 3, stiff servos, no weight: pushing
     along (−0.2, −1) loads both contacts inside their cones, and the linear model never
     fails; with kp = 1e6 N·m/rad the exact model holds beyond 1e4 N too."""
-    return paper_grasp(kp=1e6, weight=False, contact_angle=-0.6, mu=3.0)
+    grasp = paper_grasp(kp=1e6, weight=False, contact_angle=-0.6, mu=3.0)
+    # (issue 15: the shipped hand's servos stop at 5 N·m, its URDF effort; these loads of
+    # kN test the solver, so the torque limits are lifted)
+    return grasp.replace(effort=np.full(6, np.inf))
 
 
 def test_defect3_a_grasp_that_never_fails_reaches_the_search_limit() -> None:
@@ -164,6 +167,7 @@ def test_defect3_a_far_limit_is_found_with_default_options() -> None:
     reference is the old solver with max_steps = 100 000 (2360 steps of at most 5 N):
     4231.403025997 N; agreement 1e-10 relative measured, 1e-8 is the tolerance asked."""
     grasp = paper_grasp(kp=1e5, weight=False, contact_angle=-0.6, mu=3.0)
+    grasp = grasp.replace(effort=np.full(6, np.inf))  # kN loads: no 5 N·m servo limits
     # the default bound is ALPHA_LIMIT = 1e3 N; the default step budget must reach 1e4 N
     res = max_disturbance(grasp, [-0.2, -1.0, 0.0], alpha_limit=1e4)
     assert res.mode == "slip"

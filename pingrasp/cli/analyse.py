@@ -87,6 +87,14 @@ def _cmd_stiffness(args: argparse.Namespace) -> int:
     return 0
 
 
+def _limiting(r: Any) -> str:
+    """The limiting contact, joint or (mode collision, issue 15) pair of bodies, or "-"."""
+    hit = r.diagnostics.get("collision") if r.mode == "collision" else None
+    if isinstance(hit, dict) and "bodies" in hit:
+        return "/".join(str(b) for b in hit["bodies"])
+    return str(r.limiting_contact or r.limiting_joint or "-")
+
+
 def _collision_flags(value: str | None, methods: tuple[str, ...]) -> dict[str, Any]:
     """Equilibrium options of ``--collisions on|off|visual`` (issue 15)."""
     if value is None:
@@ -300,7 +308,7 @@ def _print_results(
             format_vector(r.wrench),
             f"{r.energy * 1e3:.4f}",
             _displacement(grasp, r.displacement),
-            r.limiting_contact or r.limiting_joint or "-",
+            _limiting(r),
             r.mode,
         ]
         for k, r in enumerate(results)
@@ -331,7 +339,7 @@ def _print_side_by_side(
             row += [
                 f"{r.alpha_max:.6f}{star}",
                 f"{r.energy * 1e3:.4f}",
-                r.limiting_contact or r.limiting_joint or "-",
+                _limiting(r),
                 r.mode,
             ]
         rows.append(row)

@@ -496,6 +496,7 @@ class Parameterisation:
             base_load=np.asarray(base.base_load),
             cone=base.cone,
             name=base.name,
+            effort=base.effort,  # issue 15: the torque-limit overrides travel along
         )
         if not base.space.is_planar:
             kwargs["object_dofs"] = base.space.object_dofs
