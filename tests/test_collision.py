@@ -166,6 +166,13 @@ def test_allegro_collision_located():
     assert on.diagnostics["collision"]["bodies"] == ["link_6.0", OBJECT]
     assert on.alpha_max < off.alpha_max
     assert _box_sphere_gap(grasp, on, "link_6.0") == pytest.approx(-COLLISION_TOL, abs=1e-9)
+    assert on.alpha_max == pytest.approx(0.1002266, rel=1e-6)  # this implementation's value
+    # shown in the viewer: the pair named in the label, its nearest points marked
+    pytest.importorskip("meshcat")
+    from pingrasp.viz.meshcat.scene import direction_label, scene
+
+    assert direction_label(on, 0)[0] == "d0: collision of link_6.0 / object"
+    assert "/pingrasp/directions/0/collision/first" in scene(grasp, [on]).paths
 
 
 def test_allegro_example_penetrates_at_rest():

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from canonical import allegro
 
 from pingrasp.exceptions import InputError, UnknownNameError
 from pingrasp.io.grasp_reader import grasp_from_dict
@@ -160,3 +161,25 @@ def test_grasp_file_bad_effort(table, error, field):
     with pytest.raises(error) as err:
         grasp_from_dict(data, EXAMPLES)
     assert err.value.field == field
+
+
+def test_allegro_rolling_tips_torque_limit():
+    # a 3D hand with rolling 12 mm tip spheres: the thumb's joint_14.0 (the largest preload
+    # torque, 0.270 N·m) limited to 1.3 times its preload torque; pushing along +x it is
+    # reached before any contact slips, in the exact and the linear model, at effort / kp
+    grasp = allegro(3)
+    tau0 = preload_torques(grasp)
+    i = grasp.hand.joint_names.index("joint_14.0")
+    assert int(np.argmax(np.abs(tau0))) == i
+    effort = np.full(grasp.hand.nv, np.nan)
+    effort[i] = 1.3 * abs(tau0[i])
+    limited = grasp.replace(effort=effort)
+    q_ref = reference_configuration(limited)
+    d = np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    for solve, rel in ((solve_equilibrium, 1e-7), (solve_linear, 1e-9)):
+        before, after = solve(grasp, d), solve(limited, d)
+        assert before.mode == "slip"
+        assert after.mode == "torque_limit" and after.limiting_joint == "joint_14.0"
+        assert after.alpha_max < before.alpha_max
+        deflection = abs(limited.hand.difference(after.q, q_ref)[i])
+        assert deflection == pytest.approx(effort[i] / limited.gains[i], rel=rel)
