@@ -276,3 +276,16 @@ def test_viewer_marks_the_pair(paper_plus_x):
     paths = scene(grasp, [on]).paths
     assert "/pingrasp/directions/0/collision/first" in paths
     assert "/pingrasp/directions/0/collision/second" in paths
+
+
+def test_prepared_solver_pickles(paper_plus_x):
+    # process pools ship solvers: the checker is rebuilt (Pinocchio's GeometryData does not
+    # pickle), the visual geometry read again from the URDF (a pickled hand has none)
+    import pickle
+
+    grasp, on = paper_plus_x
+    solver = EquilibriumSolver(grasp, collisions=True, collision_visual=True)
+    solver.prepare()
+    again = pickle.loads(pickle.dumps(solver)).solve(PLUS_X)
+    assert again.mode == "collision"
+    assert again.alpha_max == pytest.approx(on.alpha_max, rel=1e-9)  # located to 1e-8

@@ -121,7 +121,10 @@ def hand_geometry(hand: Hand, source: str = "collision") -> pin.GeometryModel:
         # out of a bigger robot or with locked joints has a reduced model: not rebuilt)
         if hand.root_link is None and not hand.locked:
             geom = pin.buildGeomFromUrdf(
-                hand.model, str(hand.urdf_path), pin.GeometryType.VISUAL, list(hand.package_dirs)
+                hand.model,
+                str(hand.urdf_path),
+                pin.GeometryType.VISUAL,
+                package_dirs=list(hand.package_dirs),
             )
     return geom if geom is not None else pin.GeometryModel()
 
@@ -162,6 +165,7 @@ class CollisionChecker:
     """
 
     def __init__(self, grasp: Grasp, source: str = "collision") -> None:
+        self._args = (grasp, source)
         hand = grasp.hand
         self.hand = hand
         model = hand.model
@@ -239,6 +243,10 @@ class CollisionChecker:
             req.gjk_max_iterations = 256
             req.epa_max_iterations = 256
             req.gjk_variant = coal.GJKVariant.NesterovAcceleration
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # Pinocchio's GeometryData does not pickle: a copy is built again from the grasp
+        return (type(self), self._args)
 
     @property
     def size(self) -> int:
