@@ -259,7 +259,7 @@ def _disagreements(grasp: Grasp, results: dict[str, list[Any]]) -> _Marks:
         from ..stability.checks import check_at_rest
 
         try:
-            at_rest = not check_at_rest(grasp).stable_at_rest
+            at_rest = not check_at_rest(grasp, collisions=False).stable_at_rest
         except PinGraspError:
             at_rest = False
     rows: dict[str, set[int]] = {}

@@ -10,10 +10,12 @@ Path following on the exact model (:mod:`pingrasp.stability.model`):
    steps), which stays well posed through a fold;
 4. after every accepted step the event functions are checked: each contact's cone margin,
    the smallest eigenvalue of the reduced Hessian (stability), the distance of each joint
-   to its limits. The first event that changes sign is located on the arclength (a
-   safeguarded Newton iteration for the state-only events, Brent's method for the
-   stability margin), so ``alpha_max`` is found to a relative tolerance (default 1e-8),
-   not just "the last step that passed".
+   to its limits, then (issue 15) each servo's torque margin ``1 − |τ|/τ̄``
+   (:mod:`pingrasp.model.torque`) and, with ``collisions``, the signed distance of each
+   checked pair of bodies (:mod:`pingrasp.model.collision`). The first event that
+   changes sign is located on the arclength (a safeguarded Newton iteration for the
+   state-only events, Brent's method for the stability margin), so ``alpha_max`` is
+   found to a relative tolerance (default 1e-8), not just "the last step that passed".
 
 No silent branch jumps (issue 12). Every step is checked for continuity before it is
 accepted: the corrected point must lie near its predictor, the unit tangent may turn by at
