@@ -6,6 +6,11 @@ Usage::
     pingrasp stiffness GRASP [--json]
     pingrasp analyse GRASP [--method equilibrium|incremental|linear|all]
                            [--direction Fx Fy Mz ...] [--json OUT] [--step N] [--no-weight]
+                           [--collisions on|off|visual]
+
+``--collisions`` (issue 15) overrides the file's ``[analysis.equilibrium] collisions``: ``on``
+checks the hand's collision geometry against the object and itself (mode ``collision``),
+``visual`` its visual primitives (hands without collision geometry), ``off`` neither.
 """
 
 from __future__ import annotations
@@ -82,6 +87,25 @@ def _cmd_stiffness(args: argparse.Namespace) -> int:
     return 0
 
 
+def _limiting(r: Any) -> str:
+    """The limiting contact, joint or (mode collision, issue 15) pair of bodies, or "-"."""
+    hit = r.diagnostics.get("collision") if r.mode == "collision" else None
+    if isinstance(hit, dict) and "bodies" in hit:
+        return "/".join(str(b) for b in hit["bodies"])
+    return str(r.limiting_contact or r.limiting_joint or "-")
+
+
+def _collision_flags(value: str | None, methods: tuple[str, ...]) -> dict[str, Any]:
+    """Equilibrium options of ``--collisions on|off|visual`` (issue 15)."""
+    if value is None:
+        return {}
+    if "equilibrium" not in methods:
+        raise InputError(
+            "--collisions", "is an option of the equilibrium method; add --method equilibrium"
+        )
+    return {"collisions": value != "off", "collision_visual": value == "visual"}
+
+
 def _cmd_analyse(args: argparse.Namespace) -> int:
     gf = load_grasp_file(args.grasp)
     grasp = gf.grasp
@@ -95,9 +119,10 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
         )
     directions = request_directions(grasp, gf.directions, args.direction)
     step = {"step": args.step} if args.step is not None else {}
+    collide = _collision_flags(args.collisions, methods)
+    flags = {"incremental": step, "equilibrium": collide}
     solvers = {  # every option checked before any solve
-        name: request_solver(gf, grasp, name, step if name == "incremental" else {})
-        for name in methods
+        name: request_solver(gf, grasp, name, flags.get(name, {})) for name in methods
     }
     results: dict[str, list[Any]] = {}
     failed: dict[str, str] = {}
@@ -234,7 +259,7 @@ def _disagreements(grasp: Grasp, results: dict[str, list[Any]]) -> _Marks:
         from ..stability.checks import check_at_rest
 
         try:
-            at_rest = not check_at_rest(grasp).stable_at_rest
+            at_rest = not check_at_rest(grasp, collisions=False).stable_at_rest
         except PinGraspError:
             at_rest = False
     rows: dict[str, set[int]] = {}
@@ -283,7 +308,7 @@ def _print_results(
             format_vector(r.wrench),
             f"{r.energy * 1e3:.4f}",
             _displacement(grasp, r.displacement),
-            r.limiting_contact or r.limiting_joint or "-",
+            _limiting(r),
             r.mode,
         ]
         for k, r in enumerate(results)
@@ -314,7 +339,7 @@ def _print_side_by_side(
             row += [
                 f"{r.alpha_max:.6f}{star}",
                 f"{r.energy * 1e3:.4f}",
-                r.limiting_contact or r.limiting_joint or "-",
+                _limiting(r),
                 r.mode,
             ]
         rows.append(row)
@@ -352,5 +377,11 @@ def register(sub: Any) -> None:
     p.add_argument("--step", type=float, help="load step [N] of the incremental method")
     p.add_argument(
         "--no-weight", action="store_true", help="drop the base load (weight and load.wrench)"
+    )
+    p.add_argument(
+        "--collisions",
+        choices=("on", "off", "visual"),
+        help="collisions as a limit of the equilibrium method (visual: the hand's visual "
+        "geometry); default: the file's [analysis.equilibrium] collisions, else off",
     )
     p.set_defaults(func=_cmd_analyse)
