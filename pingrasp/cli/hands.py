@@ -44,12 +44,13 @@ from ..io.atomic import atomic_write_text
 from ..model.authoring import close_fingers, open_configuration
 from ..model.fingers import FingerSpec
 from ..model.hand import Hand
+from ..model.mesh_object import Mesh
 from ..model.objects import Box, Cylinder, Pose, Shape, Sphere
 from ..stability.checks import check_at_rest
 from .common import format_vector, print_table
 
 #: Object shapes ``pingrasp grasp --object`` accepts.
-OBJECTS = ("sphere", "cylinder", "box")
+OBJECTS = ("sphere", "cylinder", "box", "mesh")
 
 
 def register(subparsers: Any) -> list[argparse.ArgumentParser]:
@@ -110,6 +111,10 @@ def register(subparsers: Any) -> list[argparse.ArgumentParser]:
     grasp.add_argument("--radius", type=float, help="sphere or cylinder radius [m]")
     grasp.add_argument("--length", type=float, help="cylinder length [m]")
     grasp.add_argument("--size", type=float, nargs=3, metavar=("SX", "SY", "SZ"), help="box [m]")
+    grasp.add_argument("--file", type=Path, help="mesh file (STL, OBJ, PLY) for --object mesh")
+    grasp.add_argument(
+        "--scale", type=float, default=1.0, help="mesh file units to metres (0.001 for mm)"
+    )
     grasp.add_argument(
         "--position", type=float, nargs=3, required=True, metavar=("X", "Y", "Z"),
         help="object centre in the hand's frame [m]",
@@ -284,6 +289,14 @@ def cmd_grasp(args: argparse.Namespace, out: TextIO | None = None) -> int:
             )
         pts = np.asarray(args.points, dtype=float).reshape(-1, 3)
         points = {f: p for f, p in zip(fingers, pts, strict=True)}
+        if isinstance(shape, Mesh):  # issue 15: say how far each point moves onto the mesh
+            for f, p in points.items():
+                _, moved = shape.snap(pose.inverse_point(p), field=f"--points ({f})")
+                if moved > 0.0:
+                    warnings.warn(
+                        f"grasp: --points ({f}) snapped to the mesh surface, moved {moved:.3g} m",
+                        stacklevel=2,
+                    )
     name = args.name or (args.output.stem if args.output else "grasp")
     grasp = author_grasp(
         hand,
@@ -537,6 +550,8 @@ def _shape(args: argparse.Namespace) -> Shape:
         return Sphere(need(args.radius, "--radius"))
     if args.object == "cylinder":
         return Cylinder(need(args.radius, "--radius"), need(args.length, "--length"))
+    if args.object == "mesh":
+        return Mesh.from_file(need(args.file, "--file"), scale=args.scale, field="--file")
     size = need(args.size, "--size")
     return Box(size[0], size[1], size[2])
 

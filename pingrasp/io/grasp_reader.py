@@ -73,6 +73,7 @@ import difflib
 import os
 import re
 import types
+import warnings
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -102,6 +103,7 @@ from .fields import (
     string,
     vector,
 )
+from .mesh_file import MESH_KEYS, read_mesh_object, snapped_params
 from .toml_writer import join_key, key_text
 
 Array = NDArray[np.float64]
@@ -128,7 +130,7 @@ _GRASP_KEYS = (
     "tip_geometry",
     "rolling",
 )
-_CONTACT_KEYS = ("finger", "preload", "surface", "mu", "compliance")
+_CONTACT_KEYS = ("finger", "preload", "surface", "mu", "compliance", "surface_point")
 _LOAD_KEYS = ("gravity", "wrench")
 _ANALYSIS_KEYS = ("method", "directions", *METHOD_OPTIONS)
 _TABLES = ("hand", "object", "grasp", "load", "analysis", *METHOD_OPTIONS)
@@ -246,7 +248,7 @@ def grasp_file_from_dict(
     top = _table(data, "", _TOP_KEYS, required=("hand", "object", "grasp", "contacts"))
     name = string(top["name"], "name") if "name" in top else (path.stem if path else "grasp")
     hand = _read_hand(top["hand"], Path(base_dir))
-    shape, pose, mass = _read_object(top["object"])
+    shape, pose, mass = _read_object(top["object"], Path(base_dir))
     space = (
         choice(top["space"], "space", ("planar", "spatial"), "space") if "space" in top else None
     )
@@ -410,26 +412,34 @@ def _finger_spec(value: Any, field: str) -> str | FingerSpec:
     )
 
 
-def _read_object(value: Any) -> tuple[Shape, Pose, float | None]:
+def _read_object(value: Any, base_dir: Path | None = None) -> tuple[Shape, Pose, float | None]:
     if not isinstance(value, Mapping):
         raise InputError("object", f"expected a table [object], got {describe_value(value)}")
     if "shape" not in value:
-        raise InputError("object.shape", f"missing; expected one of {', '.join(SHAPES)}")
+        raise InputError("object.shape", f"missing; expected one of {', '.join(SHAPES)}, mesh")
     kind = value["shape"]
     sizes: tuple[str, ...] = ()
-    if isinstance(kind, str):
+    mesh_mass: float | None = None
+    shape: Shape
+    if kind == "mesh":  # issue 15: a mesh file (pingrasp/io/mesh_file.py)
+        t = _table(value, "object", ("shape", *MESH_KEYS, *_POSE_KEYS, "mass"), ("position",))
+        shape, mesh_mass = read_mesh_object(t, Path(".") if base_dir is None else base_dir)
+    elif isinstance(kind, str):
         if kind not in SHAPES:
-            raise UnknownNameError("object.shape", kind, SHAPES, what="shape type")
+            raise UnknownNameError("object.shape", kind, (*SHAPES, "mesh"), what="shape type")
         sizes = tuple(f.name for f in dataclasses.fields(SHAPES[kind]))  # type: ignore[arg-type]
     elif not isinstance(kind, Mapping):
         raise InputError(
             "object.shape",
             f"expected a shape name or an inline table {{type = ...}}, got {describe_value(kind)}",
         )
-    t = _table(
-        value, "object", ("shape", *sizes, *_POSE_KEYS, "mass"), required=("position", *sizes)
-    )
-    if isinstance(kind, str):
+    if kind != "mesh":
+        t = _table(
+            value, "object", ("shape", *sizes, *_POSE_KEYS, "mass"), required=("position", *sizes)
+        )
+    if kind == "mesh":
+        pass
+    elif isinstance(kind, str):
         dims = {s: number(t[s], f"object.{s}") for s in sizes}
         with _labelled({s: f"object.{s}" for s in sizes}):
             shape = SHAPES[kind](**dims)
@@ -454,7 +464,7 @@ def _read_object(value: Any) -> tuple[Shape, Pose, float | None]:
         else:
             pose = Pose(position, np.eye(3))
     mass = number(t["mass"], "object.mass", minimum=0.0) if "mass" in t else None
-    return shape, pose, mass
+    return shape, pose, mesh_mass if kind == "mesh" else mass
 
 
 def _read_contacts(
@@ -492,6 +502,22 @@ def _read_contacts(
                 f"{field}.surface",
                 "only used when grasp.q is absent (IK places the contact); remove one",
             )
+        if "surface_point" in t:  # issue 15: a point snapped to the surface
+            if has_q or "surface" in t:
+                other = "grasp.q" if has_q else f"{field}.surface"
+                raise InputError(
+                    f"{field}.surface_point", f"give surface_point or {other}, not both"
+                )
+            where = f"{field}.surface_point"
+            point = vector(t["surface_point"], where, 3, what="a point (x, y, z) [m]")
+            c["surface"], moved = snapped_params(shape, point, where)
+            if moved > 0.0:
+                warnings.warn(
+                    f"{where}: snapped to the object's surface, moved {moved:.3g} m",
+                    stacklevel=2,
+                )
+            out.append(c)
+            continue
         if not has_q:
             if "surface" not in t:
                 raise InputError(

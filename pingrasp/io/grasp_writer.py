@@ -22,6 +22,7 @@ from ..model.grasp import CONTACT_TOL, Grasp
 from ..model.hand import Hand
 from .atomic import atomic_write_text
 from .grasp_reader import wrench_names
+from .mesh_file import mesh_file_spec
 from .toml_writer import dumps_toml
 
 Array = NDArray[np.float64]
@@ -68,6 +69,8 @@ def grasp_to_dict(
     obj: dict[str, Any] = dict(grasp.shape.to_dict())
     obj["shape"] = obj.pop("type")
     obj = {"shape": obj["shape"], **{k: v for k, v in obj.items() if k != "shape"}}
+    if obj["shape"] == "mesh":  # issue 15: the mesh file named relative to the grasp file
+        obj["file"] = mesh_file_spec(str(obj["file"]), base_dir)
     obj["position"] = _floats(grasp.pose.position)
     rot = np.asarray(grasp.pose.rotation)
     if np.array_equal(rot, np.eye(3)):

@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..exceptions import InputError
+from .mesh_object import EDGE, FACE, Mesh
 from .objects import Box, Cylinder, Disc, Shape, Sphere
 
 Array = NDArray[np.float64]
@@ -60,7 +61,7 @@ def sphere_contact(shape: Shape, y: Array) -> SphereContact:
 
     Args:
         shape: a :class:`Disc` (in the o x-y plane, z ignored), :class:`Sphere`,
-            :class:`Cylinder` or :class:`Box`.
+            :class:`Cylinder`, :class:`Box` or a mesh (:func:`mesh_sphere_contact`).
         y: the sphere centre in o [m], shape (3,).
 
     Returns:
@@ -103,7 +104,34 @@ def sphere_contact(shape: Shape, y: Array) -> SphereContact:
             dpoint = np.diag((~clipped).astype(float))
             return SphereContact(point, normal, distance, _gap_derivative(normal, dpoint, distance))
         return SphereContact(point, normal, distance, np.zeros((3, 3)))  # a face (flat)
+    if isinstance(shape, Mesh):
+        return mesh_sphere_contact(shape, y)
     raise InputError("object.shape", f"rolling fingertips on a {shape.name} are not supported")
+
+
+def mesh_sphere_contact(mesh: Mesh, y: Array) -> SphereContact:
+    """Contact of a sphere centred at ``y`` (object frame, outside) with a mesh object.
+
+    The nearest feature decides the derivative (docs/model.md, "Mesh objects"): inside a
+    face the surface is flat (``∂n/∂y = 0``); on an edge of unit direction ``e`` the
+    nearest point slides along the edge (``∂c/∂y = e eᵀ``); at a vertex it stays
+    (``∂c/∂y = 0``); both give ``∂n/∂y`` by :func:`_gap_derivative`.
+
+    A centre inside the object (a corrector iterate) gets the same formulas with the
+    signed distance (the normal ``(y − c)/|y − c|`` then points inward from the surface).
+
+    Raises:
+        InputError: the centre is on an edge or a vertex of the surface (its normal is not
+            defined there; a rolling tip of radius r > 0 is never there).
+    """
+    feature = mesh.nearest(y)
+    if feature.kind == FACE:
+        return SphereContact(feature.point, feature.normal, feature.distance, np.zeros((3, 3)))
+    if abs(feature.distance) <= 1e-12 * mesh.bounding_radius:
+        raise InputError("tip_radius", "the fingertip centre is on an edge of the mesh surface")
+    dpoint = np.outer(feature.edge, feature.edge) if feature.kind == EDGE else np.zeros((3, 3))
+    dn = _gap_derivative(feature.normal, dpoint, feature.distance)
+    return SphereContact(feature.point, feature.normal, feature.distance, dn)
 
 
 def frame_derivative(normal: Array) -> Array:
