@@ -170,6 +170,16 @@ def triangle_buffer(vertices: Array, faces: NDArray[np.int_]) -> Any:
     return _buffer_class()(vertices, faces)
 
 
+def object_mesh(vertices: Array, faces: NDArray[np.int_]) -> Any:
+    """A meshcat geometry of a mesh object (issue 15), in its object frame.
+
+    Args:
+        vertices: the mesh's vertices in the object frame [m], shape (n, 3).
+        faces: its triangles, shape (m, 3).
+    """
+    return triangle_buffer(np.asarray(vertices, dtype=float), np.asarray(faces, dtype=np.int64))
+
+
 def _mesh_arrays(geometry: Any) -> tuple[Array, NDArray[np.int_]] | None:
     """Vertices (n, 3) and triangles (m, 3) of a coal BVH mesh, or None."""
     if not hasattr(geometry, "tri_indices") or not hasattr(geometry, "vertices"):

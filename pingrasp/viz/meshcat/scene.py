@@ -62,9 +62,10 @@ from numpy.typing import ArrayLike, NDArray
 from ...exceptions import InputError
 from ...io.atomic import atomic_write_bytes
 from ...model.grasp import Grasp
+from ...model.mesh_object import Mesh
 from ...model.objects import Box, Cylinder, Disc, Sphere
 from ...stability.result import StabilityResult
-from .geometry import HandPart, hand_parts
+from .geometry import HandPart, hand_parts, object_mesh
 from .recorder import SceneRecorder, _TeeWindow
 from .server import LocalServer, connect, require_meshcat
 
@@ -702,6 +703,8 @@ class _Drawer:
             geom, intrinsic = mg.Sphere(shape.radius), np.eye(4)
         elif isinstance(shape, Box):
             geom, intrinsic = mg.Box([shape.size_x, shape.size_y, shape.size_z]), np.eye(4)
+        elif isinstance(shape, Mesh):
+            geom, intrinsic = object_mesh(shape.vertices, shape.faces), np.eye(4)
         else:
             geom, intrinsic = mg.Sphere(self.size), np.eye(4)
         self.node(f"{path}/shape").set_object(geom, mat)
