@@ -32,7 +32,7 @@ FILES = sorted(
         *(ROOT / "docs").glob("*.md"),
         ROOT / "README.md",
         *(ROOT / "benchmarks").glob("*.*"),
-        *(ROOT / "examples").glob("*.*"),
+        *(p for p in (ROOT / "examples").glob("*.*") if p.suffix != ".stl"),  # binary meshes
         *(ROOT / "tests").glob("*.py"),
     ]
 )

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..exceptions import InputError
-from .mesh_object import EDGE, FACE, Mesh
+from .mesh_object import EDGE, FACE, ON_SURFACE, Mesh
 from .objects import Box, Cylinder, Disc, Shape, Sphere
 
 Array = NDArray[np.float64]
@@ -127,7 +127,7 @@ def mesh_sphere_contact(mesh: Mesh, y: Array) -> SphereContact:
     feature = mesh.nearest(y)
     if feature.kind == FACE:
         return SphereContact(feature.point, feature.normal, feature.distance, np.zeros((3, 3)))
-    if abs(feature.distance) <= 1e-12 * mesh.bounding_radius:
+    if abs(feature.distance) <= ON_SURFACE * mesh.bounding_radius:
         raise InputError("tip_radius", "the fingertip centre is on an edge of the mesh surface")
     dpoint = np.outer(feature.edge, feature.edge) if feature.kind == EDGE else np.zeros((3, 3))
     dn = _gap_derivative(feature.normal, dpoint, feature.distance)

@@ -69,8 +69,11 @@ MESH_FORMATS: dict[str, str] = {".stl": "stl", ".obj": "obj", ".ply": "ply"}
 MAX_MESH_FILE_BYTES = 32 << 20
 #: Default largest distance [m] a given contact point may move when snapped to the surface.
 SNAP_TOL = 1e-3
-#: Relative distance (to the mesh size) below which a point counts as on the surface.
-_ON_SURFACE = 1e-12
+#: Distance from an edge or vertex, relative to the mesh size (:attr:`Mesh.bounding_radius`),
+#: below which a point counts as on it: its normal is then the feature's pseudo-normal (a
+#: point tip placed on an edge gets the mean normal of its faces, not the direction of a
+#: round-off gap).
+ON_SURFACE = 1e-6
 
 #: Angle [rad] below which the faces meeting at an edge or a vertex count as coplanar: the
 #: point is then treated as inside a face (flat, no curvature). Generated and CAD meshes
@@ -212,15 +215,14 @@ class Mesh(Shape):
             np.add.at(sums, edge_of[:, col], normals)
         object.__setattr__(self, "_edge_normals", sums[edge_of])  # (nf, 3, 3)
         # the largest angle between a feature's faces: edges (two faces), vertices (a fan)
-        edge_angle = np.zeros(len(tm.edges_unique))
-        first = np.full(len(tm.edges_unique), -1)
-        for f_idx, row in enumerate(edge_of):
-            for e in row:
-                if first[e] < 0:
-                    first[e] = f_idx
-                else:
-                    n1, n2 = normals[first[e]], normals[f_idx]
-                    edge_angle[e] = math.atan2(float(np.linalg.norm(np.cross(n1, n2))), n1 @ n2)
+        # (a closed surface: every edge has exactly two faces, found by sorting edge ids)
+        order = np.argsort(edge_of.ravel(), kind="stable")
+        pairs = np.repeat(np.arange(len(faces)), 3)[order].reshape(-1, 2)
+        n1, n2 = normals[pairs[:, 0]], normals[pairs[:, 1]]
+        edge_angle = np.empty(len(tm.edges_unique))
+        edge_angle[edge_of.ravel()[order][::2]] = np.arctan2(
+            np.linalg.norm(np.cross(n1, n2), axis=1), np.einsum("ij,ij->i", n1, n2)
+        )
         object.__setattr__(self, "_flat_edge", edge_angle[edge_of] < FLAT_ANGLE)  # (nf, 3)
         # vertex pseudo-normals weighted by the face angles (the sign-correct choice)
         angles = np.asarray(tm.face_angles, dtype=float)
@@ -402,7 +404,7 @@ class Mesh(Shape):
         if kind == FACE:
             normal = -pseudo
             distance = float(gap @ pseudo)
-        elif dist > _ON_SURFACE * self.bounding_radius:
+        elif dist > ON_SURFACE * self.bounding_radius:
             normal = -gap / dist if outside else gap / dist
             distance = dist if outside else -dist
         else:
