@@ -443,3 +443,11 @@ def test_the_wheel_ships_the_mesh_example(tmp_path: Path) -> None:
     package = "/".join(("pingrasp", "examples"))  # the installed package's folder
     assert f"{package}/rounded_box.stl" in names
     assert f"{package}/allegro_mesh.toml" in names
+
+
+def test_the_simulator_refuses_a_mesh_in_one_short_line() -> None:
+    from pingrasp.sim.mujoco_model import object_inertia
+
+    with pytest.raises(InputError, match=r"got Mesh\('.*rounded_box.stl', 1484 faces") as err:
+        object_inertia(Mesh.from_file(EXAMPLES / "rounded_box.stl"), 0.05)
+    assert "\n" not in str(err.value)

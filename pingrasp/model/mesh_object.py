@@ -155,7 +155,7 @@ def _closest_on_triangle(p: Array, a: Array, b: Array, c: Array) -> tuple[Array,
     return a + v * ab + w * ac, FACE, -1, np.array([1.0 - v - w, v, w])
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class Mesh(Shape):
     """A closed triangle mesh (a solid of uniform density) in its object frame o.
 
@@ -258,6 +258,10 @@ class Mesh(Shape):
         object.__setattr__(self, "_result", coal.DistanceResult())
         object.__setattr__(self, "_at", coal.Transform3s())
         object.__setattr__(self, "_identity", coal.Transform3s())
+
+    def __repr__(self) -> str:
+        where = f"'{self.source}', " if self.source else ""
+        return f"Mesh({where}{len(self.faces)} faces, scale={self.scale:g})"
 
     def __reduce__(self) -> tuple[Any, ...]:
         # the coal objects do not pickle: rebuild them from the arrays
