@@ -128,6 +128,28 @@ def test_normal_derivative_matches_finite_differences_on_the_rounded_box() -> No
     assert checked == {FACE, EDGE, VERTEX}
 
 
+def test_the_normal_turns_continuously_as_a_tip_rolls_over_an_edge() -> None:
+    """The offset surface at distance r is C¹: along a line over an edge the normal and the
+    distance change by O(step) across the face/edge region boundaries (no jump)."""
+    mesh, r = icosphere(2), 0.012
+    a, b = (mesh.vertices[i] for i in mesh.faces[0][:2])
+    mid = 0.5 * (a + b)
+    out = mid / np.linalg.norm(mid)
+    tangent = np.cross(out, b - a)
+    tangent /= np.linalg.norm(tangent)
+    steps = np.linspace(-0.01, 0.01, 1001)  # 20 µm apart, crossing the edge strip
+    ys = mid + (0.004 + r) * out + steps[:, None] * tangent
+    contacts = [sphere_contact(mesh, y) for y in ys]
+    kinds = [mesh.nearest(y).kind for y in ys]
+    assert {FACE, EDGE} <= set(kinds)
+    normals = np.array([c.normal for c in contacts])
+    turn = np.linalg.norm(np.diff(normals, axis=0), axis=1)
+    # |dn/ds| <= 1/d (d > 12 mm) on a 20 µm step: <= 1.7e-3 everywhere, boundaries included
+    assert np.max(turn) <= 20e-6 / 0.012
+    dist = np.array([c.distance for c in contacts])
+    assert np.max(np.abs(np.diff(dist))) <= 20e-6  # |∇d| = 1
+
+
 def test_coplanar_triangles_meet_at_a_flat_edge() -> None:
     """On the shared edge of two coplanar triangles the surface is a face (no curvature)."""
     mesh = box_mesh()
@@ -342,8 +364,13 @@ def test_contacts_by_surface_point_are_snapped_and_say_how_far(tmp_path: Path) -
 
 # ----------------------------------------------------------------------------- solvers
 @pytest.mark.slow
-def test_the_mesh_box_gives_the_analytic_box_result() -> None:
-    """The whole chain (authoring, rolling exact model, solver) on a mesh box = on a Box."""
+def test_the_mesh_box_gives_the_analytic_box_result(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The whole chain (authoring, rolling exact model, solver) on a mesh box = on a Box.
+
+    Along direction 3 (-y) a rolling contact leaves its feature on the way (the path
+    crosses from one face or edge region of the mesh to another): the exact model follows
+    it across, and the analytic Box (a separate implementation of faces and edges) agrees.
+    """
     hand = Hand.load("allegro_right_hand")
     pose = Pose.from_xyz_rpy([0.08, 0.04, 0.05], [-0.6, 0.0, 0.0])
     fingers = ["link_15.0_tip", "link_3.0_tip", "link_7.0_tip"]
@@ -358,13 +385,25 @@ def test_the_mesh_box_gives_the_analytic_box_result() -> None:
     ref = build(Box(*sizes))
     grasp = build(Mesh.from_trimesh(trimesh.creation.box(extents=sizes)))
     assert np.allclose(grasp.q, ref.q, atol=1e-9)
-    dirs = default_directions(ref)[:2]
-    a = analyse(ref, dirs, method="equilibrium")
-    b = analyse(grasp, dirs, method="equilibrium")
-    for x, y in zip(a, b, strict=True):
-        assert x.mode == y.mode
+    visited: set[tuple[str, int]] = set()
+    nearest = Mesh._nearest
+
+    def record(self: Mesh, p: np.ndarray) -> object:
+        feature = nearest(self, p)
+        visited.add((feature.kind, feature.face))
+        return feature
+
+    monkeypatch.setattr(Mesh, "_nearest", record)
+    for k in (0, 3):
+        d = default_directions(ref)[k : k + 1]
+        visited.clear()
+        (a,) = analyse(ref, d, method="equilibrium")
+        (b,) = analyse(grasp, d, method="equilibrium")
+        assert a.mode == b.mode == "slip"
         # the same equations from two implementations: the solver's tolerance
-        assert y.alpha_max == pytest.approx(x.alpha_max, rel=1e-6)
+        assert b.alpha_max == pytest.approx(a.alpha_max, rel=1e-6)
+        if k == 3:  # more features than contacts: one contact changed feature
+            assert len(visited) > len(fingers), visited
 
 
 #: Icosphere levels of the convergence test and their faces: 1280 ... 327 680.
