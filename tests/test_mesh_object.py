@@ -417,9 +417,9 @@ def test_icosphere_converges_to_the_analytic_sphere_on_the_allegro_example() -> 
     Allegro thumb-index-middle grasp of examples/allegro_sphere.py (35 mm sphere, 12 mm
     rolling tips, 3 N squeeze, 0.05 kg), each grasp authored on its own object, six
     directions, exact model. Measured (max over the directions of |Δα|/α):
-    level 3 (1280 faces, edge 4.8 mm) 10.7 %, 4 (5120, 2.4 mm) 4.4 %, 5 (20 480, 1.2 mm)
-    3.2 %, 6 (81 920, 0.60 mm) 1.7 %, 7 (327 680, 0.30 mm) 0.36 %: face normals make the
-    error O(facet size).
+    level 3 (1280 faces, mean edge 5.3 mm) 10.7 %, 4 (5120, 2.6 mm) 4.4 %, 5 (20 480,
+    1.3 mm) 3.2 %, 6 (81 920, 0.66 mm) 1.7 %, 7 (327 680, 0.33 mm) 0.36 %: face normals make
+    the error O(facet size).
     """
     sys.path.insert(0, str(EXAMPLES))
     import allegro_sphere as ex
@@ -490,3 +490,36 @@ def test_the_simulator_refuses_a_mesh_in_one_short_line() -> None:
     with pytest.raises(InputError, match=r"got Mesh\('.*rounded_box.stl', 1484 faces") as err:
         object_inertia(Mesh.from_file(EXAMPLES / "rounded_box.stl"), 0.05)
     assert "\n" not in str(err.value)
+
+
+@pytest.mark.slow
+def test_pingrasp_grasp_closes_fingers_on_a_mesh_and_snaps_points(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    """`pingrasp grasp --object mesh`: written file reads back; --points say how far."""
+    gf = load_grasp(EXAMPLES / "allegro_mesh.toml")
+    (tmp_path / "rounded_box.stl").write_bytes((EXAMPLES / "rounded_box.stl").read_bytes())
+    outward = [-gf.pose.transform_vector(c.frame[:, 2]) for c in gf.contacts]
+    points = [gf.pose.transform_point(c.point) for c in gf.contacts]
+    points[1] = points[1] + 3e-4 * outward[1]  # 0.3 mm off the surface
+    out = tmp_path / "g.toml"
+    args = [
+        "grasp", "allegro_right_hand", "--object", "mesh", "--file",
+        str(tmp_path / "rounded_box.stl"), "--position", "0.08", "0.04", "0.05",
+        "--rpy", "-0.6", "0", "0", "--fingers", *gf.fingers, "--squeeze", "3",
+        "--gains", "3", "--mass", "0.05", "--gravity", "0", "0", "-9.81",
+        "--points", *[repr(float(x)) for p in points for x in p], "-o", str(out),
+    ]  # fmt: skip
+    capfd.readouterr()
+    assert main(args) == 0
+    err = capfd.readouterr().err
+    assert f"--points ({gf.fingers[1]}) snapped to the mesh surface, moved 0.0003 m" in err
+    assert "link_15.0_tip) snapped" not in err  # on the surface: nothing to say
+    again = load_grasp(out)
+    assert 'file = "rounded_box.stl"' in out.read_text(encoding="utf-8")
+    for a, b in zip(again.contacts, gf.contacts, strict=True):
+        assert np.allclose(a.point, b.point, atol=1e-6)  # IK to 1e-9 m, then the squeeze
+    bad = [*args[:5], str(tmp_path / "nowhere.ply"), *args[6:]]
+    assert main(bad) == 2
+    line = capfd.readouterr().err.strip()
+    assert line.startswith("pingrasp: error: --file: ") and "not found" in line

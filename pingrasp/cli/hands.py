@@ -551,7 +551,9 @@ def _shape(args: argparse.Namespace) -> Shape:
     if args.object == "cylinder":
         return Cylinder(need(args.radius, "--radius"), need(args.length, "--length"))
     if args.object == "mesh":
-        return Mesh.from_file(need(args.file, "--file"), scale=args.scale, field="--file")
+        return Mesh.from_file(
+            need(args.file, "--file"), scale=args.scale, field="--file", scale_field="--scale"
+        )
     size = need(args.size, "--size")
     return Box(size[0], size[1], size[2])
 

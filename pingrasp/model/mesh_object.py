@@ -270,22 +270,25 @@ class Mesh(Shape):
 
     # ------------------------------------------------------------ construction
     @classmethod
-    def from_trimesh(cls, tm: Any, source: str = "", scale: float = 1.0) -> Mesh:
+    def from_trimesh(
+        cls, tm: Any, source: str = "", scale: float = 1.0, field: str = "object.file"
+    ) -> Mesh:
         """A mesh object from a ``trimesh.Trimesh``, its origin moved to the centre of mass.
 
         Args:
             tm: the mesh (already in metres; ``scale`` is only recorded).
             source: where it came from (for messages and :meth:`to_dict`).
             scale: the factor already applied to the file's coordinates.
+            field: what the mesh is, for messages.
 
         Raises:
-            InputError: (field ``"object.file"``) the mesh is not a closed solid.
+            InputError: (field ``field``) the mesh is not a closed solid.
         """
         trimesh = _trimesh()
         tm = trimesh.Trimesh(vertices=tm.vertices, faces=tm.faces, process=True)
         tm.update_faces(tm.nondegenerate_faces())
         tm.remove_unreferenced_vertices()
-        _check_closed(tm, source or "the mesh")
+        _check_closed(tm, source or "the mesh", field)
         centre = np.asarray(tm.center_mass, dtype=float)
         return cls(np.asarray(tm.vertices) - centre, np.asarray(tm.faces), source, scale, centre)
 
@@ -296,6 +299,7 @@ class Mesh(Shape):
         scale: float = 1.0,
         field: str = "object.file",
         max_bytes: int = MAX_MESH_FILE_BYTES,
+        scale_field: str = "object.scale",
     ) -> Mesh:
         """Read an STL, OBJ or PLY file (the format from its suffix).
 
@@ -306,16 +310,17 @@ class Mesh(Shape):
             scale: factor from the file's units to metres (0.001 for a file in mm), > 0.
             field: what the file is, for messages.
             max_bytes: largest accepted file size [bytes].
+            scale_field: what the scale is, for messages.
 
         Raises:
-            InputError: (field ``field`` or ``object.scale``) a missing, unreadable or too
+            InputError: (field ``field`` or ``scale_field``) a missing, unreadable or too
                 large file, an unknown format, a file trimesh cannot read, a bad scale, or
                 a surface that is not a closed solid.
         """
         if isinstance(scale, bool) or not isinstance(scale, int | float | np.number):
-            raise InputError("object.scale", f"expected a positive number, got {scale!r}")
+            raise InputError(scale_field, f"expected a positive number, got {scale!r}")
         if not math.isfinite(float(scale)) or float(scale) <= 0.0:
-            raise InputError("object.scale", f"expected a positive finite number, got {scale!r}")
+            raise InputError(scale_field, f"expected a positive finite number, got {scale!r}")
         file = Path(path)
         kind = MESH_FORMATS.get(file.suffix.lower())
         if kind is None:
@@ -338,7 +343,7 @@ class Mesh(Shape):
         if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
             raise InputError(field, f"'{file}' holds no triangles")
         loaded.apply_scale(float(scale))
-        return cls.from_trimesh(loaded, str(file), float(scale))
+        return cls.from_trimesh(loaded, str(file), float(scale), field)
 
     # ------------------------------------------------------------ mass
     @property
@@ -504,15 +509,15 @@ def _rebuild(
     return Mesh(vertices, faces, source, scale, origin)
 
 
-def _check_closed(tm: Any, what: str) -> None:
-    """InputError("object.file") unless ``tm`` is a closed, consistently wound solid."""
+def _check_closed(tm: Any, what: str, field: str = "object.file") -> None:
+    """InputError(field) unless ``tm`` is a closed, consistently wound solid."""
     where = f"'{what}'" if what != "the mesh" else what
     if not tm.is_watertight:
         edges = np.asarray(tm.edges_sorted)
         _, counts = np.unique(edges, axis=0, return_counts=True)
         open_edges = int(np.count_nonzero(counts != 2))
         raise InputError(
-            "object.file",
+            field,
             f"{where} is not watertight ({open_edges} edges not shared by exactly two "
             "faces): a mesh object must be a closed surface, since pingrasp needs its inside "
             "(signed distances) and its volume (centre of mass, inertia); close the holes "
@@ -520,13 +525,13 @@ def _check_closed(tm: Any, what: str) -> None:
         )
     if not tm.is_winding_consistent:
         raise InputError(
-            "object.file",
+            field,
             f"{where} has inconsistently wound faces (some normals point in, some out); "
             "fix them first (e.g. trimesh.repair.fix_winding)",
         )
     if not float(tm.volume) > 0.0:
         raise InputError(
-            "object.file",
+            field,
             f"{where} encloses a volume of {float(tm.volume):.3g} m³: its faces must be "
             "wound counter-clockwise seen from outside (e.g. trimesh.repair.fix_inversion)",
         )
