@@ -523,3 +523,31 @@ def test_pingrasp_grasp_closes_fingers_on_a_mesh_and_snaps_points(
     assert main(bad) == 2
     line = capfd.readouterr().err.strip()
     assert line.startswith("pingrasp: error: --file: ") and "not found" in line
+
+
+@pytest.mark.slow
+def test_energy_equals_work_on_the_mesh_example_across_features(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Face normals keep the rolling potential conservative: on the rounded box along −z a
+    contact rolls from one feature into another, and the energy stored equals the work
+    along the path to the 3D discretisation (2e-5 as for the sphere in test_rolling.py;
+    measured 4.6e-6 at this step)."""
+    from pingrasp import max_disturbance
+    from pingrasp.stability.energy import work_along_path
+
+    grasp = load_grasp(EXAMPLES / "allegro_mesh.toml")
+    visited: set[tuple[str, int]] = set()
+    nearest = Mesh._nearest
+
+    def record(self: Mesh, p: np.ndarray) -> object:
+        feature = nearest(self, p)
+        visited.add((feature.kind, feature.face))
+        return feature
+
+    monkeypatch.setattr(Mesh, "_nearest", record)
+    d = np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0])
+    res = max_disturbance(grasp, d, step=0.02, max_step=0.02)
+    assert res.mode == "slip"
+    assert len(visited) > grasp.n_contacts, visited  # a contact changed feature
+    assert work_along_path(res, grasp) == pytest.approx(res.energy, rel=2e-5)
