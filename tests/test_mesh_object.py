@@ -551,3 +551,16 @@ def test_energy_equals_work_on_the_mesh_example_across_features(
     assert res.mode == "slip"
     assert len(visited) > grasp.n_contacts, visited  # a contact changed feature
     assert work_along_path(res, grasp) == pytest.approx(res.energy, rel=2e-5)
+
+
+def test_queries_from_several_threads_agree() -> None:
+    """Each thread has its own coal query objects (Dask runs sweep points in threads)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    mesh = icosphere(3)
+    rng = np.random.default_rng(11)
+    points = rng.normal(size=(400, 3)) * 0.05
+    serial = [mesh.closest_point(p)[2] for p in points]
+    with ThreadPoolExecutor(4) as pool:
+        threaded = list(pool.map(lambda p: mesh.closest_point(p)[2], points))
+    assert threaded == serial

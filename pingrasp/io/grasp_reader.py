@@ -437,13 +437,11 @@ def _read_object(value: Any, base_dir: Path | None = None) -> tuple[Shape, Pose,
         t = _table(
             value, "object", ("shape", *sizes, *_POSE_KEYS, "mass"), required=("position", *sizes)
         )
-    if kind == "mesh":
-        pass
-    elif isinstance(kind, str):
+    if isinstance(kind, str) and kind != "mesh":
         dims = {s: number(t[s], f"object.{s}") for s in sizes}
         with _labelled({s: f"object.{s}" for s in sizes}):
             shape = SHAPES[kind](**dims)
-    else:
+    elif kind != "mesh":
         with _labelled(
             {"shape": "object.shape", "shape.type": "object.shape.type"}, prefix="object.shape."
         ):

@@ -50,6 +50,7 @@ from __future__ import annotations
 import io
 import math
 import os
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -204,7 +205,6 @@ class Mesh(Shape):
         object.__setattr__(self, "file_origin", np.array(self.file_origin, dtype=float))
         props = tm.mass_properties  # unit density: mass = volume
         object.__setattr__(self, "_volume", float(props.volume))
-        object.__setattr__(self, "_centre", np.asarray(props.center_mass, dtype=float))
         object.__setattr__(self, "_unit_inertia", np.asarray(props.inertia, dtype=float))
         normals = np.asarray(tm.face_normals, dtype=float)  # outward
         object.__setattr__(self, "_face_normals", normals)
@@ -242,22 +242,23 @@ class Mesh(Shape):
         self._build_queries()
 
     def _build_queries(self) -> None:
-        import coal
+        object.__setattr__(self, "_bvh", self.coal_geometry())
+        object.__setattr__(self, "_local", threading.local())
 
-        bvh = coal.BVHModelOBBRSS()
-        bvh.beginModel(len(self.faces), len(self.vertices))
-        bvh.addVertices(np.asarray(self.vertices, dtype=float))
-        bvh.addTriangles(np.asarray(self.faces, dtype=np.int64))
-        bvh.endModel()
-        point = coal.Sphere(0.0)  # a radius-0 sphere: the distance of a point
-        # ComputeDistance keeps C++ pointers to both geometries: keep them alive with it
-        object.__setattr__(self, "_bvh", bvh)
-        object.__setattr__(self, "_point", point)
-        object.__setattr__(self, "_query", coal.ComputeDistance(point, bvh))
-        object.__setattr__(self, "_request", coal.DistanceRequest())
-        object.__setattr__(self, "_result", coal.DistanceResult())
-        object.__setattr__(self, "_at", coal.Transform3s())
-        object.__setattr__(self, "_identity", coal.Transform3s())
+    def _queries(self) -> tuple[Any, ...]:
+        """This thread's coal query objects (a functor and its buffers are not shareable)."""
+        local = self._local  # type: ignore[attr-defined]
+        found = getattr(local, "queries", None)
+        if found is None:
+            import coal
+
+            point = coal.Sphere(0.0)  # a radius-0 sphere: the distance of a point
+            query = coal.ComputeDistance(point, self._bvh)  # type: ignore[attr-defined]
+            # ComputeDistance keeps C++ pointers to both geometries: keep them alive with it
+            found = (query, coal.DistanceRequest(), coal.DistanceResult(), coal.Transform3s())
+            local.queries = (*found, coal.Transform3s(), point)
+            found = local.queries
+        return tuple(found)
 
     def __repr__(self) -> str:
         where = f"'{self.source}', " if self.source else ""
@@ -385,10 +386,10 @@ class Mesh(Shape):
         return self._nearest(p)
 
     def _nearest(self, p: Array) -> MeshFeature:
-        res = self._result  # type: ignore[attr-defined]
+        query, request, res, at, identity, _ = self._queries()
         res.clear()
-        self._at.setTranslation(p)  # type: ignore[attr-defined]
-        self._query(self._at, self._identity, self._request, res)  # type: ignore[attr-defined]
+        at.setTranslation(p)
+        query(at, identity, request, res)
         face = int(res.b2 if res.b2 >= 0 else res.b1)
         a, b, c = (self.vertices[i] for i in self.faces[face])
         point, kind, index, uvw = _closest_on_triangle(p, a, b, c)
