@@ -25,8 +25,9 @@ Geometry: spheres, boxes, cylinders, capsules and other convex primitives as the
 mesh is checked as its convex hull (coal computes a signed distance only for convex
 shapes). The object: a disc is a cylinder of its radius, as long as its diameter, about
 the world z axis (a planar hand lives in the plane z = 0); sphere, cylinder and box as
-themselves. A shape class may provide ``coal_geometry()`` (returning a
-``coal.CollisionGeometry`` in the object frame): that hook is used first (mesh objects).
+themselves. A shape class may provide ``coal_geometry(convex=True)`` (returning a convex
+``coal.CollisionGeometry`` in the object frame): that hook is used first (mesh objects,
+:meth:`pingrasp.model.mesh_object.Mesh.coal_geometry`, checked as their convex hull).
 
 ``source = "visual"`` checks the hand's visual primitives instead, for hands whose URDF
 declares no collision geometry (the paper's planar hand: cylinders along the links,
@@ -94,8 +95,8 @@ def object_geometry(shape: Shape) -> Any:
             ``coal_geometry()`` method, or switch collisions off).
     """
     hook = getattr(shape, "coal_geometry", None)
-    if callable(hook):  # e.g. mesh objects
-        return hook()
+    if callable(hook):  # mesh objects: their convex hull (signed distances need convexity)
+        return hook(convex=True)
     if isinstance(shape, Disc):
         return coal.Cylinder(shape.radius, 2.0 * shape.radius)
     if isinstance(shape, Sphere):
