@@ -210,7 +210,7 @@ def test_object_geometry():
     assert isinstance(disc, coal.Cylinder) and disc.radius == pytest.approx(0.1)
 
     class Hooked(Sphere):
-        def coal_geometry(self):
+        def coal_geometry(self, convex=True):
             return coal.Box(1.0, 1.0, 1.0)
 
     assert isinstance(object_geometry(Hooked(0.03)), coal.Box)

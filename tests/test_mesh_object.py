@@ -509,6 +509,7 @@ def test_pingrasp_grasp_closes_fingers_on_a_mesh_and_snaps_points(
         "--rpy", "-0.6", "0", "0", "--fingers", *gf.fingers, "--squeeze", "3",
         "--gains", "3", "--mass", "0.05", "--gravity", "0", "0", "-9.81",
         "--points", *[repr(float(x)) for p in points for x in p], "-o", str(out),
+        "--no-collisions",  # the example's index and middle tip links overlap (its header)
     ]  # fmt: skip
     capfd.readouterr()
     assert main(args) == 0
