@@ -136,3 +136,113 @@ def frame_derivative(normal: Array) -> Array:
     out[:, 1, :] = dt2
     out[:, 2, :] = np.eye(3)
     return out
+
+
+# ------------------------------------------------------------ stacked (vectorised) variants
+class SphereContacts(NamedTuple):
+    """:class:`SphereContact` of several sphere centres at once (object frame o).
+
+    Attributes:
+        point: the surface points nearest to the centres [m], shape (k, 3).
+        normal: the unit inward normals there, shape (k, 3).
+        distance: signed distances of the centres from the surface [m], shape (k,).
+        normal_derivative: ``∂normal/∂y`` [1/m], shape (k, 3, 3), each symmetric.
+    """
+
+    point: Array
+    normal: Array
+    distance: Array
+    normal_derivative: Array
+
+
+def sphere_contacts(shape: Shape, ys: Array) -> SphereContacts:
+    """:func:`sphere_contact` for the centres ``ys`` (k, 3), stacked (same numbers).
+
+    Discs and spheres are computed for all centres at once; cylinders and boxes (whose
+    nearest feature, side/rim/cap or face/edge/corner, differs between centres) centre by
+    centre through :func:`sphere_contact`.
+
+    Raises:
+        InputError: as :func:`sphere_contact`.
+    """
+    ys = np.asarray(ys, dtype=float).reshape(-1, 3)
+    if isinstance(shape, Disc | Sphere):
+        v = ys * np.array([1.0, 1.0, 0.0]) if isinstance(shape, Disc) else ys
+        rho = np.sqrt(np.einsum("ki,ki->k", v, v))
+        if np.any(rho <= 1e-12 * shape.radius):
+            raise InputError("tip_radius", "the fingertip centre is at the object's centre")
+        e = v / rho[:, None]
+        proj = _PLANE if isinstance(shape, Disc) else np.eye(3)
+        dn = -(proj[None] - e[:, :, None] * e[:, None, :]) / rho[:, None, None]
+        return SphereContacts(shape.radius * e, -e, rho - shape.radius, dn)
+    parts = [sphere_contact(shape, y) for y in ys]
+    return SphereContacts(
+        np.array([p.point for p in parts]).reshape(-1, 3),
+        np.array([p.normal for p in parts]).reshape(-1, 3),
+        np.array([p.distance for p in parts], dtype=float),
+        np.array([p.normal_derivative for p in parts]).reshape(-1, 3, 3),
+    )
+
+
+def _cross(a: Array, b: Array) -> Array:
+    """Row-wise cross products of stacked 3-vectors (broadcasting), shape (..., 3)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+def _reference_axes(n: Array) -> tuple[Array, Array]:
+    """The axis ``e`` of the contact-frame convention (e_z, e_y near ±z) and ``e × n``."""
+    e = np.zeros_like(n)
+    e[:, 2] = 1.0
+    u = _cross(e, n)
+    near = np.sqrt(np.einsum("ki,ki->k", u, u)) < 1e-9
+    if np.any(near):
+        e[near] = (0.0, 1.0, 0.0)
+        u[near] = _cross(e[near], n[near])
+    return e, u
+
+
+def contact_frames(normals: Array) -> Array:
+    """:func:`pingrasp.model.contact.contact_frame` of unit normals (k, 3), shape (k, 3, 3).
+
+    The normals must be unit vectors (those of :func:`sphere_contacts` are); the scalar
+    function normalises its argument first, which changes the result only at round-off.
+    """
+    n = np.asarray(normals, dtype=float).reshape(-1, 3)
+    _, u = _reference_axes(n)
+    t1 = u / np.sqrt(np.einsum("ki,ki->k", u, u))[:, None]
+    out = np.empty((n.shape[0], 3, 3))
+    out[:, :, 0] = t1
+    out[:, :, 1] = _cross(n, t1)
+    out[:, :, 2] = n
+    return out
+
+
+def skew_stack(v: Array) -> Array:
+    """Cross-product matrices ``[v_k]×`` of stacked 3-vectors (k, 3), shape (k, 3, 3)."""
+    v = np.asarray(v, dtype=float).reshape(-1, 3)
+    out = np.zeros((v.shape[0], 3, 3))
+    out[:, 0, 1], out[:, 0, 2] = -v[:, 2], v[:, 1]
+    out[:, 1, 0], out[:, 1, 2] = v[:, 2], -v[:, 0]
+    out[:, 2, 0], out[:, 2, 1] = -v[:, 1], v[:, 0]
+    return out
+
+
+def frame_derivatives(normals: Array) -> Array:
+    """:func:`frame_derivative` of unit normals (k, 3), shape (k, 3, 3, 3)."""
+    n = np.asarray(normals, dtype=float).reshape(-1, 3)
+    e, u = _reference_axes(n)
+    norm = np.sqrt(np.einsum("ki,ki->k", u, u))
+    t1 = u / norm[:, None]
+    cross_e = skew_stack(e)  # ∂u/∂n = [e]×
+    proj = np.eye(3)[None] - t1[:, :, None] * t1[:, None, :]
+    dt1 = proj @ cross_e / norm[:, None, None]
+    dt2 = -skew_stack(t1) + skew_stack(n) @ dt1  # d(n × t1) = dn × t1 + n × dt1
+    out = np.empty((n.shape[0], 3, 3, 3))
+    out[:, :, 0, :] = dt1
+    out[:, :, 1, :] = dt2
+    out[:, :, 2, :] = np.eye(3)
+    return out

@@ -30,19 +30,31 @@ normal and the joint derivatives of the couples; all are checked by finite diffe
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..model.contact import contact_frame
-from ..model.contact_kinematics import frame_derivative, sphere_contact
+from ..model.contact_kinematics import (
+    SphereContacts,
+    _cross,
+    contact_frames,
+    frame_derivative,
+    frame_derivatives,
+    skew_stack,
+    sphere_contact,
+    sphere_contacts,
+)
 from ..model.grasp import Grasp
 from ..model.objects import Cylinder, Disc, Sphere
 from ..model.spatial import skew
 from .model import EquilibriumModel, Evaluation, State
 
 Array = NDArray[np.float64]
+
+_EZ = np.array([0.0, 0.0, 1.0])
 
 
 @dataclass(frozen=True)
@@ -122,6 +134,32 @@ def make_model(grasp: Grasp) -> EquilibriumModel:
     return RollingModel(grasp) if uses_rolling(grasp) else EquilibriumModel(grasp)
 
 
+class _Geometry(NamedTuple):
+    """Where the rolling tips touch the object at one state (r rolling contacts).
+
+    Attributes:
+        rotf: tip-frame rotations of every contact, shape (n, 3, 3).
+        trans: tip-frame origins [m], shape (n, 3).
+        jac: tip-frame Jacobians (linear; angular), world axes, shape (n, 6, nv).
+        pn: sphere centres of the rolling tips, world [m], shape (r, 3).
+        jn: their linear-velocity Jacobians, shape (r, 3, nv).
+        y: the centres in the object frame [m], shape (r, 3).
+        sc: the touching points (object frame), see :func:`sphere_contacts`.
+        normal: the normals there, world, shape (r, 3).
+        frames: the contact frames there, object axes, shape (r, 3, 3).
+    """
+
+    rotf: Array
+    trans: Array
+    jac: Array
+    pn: Array
+    jn: Array
+    y: Array
+    sc: SphereContacts
+    normal: Array
+    frames: Array
+
+
 class RollingModel(EquilibriumModel):
     """Residual, tangent, stability and energy of a grasp with rolling fingertips.
 
@@ -154,6 +192,11 @@ class RollingModel(EquilibriumModel):
         #: the states carry history (the anchors) unless every rolling contact is planar
         #: exact: the continuation then corrects every point to the final tolerance
         self.path_dependent = bool(np.any(self.rolls)) and not self.planar_exact
+        self._roll_idx = np.flatnonzero(self.rolls)
+        self._kin_cache: tuple[bytes, tuple[Array, Array, Array]] | None = None
+        self._geo_cache: tuple[bytes, _Geometry] | None = None
+        self._reanchor_cache: tuple[State, RollingState] | None = None
+        self._anchor_cache: RollingAnchor | None = None
         super().__init__(grasp)
 
     # ------------------------------------------------------------ states
@@ -179,10 +222,16 @@ class RollingModel(EquilibriumModel):
 
     def _anchor_of(self, state: State) -> RollingAnchor:
         anchor = getattr(state, "anchor", None)
-        return anchor if anchor is not None else self._grasp_anchor()
+        if anchor is not None:
+            return anchor
+        if self._anchor_cache is None:  # (never mutated: every user copies what it changes)
+            self._anchor_cache = self._grasp_anchor()
+        return self._anchor_cache
 
-    def _current(self, state: State) -> tuple[Array, Array, Array]:
-        """Contact points, frames and world contact forces at ``state``.
+    def _current_reference(self, state: State) -> tuple[Array, Array, Array]:
+        """Contact points, frames and world contact forces at ``state`` (contact by contact).
+
+        The check of :meth:`_current` (tests/test_fast_assembly.py).
 
         Returns:
             The contact points in the object frame (n, 3) [m] (the touching points for
@@ -218,23 +267,23 @@ class RollingModel(EquilibriumModel):
             return np.asarray(rotation.T @ contact_frame(normal_w))
         return contact_frame(rotation.T @ normal_w)
 
-    def contact_forces(self, state: State) -> Array:
-        """Contact forces in the current contact frames [N], shape (n, m)."""
-        _, frames, lam = self._current(state)
+    def contact_forces_reference(self, state: State) -> Array:
+        """:meth:`contact_forces` contact by contact (its check)."""
+        _, frames, lam = self._current_reference(state)
         out = np.empty((self.n, self.m))
         for k in range(self.n):
             out[k] = (state.rotation @ frames[k][:, self.comp]).T @ lam[k]
         return out
 
-    def reanchor(self, state: State) -> RollingState:
-        """The same physical state, anchored at its own touching points.
+    def reanchor_reference(self, state: State) -> RollingState:
+        """:meth:`reanchor` contact by contact (its check): the state at its touching points.
 
         The multipliers are kept (they are components in the current contact frame); the
         slip there is carried over (the exact one in the plane, the anchored increment
         added in 3D).
         """
         anchor = self._anchor_of(state)
-        points, frames, _ = self._current(state)
+        points, frames, _ = self._current_reference(state)
         tips = anchor.tip_points.copy()
         slip = anchor.slip.copy()
         rot, o = state.rotation, state.position
@@ -332,8 +381,8 @@ class RollingModel(EquilibriumModel):
         d_f = float(np.arctan2(rel_f[1, 0], rel_f[0, 0]))
         return float(anchor.slip[k, 0] - (rc + self.radius[k]) * da - self.radius[k] * (d_o - d_f))
 
-    def evaluate(self, state: State, wrench: Array) -> Evaluation:
-        """Residual and tangent at ``state`` (anchor fixed) under the world wrench (6,)."""
+    def evaluate_reference(self, state: State, wrench: Array) -> Evaluation:
+        """:meth:`evaluate` written contact by contact (the check of the stacked assembly)."""
         anchor = self._anchor_of(state)
         m, n, nv = self.m, self.n, self.nv
         sx, sq, sf = self.slices
@@ -490,6 +539,321 @@ class RollingModel(EquilibriumModel):
         t[sx, sx] = -self.B.T @ acc.txx @ self.B
         t[sx, sq] = -self.B.T @ acc.txq
         t[sx, sf] = -self.B.T @ acc.txf
+        t[sf, sf] = self._neg_cs_diag
+        self._pin_inactive(r, t)
+        return Evaluation(r=r, T=t, points=points)
+
+    # ------------------------------------------------------------ stacked (fast) variants
+    def _tip_kinematics(self, q: Array) -> tuple[Array, Array, Array]:
+        """Tip-frame rotations (n, 3, 3), origins (n, 3) [m] and Jacobians (n, 6, nv) at q.
+
+        One forward pass (Pinocchio's joint Jacobians), then each tip frame's
+        ``LOCAL_WORLD_ALIGNED`` Jacobian, as :meth:`Hand.point_jacobians` does; cached for
+        the last configuration (a Newton iterate is evaluated, then its events).
+        """
+        key = q.tobytes()
+        if self._kin_cache is not None and self._kin_cache[0] == key:
+            return self._kin_cache[1]
+        hand = self.hand
+        hand._update(q)
+        model, data = hand.model, hand.data
+        lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        jac = np.empty((self.n, 6, self.nv))
+        rot = np.empty((self.n, 3, 3))
+        trans = np.empty((self.n, 3))
+        for k, fid in enumerate(self._fids):
+            jac[k] = pin.getFrameJacobian(model, data, fid, lwa)
+            placement = data.oMf[fid]
+            rot[k] = placement.rotation
+            trans[k] = placement.translation
+        out = (rot, trans, jac)
+        self._kin_cache = (key, out)
+        return out
+
+    @staticmethod
+    def _points(rot: Array, trans: Array, jac: Array, local: Array) -> tuple[Array, Array]:
+        """World points (k, 3) fixed on tip frames at ``local`` (k, 3), their Jv (k, 3, nv).
+
+        ``v_p = v_f + ω × arm = v_f − [arm]× ω`` with ``arm = R local`` (as
+        :meth:`Hand.point_jacobians`).
+        """
+        arm = (rot @ local[:, :, None])[:, :, 0]
+        jv = jac[:, :3, :] - skew_stack(arm) @ jac[:, 3:, :]
+        return trans + arm, jv
+
+    def _geometry(self, state: State) -> _Geometry:
+        """Where the rolling tips touch the object at ``state`` (cached by value)."""
+        q, o, rot = state.q, state.position, state.rotation
+        key = q.tobytes() + o.tobytes() + rot.tobytes()
+        if self._geo_cache is not None and self._geo_cache[0] == key:
+            return self._geo_cache[1]
+        rotf, trans, jac = self._tip_kinematics(q)
+        ridx = self._roll_idx
+        pn, jn = self._points(rotf[ridx], trans[ridx], jac[ridx], self.centres[ridx])
+        y = (pn - o) @ rot  # centres in the object frame, Rᵀ (p − o)
+        sc = sphere_contacts(self.shape, y)
+        normal = sc.normal @ rot.T  # world
+        if self.space.is_planar:  # t = Rz(+90°) n in the world plane, t2 = +z world
+            frames = rot.T[None] @ contact_frames(normal)
+        else:
+            frames = contact_frames(normal @ rot)
+        geo = _Geometry(rotf, trans, jac, pn, jn, y, sc, normal, frames)
+        self._geo_cache = (key, geo)
+        return geo
+
+    def _current(self, state: State) -> tuple[Array, Array, Array]:
+        """Contact points, frames and world contact forces at ``state``.
+
+        Returns:
+            The contact points in the object frame (n, 3) [m] (the touching points for
+            rolling contacts), the frames in object axes (n, 3, 3) and the world contact
+            forces (n, 3) [N]. Stacked over the contacts; :meth:`_current_reference` is the
+            contact-by-contact original.
+        """
+        anchor = self._anchor_of(state)
+        rot = state.rotation
+        points = anchor.object_points.copy()
+        frames = anchor.frames.copy()
+        lam = ((rot @ anchor.frames)[:, :, self.comp] @ state.phi[:, :, None])[:, :, 0]
+        ridx = self._roll_idx
+        if ridx.size:
+            geo = self._geometry(state)
+            points[ridx] = geo.sc.point
+            frames[ridx] = geo.frames
+            phi = state.phi[ridx]
+            if self.planar_exact:  # φ_t along κ t, κ = (R + r) / ρ (1 when touching)
+                kappa = (self._circle_radius + self.radius[ridx]) / np.hypot(
+                    geo.y[:, 0], geo.y[:, 1]
+                )
+                tang = kappa[:, None] * _cross(_EZ[None], geo.normal)
+                lam[ridx] = tang * phi[:, :1] + geo.normal * phi[:, -1:]
+            else:
+                lam[ridx] = ((rot @ geo.frames)[:, :, self.comp] @ phi[:, :, None])[:, :, 0]
+        return points, frames, lam
+
+    def contact_forces(self, state: State) -> Array:
+        """Contact forces in the current contact frames [N], shape (n, m)."""
+        _, frames, lam = self._current(state)
+        fw = (state.rotation @ frames)[:, :, self.comp]  # (n, 3, m)
+        return np.asarray((lam[:, None, :] @ fw)[:, 0, :])
+
+    def _planar_slips(
+        self, state: State, anchor: RollingAnchor, ridx: NDArray[np.intp], y: Array, rotf: Array
+    ) -> Array:
+        """:meth:`_planar_slip` of the rolling contacts ``ridx`` [m], shape (r,)."""
+        rc = self._circle_radius
+        r = self.radius[ridx]
+        a = np.arctan2(y[:, 1], y[:, 0])
+        c_a = anchor.object_points[ridx]
+        da = np.angle(np.exp(1j * (a - np.arctan2(c_a[:, 1], c_a[:, 0]))))
+        rel_o = state.rotation @ anchor.rotation.T
+        rel_f = rotf @ anchor.tip_rotations[ridx].transpose(0, 2, 1)
+        d_o = float(np.arctan2(rel_o[1, 0], rel_o[0, 0]))
+        d_f = np.arctan2(rel_f[:, 1, 0], rel_f[:, 0, 0])
+        return np.asarray(anchor.slip[ridx, 0] - (rc + r) * da - r * (d_o - d_f))
+
+    def reanchor(self, state: State) -> RollingState:
+        """The same physical state, anchored at its own touching points.
+
+        The multipliers are kept (they are components in the current contact frame); the
+        slip there is carried over (the exact one in the plane, the anchored increment
+        added in 3D). Stacked over the contacts (:meth:`reanchor_reference`: contact by
+        contact); the last result is cached for the same state object (a corrector
+        retracts from one anchor many times).
+        """
+        cached = self._reanchor_cache
+        if cached is not None and cached[0] is state:
+            return cached[1]
+        anchor = self._anchor_of(state)
+        points, frames, _ = self._current(state)
+        tips = anchor.tip_points.copy()
+        slip = anchor.slip.copy()
+        rot, o = state.rotation, state.position
+        rotf, trans, jac = self._tip_kinematics(state.q)
+        ridx = self._roll_idx
+        if ridx.size:
+            geo = self._geometry(state)
+            n_w = frames[ridx][:, :, 2] @ rot.T
+            rf = rotf[ridx]
+            world = geo.pn + self.radius[ridx, None] * n_w - trans[ridx]
+            tips[ridx] = (rf.transpose(0, 2, 1) @ world[:, :, None])[:, :, 0]
+            if self.planar_exact:
+                slip[ridx, 0] = self._planar_slips(state, anchor, ridx, geo.y, rf)
+            else:
+                ta = (rot @ anchor.frames[ridx])[:, :, self.comp][:, :, :-1]
+                big_p, _ = self._points(rf, trans[ridx], jac[ridx], anchor.tip_points[ridx])
+                big_c = o + anchor.object_points[ridx] @ rot.T
+                slip[ridx] = anchor.slip[ridx] + ((big_p - big_c)[:, None, :] @ ta)[:, 0, :]
+        keep = ~self.rolls
+        frames[keep] = anchor.frames[keep]
+        points[keep] = anchor.object_points[keep]
+        new = RollingAnchor(tips, points, frames, slip, rot.copy(), rotf.copy())
+        out = RollingState(state.q, state.position, state.rotation, state.phi.copy(), new)
+        self._reanchor_cache = (state, out)
+        return out
+
+    def evaluate(self, state: State, wrench: Array) -> Evaluation:
+        """Residual and tangent at ``state`` (anchor fixed) under the world wrench (6,).
+
+        Stacked over the contacts (:meth:`evaluate_reference` is the contact-by-contact
+        original, its check). Every contact applies one force ``λ_k = D_k φ_k`` at a tip
+        point ``x_k`` (the anchored material point of a fixed contact, the sphere centre
+        of a rolling one) with direction derivative ``Hλ_k`` (0 for a fixed contact), see
+        :class:`_Accumulator`; rolling contacts add a couple on the tip (``r φ_t e_z`` in
+        the plane, ``r n × λ`` in 3D). Two forces at one point with the same Jacobian add
+        exactly, so the planar normal and tangential forces are one.
+        """
+        anchor = self._anchor_of(state)
+        m, n, nv = self.m, self.n, self.nv
+        sx, sq, sf = self.slices
+        b_lin, b_rot = self.B[:3], self.B[3:]
+        rot, o = state.rotation, state.position
+        phi = state.phi
+        rotf, trans, jac = self._tip_kinematics(state.q)
+        jw = jac[:, 3:, :]
+        big_p, jp_a = self._points(rotf, trans, jac, anchor.tip_points)
+        fa = (rot @ anchor.frames)[:, :, self.comp]  # anchored contact axes, world (n, 3, m)
+        fat = fa.transpose(0, 2, 1)
+        big_c = o + anchor.object_points @ rot.T
+        dphi = phi - self.phi0
+        # constraint rows, fixed-point form (the rolling rows are replaced below)
+        rows = (fat @ (big_p - big_c)[:, :, None])[:, :, 0] - self.cs * dphi
+        tq_rows = fat @ jp_a  # (n, m, nv)
+        tx_rows = fat @ (skew_stack(big_p - o) @ b_rot - b_lin)  # (n, m, mo)
+        # the force of each contact: at x (Jacobian jx), directions D, derivative Hλ
+        x, jx, dirs = big_p.copy(), jp_a.copy(), fa.copy()
+        h = np.zeros((n, 3, 3))
+        local = anchor.tip_points.copy()  # x in the tip frame (coupled joint Hessians)
+        points = big_p.copy()
+        ridx = self._roll_idx
+        couple: tuple[Array, Array | None, Array | None, Array | None, Array] | None = None
+        if ridx.size:
+            geo = self._geometry(state)
+            pn, jn, normal = geo.pn, geo.jn, geo.normal
+            radius = self.radius[ridx]
+            dn = rot @ geo.sc.normal_derivative @ rot.T  # ∂n/∂p, world
+            points[ridx] = pn + radius[:, None] * normal
+            arm_x = skew_stack(pn - o) @ b_rot - b_lin  # (r, 3, mo)
+            # normal row: r − d − cs_n (φ_n − φ₀n)
+            rows[ridx, -1] = radius - geo.sc.distance - self.cs[ridx, -1] * dphi[ridx, -1]
+            tq_rows[ridx, -1] = (normal[:, None, :] @ jn)[:, 0, :]
+            tx_rows[ridx, -1] = (normal[:, None, :] @ arm_x)[:, 0, :]
+            x[ridx], jx[ridx], local[ridx] = pn, jn, self.centres[ridx]
+            phi_r = phi[ridx]
+            if self.planar_exact:
+                # φ_n along n(y) and φ_t along v = κ t through the centre, plus r φ_t e_z
+                rc = self._circle_radius
+                yy = geo.y
+                rho = np.hypot(yy[:, 0], yy[:, 1])
+                v = ((rc + radius) / rho)[:, None] * _cross(_EZ[None], normal)
+                hess_a = np.zeros((ridx.size, 3, 3))
+                xy, d2 = 2 * yy[:, 0] * yy[:, 1], yy[:, 1] ** 2 - yy[:, 0] ** 2
+                rho4 = rho**4
+                hess_a[:, 0, 0], hess_a[:, 0, 1] = xy / rho4, d2 / rho4
+                hess_a[:, 1, 0], hess_a[:, 1, 1] = d2 / rho4, -xy / rho4
+                ha = (rc + radius)[:, None, None] * (rot @ hess_a @ rot.T)
+                dirs[ridx] = np.stack([v, normal], axis=2)
+                h[ridx] = phi_r[:, -1, None, None] * dn - phi_r[:, 0, None, None] * ha
+                arm = np.zeros((ridx.size, 3, m))
+                arm[:, 2, 0] = radius
+                couple = (radius[:, None] * _EZ[None] * phi_r[:, :1], None, None, None, arm)
+                slip = self._planar_slips(state, anchor, ridx, yy, rotf[ridx])
+                rows[ridx, 0] = slip - self.cs[ridx, 0] * dphi[ridx, 0]
+                tq_rows[ridx, 0] = (v[:, None, :] @ jn)[:, 0, :] + radius[:, None] * jw[ridx, 2]
+                tx_rows[ridx, 0] = (v[:, None, :] @ arm_x)[:, 0, :] - radius[:, None] * b_rot[2]
+            else:
+                # 3D (non-holonomic): λ = F(n) φ at the touching point c = p + r n, i.e.
+                # λ through the centre plus the couple r n × λ; the slip rows integrate the
+                # no-slip condition from the anchor (the fixed-point rows plus the slip)
+                fw = (rot @ geo.frames)[:, :, self.comp]  # current contact axes, world
+                lam_r = (fw @ phi_r[:, :, None])[:, :, 0]
+                if self.space.is_planar:  # the frame is built in world axes
+                    grad = frame_derivatives(normal)
+                else:
+                    grad = frame_derivatives(normal @ rot)
+                sphi = np.zeros((ridx.size, 3))
+                sphi[:, self.comp] = phi_r
+                g_o = np.einsum("kacj,kc->kaj", grad, sphi)
+                h_lam = g_o @ dn if self.space.is_planar else rot @ g_o @ rot.T @ dn
+                dirs[ridx], h[ridx] = fw, h_lam
+                # the couple τ = r n × λ and its derivatives (see _Accumulator.torque)
+                tau = radius[:, None] * _cross(normal, lam_r)
+                mw = radius[:, None, None] * (-skew_stack(lam_r) @ dn + skew_stack(normal) @ h_lam)
+                dth = mw @ skew_stack(pn - o) + radius[:, None, None] * skew_stack(
+                    _cross(lam_r, normal)
+                )
+                dfc = radius[:, None, None] * skew_stack(normal) @ fw
+                couple = (tau, mw @ jn, -mw, dth, dfc)
+                rows[ridx, :-1] += anchor.slip[ridx]
+        lam = (dirs @ phi[:, :, None])[:, :, 0]  # (n, 3) world contact forces
+        d = x - o
+        sk = skew_stack(d)
+        lx = skew_stack(lam)
+        big_jx = jx.reshape(3 * n, nv)
+        jxt = jx.transpose(0, 2, 1)
+        rq = lam.ravel() @ big_jx
+        if self.coupled:
+            hq = np.zeros((nv, nv))
+            for k in range(n):
+                hq += self.hand.contact_hessian_term(state.q, self.fingers[k], local[k], lam[k])
+        else:
+            m1 = (jxt @ lx @ jw).sum(axis=0)
+            hq = np.where(self.anc_t, m1, m1.T)
+        hq = hq + (jxt @ h @ jx).sum(axis=0)
+        a_th = -lx + h @ sk  # ∂λ/∂δθ (with the moving point), (n, 3, 3)
+        b_th = -lx + sk @ h
+        tqx = np.empty((nv, 6))
+        tqx[:, :3] = -big_jx.T @ h.reshape(3 * n, 3)
+        tqx[:, 3:] = big_jx.T @ a_th.reshape(3 * n, 3)
+        tqf = (jxt @ dirs).transpose(1, 0, 2).reshape(nv, n * m)
+        w = np.asarray(wrench, dtype=float)
+        fm = np.concatenate([w[:3] + lam.sum(axis=0), w[3:] + _cross(d, lam).sum(axis=0)])
+        txq = np.empty((6, nv))
+        txq[:3] = h.transpose(1, 0, 2).reshape(3, 3 * n) @ big_jx
+        txq[3:] = b_th.transpose(1, 0, 2).reshape(3, 3 * n) @ big_jx
+        txx = np.empty((6, 6))
+        txx[:3, :3] = -h.sum(axis=0)
+        txx[:3, 3:] = a_th.sum(axis=0)
+        txx[3:, :3] = -b_th.sum(axis=0)
+        txx[3:, 3:] = (sk @ a_th).sum(axis=0)
+        txf = np.empty((6, n * m))
+        txf[:3] = dirs.transpose(1, 0, 2).reshape(3, n * m)
+        txf[3:] = (sk @ dirs).transpose(1, 0, 2).reshape(3, n * m)
+        if couple is not None:
+            tau, dq, do, dth, dfc = couple
+            nr = ridx.size
+            jw_r = jw[ridx]
+            big_jw = jw_r.reshape(3 * nr, nv)
+            rq = rq + tau.ravel() @ big_jw
+            fm[3:] += tau.sum(axis=0)
+            if self.coupled:
+                for i, k in enumerate(map(int, ridx)):
+                    hq += self.torque_hessian(state.q, k, jw[k], tau[i])
+            else:  # entry (i, j): τ·(w_j × w_i) when joint j is before joint i
+                m1 = (jw_r.transpose(0, 2, 1) @ skew_stack(tau) @ jw_r).sum(axis=0)
+                hq += np.where(self.anc_t, m1, 0.0)
+            if dq is not None and do is not None and dth is not None:
+                hq += big_jw.T @ dq.reshape(3 * nr, nv)
+                tqx[:, :3] += big_jw.T @ do.reshape(3 * nr, 3)
+                tqx[:, 3:] += big_jw.T @ dth.reshape(3 * nr, 3)
+                txq[3:] += dq.sum(axis=0)
+                txx[3:, :3] += do.sum(axis=0)
+                txx[3:, 3:] += dth.sum(axis=0)
+            tqf.reshape(nv, n, m)[:, ridx, :] += (jw_r.transpose(0, 2, 1) @ dfc).transpose(1, 0, 2)
+            txf[3:].reshape(3, n, m)[:, ridx, :] += dfc.transpose(1, 0, 2)
+        r = np.empty(self.size)
+        t = np.zeros((self.size, self.size))
+        r[sq] = self.kq * self.joint_deflection(state) + rq
+        t[sq, sq] = self._kq_diag + hq
+        t[sq, sx] = tqx @ self.B
+        t[sq, sf] = tqf
+        r[sx] = -self.B.T @ fm
+        t[sx, sx] = -self.B.T @ txx @ self.B
+        t[sx, sq] = -self.B.T @ txq
+        t[sx, sf] = -self.B.T @ txf
+        r[sf] = rows.ravel()
+        t[sf, sq] = tq_rows.reshape(n * m, nv)
+        t[sf, sx] = tx_rows.reshape(n * m, self.mo)
         t[sf, sf] = self._neg_cs_diag
         self._pin_inactive(r, t)
         return Evaluation(r=r, T=t, points=points)
