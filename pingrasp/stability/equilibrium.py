@@ -42,6 +42,7 @@ past an event makes the path back up one point.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -86,6 +87,23 @@ _ROOT_JUMP = 1e-4
 #: approached until the step spans at most this relative change of α; an imperfect
 #: bifurcation whose fold is wider than this is then resolved on the path's own branch.
 _BIFURCATION_RESOLUTION = 3e-7
+#: A step aimed at the first predicted event root (linear prediction from the event slopes
+#: along the path) ends this far past it, so that the crossing is bracketed in one step
+#: with its root in the second half of the step (see _step_check).
+_AIM_PAST = 1.3
+#: A margin that falls by more than half in one step (see _CONE_DROP_FLOOR) is still
+#: accepted when the fall is smooth: the change agrees with the one its slopes predict
+#: (trapezoid rule for the state-only events, the previous secant for the stability
+#: margin) to this fraction of the change, and the interpolant stays positive.
+_SMOOTH_DROP = 0.25
+#: A lazy path point's stability margin (see _Path.correct) is trusted, without evaluating
+#: the point again, when it is above this fraction of the margin at the start of the path.
+_LAZY_SAFE = 0.1
+#: Newton iterations allowed to the long first step of a path (see _follow): a corrector
+#: that needs more starts the usual short steps instead.
+_BOLD_NEWTON = 5
+#: Forward-difference step (scaled arclength) of the state-only event slopes.
+_SLOPE_STEP = 1e-6
 #: The step bound grows with α: ``max_step · max(1, _STEP_GROWTH · α / force scale)``, so
 #: a grasp that never fails reaches alpha_limit in tens of steps, not thousands.
 _STEP_GROWTH = 0.5
@@ -137,6 +155,8 @@ class _Point:
     y: Array | None = None  # increments from the anchor it was corrected from
     negatives: int = 0  # negative eigenvalues of the reduced Hessian (Morse index)
     exact: bool = True  # False: ev (and the stability event) are from the last iterate
+    slopes: Array | None = None  # event slopes along the path (see _Path.slopes)
+    stab_slope: float = np.nan  # secant slope of the stability margin from the last point
 
 
 class _Path:
@@ -229,6 +249,21 @@ class _Path:
             dist = np.zeros(0)
         return np.concatenate([cones, stab, dist])
 
+    def slopes(self, pt: _Point, tan: Array) -> Array:
+        """Derivatives of the events per unit scaled arclength along ``tan`` at ``pt``.
+
+        The state-only events (cones, joint limits, ...) by a forward difference along the
+        unit tangent (no model evaluation); the stability entry is NaN (it needs a tangent
+        matrix: its secant between path points is used instead).
+        """
+        n = self.model.size
+        dz = (_SLOPE_STEP * tan * self.sigma)[:n]
+        moved = self.state_events(self.model.retract(pt.state, dz))
+        with np.errstate(invalid="ignore"):
+            out = (moved - pt.events) / _SLOPE_STEP
+        out[self.model.n] = np.nan
+        return np.asarray(out)
+
     def point(self, state: State, alpha: float, newton: int = 0) -> _Point:
         ev = self.model.evaluate(state, self.wrench(alpha))
         self.evaluations += 1
@@ -240,7 +275,7 @@ class _Path:
         if pt.exact:
             return pt
         out = self.point(pt.state, pt.alpha, pt.newton)
-        out.y = pt.y
+        out.y, out.slopes, out.stab_slope = pt.y, pt.slopes, pt.stab_slope
         return out
 
     def tangent(self, pt: _Point, prev: Array) -> Array:
@@ -265,6 +300,7 @@ class _Path:
         guess: Array | None = None,
         newton_tol: float | None = None,
         lazy: bool = False,
+        max_newton: int | None = None,
     ) -> _Point | None:
         """Newton corrector from ``anchor`` along ``tau`` by ``ds`` (or at fixed α).
 
@@ -272,7 +308,8 @@ class _Path:
         ``lazy``: the converged state is not evaluated again; its tangent matrix (and so its
         stability event) is the last iterate's, off by about the last Newton step, while
         the cone and joint events, which depend on the state alone, are exact (used by the
-        event location for the cone events; see :meth:`exact`).
+        event location for the cone events; see :meth:`exact`). ``max_newton`` replaces
+        the option's iteration budget (a tentative long step gives up early).
         """
         model = self.model
         n = model.size
@@ -280,7 +317,7 @@ class _Path:
         y = ds * tau * sig if guess is None else guess.copy()  # unscaled (δ, Δα)
         if alpha_fixed is not None:
             y[-1] = alpha_fixed - anchor.alpha
-        budget = self.opts.max_newton * (4 if self.rescue else 1)
+        budget = (max_newton or self.opts.max_newton) * (4 if self.rescue else 1)
         if self.rescue and newton_tol is not None:
             newton_tol = 10.0 * newton_tol
         for it in range(1, budget + 1):
@@ -374,6 +411,7 @@ def _follow(
     tau = np.zeros(path.model.size + 1)
     tau[-1] = 1.0
     tau = path.tangent(anchor, tau)
+    start.slopes = path.slopes(start, tau)
     ds = min(opts.step, opts.max_step)
     # per accepted point: its tangent and the step taken from it (to back up one point)
     history: list[tuple[Array, float]] = [(tau, ds)]
@@ -385,10 +423,16 @@ def _follow(
     floors = np.full(n_cones + 1, _CONE_DROP_FLOOR)
     floors[n_cones] = _CONE_DROP_FLOOR * max(abs(float(start.events[n_cones])), 1e-300)
     watched = slice(0, n_cones + 1)  # the cone margins and the stability margin
+    # a lazy stability margin above this is positive exactly too (its error is about the
+    # last Newton step, path_tol, times the change of the reduced Hessian)
+    lazy_margin = _LAZY_SAFE * abs(float(start.events[n_cones]))
     # the last bracket of a bifurcation being approached: located if the approach stalls
     # (the tangent is ill-defined at a branch point, so anchors very near it can fail)
     pending: tuple[_Point, Array, float, _Point, NDArray[np.intp], Array] | None = None
     resume: float | None = None  # after an approach step: the rest of the crossing step
+    aim = True  # the next step may be aimed at the first predicted event (see _aim)
+    # a long first step (not for a path-dependent model: see the aimed steps below)
+    bold = not getattr(path.model, "path_dependent", False)
     while steps < opts.max_steps:
         steps += 1
         if tau[-1] <= 0 and alpha_end is not None:
@@ -400,6 +444,18 @@ def _follow(
         # the step bound grows with α (relative steps), so that alpha_limit is reachable
         ds_cap = opts.max_step * max(1.0, _STEP_GROWTH * abs(anchor.alpha) / path.force_scale)
         ds = min(ds, ds_cap)
+        budget: int | None = None
+        if aim and resume is None and pending is None:
+            # (only the first try from an anchor: a rejected step is shortened as it says)
+            if steps == 1 and bold:
+                # the first step as long as allowed (unless an event is predicted before),
+                # with a short Newton budget: if it fails, the usual short steps follow
+                ds, budget = ds_cap, _BOLD_NEWTON
+            aimed = _aim(ds, ds_cap, anchor, n_cones)
+            # a path-dependent model (3D rolling tips) integrates its slip along the path:
+            # longer steps there would change α_max by the path discretisation
+            ds = min(aimed, ds) if getattr(path.model, "path_dependent", False) else aimed
+        aim = False
         guess = (ds * tau + 0.5 * ds * ds * kappa) * path.sigma
         predicted = anchor.alpha + ds * tau[-1] * path.sigma[-1]
         ds_used = ds
@@ -407,12 +463,14 @@ def _follow(
             # stop exactly at the target α; the predictor is shortened to reach it there
             # (a guess ds long in the state but shorter in α starts Newton far away)
             ds_used = min(ds, (target - anchor.alpha) / (tau[-1] * path.sigma[-1]))
-            new = path.correct(anchor, tau, ds_used, alpha_fixed=target)
+            new = path.correct(anchor, tau, ds_used, alpha_fixed=target, max_newton=budget)
         else:
             # a path-dependent model (3D rolling tips) keeps every point as history: those
             # are corrected as tightly as the limit
             tol = opts.newton_tol if getattr(path.model, "path_dependent", False) else opts.path_tol
-            new = path.correct(anchor, tau, ds, guess=guess, newton_tol=tol, lazy=True)
+            new = path.correct(
+                anchor, tau, ds, guess=guess, newton_tol=tol, lazy=True, max_newton=budget
+            )
             if new is not None and new.y is not None:
                 # a corrector that lands far from its predictor may be on another branch
                 # of solutions (or past an event and back): take a shorter step instead
@@ -452,9 +510,15 @@ def _follow(
             continue
         tau_new = path.tangent(new, tau)
         crossed = np.flatnonzero((anchor.events >= 0) & (new.events < 0))
-        if crossed.size:
+        stab = n_cones
+        lazy_safe = (
+            stab not in crossed
+            and min(float(anchor.events[stab]), float(new.events[stab])) > lazy_margin
+        )
+        if crossed.size and not lazy_safe:
             # path points are lazy (their stability event is the last Newton iterate's):
-            # a crossing is judged on exact values at both ends
+            # a crossing is judged on exact values at both ends (unless only state-only
+            # events crossed, which are exact, with both stability margins far above 0)
             new = path.exact(new)
             if not anchor.exact:
                 exact = path.exact(anchor)
@@ -481,6 +545,8 @@ def _follow(
                 resume = ds_used - shorter  # the next step goes back to the far end
             continue
         if crossed.size:
+            if new.slopes is None:  # (a cubic start for the event location)
+                new.slopes = path.slopes(new, tau_new)
             located = _locate(path, anchor, tau, ds_used, new, crossed, alpha_end)
             if located is None:
                 # the event function jumped inside the bracket: two branches in one step
@@ -496,11 +562,14 @@ def _follow(
             final, best = located
             path.limit_info = _limit_info(path, tau, tau_new, final, best)
             return points, final, best, steps
+        new.slopes = path.slopes(new, tau_new)
+        new.stab_slope = (new.events[n_cones] - anchor.events[n_cones]) / ds_used
         drop = anchor.events[watched] - new.events[watched]
-        if np.any(drop > 0.5 * anchor.events[watched] + floors):
-            # a margin more than halved in one step: it may have dipped below zero and
-            # come back inside the step (a skipped slip), or the step may have jumped over
-            # a fold onto another branch; take a shorter step
+        big = np.flatnonzero(drop > 0.5 * anchor.events[watched] + floors)
+        if big.size and not _smooth_drop(anchor, new, big, ds_used, n_cones):
+            # a margin more than halved in one step, not as its slopes predict: it may
+            # have dipped below zero and come back inside the step (a skipped slip), or
+            # the step may have jumped over a fold onto another branch; a shorter step
             kappa[:] = 0.0
             ds = 0.5 * ds_used
             continue
@@ -518,6 +587,7 @@ def _follow(
         kappa = (tau_new - tau) / ds_used
         tau = tau_new
         anchor = new
+        aim = True
         if resume is not None:
             ds, resume = resume, None
         elif new.newton <= 3:
@@ -534,6 +604,65 @@ def _follow(
         f"equilibrium: no limit found within {opts.max_steps} continuation steps "
         f"(alpha = {anchor.alpha:.6g} N); raise max_steps or alpha_limit"
     )
+
+
+def _aim(ds: float, ds_cap: float, anchor: _Point, n_cones: int) -> float:
+    """The next step, ending just past the first predicted event root if it would get near.
+
+    Near: half-way to the root or farther. Each event's root is predicted linearly from
+    its value and slope at ``anchor`` (the stability margin: its secant from the previous
+    point); the step then ends at
+    ``_AIM_PAST`` times the first root (at most ``ds_cap``), so that the crossing is
+    bracketed in one step instead of being approached by halving margins.
+    """
+    if anchor.slopes is None:
+        return ds
+    slopes = anchor.slopes.copy()
+    slopes[n_cones] = anchor.stab_slope
+    f = anchor.events
+    with np.errstate(divide="ignore", invalid="ignore"):
+        roots = np.where((slopes < 0) & (f > 0) & np.isfinite(f), f / -slopes, np.inf)
+    s_min = float(np.min(roots)) if roots.size else np.inf
+    if np.isfinite(s_min) and ds >= 0.5 * s_min:
+        return min(_AIM_PAST * s_min, ds_cap)
+    return ds
+
+
+#: Points of the Hermite interpolant checked for a dip below zero (fractions of the step).
+_HERMITE_T = np.linspace(0.0, 1.0, 17)
+
+
+def _smooth_drop(anchor: _Point, new: _Point, idx: NDArray[np.intp], ds: float, stab: int) -> bool:
+    """Whether the large falls of margins ``idx`` over ``anchor → new`` are smooth.
+
+    Smooth (see ``_SMOOTH_DROP``): as their slopes predict, and positive on the way.
+    State-only events: the change agrees with the trapezoid rule of the end slopes and the
+    cubic Hermite interpolant of values and slopes stays positive. The stability margin
+    (no slope): the change agrees with the previous secant's prediction, end positive.
+    """
+    if anchor.slopes is None or new.slopes is None:
+        return False
+    t = _HERMITE_T
+    h00, h10 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t
+    h01, h11 = -2 * t**3 + 3 * t**2, t**3 - t**2
+    for i in map(int, idx):
+        f0, f1 = float(anchor.events[i]), float(new.events[i])
+        change = f1 - f0
+        if f1 <= 0:
+            return False
+        if i == stab:
+            slope = anchor.stab_slope
+            if not np.isfinite(slope) or abs(change - slope * ds) > _SMOOTH_DROP * abs(change):
+                return False
+            continue
+        d0, d1 = float(anchor.slopes[i]), float(new.slopes[i])
+        if not (np.isfinite(d0) and np.isfinite(d1)):
+            return False
+        if abs(change - 0.5 * ds * (d0 + d1)) > _SMOOTH_DROP * abs(change):
+            return False
+        if float(np.min(h00 * f0 + h10 * ds * d0 + h01 * f1 + h11 * ds * d1)) <= 0:
+            return False
+    return True
 
 
 def _step_check(
@@ -692,7 +821,16 @@ def _locate(
                 f_hi = cache[hi].events[idx] if hi in cache else at(hi).events[idx]
             s_root: float | None = 0.0 if f0 == 0 else None
             if s_root is None and lazy[0]:
-                s_root = _newton_root(path, at, tau, idx, f0, hi, float(f_hi), xtol)
+                s_start = None
+                if hi == ds and anchor.slopes is not None and new.slopes is not None:
+                    s_start = _hermite_root(
+                        float(f0),
+                        float(anchor.slopes[idx]),
+                        float(f_hi),
+                        float(new.slopes[idx]),
+                        ds,
+                    )
+                s_root = _newton_root(path, at, tau, idx, f0, hi, float(f_hi), xtol, s_start)
             if s_root is None:
                 s_root = brentq(
                     lambda s, i=idx: float(at(s).events[i]),
@@ -731,6 +869,7 @@ def _newton_root(
     hi: float,
     f_hi: float,
     xtol: float,
+    start: float | None = None,
 ) -> float | None:
     """Root of a state-only event (cone, joint limit) on ``[0, hi]`` by safeguarded Newton.
 
@@ -738,12 +877,15 @@ def _newton_root(
     point's tangent (the event depends on the state alone, so it costs no model
     evaluation); a Newton step that leaves the bracket is replaced by bisection. Quadratic
     convergence: typically 3 corrections instead of Brent's 5 to 7. None if it does not
-    converge in 12 steps (the caller then uses Brent's method).
+    converge in 12 steps (the caller then uses Brent's method). ``start``: the first
+    iterate (default: the secant root); the difference step is a fixed fraction of the
+    bracket it started from (a step shrinking with the bracket ends in round-off).
     """
     model = path.model
     n = model.size
     lo = 0.0
-    s = hi * f_lo / (f_lo - f_hi)  # secant start
+    h = 1e-7 * max(hi, xtol)
+    s = hi * f_lo / (f_lo - f_hi) if start is None or not 0 < start < hi else start
     for _ in range(12):
         pt = at(s)
         f = float(pt.events[idx])
@@ -753,7 +895,6 @@ def _newton_root(
             hi, f_hi = s, f
         tan = path.tangent(pt, tau)
         along = float(tau @ tan)  # ds (anchor's arclength) per unit of the point's tangent
-        h = 1e-6 * max(hi - lo, xtol)
         if along <= 0:
             s_new = 0.5 * (lo + hi)
         else:
@@ -763,10 +904,46 @@ def _newton_root(
             s_new = s - f / der if der != 0 else 0.5 * (lo + hi)
             if not lo < s_new < hi:
                 s_new = 0.5 * (lo + hi)
-        if abs(s_new - s) <= xtol or hi - lo <= xtol:
+        if abs(s_new - s) <= xtol:
+            return s  # (corrected already; the root is within xtol of it)
+        if hi - lo <= xtol:
             return s_new if lo <= s_new <= hi else 0.5 * (lo + hi)
         s = s_new
     return None
+
+
+def _hermite_root(f0: float, d0: float, f1: float, d1: float, ds: float) -> float | None:
+    """First root on ``(0, ds)`` of the cubic with values ``f0 > 0 > f1`` and slopes d0, d1.
+
+    The start of the event location when both ends of the step have their slopes: on a
+    long step the secant root is off by the curvature, the cubic's by much less. None if
+    the cubic has no sign change on the sample grid (inconsistent slopes).
+    """
+    if not (np.isfinite(d0) and np.isfinite(d1)):
+        return None
+    t = _HERMITE_T
+    h00, h10 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t
+    h01, h11 = -2 * t**3 + 3 * t**2, t**3 - t**2
+    p = h00 * f0 + h10 * ds * d0 + h01 * f1 + h11 * ds * d1
+    below = np.flatnonzero(p < 0)
+    if not below.size or below[0] == 0:
+        return None
+    i = int(below[0])
+    a, b = float(t[i - 1]), float(t[i])
+    pa, pb = float(p[i - 1]), float(p[i])
+    for _ in range(3):  # secant refinements on the cubic itself (bracketed)
+        c = a - pa * (b - a) / (pb - pa)
+        pc = float(
+            (2 * c**3 - 3 * c**2 + 1) * f0
+            + (c**3 - 2 * c**2 + c) * ds * d0
+            + (-2 * c**3 + 3 * c**2) * f1
+            + (c**3 - c**2) * ds * d1
+        )
+        if pc > 0:
+            a, pa = c, pc
+        else:
+            b, pb = c, pc
+    return ds * (a - pa * (b - a) / (pb - pa))
 
 
 def _fold_top(path: _Path, anchor: _Point, tau: Array, ds: float) -> _Point:
@@ -863,6 +1040,7 @@ class _Prepared:
     reference: _Point | None  # settled under the base load; None if it is not held
     failure: _Failure | None
     diagnostics: dict[str, Any]
+    start: _Point | None = None  # the reference under the base load: every path's start
 
 
 class EquilibriumSolver:
@@ -943,7 +1121,9 @@ class EquilibriumSolver:
         if reference is None:
             raise SolverError("equilibrium: no settled reference state (internal error)")
         path = _Path(model, np.asarray(self.grasp.base_load, dtype=float), d6, opts)
-        start = path.point(reference.state, 0.0)
+        if prep.start is None:  # (the same for every direction: W₀ + 0 d)
+            prep.start = path.point(reference.state, 0.0)
+        start = dataclasses.replace(prep.start)  # (each path sets its own slopes)
         path.set_scales(start)
         if np.any(start.events < 0):
             idx = int(np.flatnonzero(start.events < 0)[0])
