@@ -25,6 +25,8 @@ from .objects import Box, Cylinder, Disc, Shape, Sphere
 Array = NDArray[np.float64]
 
 _PLANE = np.diag([1.0, 1.0, 0.0])
+_PLANE_DIAG = np.array([1.0, 1.0, 0.0])
+_EYE3 = np.eye(3)
 
 
 class SphereContact(NamedTuple):
@@ -167,13 +169,13 @@ def sphere_contacts(shape: Shape, ys: Array) -> SphereContacts:
     """
     ys = np.asarray(ys, dtype=float).reshape(-1, 3)
     if isinstance(shape, Disc | Sphere):
-        v = ys * np.array([1.0, 1.0, 0.0]) if isinstance(shape, Disc) else ys
+        disc = isinstance(shape, Disc)
+        v = ys * _PLANE_DIAG if disc else ys
         rho = np.sqrt(np.einsum("ki,ki->k", v, v))
         if np.any(rho <= 1e-12 * shape.radius):
             raise InputError("tip_radius", "the fingertip centre is at the object's centre")
         e = v / rho[:, None]
-        proj = _PLANE if isinstance(shape, Disc) else np.eye(3)
-        dn = -(proj[None] - e[:, :, None] * e[:, None, :]) / rho[:, None, None]
+        dn = (e[:, :, None] * e[:, None, :] - (_PLANE if disc else _EYE3)) / rho[:, None, None]
         return SphereContacts(shape.radius * e, -e, rho - shape.radius, dn)
     parts = [sphere_contact(shape, y) for y in ys]
     return SphereContacts(
@@ -184,25 +186,30 @@ def sphere_contacts(shape: Shape, ys: Array) -> SphereContacts:
     )
 
 
+_ROLL1 = np.array([1, 2, 0])
+_ROLL2 = np.array([2, 0, 1])
+
+
 def _cross(a: Array, b: Array) -> Array:
-    """Row-wise cross products of stacked 3-vectors (broadcasting), shape (..., 3)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-    return out
+    """Row-wise cross products of stacked 3-vectors (same shapes, or one of shape (1, 3))."""
+    return np.asarray(a[..., _ROLL1] * b[..., _ROLL2] - a[..., _ROLL2] * b[..., _ROLL1])
 
 
-def _reference_axes(n: Array) -> tuple[Array, Array]:
-    """The axis ``e`` of the contact-frame convention (e_z, e_y near ±z) and ``e × n``."""
+def _reference_axes(n: Array) -> tuple[Array, Array, NDArray[np.bool_]]:
+    """The axis ``e`` of the contact-frame convention and ``u = e × n``, per row.
+
+    ``e = e_z``, or ``e_y`` where ``n`` is along ±z (``|e_z × n| < 1e-9``); the rows
+    using ``e_y`` are flagged.
+    """
+    u = np.zeros_like(n)
+    u[:, 0], u[:, 1] = -n[:, 1], n[:, 0]  # e_z × n
+    near = u[:, 0] ** 2 + u[:, 1] ** 2 < 1e-18
     e = np.zeros_like(n)
     e[:, 2] = 1.0
-    u = _cross(e, n)
-    near = np.sqrt(np.einsum("ki,ki->k", u, u)) < 1e-9
     if np.any(near):
         e[near] = (0.0, 1.0, 0.0)
         u[near] = _cross(e[near], n[near])
-    return e, u
+    return e, u, near
 
 
 def contact_frames(normals: Array) -> Array:
@@ -212,7 +219,7 @@ def contact_frames(normals: Array) -> Array:
     function normalises its argument first, which changes the result only at round-off.
     """
     n = np.asarray(normals, dtype=float).reshape(-1, 3)
-    _, u = _reference_axes(n)
+    _, u, _ = _reference_axes(n)
     t1 = u / np.sqrt(np.einsum("ki,ki->k", u, u))[:, None]
     out = np.empty((n.shape[0], 3, 3))
     out[:, :, 0] = t1
@@ -231,14 +238,18 @@ def skew_stack(v: Array) -> Array:
     return out
 
 
+_SKEW_EZ = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+
+
 def frame_derivatives(normals: Array) -> Array:
     """:func:`frame_derivative` of unit normals (k, 3), shape (k, 3, 3, 3)."""
     n = np.asarray(normals, dtype=float).reshape(-1, 3)
-    e, u = _reference_axes(n)
+    e, u, near = _reference_axes(n)
     norm = np.sqrt(np.einsum("ki,ki->k", u, u))
     t1 = u / norm[:, None]
-    cross_e = skew_stack(e)  # ∂u/∂n = [e]×
-    proj = np.eye(3)[None] - t1[:, :, None] * t1[:, None, :]
+    # ∂u/∂n = [e]× (one matrix unless some normal is along ±z)
+    cross_e = skew_stack(e) if np.any(near) else _SKEW_EZ
+    proj = np.eye(3) - t1[:, :, None] * t1[:, None, :]
     dt1 = proj @ cross_e / norm[:, None, None]
     dt2 = -skew_stack(t1) + skew_stack(n) @ dt1  # d(n × t1) = dn × t1 + n × dt1
     out = np.empty((n.shape[0], 3, 3, 3))

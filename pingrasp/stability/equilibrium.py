@@ -264,9 +264,13 @@ class _Path:
         out[self.model.n] = np.nan
         return np.asarray(out)
 
-    def point(self, state: State, alpha: float, newton: int = 0) -> _Point:
-        ev = self.model.evaluate(state, self.wrench(alpha))
-        self.evaluations += 1
+    def point(
+        self, state: State, alpha: float, newton: int = 0, ev: Evaluation | None = None
+    ) -> _Point:
+        """The path point at ``state`` and ``alpha`` (``ev``: its evaluation, if known)."""
+        if ev is None:
+            ev = self.model.evaluate(state, self.wrench(alpha))
+            self.evaluations += 1
         events = self.events(state, ev)
         return _Point(state, alpha, ev, events, newton, negatives=self._negatives)
 
@@ -995,7 +999,7 @@ def _result(
         wrench=basis.T @ (alpha * direction),
         base_load=basis.T @ grasp.base_load,
         displacement=model.displacement(final.state, reference.state),
-        pose=final.state.pose.matrix(),
+        pose=_pose_matrices([final])[0],
         q=final.state.q,
         contact_forces=model.contact_forces(final.state),
         energy=energy,
@@ -1076,7 +1080,8 @@ class EquilibriumSolver:
         zero = np.zeros(6)
         diag: dict[str, Any] = dict(rolling_notes(grasp))
         rest_path = _Path(model, zero, zero, opts)
-        rest = rest_path.point(model.initial_state(), 0.0)
+        # (the model evaluated its rest state when it was built: the same numbers)
+        rest = rest_path.point(model.initial_state(), 0.0, ev=model.rest_evaluation())
         diag["stability_margin_at_rest"] = float(rest.events[model.n])
         if rest.events[model.n] <= 0:
             diag.update(steps=0, newton_iterations=0, residual=float(np.max(np.abs(rest.ev.r))))
@@ -1088,7 +1093,7 @@ class EquilibriumSolver:
         w0_norm = float(np.linalg.norm(w0))
         if w0_norm > 0:
             settle = _Path(model, zero, w0 / w0_norm, opts)
-            start = settle.point(model.initial_state(), 0.0)
+            start = dataclasses.replace(rest)  # (the same state and load: zero)
             settle.set_scales(start)
             pts, end, event, settle_steps = _follow(settle, start, alpha_end=w0_norm)
             diag["settle_steps"] = settle_steps

@@ -170,6 +170,8 @@ class EquilibriumModel:
         scale = max(float(np.max(np.abs(rows))), 1e-300)
         self.inactive = np.all(np.abs(rows) <= 1e-12 * scale, axis=1) & self.rigid
         self.inactive_idx = self.slices[2].start + np.flatnonzero(self.inactive)
+        self._pin_inactive(rest.r, rest.T)  # (then it is what evaluate returns at rest)
+        self._rest = rest
         # constraint rows of the reduced Hessian: compliant ones eliminated, rigid projected
         self._compliant_rows = np.flatnonzero(~self.rigid)
         self._cs_compliant = self.cs.ravel()[self._compliant_rows]
@@ -213,6 +215,11 @@ class EquilibriumModel:
             (0, 2, 1, 1.0),
         ):
             self._skew_map[comp, 3 * row + col] = sign
+
+    def rest_evaluation(self) -> Evaluation:
+        """:meth:`evaluate` at :meth:`initial_state` without load (computed once, a copy)."""
+        rest = self._rest
+        return Evaluation(r=rest.r.copy(), T=rest.T.copy(), points=rest.points.copy())
 
     def joint_limit_data(self) -> tuple[Array, Array, NDArray[np.intp], Array]:
         """(lower, upper) limits (nv,), the limited moving dofs, the neutral q (cached).
