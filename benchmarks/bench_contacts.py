@@ -10,6 +10,7 @@ yet, so they have no row. Run from the repository root:
 
     python benchmarks/bench_contacts.py            # 5 repetitions
     python benchmarks/bench_contacts.py --quick    # 1 repetition
+    python benchmarks/bench_contacts.py --cpu      # process CPU time (a shared machine)
 """
 
 from __future__ import annotations
@@ -37,24 +38,32 @@ def fixed(grasp: Grasp) -> Grasp:
     return grasp.replace(contacts=[dataclasses.replace(c, rolling=False) for c in grasp.contacts])
 
 
+#: The clock: wall time, or this process's CPU time with ``--cpu``.
+CLOCK = time.perf_counter
+
+
 def per_direction_ms(grasp: Grasp, directions: np.ndarray, repeat: int) -> tuple[float, list]:
     """Median time of ``analyse`` over all directions, per direction [ms], and the results."""
     times = []
     results: list = []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         results = analyse(grasp, list(directions))
-        times.append((time.perf_counter() - t0) / len(directions))
+        times.append((CLOCK() - t0) / len(directions))
     return 1e3 * statistics.median(times), results
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--cpu", action="store_true", help="process CPU time, not wall time")
     args = parser.parse_args()
+    global CLOCK
+    if args.cpu:
+        CLOCK = time.process_time
     repeat = 1 if args.quick else 5
     print(f"# bench_contacts: {platform.machine()}, python {platform.python_version()}")
-    print(f"load average: {os.getloadavg()}")
+    print(f"load average: {os.getloadavg()}, clock: {'CPU' if args.cpu else 'wall'}")
     axes = np.vstack([np.eye(6)[i] * s for i in range(3) for s in (1.0, -1.0)])
     cases = [
         ("paper, 1 mm tips (centre), weight", paper_grasp_with_tips(1e-3), TASK_DIRECTIONS),

@@ -632,7 +632,15 @@ class RollingModel(EquilibriumModel):
         return points, frames, lam
 
     def contact_forces(self, state: State) -> Array:
-        """Contact forces in the current contact frames [N], shape (n, m)."""
+        """Contact forces in the current contact frames [N], shape (n, m).
+
+        The force of a contact is ``λ = F φ`` with ``F`` the orthonormal axes of its frame
+        (anchored or current), so its components are ``φ`` itself, except on the exact
+        planar rolling model, whose tangential force is ``κ φ_t`` (see :meth:`_current`);
+        :meth:`contact_forces_reference` computes ``Fᵀ λ`` contact by contact.
+        """
+        if not (self.planar_exact and self._roll_idx.size):
+            return state.phi
         _, frames, lam = self._current(state)
         fw = (state.rotation @ frames)[:, :, self.comp]  # (n, 3, m)
         return np.asarray((lam[:, None, :] @ fw)[:, 0, :])
