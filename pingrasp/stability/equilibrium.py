@@ -18,7 +18,8 @@ Path following on the exact model (:mod:`pingrasp.stability.model`):
 No silent branch jumps (issue 12). Every step is checked for continuity before it is
 accepted: the corrected point must lie near its predictor, the unit tangent may turn by at
 most ~25° (``_MIN_COS``), the number of negative eigenvalues of the reduced Hessian may
-change by at most one, and a margin may not fall by more than half in one step. A step in
+change by at most one, and a margin may not fall by more than half in one step unless the
+fall is smooth (as its slopes along the path predict, and positive on the way). A step in
 which an event changes sign is shortened until the sign change is bracketed tightly (no
 overshoot past the secant root), and the located root is verified to be a zero of a
 continuous event function (a jump inside the bracket means two branches: shorter step).
@@ -36,8 +37,14 @@ the step was shortened down to nothing.
 
 Speed: path points are "lazy" (the converged state keeps the last Newton iterate's
 tangent matrix; cone and joint events are exact, being functions of the state alone);
-both ends of a step that crosses an event are evaluated exactly, and an anchor found to be
-past an event makes the path back up one point.
+both ends of a step that crosses an event are evaluated exactly (unless only state-only
+events crossed and both stability margins are far above zero), and an anchor found to be
+past an event makes the path back up one point. Every point carries the slopes of its
+events along the path (a forward difference of the state-only events, no model
+evaluation; the stability margin's secant): the next step is aimed just past the first
+predicted root, so a limit is bracketed in one step instead of being approached by
+halving margins, and the event location starts from the cubic Hermite root of the step.
+The first step of a path is as long as allowed, with a short Newton budget (issue 12).
 """
 
 from __future__ import annotations
