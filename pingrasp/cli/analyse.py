@@ -6,6 +6,7 @@ Usage::
     pingrasp stiffness GRASP [--json]
     pingrasp analyse GRASP [--method equilibrium|incremental|linear|all]
                            [--direction Fx Fy Mz ...] [--json OUT] [--step N] [--no-weight]
+                           [--sensitivity NAME ...]
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ from typing import Any, TextIO
 import numpy as np
 from numpy.typing import NDArray
 
+from ..design.parameters import parse_parameter
+from ..design.sensitivity import MASS, GraspParameters, Sensitivity, sensitivity
 from ..exceptions import InputError, PinGraspError, SolverError
 from ..io.atomic import atomic_write_text
 from ..io.grasp_reader import GraspFile, load_grasp_file
@@ -95,6 +98,7 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
         )
     directions = request_directions(grasp, gf.directions, args.direction)
     step = {"step": args.step} if args.step is not None else {}
+    params = _sensitivity_parameters(grasp, methods, args.sensitivity)
     solvers = {  # every option checked before any solve
         name: request_solver(gf, grasp, name, step if name == "incremental" else {})
         for name in methods
@@ -112,6 +116,14 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
         raise SolverError("; ".join(f"{name}: {why}" for name, why in failed.items()))
     ran = tuple(m for m in methods if m in results)
     marks = _disagreements(grasp, results)
+    sens = (
+        [
+            sensitivity(grasp, d, params, result=r)
+            for d, r in zip(directions, results[ran[0]], strict=True)
+        ]
+        if params is not None
+        else []
+    )
     to_stdout = args.json == "-"
     if args.json is not None:
         payload = {
@@ -124,6 +136,8 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
             "failed": failed,
             "disagreements": {k: sorted(v) for k, v in marks.rows.items()},
         }
+        if sens:
+            payload["sensitivities"] = [x.to_dict() for x in sens]
         text = json.dumps(payload, indent=2)
         if to_stdout:
             print(text)
@@ -139,6 +153,8 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
             print(f"{name}: failed: {why}")
         for note in marks.notes:
             print(note)
+        if sens:
+            _print_sensitivities(grasp, sens, sys.stdout)
         if args.json is not None:
             print(f"results written to {args.json}")
     return 0
@@ -322,6 +338,40 @@ def _print_side_by_side(
     print_table(header, rows, out, right=right)
 
 
+def _sensitivity_parameters(
+    grasp: Grasp, methods: Sequence[str], names: Sequence[str] | None
+) -> GraspParameters | None:
+    """The parameters of ``--sensitivity`` (checked before any solve), or None."""
+    if not names:
+        return None
+    if tuple(methods) != ("equilibrium",):
+        raise InputError(
+            "--sensitivity", "needs the equilibrium method (the limit is differentiated there)"
+        )
+    return GraspParameters(grasp, names)
+
+
+def _print_sensitivities(grasp: Grasp, sens: Sequence[Sensitivity], out: TextIO) -> None:
+    """One row per direction: dα_max/dp of each parameter, or why there is none."""
+    names = list(sens[0].names)
+    print("", file=out)
+    print("sensitivities dalpha_max/dp [N per unit of p] (implicit differentiation):", file=out)
+    rows = []
+    for s in sens:
+        d = format_vector(s.result.direction)
+        if s.gradient is None:
+            rows.append([d, s.mode, *(["-"] * len(names)), str(s.reason)])
+        else:
+            rows.append([d, s.mode, *(f"{float(g):.6g}" for g in s.gradient), ""])
+    header = ["direction", "mode", *(f"{n} [{_unit(grasp, n)}]" for n in names), "note"]
+    print_table(header, rows, out, right=range(2, 2 + len(names)))
+
+
+def _unit(grasp: Grasp, name: str) -> str:
+    """The unit of a sensitivity parameter (``kg`` for the mass)."""
+    return "kg" if name == MASS else parse_parameter(grasp, name).unit
+
+
 def register(sub: Any) -> None:
     """Add the ``stiffness`` and ``analyse`` commands to the subparsers ``sub``."""
     grasp_help = "a TOML grasp file, or a shipped example name (paper_planar)"
@@ -352,5 +402,12 @@ def register(sub: Any) -> None:
     p.add_argument("--step", type=float, help="load step [N] of the incremental method")
     p.add_argument(
         "--no-weight", action="store_true", help="drop the base load (weight and load.wrench)"
+    )
+    p.add_argument(
+        "--sensitivity",
+        nargs="+",
+        metavar="NAME",
+        help="also print dalpha_max/dp for these parameters (gain, gain.<finger>, mu, "
+        "squeeze, compliance, contact.<finger>.<param>, mass, ...; equilibrium only)",
     )
     p.set_defaults(func=_cmd_analyse)

@@ -1,0 +1,398 @@
+"""Sensitivities of α_max to named grasp parameters (issue 18; docs/model.md, "Sensitivities").
+
+:func:`sensitivity` solves α_max along one direction (or takes a given result) and returns
+``dα_max/dp`` for the parameters of :mod:`pingrasp.design.parameters` plus ``mass``, by
+implicit differentiation of the equilibrium equations and the limiting event
+(:mod:`pingrasp.stability.sensitivity`), not by differences of α_max.
+
+The partial derivatives of the residual ``F`` and the event ``e`` at the fixed limit state:
+
+=========================  ===============================================================
+parameter                  ``∂F/∂p``, ``∂e/∂p`` (point tips, joints that are vector spaces)
+=========================  ===============================================================
+``gain*`` (joint j)        ``∂r_q,j/∂kp_j = (q − q₀)_j`` (``q_ref = q₀ + Kq⁻¹ J₀ᵀ λ₀``)
+``compliance*``            ``∂r_φ,k/∂c = −(φ_k − φ₀_k)`` (every analysed component)
+``mu*``                    ``∂e/∂μ_k = φ_n,k`` for the limiting cone (exact cone)
+``squeeze``, ``rms_force`` ``φ₀ ∝ p``: ``∂r_q/∂p = −Kq (q_ref − q₀)/p``, ``∂r_φ/∂p = Cs φ₀/p``
+``mass``                   ``∂r_X/∂m = −Bᵀ W₀/m`` (the base load taken as the weight m g)
+``contact.*``              central differences of ``F`` and ``e`` at the fixed state
+=========================  ===============================================================
+
+Rolling tips, coupled or non-vector joints and pyramid cones use the central differences
+for every parameter. The differences are of the *residual at a fixed state* (one model
+build per side, no solve), with relative step :data:`FD_STEP`; the tests check them
+against the analytic columns and against steps of half the size to 1e-7.
+
+α_max is not differentiable at a tie between two events, a bifurcation, a grasp unstable at
+rest or not holding its base load, at the search limit, and with 3D rolling tips (the limit
+depends on the path); the result then says why (:attr:`Sensitivity.reason`).
+
+A compliance of 0 (rigid tips) can only grow: its derivative there is the one-sided one
+(the residual is linear in the compliance, so the analytic column is that derivative).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..exceptions import InputError
+from ..model.grasp import Grasp
+from ..stability.model import EquilibriumModel
+from ..stability.result import StabilityResult, json_value
+from ..stability.rolling import RollingModel, make_model
+from ..stability.sensitivity import (
+    LimitPoint,
+    NotDifferentiable,
+    implicit_derivative,
+    limit_point,
+    residual,
+)
+from ..stability.solver import Solver, direction_6d, make_solver
+from .parameters import Parameter, Parameterisation
+
+Array = NDArray[np.float64]
+
+#: The extra parameter name: the object mass [kg] (the base load scales with it).
+MASS = "mass"
+#: Relative step of the central differences of the residual in a parameter (of
+#: ``max(|p|, 1)`` in the parameter's unit): truncation ~1e-10 relative, the IK of moved
+#: contacts converges far below its 1e-10 m tolerance (measured: columns with h and h/2
+#: agree to < 1e-8).
+FD_STEP = 1e-5
+
+
+class GraspParameters:
+    """Named parameters of :class:`Parameterisation` plus ``mass`` → a grasp.
+
+    Args:
+        base: the base grasp.
+        names: parameter names (:func:`pingrasp.design.parameters.valid_names`, and
+            ``"mass"``).
+
+    Raises:
+        UnknownNameError, InputError: as :class:`Parameterisation`; ``mass`` on a grasp
+            without a weight (mass 0 or no base load).
+    """
+
+    def __init__(self, base: Grasp, names: Sequence[str]) -> None:
+        if isinstance(names, str):
+            names = [names]
+        names = list(names)
+        if not names:
+            raise InputError("params", "expected at least one parameter name")
+        if names.count(MASS) > 1:
+            raise InputError("params", "'mass' is given twice")
+        other = [n for n in names if n != MASS]
+        self.base = base
+        self.names: tuple[str, ...] = tuple(names)
+        self.inner = Parameterisation(base, other) if other else None
+        if MASS in names and not (base.mass > 0 and np.any(base.base_load != 0)):
+            raise InputError(
+                "params", "mass: the grasp has no weight (give the object a mass and gravity)"
+            )
+
+    @property
+    def size(self) -> int:
+        """Number of parameters."""
+        return len(self.names)
+
+    def parameter(self, name: str) -> Parameter | None:
+        """The parsed :class:`Parameter` of a name (None for ``mass``)."""
+        if name == MASS or self.inner is None:
+            return None
+        return self.inner.parameters[self.inner.names.index(name)]
+
+    def base_values(self) -> Array:
+        """The base grasp's value of each parameter, shape (p,) (NaN: no single value)."""
+        inner = self.inner.base_values() if self.inner is not None else np.zeros(0)
+        out = np.empty(self.size)
+        it = iter(inner)
+        for i, name in enumerate(self.names):
+            out[i] = self.base.mass if name == MASS else next(it)
+        return out
+
+    def apply(self, values: ArrayLike) -> Grasp:
+        """The grasp for the given values (in :attr:`names` order)."""
+        v = np.asarray(values, dtype=float)
+        if v.shape != (self.size,):
+            raise InputError("values", f"expected {self.size} values {self.names}, got {v.shape}")
+        inner = [x for n, x in zip(self.names, v, strict=True) if n != MASS]
+        grasp = self.inner.apply(inner) if self.inner is not None else self.base
+        rolling = [c.rolling for c in self.base.contacts]
+        if [c.rolling for c in grasp.contacts] != rolling:
+            # moved contacts are rebuilt with the default (rolling tips): keep the base's
+            contacts = [
+                dataclasses.replace(c, rolling=r)
+                for c, r in zip(grasp.contacts, rolling, strict=True)
+            ]
+            grasp = grasp.replace(contacts=contacts)
+        if MASS in self.names:
+            mass = float(v[self.names.index(MASS)])
+            if not (np.isfinite(mass) and mass > 0):
+                raise InputError("mass", f"expected a mass > 0 kg, got {mass}")
+            scale = mass / self.base.mass
+            grasp = grasp.replace(base_load=np.asarray(self.base.base_load) * scale, mass=mass)
+        return grasp
+
+
+@dataclass(frozen=True)
+class Sensitivity:
+    """dα_max/dp along one direction.
+
+    Attributes:
+        names: parameter names, in order.
+        values: their values at the grasp, shape (p,).
+        alpha_max: α_max [N] (refined for state events: see ``alpha_refined``).
+        mode: the limit's mode (``slip``, ``instability``, ...).
+        gradient: dα_max/dp [N per unit of each parameter], shape (p,); None when
+            α_max is not differentiable.
+        reason: why there is no gradient ("not differentiable: ..."), else None.
+        event: the limiting event kind (``cone``, ``normal``, ``joint_lower``,
+            ``joint_upper``, ``fold``), or None.
+        partials: how each column ``∂F/∂p`` was obtained (``"analytic"`` or
+            ``"finite difference of the residual"``).
+        result: the solver's result.
+        alpha_refined: α at the refined limit point [N] (None without a gradient).
+    """
+
+    names: tuple[str, ...]
+    values: Array
+    alpha_max: float
+    mode: str
+    gradient: Array | None
+    reason: str | None
+    event: str | None
+    partials: tuple[str, ...]
+    result: StabilityResult = field(repr=False)
+    alpha_refined: float | None = None
+
+    @property
+    def differentiable(self) -> bool:
+        """True when :attr:`gradient` is a number."""
+        return self.gradient is not None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary (without the full result)."""
+        out: dict[str, Any] = {
+            "direction": json_value(self.result.direction),
+            "alpha_max": self.alpha_max,
+            "mode": self.mode,
+            "event": self.event,
+            "differentiable": self.differentiable,
+            "reason": self.reason,
+            "alpha_refined": self.alpha_refined,
+            "parameters": {},
+        }
+        for i, name in enumerate(self.names):
+            out["parameters"][name] = {
+                "value": float(self.values[i]),
+                "d_alpha_max": None if self.gradient is None else float(self.gradient[i]),
+                "partial": self.partials[i] if self.partials else None,
+            }
+        return out
+
+
+def _effective(params: GraspParameters, name: str, n_all: int, of: str) -> list[int]:
+    """Joints (``of="joint"``) or contacts a parameter sets, after more specific names."""
+    p = params.parameter(name)
+    base = params.base
+    if p is None:
+        return []
+    rank = {"all": 0, "finger": 1, "joint": 2}
+
+    def targets(q: Parameter) -> set[int]:
+        if of == "joint":
+            if q.scope == "all":
+                return set(range(n_all))
+            if q.scope == "finger":
+                return set(base.hand.finger(str(q.target)).v_indices)
+            return {list(base.hand.joint_names).index(str(q.target))}
+        if q.scope == "all":
+            return set(range(n_all))
+        return {list(base.fingers).index(str(q.target))}
+
+    own = targets(p)
+    for other in params.names:
+        q = params.parameter(other)
+        if q is not None and q.kind == p.kind and rank[q.scope] > rank[p.scope]:
+            own -= targets(q)
+    return sorted(own)
+
+
+def _analytic(model: EquilibriumModel) -> bool:
+    """The analytic columns apply: point model, joints that are vector spaces, exact cone."""
+    return (
+        type(model) is EquilibriumModel
+        and model._vector_q
+        and (model.grasp.cone == "exact" or model.m == 2)
+    )
+
+
+def partial_derivatives(
+    point: LimitPoint, params: GraspParameters, fd_step: float = FD_STEP, analytic: bool = True
+) -> tuple[Array, Array, tuple[str, ...]]:
+    """``∂F/∂p`` (N, p) and ``∂e/∂p`` (p,) at the limit point, and how each was found.
+
+    Args:
+        point: the limit point of the base grasp (:func:`limit_point`).
+        params: the parameters.
+        fd_step: relative step of the central differences (see :data:`FD_STEP`).
+        analytic: use the analytic columns where they apply (False: differences for all,
+            the check of the analytic ones).
+    """
+    model = point.model
+    grasp = params.base
+    n = model.size
+    sx, sq, sf = model.slices
+    values = params.base_values()
+    f_p = np.zeros((n, params.size))
+    e_p = np.zeros(params.size)
+    how: list[str] = []
+    use = analytic and _analytic(model)
+    state = point.state
+    for j, name in enumerate(params.names):
+        p = params.parameter(name)
+        kind = MASS if p is None else p.kind
+        if use and kind == "gain":
+            idx = _effective(params, name, model.nv, "joint")
+            f_p[sq.start + np.asarray(idx, dtype=int), j] = (state.q - model.q0)[idx]
+        elif use and kind == "compliance":
+            for k in _effective(params, name, model.n, "contact"):
+                rows = slice(sf.start + k * model.m, sf.start + (k + 1) * model.m)
+                f_p[rows, j] = -(state.phi[k] - model.phi0[k])
+        elif use and kind == "mu":
+            if point.kind == "cone" and point.index in _effective(params, name, model.n, "contact"):
+                e_p[j] = float(model.contact_forces(state)[point.index, -1])
+        elif use and kind in ("squeeze", "rms_force") and values[j] > 0:
+            f_p[sq, j] = -model.kq * (model.q_ref - model.q0) / values[j]
+            f_p[sf, j] = (model.cs * model.phi0).ravel() / values[j]
+        elif use and kind == MASS:
+            f_p[sx, j] = -model.B.T @ np.asarray(grasp.base_load) / grasp.mass
+        else:
+            f_p[:, j], e_p[j] = _difference(point, params, values, j, fd_step)
+            how.append("finite difference of the residual")
+            continue
+        if model.inactive_idx.size:
+            f_p[model.inactive_idx, j] = 0.0
+        how.append("analytic")
+    return f_p, e_p, tuple(how)
+
+
+def _difference(
+    point: LimitPoint, params: GraspParameters, values: Array, j: int, fd_step: float
+) -> tuple[Array, float]:
+    """Central differences of ``F`` and ``e`` in parameter j at the fixed limit state."""
+    if not np.isfinite(values[j]):
+        raise InputError(
+            "params", f"{params.names[j]}: the grasp has no single value to differentiate at"
+        )
+    h = fd_step * max(abs(float(values[j])), 1.0)
+    q = params.parameter(params.names[j])
+    positive = q is None or q.kind != "contact"  # sizes, gains, μ, compliance, mass >= 0
+    out = []
+    for sign in (1.0, -1.0):
+        v = values.copy()
+        v[j] += sign * h
+        if positive and v[j] < 0:
+            v[j] = 0.0  # a compliance of 0: a one-sided difference (F is linear in it)
+        g = params.apply(v)
+        m = make_model(g)
+        if type(m) is not type(point.model):
+            raise InputError(
+                "params",
+                f"{params.names[j]}: the model changes kind at this value (rolling tips "
+                "switch to fixed contacts when compliant in shear); not differentiable",
+            )
+        w = np.asarray(g.base_load) + point.alpha * point.direction
+        out.append((v[j], residual(m, point.state, w), point.event_value(m, _anchored(m, point))))
+    (a, fa, ea), (b, fb, eb) = out
+    return (fa - fb) / (a - b), (ea - eb) / (a - b)
+
+
+def _anchored(model: EquilibriumModel, point: LimitPoint) -> Any:
+    if isinstance(model, RollingModel):
+        return model.anchored_at(point.state)
+    return point.state
+
+
+def sensitivity(
+    grasp: Grasp,
+    direction: ArrayLike,
+    params: Sequence[str] | GraspParameters,
+    *,
+    result: StabilityResult | None = None,
+    solver: Solver | None = None,
+    **options: Any,
+) -> Sensitivity:
+    """dα_max/dp of the equilibrium solver's α_max along ``direction``.
+
+    Args:
+        grasp: the grasp.
+        direction: wrench direction (planar ``(Fx, Fy, Mz)`` or 6D), normalised.
+        params: parameter names (see :class:`GraspParameters`) or the parameters.
+        result: the equilibrium result along ``direction`` if already solved.
+        solver: an equilibrium solver of ``grasp`` to reuse (its base load is settled
+            once for every direction).
+        **options: equilibrium solver options (when it is built here).
+
+    Returns:
+        The gradient, or the reason there is none (:class:`Sensitivity`).
+
+    Raises:
+        InputError, UnknownNameError: a bad direction or parameter name.
+    """
+    gp = params if isinstance(params, GraspParameters) else GraspParameters(grasp, params)
+    if gp.base is not grasp:
+        raise InputError("params", "the parameters are of another grasp")
+    values = gp.base_values()
+    if result is None:
+        d6 = direction_6d(grasp, direction)
+        if solver is None:
+            solver = make_solver(grasp, "equilibrium", **options)
+        elif solver.method != "equilibrium":
+            raise InputError(
+                "solver", f"sensitivities need the equilibrium method, got {solver.method}"
+            )
+        result = solver.solve(d6)
+    point = limit_point(grasp, result)
+    if isinstance(point, NotDifferentiable):
+        return Sensitivity(
+            gp.names, values, result.alpha_max, result.mode, None, point.reason, None, (), result
+        )
+    bad = [n for n, v in zip(gp.names, values, strict=True) if not np.isfinite(v)]
+    if bad:
+        raise InputError(
+            "params", f"{bad}: the grasp has no single value of these to differentiate at"
+        )
+    f_p, e_p, how = partial_derivatives(point, gp)
+    grad = implicit_derivative(point, f_p, e_p)
+    return Sensitivity(
+        gp.names,
+        values,
+        result.alpha_max,
+        result.mode,
+        grad,
+        None,
+        point.kind,
+        how,
+        result,
+        alpha_refined=point.alpha,
+    )
+
+
+def sensitivities(
+    grasp: Grasp,
+    directions: Iterable[ArrayLike],
+    params: Sequence[str],
+    **options: Any,
+) -> list[Sensitivity]:
+    """:func:`sensitivity` for several directions, one solver (the base load settled once)."""
+    gp = GraspParameters(grasp, params)
+    solver = make_solver(grasp, "equilibrium", **options)
+    return [sensitivity(grasp, d, gp, solver=solver) for d in directions]
