@@ -23,8 +23,8 @@ import numpy as np
 import pytest
 from canonical import FINGER1, FINGER2, INDEX, THUMB, allegro, paper
 
+from pingrasp.design.grasp_parameters import GraspParameters
 from pingrasp.design.sensitivity import (
-    GraspParameters,
     partial_derivatives,
     sensitivities,
     sensitivity,
@@ -277,6 +277,21 @@ def test_sensitivities_share_one_solver_and_serialise() -> None:
     assert d["parameters"]["mass"]["d_alpha_max"] == pytest.approx(-11.6094718, rel=1e-6)
 
 
+def test_pose_offsets_match_differences() -> None:
+    # the object moved in the hand (fingers re-solved by IK): residual differences
+    check(paper(), (-S2, -S2, 0.0), ["pose.x", "pose.y", "pose.rz"], "slip", "cone")
+
+
+def test_pose_offset_moves_object_and_contacts_together() -> None:
+    grasp = paper()
+    moved = GraspParameters(grasp, ["pose.x", "pose.rz"]).apply([0.002, 0.01])
+    np.testing.assert_allclose(moved.pose.position - grasp.pose.position, [0.002, 0, 0])
+    for c0, c1 in zip(grasp.contacts, moved.contacts, strict=True):
+        tip = moved.hand.point_position(moved.q, moved.hand.finger(c1.finger), c1.local_point)
+        # the finger's contact point is on the moved material point (IK tolerance 1e-10 m)
+        assert np.linalg.norm(tip - moved.pose.transform_point(c0.point)) < 1e-9
+
+
 def test_bad_parameters_name_the_field() -> None:
     with pytest.raises(UnknownNameError, match="params"):
         sensitivity(paper(), [1.0, 0, 0], ["gains"])
@@ -284,6 +299,10 @@ def test_bad_parameters_name_the_field() -> None:
         sensitivity(paper(weight=False), [1.0, 0, 0], ["mass"])
     with pytest.raises(InputError, match="direction"):
         sensitivity(paper(), [0.0, 0.0, 0.0], ["gain"])
+    with pytest.raises(InputError, match=r"pose\.z: a planar grasp"):
+        sensitivity(paper(), [1.0, 0, 0], ["pose.z"])
+    with pytest.raises(UnknownNameError, match=r"pose\.q"):
+        sensitivity(paper(), [1.0, 0, 0], ["pose.q"])
 
 
 def test_direction_is_normalised_like_the_solver() -> None:

@@ -109,6 +109,7 @@ def _parser() -> argparse.ArgumentParser:
     from .hands import register as register_hands
     from .paper import register as register_paper
     from .quality import register as register_quality
+    from .robust import register as register_robust
     from .select import register as register_select
     from .simulate import register as register_simulate
     from .view import register as register_view
@@ -121,6 +122,7 @@ def _parser() -> argparse.ArgumentParser:
     register_view(sub)
     register_quality(sub)
     register_simulate(sub)
+    register_robust(sub)
     return parser
 
 

@@ -21,8 +21,9 @@ from typing import Any, TextIO
 import numpy as np
 from numpy.typing import NDArray
 
+from ..design.grasp_parameters import MASS, GraspParameters
 from ..design.parameters import parse_parameter
-from ..design.sensitivity import MASS, GraspParameters, Sensitivity, sensitivity
+from ..design.sensitivity import Sensitivity, sensitivity
 from ..exceptions import InputError, PinGraspError, SolverError
 from ..io.atomic import atomic_write_text
 from ..io.grasp_reader import GraspFile, load_grasp_file

@@ -15,7 +15,7 @@ parameter                  ``∂F/∂p``, ``∂e/∂p`` (point tips, joints that
 ``mu*``                    ``∂e/∂μ_k = φ_n,k`` for the limiting cone (exact cone)
 ``squeeze``, ``rms_force`` ``φ₀ ∝ p``: ``∂r_q/∂p = −Kq (q_ref − q₀)/p``, ``∂r_φ/∂p = Cs φ₀/p``
 ``mass``                   ``∂r_X/∂m = −Bᵀ W₀/m`` (the base load taken as the weight m g)
-``contact.*``              central differences of ``F`` and ``e`` at the fixed state
+``contact.*``, ``pose.*``  central differences of ``F`` and ``e`` at the fixed state
 =========================  ===============================================================
 
 Rolling tips, coupled or non-vector joints and pyramid cones use the central differences
@@ -33,7 +33,6 @@ A compliance of 0 (rigid tips) can only grow: its derivative there is the one-si
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -54,91 +53,16 @@ from ..stability.sensitivity import (
     residual,
 )
 from ..stability.solver import Solver, direction_6d, make_solver
-from .parameters import Parameter, Parameterisation
+from .grasp_parameters import MASS, GraspParameters
+from .parameters import Parameter
 
 Array = NDArray[np.float64]
 
-#: The extra parameter name: the object mass [kg] (the base load scales with it).
-MASS = "mass"
 #: Relative step of the central differences of the residual in a parameter (of
 #: ``max(|p|, 1)`` in the parameter's unit): truncation ~1e-10 relative, the IK of moved
 #: contacts converges far below its 1e-10 m tolerance (measured: columns with h and h/2
 #: agree to < 1e-8).
 FD_STEP = 1e-5
-
-
-class GraspParameters:
-    """Named parameters of :class:`Parameterisation` plus ``mass`` → a grasp.
-
-    Args:
-        base: the base grasp.
-        names: parameter names (:func:`pingrasp.design.parameters.valid_names`, and
-            ``"mass"``).
-
-    Raises:
-        UnknownNameError, InputError: as :class:`Parameterisation`; ``mass`` on a grasp
-            without a weight (mass 0 or no base load).
-    """
-
-    def __init__(self, base: Grasp, names: Sequence[str]) -> None:
-        if isinstance(names, str):
-            names = [names]
-        names = list(names)
-        if not names:
-            raise InputError("params", "expected at least one parameter name")
-        if names.count(MASS) > 1:
-            raise InputError("params", "'mass' is given twice")
-        other = [n for n in names if n != MASS]
-        self.base = base
-        self.names: tuple[str, ...] = tuple(names)
-        self.inner = Parameterisation(base, other) if other else None
-        if MASS in names and not (base.mass > 0 and np.any(base.base_load != 0)):
-            raise InputError(
-                "params", "mass: the grasp has no weight (give the object a mass and gravity)"
-            )
-
-    @property
-    def size(self) -> int:
-        """Number of parameters."""
-        return len(self.names)
-
-    def parameter(self, name: str) -> Parameter | None:
-        """The parsed :class:`Parameter` of a name (None for ``mass``)."""
-        if name == MASS or self.inner is None:
-            return None
-        return self.inner.parameters[self.inner.names.index(name)]
-
-    def base_values(self) -> Array:
-        """The base grasp's value of each parameter, shape (p,) (NaN: no single value)."""
-        inner = self.inner.base_values() if self.inner is not None else np.zeros(0)
-        out = np.empty(self.size)
-        it = iter(inner)
-        for i, name in enumerate(self.names):
-            out[i] = self.base.mass if name == MASS else next(it)
-        return out
-
-    def apply(self, values: ArrayLike) -> Grasp:
-        """The grasp for the given values (in :attr:`names` order)."""
-        v = np.asarray(values, dtype=float)
-        if v.shape != (self.size,):
-            raise InputError("values", f"expected {self.size} values {self.names}, got {v.shape}")
-        inner = [x for n, x in zip(self.names, v, strict=True) if n != MASS]
-        grasp = self.inner.apply(inner) if self.inner is not None else self.base
-        rolling = [c.rolling for c in self.base.contacts]
-        if [c.rolling for c in grasp.contacts] != rolling:
-            # moved contacts are rebuilt with the default (rolling tips): keep the base's
-            contacts = [
-                dataclasses.replace(c, rolling=r)
-                for c, r in zip(grasp.contacts, rolling, strict=True)
-            ]
-            grasp = grasp.replace(contacts=contacts)
-        if MASS in self.names:
-            mass = float(v[self.names.index(MASS)])
-            if not (np.isfinite(mass) and mass > 0):
-                raise InputError("mass", f"expected a mass > 0 kg, got {mass}")
-            scale = mass / self.base.mass
-            grasp = grasp.replace(base_load=np.asarray(self.base.base_load) * scale, mass=mass)
-        return grasp
 
 
 @dataclass(frozen=True)
@@ -258,7 +182,7 @@ def partial_derivatives(
     state = point.state
     for j, name in enumerate(params.names):
         p = params.parameter(name)
-        kind = MASS if p is None else p.kind
+        kind = name if p is None else p.kind  # "mass" or "pose.<axis>"
         if use and kind == "gain":
             idx = _effective(params, name, model.nv, "joint")
             f_p[sq.start + np.asarray(idx, dtype=int), j] = (state.q - model.q0)[idx]
@@ -294,7 +218,8 @@ def _difference(
         )
     h = fd_step * max(abs(float(values[j])), 1.0)
     q = params.parameter(params.names[j])
-    positive = q is None or q.kind != "contact"  # sizes, gains, μ, compliance, mass >= 0
+    name = params.names[j]
+    positive = name == MASS or (q is not None and q.kind != "contact")  # sizes, gains, μ, ... >= 0
     out = []
     for sign in (1.0, -1.0):
         v = values.copy()
