@@ -71,3 +71,17 @@ def test_identical_rows_on_pool_serial_and_dask(dask_executor: Executor) -> None
     modes = {r["mode"] for r in serial}
     assert "unreachable" in modes and modes & {"slip", "instability"}
     assert executor_workers(dask_executor) == 2  # chunk sizing sees the cluster's threads
+
+
+def test_robustness_on_dask_equals_serial(dask_executor: Executor) -> None:
+    """Issue 18: the robustness sampling runs on the Dask executor like a sweep."""
+    from pingrasp.design.robust import robustness
+
+    grasp = cs.paper_grasp(weight=False)
+    spec = ["mu=uniform(0.9,1.1)", "gain=lognormal(5,0.05)"]
+    dirs = cs.TASK_DIRECTIONS[:2]
+    serial = robustness(grasp, spec, dirs, 6.0, 8, executor=SerialExecutor(), first_order=False)
+    dask = robustness(grasp, spec, dirs, 6.0, 8, executor=dask_executor, first_order=False)
+    for a, b in zip(serial.directions, dask.directions, strict=True):
+        assert (a.alpha == b.alpha).all()
+        assert a.probability == b.probability
