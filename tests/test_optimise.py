@@ -175,3 +175,38 @@ def test_cli_optimise(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
     assert worst == pytest.approx(data["worst_alpha"], abs=1e-8)
     assert main(["optimise", "paper_planar", "--param", "gain=2:12:3", "--jobs", "1"]) == 2
     assert "LO:HI" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_gradient_search_beats_the_derivative_free_one_with_fewer_solves(
+    best: OptimisationResult,
+) -> None:
+    """Issue 18 item 2: the documented paper optimisation (docs/selection.md, "The
+    optimiser"), the same design (8 Sobol points + the base grasp), one local search.
+
+    Measured: Nelder-Mead 15.1430 N with 48 grasps / 288 solves; the trust-region gradient
+    search 15.1609 N with 22 grasps / 138 solves. The optimum sits next to a jump of
+    α_max along (−1, −1)/√2 (a fold appears on the path: α_max falls from 21.5 to 12 N),
+    approached by the trust region from the side that holds.
+    """
+    grad = optimise(
+        BUILD,
+        BOUNDS,
+        cs.TASK_DIRECTIONS,
+        executor=SerialExecutor(),
+        **{**SETTINGS, "local": "gradient"},
+    )
+    assert grad.worst_alpha >= best.worst_alpha - 1e-9
+    assert grad.solves < best.solves
+    # the optimum is checked by the solver called directly on the returned grasp
+    direct = min(max_disturbance(grad.grasp, d).alpha_max for d in cs.TASK_DIRECTIONS)
+    assert grad.worst_alpha == pytest.approx(direct, abs=1e-9)
+    for name, v in grad.params.items():
+        assert BOUNDS[name][0] <= v <= BOUNDS[name][1]
+
+
+def test_gradient_search_needs_an_alpha_objective() -> None:
+    with pytest.raises(InputError, match="local: gradient needs the equilibrium method"):
+        optimise(BUILD, BOUNDS, cs.TASK_DIRECTIONS, "energy", local="gradient", progress=False)
+    with pytest.raises(InputError, match="local: slsqp needs"):
+        optimise(BUILD, BOUNDS, cs.TASK_DIRECTIONS, method="linear", local="slsqp", progress=False)

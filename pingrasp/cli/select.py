@@ -10,7 +10,7 @@ Usage::
                    [--max-points N]
     pingrasp optimise GRASP --param NAME=LO:HI ... [--task TASK.toml | --direction C ...]
                    [--objective worst|margin|energy|METRIC] [--threshold T] [--method M]
-                   [--samples K] [--seed S] [--starts N] [--local nelder-mead|powell]
+                   [--samples K] [--seed S] [--starts N] [--local nelder-mead|powell|gradient|slsqp]
                    [--maxfev N] [--jobs N] [--dask ADDRESS] [--out FILE.json]
                    [--save-grasp FILE.toml]
 
@@ -164,7 +164,10 @@ def register(subparsers: Any) -> list[argparse.ArgumentParser]:
     opt.add_argument("--seed", type=_SEED, default=0, help="design seed (0)")
     opt.add_argument("--starts", type=positive_int, default=2, help="local searches (2)")
     opt.add_argument(
-        "--local", choices=("nelder-mead", "powell"), default="nelder-mead", help="local method"
+        "--local",
+        choices=("nelder-mead", "powell", "gradient", "slsqp"),
+        default="nelder-mead",
+        help="local method (gradient, slsqp: with the sensitivities of alpha_max)",
     )
     opt.add_argument(
         "--maxfev", type=positive_int, default=120, help="evaluations per local search (120)"

@@ -69,7 +69,13 @@ OBJECTIVES: tuple[str, ...] = ("worst", "margin", "energy")
 METRIC_OBJECTIVES: tuple[str, ...] = tuple(n for n in quality.CLASSICAL if n != "force_closure")
 #: Objective value of a point whose metric cannot be computed (below any metric's value).
 METRIC_PENALTY = -1e9
-LOCAL_METHODS: tuple[str, ...] = ("nelder-mead", "powell")
+LOCAL_METHODS: tuple[str, ...] = ("nelder-mead", "powell", "slsqp", "gradient")
+#: Gradient search ("gradient"): initial and largest trust-region half-width (unit box).
+TRUST_START = 0.1
+TRUST_MAX = 0.5
+#: Forward-difference step (unit-box coordinates) of a direction whose α_max is not
+#: differentiable at an iterate of the gradient search (issue 18).
+GRADIENT_FALLBACK_STEP = 1e-4
 #: Objective value of a point that cannot be built or analysed (below any real value).
 PENALTY = -1.0
 #: Initial simplex size of Nelder-Mead, as a fraction of each parameter's range.
@@ -270,8 +276,41 @@ def _local_search(
     xatol: float,
     fatol: float,
 ) -> LocalSearch:
-    """A task: one bounded derivative-free search from ``start`` (unit-box coordinates)."""
+    """A task: one bounded search from ``start`` (unit-box coordinates).
+
+    Derivative-free (Nelder-Mead, Powell), or ``"slsqp"``: the gradient search of
+    :func:`_gradient_search`.
+    """
     build = _cached_build(token, payload)
+    if local == "slsqp":
+        return _gradient_search(
+            build,
+            names,
+            lows,
+            highs,
+            start,
+            directions,
+            options,
+            fallbacks,
+            objective,
+            maxfev,
+            fatol,
+        )
+    if local == "gradient":
+        return _trust_region_search(
+            build,
+            names,
+            lows,
+            highs,
+            start,
+            directions,
+            options,
+            fallbacks,
+            objective,
+            maxfev,
+            xatol,
+            fatol,
+        )
     lo, hi = np.asarray(lows, dtype=float), np.asarray(highs, dtype=float)
     span = np.where(hi > lo, hi - lo, 1.0)
     seen: dict[tuple[float, ...], Trial] = {start.values: start}
@@ -329,6 +368,249 @@ def _local_search(
         solves,
         str(res.message),
         best,
+    )
+
+
+def _gradient_trial(
+    build: Any,
+    names: Sequence[str],
+    x: tuple[float, ...],
+    directions: Array,
+    options: Mapping[str, Any],
+    fallbacks: Sequence[Mapping[str, Any]],
+    objective: Objective,
+    span: Array,
+) -> tuple[Trial, Array, Array]:
+    """(trial, α − threshold per direction (k,), their gradients in the unit box (k, p)).
+
+    One equilibrium solve per direction and its sensitivity (implicit differentiation,
+    :func:`pingrasp.design.sensitivity.sensitivity`); a direction that is not
+    differentiable there gets forward differences of its α_max (p more solves, counted).
+    A grasp that fails at rest has α = 0 and no gradient (flat).
+    """
+    from .grasp_parameters import GraspParameters
+    from .sensitivity import sensitivity
+
+    k, p = directions.shape[0], len(names)
+    thr = np.asarray(objective.thresholds if objective.kind == "margin" else [0.0] * k)
+    grasp, mode, message = build_grasp(build, dict(zip(names, x, strict=True)))
+    if grasp is None:
+        pen = np.full(k, objective.penalty)
+        return (
+            Trial(x, objective.penalty, float("nan"), (mode,) * k, 0, message),
+            pen,
+            np.zeros((k, p)),
+        )
+    gp = GraspParameters(build.base, list(names))
+    solves = 0
+    alpha = np.zeros(k)
+    grads = np.zeros((k, p))
+    modes: list[str] = []
+    for attempt in [dict(options)] + [{**options, **f} for f in fallbacks]:
+        try:
+            results = analyse(grasp, list(directions), method="equilibrium", **attempt)
+            break
+        except SolverError as exc:
+            error = str(exc)
+    else:
+        pen = np.full(k, objective.penalty)
+        return (
+            Trial(x, objective.penalty, float("nan"), ("solver_error",) * k, 0, error),
+            pen,
+            grads,
+        )
+    solves += k
+    for j, r in enumerate(results):
+        modes.append(r.mode)
+        if r.mode in FAILED_AT_REST:
+            continue
+        alpha[j] = r.alpha_max
+        sens = sensitivity(grasp, directions[j], gp, result=r, at=x)
+        if sens.gradient is not None:
+            grads[j] = sens.gradient * span
+            continue
+        for i in range(p):  # not differentiable here: forward differences of α_max
+            u = np.array(x, dtype=float)
+            u[i] += GRADIENT_FALLBACK_STEP * span[i]
+            g2, _, _ = build_grasp(build, dict(zip(names, map(float, u), strict=True)))
+            solves += 1
+            if g2 is None:
+                continue
+            try:
+                a2 = analyse(g2, [directions[j]], method="equilibrium", **options)[0]
+            except SolverError:
+                continue
+            a2v = 0.0 if a2.mode in FAILED_AT_REST else a2.alpha_max
+            grads[j, i] = (a2v - alpha[j]) / GRADIENT_FALLBACK_STEP
+    margin = alpha - thr
+    value = float(np.min(margin))
+    return Trial(x, value, float(np.min(alpha)), tuple(modes), solves), margin, grads
+
+
+class _Budget(Exception):
+    """The gradient search used its evaluations."""
+
+
+def _gradient_search(
+    build: Any,
+    names: Sequence[str],
+    lows: Sequence[float],
+    highs: Sequence[float],
+    start: Trial,
+    directions: Array,
+    options: Mapping[str, Any],
+    fallbacks: Sequence[Mapping[str, Any]],
+    objective: Objective,
+    maxfev: int,
+    fatol: float,
+) -> LocalSearch:
+    """SLSQP on the epigraph form ``max t s.t. α_d(p) − threshold_d ≥ t`` (issue 18).
+
+    Unit-box coordinates ``u`` with bounds [0, 1]; the constraint Jacobian comes from the
+    sensitivities of every direction (:func:`_gradient_trial`), so one iterate costs one
+    solve per direction plus its implicit derivative. At most ``maxfev`` iterates.
+    """
+    if objective.kind not in ("worst", "margin"):
+        raise InputError("local", "slsqp needs the objective 'worst' or 'margin'")
+    if not hasattr(build, "base") or not hasattr(build, "names"):
+        raise InputError("local", "slsqp needs a Parameterisation as the build function")
+    lo, hi = np.asarray(lows, dtype=float), np.asarray(highs, dtype=float)
+    span = np.where(hi > lo, hi - lo, 1.0)
+    p = lo.size
+    cache: dict[tuple[float, ...], tuple[Trial, Array, Array]] = {}
+    solves = 0
+
+    def at(u: Array) -> tuple[Trial, Array, Array]:
+        nonlocal solves
+        x = tuple(float(v) for v in np.clip(lo + np.clip(u[:p], 0.0, 1.0) * span, lo, hi))
+        hit = cache.get(x)
+        if hit is None:
+            if len(cache) >= maxfev:
+                raise _Budget
+            hit = _gradient_trial(build, names, x, directions, options, fallbacks, objective, span)
+            cache[x] = hit
+            solves += hit[0].solves
+        return hit
+
+    u0 = (np.asarray(start.values) - lo) / span
+    _, m0, _ = at(u0)
+    x0 = np.concatenate([u0, [float(np.min(m0))]])
+    message = ""
+    try:
+        res = minimize(
+            lambda z: -z[-1],
+            x0,
+            jac=lambda z: np.concatenate([np.zeros(p), [-1.0]]),
+            method="SLSQP",
+            bounds=[(0.0, 1.0)] * p + [(None, None)],
+            constraints=[
+                {
+                    "type": "ineq",
+                    "fun": lambda z: at(z)[1] - z[-1],
+                    "jac": lambda z: np.hstack([at(z)[2], -np.ones((directions.shape[0], 1))]),
+                }
+            ],
+            options={"maxiter": maxfev, "ftol": fatol},
+        )
+        message = str(res.message)
+    except _Budget:
+        message = f"stopped after maxfev = {maxfev} iterates"
+    trials = [t for t, _, _ in cache.values()]
+    best = max([start, *trials], key=lambda e: (e.value, [-abs(v) for v in e.values]))
+    return LocalSearch(
+        start.values,
+        start.value,
+        best.values,
+        best.value,
+        len([t for t in trials if t.values != start.values]),
+        solves,
+        message,
+        best,
+    )
+
+
+def _trust_region_search(
+    build: Any,
+    names: Sequence[str],
+    lows: Sequence[float],
+    highs: Sequence[float],
+    start: Trial,
+    directions: Array,
+    options: Mapping[str, Any],
+    fallbacks: Sequence[Mapping[str, Any]],
+    objective: Objective,
+    maxfev: int,
+    xatol: float,
+    fatol: float,
+) -> LocalSearch:
+    """Trust-region sequential linear programming on the epigraph form (issue 18).
+
+    At an iterate ``u`` (unit box) with margins ``m_d`` and their gradients ``g_d`` (the
+    sensitivities, :func:`_gradient_trial`), the step solves the linear program
+    ``max s  s.t.  m_d + g_d·δ ≥ s (every d), 0 ≤ u + δ ≤ 1, |δ_i| ≤ Δ`` (HiGHS). The step
+    is taken when the true ``min_d m_d`` rises by at least a tenth of the predicted rise
+    (the trust region ``Δ`` doubles when it rises by three quarters), else ``Δ`` shrinks
+    fourfold: a kink (another direction becoming the worst) and a jump of α_max (a fold
+    appearing on the path, α_max falls discontinuously) are approached from the side that
+    holds. Stops when ``Δ < xatol``, the predicted rise is below ``fatol`` or after
+    ``maxfev`` iterates.
+    """
+    from scipy.optimize import linprog
+
+    if objective.kind not in ("worst", "margin"):
+        raise InputError("local", "gradient needs the objective 'worst' or 'margin'")
+    if not hasattr(build, "base") or not hasattr(build, "names"):
+        raise InputError("local", "gradient needs a Parameterisation as the build function")
+    lo, hi = np.asarray(lows, dtype=float), np.asarray(highs, dtype=float)
+    span = np.where(hi > lo, hi - lo, 1.0)
+    p, k = lo.size, directions.shape[0]
+
+    def values(u: Array) -> tuple[float, ...]:
+        return tuple(float(v) for v in np.clip(lo + np.clip(u, 0.0, 1.0) * span, lo, hi))
+
+    u = (np.asarray(start.values) - lo) / span
+    trial, m, g = _gradient_trial(
+        build, names, values(u), directions, options, fallbacks, objective, span
+    )
+    solves, evaluations = trial.solves, 0
+    best = trial
+    radius = TRUST_START
+    message = f"stopped after maxfev = {maxfev} iterates"
+    while evaluations < maxfev:
+        value = float(np.min(m))
+        # variables (δ, s): minimise −s; rows: s − g_d·δ ≤ m_d
+        c = np.zeros(p + 1)
+        c[-1] = -1.0
+        a_ub = np.hstack([-g, np.ones((k, 1))])
+        bounds = [(max(-radius, -ui), min(radius, 1.0 - ui)) for ui in u] + [(None, None)]
+        lp = linprog(c, A_ub=a_ub, b_ub=m, bounds=bounds, method="highs")
+        if lp.status != 0:
+            message = f"the step's linear program failed: {lp.message}"
+            break
+        step, predicted = lp.x[:p], float(lp.x[-1]) - value
+        if predicted < fatol:
+            message = f"predicted rise below fatol = {fatol:g}"
+            break
+        u_new = np.clip(u + step, 0.0, 1.0)
+        t_new, m_new, g_new = _gradient_trial(
+            build, names, values(u_new), directions, options, fallbacks, objective, span
+        )
+        evaluations += 1
+        solves += t_new.solves
+        rise = float(np.min(m_new)) - value
+        if rise >= 0.1 * predicted:
+            u, m, g = u_new, m_new, g_new
+            if t_new.value > best.value:
+                best = t_new
+            if rise >= 0.75 * predicted:
+                radius = min(2.0 * radius, TRUST_MAX)
+        else:
+            radius *= 0.25
+        if radius < xatol:
+            message = f"trust region below xatol = {xatol:g}"
+            break
+    return LocalSearch(
+        start.values, start.value, best.values, best.value, evaluations, solves, message, best
     )
 
 
@@ -511,7 +793,11 @@ def optimise(
         samples: its number of points.
         seed: its seed.
         starts: local searches, from the best distinct design points.
-        local: ``"nelder-mead"`` or ``"powell"`` (both bounded, derivative-free).
+        local: ``"nelder-mead"`` or ``"powell"`` (both bounded, derivative-free), or
+            ``"slsqp"``: bounded SLSQP on the epigraph form with the sensitivities of
+            α_max, or ``"gradient"``: trust-region sequential linear programming on the
+            same form (:func:`_trust_region_search`; issue 18; equilibrium method,
+            objectives ``"worst"``/``"margin"``).
         maxfev: objective evaluations per local search at most.
         xatol: tolerance on the parameters, as a fraction of each range.
         fatol: tolerance on the objective ([N] or [J]).
@@ -548,6 +834,13 @@ def optimise(
         raise UnknownNameError("method", method, list(METHODS), what="method")
     if local not in LOCAL_METHODS:
         raise UnknownNameError("local", local, LOCAL_METHODS, what="local method")
+    if local in ("slsqp", "gradient") and (
+        method != "equilibrium" or objective not in ("worst", "margin")
+    ):
+        raise InputError(
+            "local",
+            f"{local} needs the equilibrium method and the objective 'worst' or 'margin'",
+        )
     for key, val in (("samples", samples), ("starts", starts), ("maxfev", maxfev)):
         if isinstance(val, bool) or not isinstance(val, int) or val < 1:
             raise InputError(key, f"expected a positive integer, got {val!r}")

@@ -159,22 +159,29 @@ def _analytic(model: EquilibriumModel) -> bool:
 
 
 def partial_derivatives(
-    point: LimitPoint, params: GraspParameters, fd_step: float = FD_STEP, analytic: bool = True
+    point: LimitPoint,
+    params: GraspParameters,
+    fd_step: float = FD_STEP,
+    analytic: bool = True,
+    values: ArrayLike | None = None,
 ) -> tuple[Array, Array, tuple[str, ...]]:
     """``∂F/∂p`` (N, p) and ``∂e/∂p`` (p,) at the limit point, and how each was found.
 
     Args:
-        point: the limit point of the base grasp (:func:`limit_point`).
+        point: the limit point of the grasp ``params.apply(values)`` (:func:`limit_point`).
         params: the parameters.
         fd_step: relative step of the central differences (see :data:`FD_STEP`).
         analytic: use the analytic columns where they apply (False: differences for all,
             the check of the analytic ones).
+        values: the parameter values of the point's grasp (default: the base grasp's).
     """
     model = point.model
-    grasp = params.base
+    grasp = model.grasp
     n = model.size
     sx, sq, sf = model.slices
-    values = params.base_values()
+    values = (
+        params.base_values() if values is None else np.array(values, dtype=float).reshape(-1)
+    )
     f_p = np.zeros((n, params.size))
     e_p = np.zeros(params.size)
     how: list[str] = []
@@ -197,7 +204,7 @@ def partial_derivatives(
             f_p[sq, j] = -model.kq * (model.q_ref - model.q0) / values[j]
             f_p[sf, j] = (model.cs * model.phi0).ravel() / values[j]
         elif use and kind == MASS:
-            f_p[sx, j] = -model.B.T @ np.asarray(grasp.base_load) / grasp.mass
+            f_p[sx, j] = -model.B.T @ np.asarray(grasp.base_load) / values[j]
         else:
             f_p[:, j], e_p[j] = _difference(point, params, values, j, fd_step)
             how.append("finite difference of the residual")
@@ -253,6 +260,7 @@ def sensitivity(
     *,
     result: StabilityResult | None = None,
     solver: Solver | None = None,
+    at: ArrayLike | None = None,
     **options: Any,
 ) -> Sensitivity:
     """dα_max/dp of the equilibrium solver's α_max along ``direction``.
@@ -264,6 +272,9 @@ def sensitivity(
         result: the equilibrium result along ``direction`` if already solved.
         solver: an equilibrium solver of ``grasp`` to reuse (its base load is settled
             once for every direction).
+        at: the parameter values of ``grasp`` when it is ``params.apply(at)`` rather
+            than the parameters' base grasp (the derivatives are then those of
+            ``params.apply`` at ``at``: an optimiser's iterate).
         **options: equilibrium solver options (when it is built here).
 
     Returns:
@@ -273,9 +284,11 @@ def sensitivity(
         InputError, UnknownNameError: a bad direction or parameter name.
     """
     gp = params if isinstance(params, GraspParameters) else GraspParameters(grasp, params)
-    if gp.base is not grasp:
-        raise InputError("params", "the parameters are of another grasp")
-    values = gp.base_values()
+    if at is None and gp.base is not grasp:
+        raise InputError("params", "the parameters are of another grasp (give at=)")
+    values = gp.base_values() if at is None else np.array(at, dtype=float).reshape(-1)
+    if values.shape != (gp.size,):
+        raise InputError("at", f"expected {gp.size} values {gp.names}, got {values.shape}")
     if result is None:
         d6 = direction_6d(grasp, direction)
         if solver is None:
@@ -295,7 +308,7 @@ def sensitivity(
         raise InputError(
             "params", f"{bad}: the grasp has no single value of these to differentiate at"
         )
-    f_p, e_p, how = partial_derivatives(point, gp)
+    f_p, e_p, how = partial_derivatives(point, gp, values=values)
     grad = implicit_derivative(point, f_p, e_p)
     return Sensitivity(
         gp.names,
