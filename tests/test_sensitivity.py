@@ -116,6 +116,22 @@ def test_paper_grasp_every_mode_matches_differences(
     check(paper(kp=kp, weight=weight), d, names, mode, event)
 
 
+@pytest.mark.parametrize(
+    ("weight", "d", "mode", "event"),
+    [(False, (-S2, -S2, 0.0), "slip", "cone"), (True, (1.0, 0.0, 0.0), "instability", "fold")],
+)
+def test_planar_rolling_tips_match_differences(
+    weight: bool, d: tuple[float, ...], mode: str, event: str
+) -> None:
+    # 5 mm rolling tips in the plane (holonomic rolling: exactly differentiable); every
+    # column is a residual difference, the contact angle moves the rest contact points
+    from pingrasp.paper.tip_radius_study import paper_grasp_with_tips
+
+    grasp = paper_grasp_with_tips(0.005, weight=weight)
+    names = ["gain", "mu", "squeeze", f"contact.{FINGER1}.angle"] + (["mass"] if weight else [])
+    check(grasp, d, names, mode, event)
+
+
 def test_paper_compliant_tips_match_differences() -> None:
     # compliant tips: the compliance derivative is two-sided here (cs = 2e-4 m/N)
     check(

@@ -349,7 +349,10 @@ def _sensitivity_parameters(
         raise InputError(
             "--sensitivity", "needs the equilibrium method (the limit is differentiated there)"
         )
-    return GraspParameters(grasp, names)
+    try:
+        return GraspParameters(grasp, names)
+    except InputError as exc:  # the library names its argument: say the option
+        raise InputError("--sensitivity", str(exc).split(": ", 1)[-1]) from None
 
 
 def _print_sensitivities(grasp: Grasp, sens: Sequence[Sensitivity], out: TextIO) -> None:

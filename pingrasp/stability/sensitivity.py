@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 from ..model.grasp import Grasp
 from .model import EquilibriumModel, Evaluation, State
 from .result import StabilityResult
-from .rolling import RollingModel, make_model
+from .rolling import RollingModel, RollingState, make_model
 
 Array = NDArray[np.float64]
 
@@ -171,9 +171,17 @@ def state_at_limit(model: EquilibriumModel, result: StabilityResult) -> State:
 
 
 def residual(model: EquilibriumModel, state: State, wrench: Array) -> Array:
-    """The model's residual ``F`` at a state (rolling models: re-anchored there)."""
+    """The model's residual ``F`` at a state, as a function of the state alone.
+
+    Rolling tips in the plane: the slip is the holonomic function measured from the
+    model's own grasp at rest (its rest anchor), so that a model with moved contacts
+    (another rest contact point on the object and the tip) gives its own residual at the
+    same state; re-anchoring at the state would set the slip from the forces and lose
+    where the contact was at rest.
+    """
     if isinstance(model, RollingModel):
-        state = model.anchored_at(state)
+        anchor = model.initial_state().anchor
+        state = RollingState(state.q, state.position, state.rotation, state.phi, anchor)
     return model.evaluate(state, wrench).r
 
 
