@@ -31,6 +31,7 @@ from pingrasp.design.sensitivity import (
 )
 from pingrasp.exceptions import InputError, UnknownNameError
 from pingrasp.model.grasp import Grasp
+from pingrasp.model.hand import Hand
 from pingrasp.stability.sensitivity import limit_point
 from pingrasp.stability.solver import direction_6d, make_solver
 
@@ -163,9 +164,15 @@ def test_analytic_columns_equal_residual_differences() -> None:
             assert abs(ed2[j] - ed[j]) <= 1e-7 * scale, names[j]
 
 
-def _random_planar(rng: np.random.Generator, folder: Path) -> Grasp | None:
-    """A random planar hand grasping a disc (tests/test_properties.py's scenes)."""
-    from test_properties import Scene, _finger_reaching, build
+def _random_planar(
+    rng: np.random.Generator, folder: Path, limit_width: float | None = None
+) -> Grasp | None:
+    """A random planar hand grasping a disc (tests/test_properties.py's scenes).
+
+    ``limit_width``: the first joint's limits at ±width [rad] around its angle (a joint
+    limit the load reaches), else ±6.2 rad.
+    """
+    from test_properties import Scene, _finger_reaching, build, tip_names, urdf_text
 
     n = int(rng.integers(2, 4))
     radius = float(rng.uniform(0.03, 0.08))
@@ -195,9 +202,32 @@ def _random_planar(rng: np.random.Generator, folder: Path) -> Grasp | None:
         gravity=gravity,
     )
     try:
-        return build(scene, folder, preload=None, squeeze=float(rng.uniform(1.0, 5.0)))
+        grasp = build(scene, folder, preload=None, squeeze=float(rng.uniform(1.0, 5.0)))
     except Exception:  # an unreachable or degenerate draw: the next one
         return None
+    if limit_width is None:
+        return grasp
+    q0 = scene.fingers[0].q[0]
+    text = urdf_text(scene).replace(
+        '<limit lower="-6.2" upper="6.2"',
+        f'<limit lower="{q0 - limit_width!r}" upper="{q0 + limit_width!r}"',
+        1,
+    )
+    path = folder / f"limited_{abs(hash(text))}.urdf"
+    path.write_text(text, encoding="utf-8")
+    hand = Hand.from_urdf(path, fingers=tip_names(scene))
+    return Grasp.from_configuration(
+        hand,
+        grasp.q,
+        grasp.shape,
+        grasp.pose,
+        tip_names(scene),
+        gains=scene.kp,
+        mu=scene.mu,
+        preload=grasp.preload_vector().reshape(-1, 2),
+        mass=grasp.mass,
+        base_load=grasp.base_load,
+    )
 
 
 def test_random_planar_grasps_match_differences(tmp_path: Path) -> None:
@@ -224,6 +254,20 @@ def test_random_planar_grasps_match_differences(tmp_path: Path) -> None:
         np.testing.assert_allclose(s.gradient, ref, rtol=RTOL, atol=ATOL, err_msg=f"{s.mode} {d}")
         checked += 1
     assert checked == 4
+
+
+def test_joint_limits_match_differences(tmp_path: Path) -> None:
+    # the first random scene of seed 18 with its first joint limited to ±0.02 rad: pushed
+    # along +x it reaches the lower limit (2.2103 N), along (−1, −1)/√2 the upper (3.7337 N)
+    grasp = _random_planar(np.random.default_rng(18), tmp_path, limit_width=0.02)
+    assert grasp is not None
+    names = ["gain", "mu", "squeeze"]
+    for d, event in (((1.0, 0.0, 0.0), "joint_lower"), ((-S2, -S2, 0.0), "joint_upper")):
+        s = sensitivity(grasp, np.array(d), names, alpha_limit=100.0, **TIGHT)
+        assert s.mode == "joint_limit" and s.event == event, (s.mode, s.reason)
+        assert s.gradient is not None
+        ref = reference_gradient(grasp, np.array(d), names)
+        np.testing.assert_allclose(s.gradient, ref, rtol=RTOL, atol=ATOL, err_msg=event)
 
 
 def _fixed_tips(grasp: Grasp) -> Grasp:
