@@ -8,12 +8,15 @@ where each part lives: docs/architecture.md.
 The public API: hands, objects and grasps (:class:`Hand`, :class:`Grasp`, the shapes),
 grasp files (:func:`load_grasp`, :func:`dump_grasp`), the solvers (:func:`make_solver`,
 :func:`analyse`, :func:`max_disturbance`, :class:`StabilityResult`), the selection layer
-(:class:`Task`, :class:`Parameterisation`, :func:`sweep`, :func:`optimise`) and the
+(:class:`Task`, :class:`Parameterisation`, :func:`sweep`, :func:`optimise`), the
+sensitivities and robustness of α_max (:func:`sensitivity`, :func:`robustness`) and the
 exceptions.
 """
 
 from .design.optimise import optimise
 from .design.parameters import Parameterisation
+from .design.robust import robustness
+from .design.sensitivity import sensitivity
 from .design.sweep import sweep
 from .design.task import Task
 from .exceptions import (
@@ -71,6 +74,8 @@ __all__ = [
     "make_solver",
     "max_disturbance",
     "optimise",
+    "robustness",
+    "sensitivity",
     "sweep",
 ]
 __version__ = "0.1.0"

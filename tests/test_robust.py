@@ -162,7 +162,7 @@ def test_executors_give_the_same_rows_and_the_sweep_resumes(tmp_path: Path) -> N
         )
 
 
-def test_probability_over_a_two_parameter_sweep() -> None:
+def test_probability_over_a_two_parameter_sweep(tmp_path: Path) -> None:
     # zero spread: the map is the admissible set S* of a plain sweep of the same grid
     grasp = paper(weight=False)
     grid = {"gain": [2.0, 5.0], f"contact.{FINGER1}.angle": [-0.05, 0.05]}
@@ -176,6 +176,10 @@ def test_probability_over_a_two_parameter_sweep() -> None:
             held = all(make_solver(g).solve(d).alpha_max >= 6.0 for d in (SLIP, FOLD))
             assert rmap.probability_all[i, j] == float(held)
     assert rmap.probability.shape == (2, 2, 2)
+    from pingrasp.viz.robust_plots import save_robust_figures
+
+    (path,) = save_robust_figures(None, rmap, tmp_path)
+    assert path.name == "probability_map.png" and path.stat().st_size > 1000
 
 
 def test_bad_distributions_name_the_field() -> None:

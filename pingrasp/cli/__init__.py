@@ -7,6 +7,7 @@ Usage::
     pingrasp analyse GRASP [--method equilibrium|incremental|linear|all]
                            [--direction Fx Fy Mz ...] [--json OUT] [--step N] [--no-weight]
     pingrasp paper --out DIR [--quick] [--jobs N]
+    pingrasp robust GRASP --uncertain NAME=DIST ... [--samples N]   # P(alpha_max >= T)
 
 ``GRASP`` is a TOML grasp file (:mod:`pingrasp.io.grasp_reader`) or the name of a shipped
 example (``paper_planar``). Errors in the input print one line,
