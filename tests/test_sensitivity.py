@@ -164,6 +164,26 @@ def test_analytic_columns_equal_residual_differences() -> None:
             assert abs(ed2[j] - ed[j]) <= 1e-7 * scale, names[j]
 
 
+def _differences_agree(grasp: Grasp, d: list[float], names: list[str], rtol: float = 1e-7) -> None:
+    """The residual differences of the default step and of 3× it agree to ``rtol``."""
+    gp = GraspParameters(grasp, names)
+    point = limit_point(grasp, make_solver(grasp, **TIGHT).solve(np.array(d)))
+    assert not hasattr(point, "reason")
+    f1, e1, how = partial_derivatives(point, gp)  # type: ignore[arg-type]
+    assert set(how) == {"finite difference of the residual"}
+    f3, e3, _ = partial_derivatives(point, gp, fd_step=3e-5)  # type: ignore[arg-type]
+    for j in range(len(names)):
+        scale = max(float(np.max(np.abs(f1[:, j]))), abs(e1[j]), 1e-300)
+        assert np.max(np.abs(f1[:, j] - f3[:, j])) <= rtol * scale, names[j]
+        assert abs(e1[j] - e3[j]) <= rtol * scale, names[j]
+
+
+def test_contact_and_pose_differences_are_step_independent() -> None:
+    # measured: ≤ 5e-9 between the steps 1e-5 and 3e-5 (and 1e-4) on the paper grasp and
+    # the Allegro grasp; below ~5e-6 the IK's stopping tolerance (1e-10 m) shows (1e-3)
+    _differences_agree(paper(), [-S2, -S2, 0.0], [f"contact.{FINGER1}.angle", "pose.x", "pose.rz"])
+
+
 def _random_planar(
     rng: np.random.Generator, folder: Path, limit_width: float | None = None
 ) -> Grasp | None:
@@ -279,7 +299,22 @@ def test_allegro_matches_differences() -> None:
     # the Allegro sphere grasp with fixed contact points (3D rolling tips are
     # path-dependent: see test_rolling_in_3d_is_not_differentiable)
     grasp = _fixed_tips(allegro())
-    names = ["gain", f"gain.{THUMB}", "mu", "squeeze", "mass", f"contact.{INDEX}.azimuth"]
+    names = [
+        "gain",
+        f"gain.{THUMB}",
+        "mu",
+        "squeeze",
+        "mass",
+        f"contact.{INDEX}.azimuth",
+        "pose.x",
+        "pose.z",
+    ]
+    _differences_agree(grasp, [1.0, 0, 0, 0, 0, 0], [f"contact.{INDEX}.azimuth"])
+    # a moved object re-solves every finger by IK; the Allegro fingers are redundant (4
+    # joints for a 3D point) and the iterated minimum-change solution depends on the
+    # iteration count at O(h²): its joint rows differ by 4.5e-7 between the steps
+    # (measured), below the 1e-5 of the α_max checks (measured ≤ 2.6e-6 there)
+    _differences_agree(grasp, [1.0, 0, 0, 0, 0, 0], ["pose.z"], rtol=1e-6)
     found = 0
     for d in ([1.0, 0, 0, 0, 0, 0], [0, 0, 1.0, 0, 0, 0], [0, -1.0, 0, 0, 0, 0]):
         s = sensitivity(grasp, np.array(d), names, **TIGHT)

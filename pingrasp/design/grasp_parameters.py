@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..exceptions import InputError, UnknownNameError
 from ..model.grasp import Grasp
 from ..model.objects import Pose
-from .parameters import IK_TOL, Parameter, Parameterisation, valid_names
+from .parameters import Parameter, Parameterisation, valid_names
 
 Array = NDArray[np.float64]
 
@@ -48,6 +48,9 @@ POSE_AXES = ("x", "y", "z", "rx", "ry", "rz")
 #: Pose names, in axis order.
 POSE_NAMES = tuple(f"pose.{a}" for a in POSE_AXES)
 _PLANAR_POSE = ("pose.x", "pose.y", "pose.rz")
+#: IK tolerance of a moved object [m]: tighter than the contact placement's 1e-10 m, so
+#: that differences of the residual in a pose offset (steps of 1e-5 m) are not IK noise.
+POSE_IK_TOL = 1e-13
 
 
 class GraspParameters:
@@ -181,7 +184,7 @@ def moved_object(grasp: Grasp, offset: Array) -> Grasp:
     hand = grasp.hand
     targets = {c.finger: new_pose.transform_point(np.asarray(c.point)) for c in grasp.contacts}
     local = {c.finger: np.asarray(c.local_point) for c in grasp.contacts}
-    q = hand.solve_ik(targets, grasp.q, local_points=local, tol=IK_TOL)
+    q = hand.solve_ik(targets, grasp.q, local_points=local, tol=POSE_IK_TOL)
     return grasp.replace(q=q, pose=new_pose)
 
 
