@@ -7,6 +7,7 @@ Usage::
     pingrasp analyse GRASP [--method equilibrium|incremental|linear|all]
                            [--direction Fx Fy Mz ...] [--json OUT] [--step N] [--no-weight]
     pingrasp paper --out DIR [--quick] [--jobs N]
+    pingrasp robust GRASP --uncertain NAME=DIST ... [--samples N]   # P(alpha_max >= T)
 
 ``GRASP`` is a TOML grasp file (:mod:`pingrasp.io.grasp_reader`) or the name of a shipped
 example (``paper_planar``). Errors in the input print one line,
@@ -109,6 +110,7 @@ def _parser() -> argparse.ArgumentParser:
     from .hands import register as register_hands
     from .paper import register as register_paper
     from .quality import register as register_quality
+    from .robust import register as register_robust
     from .select import register as register_select
     from .simulate import register as register_simulate
     from .view import register as register_view
@@ -121,6 +123,7 @@ def _parser() -> argparse.ArgumentParser:
     register_view(sub)
     register_quality(sub)
     register_simulate(sub)
+    register_robust(sub)
     return parser
 
 
