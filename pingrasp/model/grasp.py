@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..constants import DEFAULT_GAINS
 from ..exceptions import ContactError, DegenerateGraspError, InputError, InternalForceError
 from . import contact as ct
+from . import soft_contact as sc
 from . import stiffness as st
 from .contact import ConeModel, Space
 from .hand import Hand, PointJacobians
@@ -95,6 +96,13 @@ class Contact:
         rolling: a tip sphere (``tip_radius > 0``) rolls without slipping on the object
             in the equilibrium solver (docs/model.md, "Rolling fingertips"); False keeps
             the contact at the fixed material point ``local_point`` of the tip.
+        model: ``"point"`` (force only) or ``"soft"`` (a pad that also transmits the
+            moment about the normal; docs/model.md, "Soft-finger contacts"; 3D only).
+        torsional_friction: soft contacts: γ [m], the largest normal moment per unit
+            normal force (the elliptic cone ``‖f_t‖²/μ² + m_n²/γ² ≤ f_n²``); 0 for point.
+        torsional_compliance: soft contacts: c_τ [rad/(N·m)], 0 = rigid in torsion.
+        preload_moment: soft contacts: the internal moment about the normal at rest
+            [N·m] (part of the internal force ``φ₀``).
 
     A contact is an immutable value: two contacts are equal when every field is (arrays
     element by element), and equal contacts hash alike.
@@ -109,10 +117,24 @@ class Contact:
     preload: Array
     tip_radius: float = 0.0
     rolling: bool = True
+    model: sc.ContactModel = "point"
+    torsional_friction: float = 0.0
+    torsional_compliance: float = 0.0
+    preload_moment: float = 0.0
 
     def __post_init__(self) -> None:
         for name in _ARRAYS:
             object.__setattr__(self, name, _readonly(getattr(self, name)))
+        if self.model != "point" or self._soft_values() != (0.0, 0.0, 0.0):
+            sc.check_contact_model(
+                f"contacts[{self.finger}]",
+                self.model,
+                self.torsional_friction,
+                self.torsional_compliance,
+                self.preload_moment,
+                self.tip_radius,
+                self.rolling,
+            )
         if not (np.isfinite(self.mu) and self.mu > 0):
             raise InputError(f"contacts[{self.finger}].mu", f"expected μ > 0, got {self.mu}")
         if not (np.isfinite(self.tip_radius) and 0.0 <= self.tip_radius <= MAX_LENGTH):
@@ -144,12 +166,19 @@ class Contact:
             and self.mu == other.mu
             and self.tip_radius == other.tip_radius
             and self.rolling == other.rolling
+            and self.model == other.model
+            and self._soft_values() == other._soft_values()
             and all(np.array_equal(getattr(self, n), getattr(other, n)) for n in _ARRAYS)
         )
 
     def __hash__(self) -> int:
         arrays = (getattr(self, n).tobytes() for n in _ARRAYS)
-        return hash((self.finger, self.mu, self.tip_radius, self.rolling, *arrays))
+        soft = (self.model, *self._soft_values())
+        return hash((self.finger, self.mu, self.tip_radius, self.rolling, *soft, *arrays))
+
+    def _soft_values(self) -> tuple[float, float, float]:
+        """(γ, c_τ, m_n0) of a soft contact (zeros for a point contact)."""
+        return (self.torsional_friction, self.torsional_compliance, self.preload_moment)
 
     @property
     def normal(self) -> Array:
@@ -244,7 +273,20 @@ class Grasp:
                 )
         if not (np.isfinite(self.mass) and self.mass >= 0):
             raise InputError("object.mass", f"expected a mass >= 0 kg, got {self.mass}")
+        if self.cone == "pyramid" and self.has_soft_contacts:
+            raise InputError(
+                "cone",
+                "soft-finger contacts use the elliptic coupled cone; cone = 'pyramid' is "
+                "for point contacts only (use cone = 'exact')",
+            )
         if self.space.is_planar:
+            soft = [c.finger for c in self.contacts if c.model == "soft"]
+            if soft:
+                raise InputError(
+                    f"contacts[{soft[0]}].model",
+                    "a soft-finger contact needs a spatial grasp: in the plane the moment "
+                    "about the contact normal is out of the plane (use model = 'point')",
+                )
             self._check_planar()
         self._check_preload()
 
@@ -273,6 +315,10 @@ class Grasp:
         name: str = "grasp",
         tip_geometry: TipGeometry = "centre",
         rolling: bool = True,
+        contact_model: str | Sequence[str] = "point",
+        torsional_friction: float | ArrayLike = 0.0,
+        torsional_compliance: float | ArrayLike = 0.0,
+        preload_moments: ArrayLike | None = None,
     ) -> Grasp:
         """Build a grasp from a joint configuration whose fingertips touch the object.
 
@@ -307,6 +353,14 @@ class Grasp:
                 normal there (same joints and object as a point tip).
             rolling: tip spheres roll on the object (the default); False keeps each
                 contact at a fixed material point of the tip.
+            contact_model: ``"point"`` (default) or ``"soft"``, one or one per contact
+                (docs/model.md, "Soft-finger contacts"; a soft contact needs a spatial
+                grasp and ``rolling=False`` on a tip sphere).
+            torsional_friction: soft contacts: γ [m], one or one per contact (0 for the
+                point contacts of a mixed grasp).
+            torsional_compliance: soft contacts: c_τ [rad/(N·m)], one or one per contact.
+            preload_moments: soft contacts: internal moments about the normals at rest
+                [N·m], shape (n,) (default 0; a squeeze gives none).
 
         Raises:
             ContactError: a fingertip misses the surface by more than ``contact_tol``.
@@ -330,6 +384,9 @@ class Grasp:
             raise InputError(
                 "tip_geometry", f"expected one of {', '.join(TIP_GEOMETRIES)}, got {tip_geometry!r}"
             )
+        models, gammas, ctaus, moments0 = _soft_per_contact(
+            n, contact_model, torsional_friction, torsional_compliance, preload_moments
+        )
         contacts = []
         for k, fname in enumerate(fingers):
             finger = hand.finger(fname)
@@ -360,6 +417,7 @@ class Grasp:
                     preload=np.zeros(3),
                     tip_radius=float(finger.tip_radius),
                     rolling=bool(rolling),
+                    **_soft_fields(models[k], gammas[k], ctaus[k]),
                 )
             )
         grasp_base = _base_wrench(mass, gravity, base_load)
@@ -377,6 +435,11 @@ class Grasp:
             name=name,
         )
         phi0 = draft._preload_from(preload, squeeze)
+        if moments0 is not None:
+            contacts = [
+                dataclasses.replace(c, preload_moment=float(m)) if c.model == "soft" else c
+                for c, m in zip(contacts, moments0, strict=True)
+            ]
         return draft.replace(
             contacts=[
                 dataclasses.replace(c, preload=p) for c, p in zip(contacts, phi0, strict=True)
@@ -449,8 +512,25 @@ class Grasp:
         """Contact frames ``(t1, t2, n)`` in world axes, shape (n, 3, 3)."""
         return np.array([self.pose.rotation @ c.frame for c in self.contacts])
 
+    @property
+    def has_soft_contacts(self) -> bool:
+        """True when some contact is a soft finger (stacked components then include m_n)."""
+        return any(c.model == "soft" for c in self.contacts)
+
     def grasp_map(self) -> Array:
-        """Grasp map G, shape (3, 2n) planar or (6, 3n) spatial (docs/model.md ordering)."""
+        """Grasp map G, shape (3, 2n) planar or (6, 3n) spatial (docs/model.md ordering).
+
+        With soft-finger contacts (docs/model.md, "Soft-finger contacts") each soft contact
+        has a 6 × 4 block ``(t1, t2, n, m_n)``: shape (n_object, 3n + n_soft).
+        """
+        if self.has_soft_contacts:
+            return sc.mixed_grasp_map(
+                self.contact_points(),
+                self.contact_frames(),
+                self.pose.position,
+                self.space,
+                sc.is_soft(self.contacts),
+            )
         return ct.grasp_map(
             self.contact_points(), self.contact_frames(), self.pose.position, self.space
         )
@@ -471,7 +551,15 @@ class Grasp:
         return PointJacobians(p, jv, jw)
 
     def hand_jacobian(self) -> Array:
-        """Hand Jacobian in contact components ``J_c = blockdiag(Sᵀ R_kᵀ) J``, (n m, nv)."""
+        """Hand Jacobian in contact components ``J_c = blockdiag(Sᵀ R_kᵀ) J``, (n m, nv).
+
+        A soft contact adds the row ``n_kᵀ J_w,k`` (the tip's spin about the normal).
+        """
+        if self.has_soft_contacts:
+            jac = self.point_jacobians()
+            return sc.mixed_hand_jacobian(
+                self.contact_frames(), jac.linear, jac.angular, sc.is_soft(self.contacts)
+            )
         sel = self.space.component_basis
         rows = [
             sel.T @ r.T @ j
@@ -486,6 +574,8 @@ class Grasp:
 
     def fingertip_compliance(self) -> Array:
         """``Cs`` in contact components, shape (n m, n m) [m/N]."""
+        if self.has_soft_contacts:  # (cs_t1, cs_t2, cs_n, c_τ) per soft contact
+            return np.diag(sc.mixed_compliance(self.contacts))
         comp = list(self.space.contact_components)
         return st.contact_compliance_matrix(np.array([c.compliance[comp] for c in self.contacts]))
 
@@ -635,6 +725,22 @@ class Grasp:
         m = self.space.n_components
         names = ("t", "n") if m == 2 else ("t1", "t2", "n")
         big = float(np.max(np.abs(v)))
+        if self.has_soft_contacts:
+            off = sc.component_offsets(sc.is_soft(self.contacts))
+            labels = [
+                (c.finger, ("t1", "t2", "n", "m_n")[i])
+                for k, c in enumerate(self.contacts)
+                for i in range(off[k + 1] - off[k])
+            ]
+            return (
+                "("
+                + ", ".join(
+                    f"{f} {lab} = {v[i]:.2f}"
+                    for i, (f, lab) in enumerate(labels)
+                    if abs(v[i]) >= 0.05 * big
+                )
+                + ")"
+            )
         parts = [
             f"{self.contacts[i // m].finger} {names[i % m]} = {v[i]:.2f}"
             for i in range(v.size)
@@ -644,7 +750,12 @@ class Grasp:
 
     # ------------------------------------------------------------ forces
     def preload_vector(self) -> Array:
-        """Internal forces at rest, stacked contact components, shape (n m,) [N]."""
+        """Internal forces at rest, stacked contact components, shape (n m,) [N].
+
+        With soft contacts the pads' preload moments follow their forces [N·m].
+        """
+        if self.has_soft_contacts:
+            return sc.mixed_preload(self.contacts)
         comp = list(self.space.contact_components)
         return np.concatenate([c.preload[comp] for c in self.contacts])
 
@@ -657,7 +768,12 @@ class Grasp:
         return float(np.max(np.linalg.norm(self.contact_points() - self.pose.position, axis=1)))
 
     def cone_margins(self, phi: ArrayLike) -> Array:
-        """Friction-cone margins [N] of stacked contact forces ``phi`` (n m,), shape (n,)."""
+        """Friction-cone margins [N] of stacked contact forces ``phi`` (n m,), shape (n,).
+
+        Soft contacts: the elliptic coupled cone ``μ f_n − ‖(f_t, (μ/γ) m_n)‖``.
+        """
+        if self.has_soft_contacts:
+            return sc.mixed_margins(phi, self.contacts, self.cone)
         f = np.asarray(phi, dtype=float).reshape(self.n_contacts, self.space.n_components)
         return ct.friction_margin(f, [c.mu for c in self.contacts], self.cone)
 
@@ -673,7 +789,19 @@ class Grasp:
                 )
             push = np.zeros((self.n_contacts, m))
             push[:, -1] = 1.0
-            basis = self.internal_force_basis()
+            # soft contacts: the point contacts' squeeze, no pad moments (docs/model.md)
+            basis = (
+                ct.internal_force_basis(
+                    ct.grasp_map(
+                        self.contact_points(),
+                        self.contact_frames(),
+                        self.pose.position,
+                        self.space,
+                    )
+                )
+                if self.has_soft_contacts
+                else self.internal_force_basis()
+            )
             phi = basis @ (basis.T @ push.ravel())
             norm_n = np.mean(phi.reshape(self.n_contacts, m)[:, -1])
             if norm_n <= 1e-12:
@@ -847,3 +975,38 @@ def _check_force(field_name: str, values: Array, what: str) -> None:
             f"{what} has a component of {big:.3g}; the largest accepted is {MAX_FORCE:g} "
             "(N, N·m): beyond it the analysis leaves double precision",
         )
+
+
+def _soft_per_contact(
+    n: int,
+    model: str | Sequence[str],
+    gamma: float | ArrayLike,
+    ctau: float | ArrayLike,
+    moments: ArrayLike | None,
+) -> tuple[list[str], Array, Array, Array | None]:
+    """The contact-model arguments of :meth:`Grasp.from_configuration`, one per contact."""
+    models = [model] * n if isinstance(model, str) else list(model)
+    if len(models) != n:
+        raise InputError("contact_model", f"expected one model or {n}, got {len(models)}")
+    out = []
+    for name, value in (("torsional_friction", gamma), ("torsional_compliance", ctau)):
+        arr = _finite(name, value)
+        if arr.shape not in ((), (n,)):
+            raise InputError(name, f"expected one value or {n} (one per contact), got {arr.shape}")
+        values = np.broadcast_to(arr, (n,)).astype(float)
+        if arr.ndim == 0:  # one value: for the soft contacts of a mixed grasp
+            values[[m != "soft" for m in models]] = 0.0
+        out.append(values)
+    mom = None if moments is None else _finite("preload_moments", moments, (n,))
+    return [str(m) for m in models], out[0], out[1], mom
+
+
+def _soft_fields(model: str, gamma: float, ctau: float) -> dict[str, Any]:
+    """The soft-finger keyword arguments of a :class:`Contact` (none for a point one)."""
+    if model == "point" and gamma == 0 and ctau == 0:
+        return {}
+    return {
+        "model": model,
+        "torsional_friction": float(gamma),
+        "torsional_compliance": float(ctau),
+    }

@@ -1,4 +1,4 @@
-"""Soft-finger contacts (3D): the first-order model with a torsional moment per contact.
+"""Soft-finger contacts (3D): the contact model with a torsional moment per contact.
 
 A soft-finger contact transmits, besides the force ``(f_t1, f_t2, f_n)``, a moment ``m_n``
 about the contact normal (SynGrasp's contact type 2, GraspIt!'s soft contacts, MuJoCo's
@@ -10,29 +10,257 @@ contacts"):
 - hand Jacobian rows ``J_c,k = [R_kᵀ J_v,k ; n_kᵀ J_w,k]`` (4 × nv): the contact point's
   velocity in contact axes and the tip's angular velocity about the normal;
 - compliance ``diag(cs_t1, cs_t2, cs_n, c_τ)``, ``c_τ`` the torsional compliance of the
-  pad [rad/(N·m)]; ``Kc = (Cs + J_c Cq J_cᵀ)⁻¹`` (4n × 4n), ``Ko = G Kc Gᵀ``;
+  pad [rad/(N·m)]; ``Kc = (Cs + J_c Cq J_cᵀ)⁻¹``, ``Ko = G Kc Gᵀ``;
 - friction limit: the elliptic coupled cone ``‖f_t‖²/μ² + m_n²/γ² ≤ f_n²`` with ``γ`` [m]
   the torsional friction coefficient (the largest moment per unit normal force), the
   limit surface approximation of Howe and Cutkosky (1996), "Practical force-motion models
   for sliding manipulation", IJRR 15(6). Its margin is ``μ f_n − ‖(f_t, (μ/γ) m_n)‖``.
 
-This module is the soft-finger algebra and its closed-form (linear) limit; the exact
-equilibrium and incremental solvers and the grasp file do not take soft contacts yet.
-A contact with ``c_τ → ∞`` transmits no moment: the point contact.
+A :class:`~pingrasp.model.grasp.Contact` with ``model = "soft"`` carries ``γ``, ``c_τ`` and
+its preload moment; a :class:`~pingrasp.model.grasp.Grasp` with soft contacts stacks
+``(t1, t2, n)`` per point contact and ``(t1, t2, n, m_n)`` per soft one, through the
+array-level functions here (``mixed_*``). The functions taking a grasp and a ``c_τ``
+(``soft_grasp_map``, ``soft_object_stiffness``, ``soft_linear_limit``, ...) treat every
+contact of a point-contact grasp as soft ("what if the pads were soft"). A contact with
+``c_τ → ∞`` transmits no moment: the point contact.
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import null_space
 
 from ..exceptions import InputError
-from .grasp import Grasp
+from .contact import ConeModel, Space, friction_margin
 from .spatial import skew
 from .stiffness import saddle_solve
 
+if TYPE_CHECKING:
+    from .grasp import Contact, Grasp
+
 Array = NDArray[np.float64]
+
+#: The contact models: ``"point"`` (force only) and ``"soft"`` (force and normal moment).
+ContactModel = Literal["point", "soft"]
+CONTACT_MODELS: tuple[str, ...] = ("point", "soft")
+#: Largest torsional friction coefficient γ [m] and torsional compliance c_τ [rad/(N·m)]
+#: accepted (a pad is millimetres; a compliance beyond 1e9 is the point contact, say so).
+MAX_TORSIONAL_FRICTION = 1e3
+MAX_TORSIONAL_COMPLIANCE = 1e9
+
+
+def check_contact_model(
+    where: str,
+    model: str,
+    torsional_friction: float,
+    torsional_compliance: float,
+    preload_moment: float,
+    tip_radius: float,
+    rolling: bool,
+) -> None:
+    """Validate the contact-model fields of one contact (raises :class:`InputError`).
+
+    Args:
+        where: the contact's field path, e.g. ``"contacts[thumb]"``.
+        model: ``"point"`` or ``"soft"``.
+        torsional_friction: γ [m], > 0 for a soft contact, 0 for a point one.
+        torsional_compliance: c_τ [rad/(N·m)], >= 0 (0: rigid in torsion).
+        preload_moment: m_n0 [N·m] (0 for a point contact).
+        tip_radius: the tip sphere's radius [m].
+        rolling: whether the tip sphere rolls.
+    """
+    if model not in CONTACT_MODELS:
+        raise InputError(
+            f"{where}.model", f"expected one of {', '.join(CONTACT_MODELS)}, got {model!r}"
+        )
+    values = {
+        "torsional_friction": torsional_friction,
+        "torsional_compliance": torsional_compliance,
+        "preload_moment": preload_moment,
+    }
+    for name, value in values.items():
+        if not isinstance(value, int | float | np.floating | np.integer) or not np.isfinite(value):
+            raise InputError(f"{where}.{name}", f"expected a finite number, got {value!r}")
+    if model == "point":
+        given = [k for k, v in values.items() if v != 0]
+        if given:
+            raise InputError(
+                f"{where}.{given[0]}",
+                f"{given[0]} is for soft-finger contacts; set model = 'soft' or leave it out",
+            )
+        return
+    if not 0 < torsional_friction <= MAX_TORSIONAL_FRICTION:
+        raise InputError(
+            f"{where}.torsional_friction",
+            f"expected a torsional friction coefficient γ in (0, {MAX_TORSIONAL_FRICTION:g}] m "
+            f"for a soft contact, got {torsional_friction:g} (a pad without torsional friction "
+            "is model = 'point')",
+        )
+    if not 0 <= torsional_compliance <= MAX_TORSIONAL_COMPLIANCE:
+        raise InputError(
+            f"{where}.torsional_compliance",
+            f"expected a torsional compliance c_τ in [0, {MAX_TORSIONAL_COMPLIANCE:g}] "
+            f"rad/(N·m) (0: rigid in torsion), got {torsional_compliance:g}",
+        )
+    if tip_radius > 0 and rolling:
+        raise InputError(
+            f"{where}.model",
+            "a soft-finger contact on a rolling tip sphere is not modelled (in 3D the pad's "
+            "twist about a moving contact point depends on the path); set rolling = false "
+            "to keep the contact at a fixed material point of the pad",
+        )
+
+
+def is_soft(contacts: Sequence[Contact]) -> NDArray[np.bool_]:
+    """Which contacts are soft fingers, shape (n,)."""
+    return np.array([c.model == "soft" for c in contacts], dtype=bool)
+
+
+def component_offsets(soft: NDArray[np.bool_], m: int = 3) -> NDArray[np.intp]:
+    """Start of each contact's components in the stacked vector, shape (n + 1,).
+
+    ``m`` force components per contact, plus one moment per soft contact.
+    """
+    sizes = m + np.asarray(soft, dtype=int)
+    return np.concatenate([[0], np.cumsum(sizes)]).astype(np.intp)
+
+
+def split_components(flat: ArrayLike, soft: NDArray[np.bool_], m: int = 3) -> tuple[Array, Array]:
+    """Stacked contact components as forces (n, m) [N] and normal moments (n,) [N·m].
+
+    Point contacts get a zero moment.
+    """
+    f = np.asarray(flat, dtype=float).ravel()
+    off = component_offsets(soft, m)
+    if f.size != off[-1]:
+        raise InputError("phi", f"expected {off[-1]} stacked contact components, got {f.size}")
+    forces = np.array([f[off[k] : off[k] + m] for k in range(soft.size)]).reshape(soft.size, m)
+    moments = np.array([f[off[k] + m] if soft[k] else 0.0 for k in range(soft.size)])
+    return forces, moments
+
+
+def join_components(forces: ArrayLike, moments: ArrayLike, soft: NDArray[np.bool_]) -> Array:
+    """The inverse of :func:`split_components`: stacked (t1, t2, n[, m_n]) per contact."""
+    f = np.atleast_2d(np.asarray(forces, dtype=float))
+    mom = np.broadcast_to(np.asarray(moments, dtype=float), (soft.size,))
+    parts = [np.append(f[k], mom[k]) if soft[k] else f[k] for k in range(soft.size)]
+    return np.concatenate(parts) if parts else np.zeros(0)
+
+
+def mixed_grasp_map(
+    points: Array, frames: Array, origin: Array, space: Space, soft: NDArray[np.bool_]
+) -> Array:
+    """Grasp map with 6 × 3 point and 6 × 4 soft blocks, rows of the free motions.
+
+    Args:
+        points: contact points, world [m], shape (n, 3).
+        frames: contact frames ``(t1, t2, n)`` in world axes, shape (n, 3, 3).
+        origin: object origin, world [m], shape (3,).
+        space: the object motions kept (spatial).
+        soft: which contacts are soft, shape (n,).
+
+    Returns:
+        G, shape (n_object, 3n + n_soft).
+    """
+    arms = np.asarray(points, float) - np.asarray(origin, float)
+    cols = []
+    for k, (rot, arm) in enumerate(zip(np.asarray(frames, float), arms, strict=True)):
+        block = np.zeros((6, 4 if soft[k] else 3))
+        block[:3, :3] = rot
+        block[3:, :3] = skew(arm) @ rot
+        if soft[k]:
+            block[3:, 3] = rot[:, 2]
+        cols.append(block)
+    return np.hstack(cols)[list(space.object_dofs)]
+
+
+def mixed_hand_jacobian(
+    frames: Array, jv: Array, jw: Array, soft: NDArray[np.bool_]
+) -> Array:
+    """Hand Jacobian ``[Rᵀ J_v]`` per point and ``[Rᵀ J_v ; nᵀ J_w]`` per soft contact.
+
+    Args:
+        frames: contact frames in world axes, shape (n, 3, 3).
+        jv: contact-point linear-velocity Jacobians, world axes, shape (n, 3, nv).
+        jw: tip angular-velocity Jacobians, world axes, shape (n, 3, nv).
+        soft: which contacts are soft, shape (n,).
+
+    Returns:
+        Shape (3n + n_soft, nv).
+    """
+    rows = []
+    for k, rot in enumerate(np.asarray(frames, float)):
+        rows.append(rot.T @ jv[k])
+        if soft[k]:
+            rows.append((rot[:, 2] @ jw[k])[None, :])
+    return np.vstack(rows)
+
+
+def mixed_compliance(contacts: Sequence[Contact]) -> Array:
+    """Fingertip compliance diagonal ``(cs_t1, cs_t2, cs_n[, c_τ])`` stacked, (3n + n_soft,)."""
+    parts = [
+        np.append(c.compliance, c.torsional_compliance) if c.model == "soft" else c.compliance
+        for c in contacts
+    ]
+    return np.concatenate(parts).astype(float)
+
+
+def mixed_preload(contacts: Sequence[Contact]) -> Array:
+    """Internal forces and pad moments at rest, stacked, shape (3n + n_soft,) [N, N·m]."""
+    parts = [
+        np.append(c.preload, c.preload_moment) if c.model == "soft" else c.preload
+        for c in contacts
+    ]
+    return np.concatenate(parts).astype(float)
+
+
+def mixed_margins(phi: ArrayLike, contacts: Sequence[Contact], cone: ConeModel) -> Array:
+    """Cone margins [N] of stacked components: elliptic for soft, ``cone`` for point contacts."""
+    soft = is_soft(contacts)
+    forces, moments = split_components(phi, soft)
+    mu = np.array([c.mu for c in contacts])
+    out = friction_margin(forces, mu, cone)
+    if np.any(soft):
+        gam = np.array([c.torsional_friction for c in contacts])[soft]
+        out[soft] = soft_friction_margin(
+            np.column_stack([forces[soft], moments[soft]]), mu[soft], gam
+        )
+    return np.asarray(out)
+
+
+def cone_coordinates(
+    contacts: Sequence[Contact], phi_base: ArrayLike, phi_dir: ArrayLike
+) -> tuple[Array, Array]:
+    """Stacked contact components as ``(f_t1, f_t2, (μ/γ) m_n, f_n)`` per contact.
+
+    In these coordinates the elliptic cone of a soft contact is the round cone
+    ``‖(f_t, (μ/γ) m_n)‖ ≤ μ f_n`` and a point contact's cone is unchanged (third entry 0),
+    so the exact-cone formulas of the linear model apply to both.
+
+    Args:
+        contacts: the contacts.
+        phi_base: stacked components at α = 0, shape (3n + n_soft,).
+        phi_dir: their change per unit α, one direction per row, shape (k, 3n + n_soft).
+
+    Returns:
+        ``(fb (n, 4), fd (k, n, 4))``.
+    """
+    soft = is_soft(contacts)
+    scale = np.array(
+        [c.mu / c.torsional_friction if c.model == "soft" else 0.0 for c in contacts]
+    )
+
+    def coords(flat: Array) -> Array:
+        forces, moments = split_components(flat, soft)
+        return np.column_stack([forces[:, :2], scale * moments, forces[:, 2]])
+
+    fb = coords(np.asarray(phi_base, dtype=float))
+    fd = np.array([coords(row) for row in np.atleast_2d(np.asarray(phi_dir, dtype=float))])
+    return fb, fd.reshape(-1, soft.size, 4)
 
 
 def _check_spatial(grasp: Grasp) -> None:

@@ -53,6 +53,7 @@ from scipy.optimize import brentq
 from ..constants import ALPHA_LIMIT
 from ..exceptions import SolverError
 from ..model.grasp import Grasp
+from ..model.soft_contact import is_soft, join_components
 from .model import EquilibriumModel, Evaluation, State
 from .options import SolverOptions, option
 from .result import StabilityResult
@@ -214,6 +215,11 @@ class _Path:
             cones = (self.mu * phi[:, -1] - tang) / self.force_scale
         else:
             cones = model.grasp.cone_margins(phi.ravel()) / self.force_scale
+        moments = model.contact_moments(state)
+        if moments is not None:  # soft fingers: the elliptic coupled cone (docs/model.md)
+            soft = is_soft(model.grasp.contacts)
+            stacked = join_components(phi, moments, soft)
+            cones = model.grasp.cone_margins(stacked) / self.force_scale
         if ev is None:
             stab = np.array([np.inf])
         else:
@@ -812,6 +818,13 @@ def _result(
         alpha, energy = 0.0, 0.0
     record = path.opts.record_path
     pts = [*points, final] if record else []
+    moments = model.contact_moments(final.state)
+    if moments is not None:  # soft fingers: the pads' moments about the normals [N·m]
+        diagnostics = {
+            **diagnostics,
+            "contact_moments": moments.tolist(),
+            "path_moments": [np.asarray(model.contact_moments(p.state)).tolist() for p in pts],
+        }
     return StabilityResult(
         alpha_max=alpha,
         direction=basis.T @ direction,

@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from ..constants import ALPHA_LIMIT
 from ..model.grasp import Grasp
+from ..model.soft_contact import cone_coordinates, is_soft, split_components
 from ..model.stiffness import saddle_solve
 from .options import SolverOptions, option
 from .result import StabilityResult
@@ -119,8 +120,11 @@ def linear_limits(grasp: Grasp, directions: Array) -> dict[str, Array]:
     n, m = grasp.n_contacts, grasp.space.n_components
     phib = grasp.preload_vector() + dphi0[0]
     base_ok = bool(np.all(grasp.cone_margins(phib) >= 0))
-    fb = phib.reshape(n, m)
-    fd = dphid.reshape(-1, n, m)
+    if grasp.has_soft_contacts:  # the elliptic cone is round in (f_t, (μ/γ) m_n, f_n)
+        fb, fd = cone_coordinates(grasp.contacts, phib, dphid)
+    else:
+        fb = phib.reshape(n, m)
+        fd = dphid.reshape(-1, n, m)
     mu = np.array([c.mu for c in grasp.contacts])
     k = d.shape[0]
     roots = np.full((k, n), np.inf)
@@ -230,6 +234,11 @@ def _linear_limit(grasp: Grasp, direction: Array, alpha_limit: float) -> Stabili
     q = grasp.hand.from_tangent(grasp.hand.to_tangent(grasp.q) + dq)
     pose = grasp.pose.moved(basis @ (lim["dx_base"] + dx)).matrix()
     energy = 0.5 * alpha**2 * float(d @ lim["dx_dir"][0])
+    diagnostics: dict[str, Any] = {"steps": 0, "newton_iterations": 0, "closed_form": True}
+    if grasp.has_soft_contacts:  # forces (n, 3) and the pads' moments [N·m]
+        forces, moments = split_components(phi, is_soft(grasp.contacts))
+        phi = forces.ravel()
+        diagnostics["contact_moments"] = moments.tolist()
     return StabilityResult(
         alpha_max=alpha,
         direction=d,
@@ -243,5 +252,5 @@ def _linear_limit(grasp: Grasp, direction: Array, alpha_limit: float) -> Stabili
         limiting_contact=contact,
         mode=mode,  # type: ignore[arg-type]
         method="linear",
-        diagnostics={"steps": 0, "newton_iterations": 0, "closed_form": True},
+        diagnostics=diagnostics,
     )

@@ -369,6 +369,13 @@ class EquilibriumModel:
         self._pin_inactive(r, t)
         return Evaluation(r=r, T=t, points=p)
 
+    def contact_moments(self, state: State) -> Array | None:
+        """Moments of the contacts about their normals [N·m], (n,); None: point contacts only.
+
+        (Soft-finger contacts: :class:`pingrasp.stability.soft.SoftModel`.)
+        """
+        return None
+
     def _pin_inactive(self, r: Array, t: Array) -> None:
         """Pin the unknowns of inactive contact components (``r = 0``, unit rows/columns)."""
         if self.inactive_idx.size:

@@ -118,7 +118,14 @@ def rolling_notes(grasp: Grasp) -> dict[str, list[str]]:
 
 
 def make_model(grasp: Grasp) -> EquilibriumModel:
-    """The exact model of ``grasp``: :class:`RollingModel` when a tip rolls, else the base."""
+    """The exact model of ``grasp``: :class:`RollingModel` when a tip rolls, else the base.
+
+    Soft-finger contacts (never on rolling tips): :class:`pingrasp.stability.soft.SoftModel`.
+    """
+    if grasp.has_soft_contacts:
+        from .soft import SoftModel  # (soft.py does not import this module)
+
+        return SoftModel(grasp)
     return RollingModel(grasp) if uses_rolling(grasp) else EquilibriumModel(grasp)
 
 

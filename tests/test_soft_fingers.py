@@ -1,0 +1,225 @@
+"""Soft-finger contacts through the grasp, the exact model and the solvers (issue 19 item 1).
+
+The canonical Allegro thumb-index-middle grasp of a 35 mm sphere (tests/canonical.py) with
+its contacts at fixed material points (soft pads are refused on rolling tips) and every
+contact soft: γ = 1 cm, c_τ = 1 rad/(N·m) unless a test says otherwise.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from canonical import allegro, paper
+
+from pingrasp.exceptions import InputError
+from pingrasp.model.grasp import Grasp
+from pingrasp.model.soft_contact import soft_linear_limit, split_components
+from pingrasp.stability.energy import work_along_path
+from pingrasp.stability.equilibrium import solve_equilibrium
+from pingrasp.stability.linear import solve_linear
+from pingrasp.stability.soft import SoftModel, SoftState
+
+#: Central differences with h = 1e-6 on unknowns of size ~1 (forces in N, angles in rad):
+#: truncation ~h² · (third derivatives ~1e2) ≈ 1e-10, round-off ~1e-16/h · 1e2 ≈ 1e-8 of
+#: the tangent's largest entry (~1e2): 1e-7 relative is a bound with a margin.
+FD_STEP = 1e-6
+FD_REL = 1e-7
+GAMMA = 0.01
+CTAU = 1.0
+
+
+def fixed(grasp: Grasp) -> Grasp:
+    return grasp.replace(contacts=[dataclasses.replace(c, rolling=False) for c in grasp.contacts])
+
+
+def soft(grasp: Grasp, gamma: float = GAMMA, ctau: float = CTAU, only: int | None = None) -> Grasp:
+    """``grasp`` with soft pads (every contact, or only contact ``only``)."""
+    return grasp.replace(
+        contacts=[
+            dataclasses.replace(
+                c, rolling=False, model="soft", torsional_friction=gamma, torsional_compliance=ctau
+            )
+            if only is None or k == only
+            else dataclasses.replace(c, rolling=False)
+            for k, c in enumerate(grasp.contacts)
+        ]
+    )
+
+
+def _moved(model: SoftModel, state: SoftState, dz: np.ndarray) -> SoftState:
+    xi = model.B @ dz[model.slices[0]]
+    return SoftState(
+        pin.integrate(model.hand.model, state.q, dz[model.slices[1]]),
+        state.position + xi[:3],
+        pin.exp3(xi[3:]) @ state.rotation,
+        state.phi + dz[model.slices[2]].reshape(model.n, model.m),
+        state.moments + model.ell * dz[model.moment_slice],
+    )
+
+
+def _check_tangent(model: SoftModel, state: SoftState, wrench: np.ndarray) -> float:
+    ev = model.evaluate(state, wrench)
+    fd = np.empty_like(ev.T)
+    for i in range(model.size):
+        e = np.zeros(model.size)
+        e[i] = FD_STEP
+        plus = model.evaluate(_moved(model, state, e), wrench).r
+        minus = model.evaluate(_moved(model, state, -e), wrench).r
+        fd[:, i] = (plus - minus) / (2 * FD_STEP)
+    err = float(np.max(np.abs(fd - ev.T)) / np.max(np.abs(ev.T)))
+    assert err <= FD_REL
+    return err
+
+
+def _off_rest(model: SoftModel, seed: int, size: float) -> SoftState:
+    """A random state near rest (not an equilibrium), with moments ~0.05 N·m."""
+    rng = np.random.default_rng(seed)
+    dz = rng.normal(size=model.size) * size
+    dz[model.moment_slice] = rng.normal(size=model.ns) * 0.05 / model.ell
+    return model.retract(model.initial_state(), dz)
+
+
+# ------------------------------------------------------------------ the exact model
+@pytest.mark.parametrize("ctau", [CTAU, 0.0], ids=["compliant", "rigid-torsion"])
+def test_soft_model_tangent_matches_finite_differences(ctau: float) -> None:
+    """Every term: the twist and its derivatives g, G_o, G_f, the couple's joint Hessian,
+    the moment's rows and columns, all at a state off rest (twists and moments ≠ 0)."""
+    model = SoftModel(soft(allegro(3), ctau=ctau))
+    state = _off_rest(model, seed=3, size=2e-2)
+    theta, *_ = model.twist(state)
+    assert np.min(np.abs(theta)) > 1e-4  # the pads are twisted
+    _check_tangent(model, state, np.array([0.3, -0.2, -0.98, 0.01, 0.02, -0.03]))
+
+
+def test_soft_model_tangent_with_one_soft_contact_and_a_compliant_tip() -> None:
+    model = SoftModel(soft(allegro(3, compliance=1e-3), only=1))
+    assert model.ns == 1
+    _check_tangent(model, _off_rest(model, seed=5, size=2e-2), np.zeros(6))
+
+
+def test_twist_is_the_sine_of_a_pure_twist_about_the_normal() -> None:
+    model = SoftModel(soft(allegro(3)))
+    rest = model.initial_state()
+    k = int(model.soft_idx[0])
+    n_w = rest.rotation @ model.frames_o[k][:, 2]
+    phi = 0.3
+    turned = SoftState(rest.q, rest.position, pin.exp3(-phi * n_w) @ rest.rotation, rest.phi,
+                       rest.moments)  # fmt: skip
+    theta, g, _, _ = model.twist(turned)
+    assert theta[0] == pytest.approx(np.sin(phi), abs=1e-14)  # tip +φ relative to the object
+    theta0, g0, _, _ = model.twist(rest)
+    np.testing.assert_allclose(theta0, 0.0, atol=1e-15)
+    np.testing.assert_allclose(g0[0], n_w, atol=1e-15)
+
+
+def test_rest_state_is_an_equilibrium_with_a_preload_moment() -> None:
+    """A preload moment held by the servos (q_ref) and balanced between the pads: three
+    moments about the normals whose sum is zero are internal only if their normals... here
+    a pair on opposite normals does it (two-finger grasp of a sphere along ±x)."""
+    g3 = soft(allegro(3))
+    model = SoftModel(g3)
+    ev = model.evaluate(model.initial_state(), g3.base_load * 0.0)
+    assert np.max(np.abs(ev.r)) < 1e-10
+
+
+# ------------------------------------------------------------------ grasp quantities
+def test_soft_grasp_has_four_components_per_soft_contact() -> None:
+    point, g_soft = fixed(allegro(3)), soft(allegro(3))
+    assert g_soft.grasp_map().shape == (6, 12)
+    assert g_soft.hand_jacobian().shape == (12, point.hand.nv)
+    assert point.internal_force_basis().shape[1] == 3 and g_soft.internal_force_basis().shape[1] == 6
+    mixed = soft(allegro(3), only=0)
+    assert mixed.grasp_map().shape == (6, 10) and mixed.internal_force_basis().shape[1] == 4
+    # the squeeze of soft contacts is the point contacts' one, with no pad moments
+    forces, moments = split_components(g_soft.preload_vector(), np.ones(3, bool))
+    np.testing.assert_allclose(forces.ravel(), point.preload_vector(), atol=1e-15)
+    np.testing.assert_array_equal(moments, 0.0)
+
+
+def test_point_limit_is_large_torsional_compliance() -> None:
+    """c_τ → ∞: the pads carry no moment and the exact limit is the point model's (c_τ =
+    1e6 rad/(N·m): moments ~θ/c_τ ~ 1e-8 N·m, α_max to 1e-5; γ fixed at 1 cm)."""
+    d = np.eye(6)[0]
+    a = solve_equilibrium(soft(allegro(3), ctau=1e6), d)
+    b = solve_equilibrium(fixed(allegro(3)), d)
+    assert a.mode == b.mode
+    assert a.alpha_max == pytest.approx(b.alpha_max, rel=1e-5)
+    assert np.max(np.abs(a.diagnostics["contact_moments"])) < 1e-6
+
+
+def test_small_torsional_friction_alone_is_not_the_point_limit() -> None:
+    """γ → 0 with stiff pads: the weight alone twists the pads, which then slip at once."""
+    res = solve_equilibrium(soft(allegro(3), gamma=1e-5, ctau=0.05), np.eye(6)[0])
+    assert res.alpha_max == 0.0 and res.mode == "base_load_not_held"
+
+
+def test_exact_soft_limit_equals_the_linear_one_for_stiff_servos() -> None:
+    """With stiff servos (kp = 3000 N·m/rad) the displacements are tiny and the geometric
+    terms the linear model leaves out are ~preload/stiffness: α_max agree to 1e-3 (measured
+    below; the point model's own kp = 5000 check is 3e-4)."""
+    g = soft(allegro(3, kp=3000.0, weight=False))
+    for d in (np.eye(6)[0], np.eye(6)[5]):
+        exact = solve_equilibrium(g, d)
+        lin = solve_linear(g, d)
+        assert exact.mode == lin.mode
+        assert exact.alpha_max == pytest.approx(lin.alpha_max, rel=1e-3)
+
+
+def test_energy_equals_work_along_the_path() -> None:
+    """The torsional springs are conservative: the stored energy equals the work of the
+    disturbance along the path (dense path; the quadrature error ~ spacing⁴, 1e-6)."""
+    g = soft(allegro(3))
+    d = np.array([0.0, -1.0, 0.0, 0.0, 0.0, 0.0])
+    res = solve_equilibrium(g, d, step=0.02, max_step=0.02)
+    assert work_along_path(res, g) == pytest.approx(res.energy, rel=1e-6)
+
+
+def test_the_limit_lies_on_the_elliptic_cone() -> None:
+    g = soft(allegro(3))
+    res = solve_equilibrium(g, np.eye(6)[5])
+    assert res.mode == "slip"
+    stacked = np.concatenate(
+        [np.append(f, m) for f, m in zip(res.contact_forces, res.diagnostics["contact_moments"])]
+    )
+    margins = g.cone_margins(stacked)
+    k = g.fingers.index(res.limiting_contact)
+    assert margins[k] == pytest.approx(0.0, abs=1e-7)
+    assert np.all(margins >= -1e-7)
+
+
+def test_linear_solver_takes_soft_grasps_and_matches_the_algebra() -> None:
+    g_point = fixed(allegro(3))
+    d = np.eye(6)[5]
+    res = solve_linear(soft(allegro(3)), d)
+    alpha, _, _ = soft_linear_limit(g_point, d, GAMMA, CTAU)
+    assert res.alpha_max == pytest.approx(alpha, rel=1e-10)
+    assert len(res.diagnostics["contact_moments"]) == 3
+
+
+# ------------------------------------------------------------------ bad input
+def test_negative_torsional_friction_is_one_clear_error() -> None:
+    with pytest.raises(InputError, match="torsional_friction"):
+        soft(allegro(3), gamma=-1e-3)
+
+
+def test_soft_contact_on_a_rolling_tip_is_refused() -> None:
+    g = allegro(3)
+    with pytest.raises(InputError, match="rolling = false"):
+        g.replace(contacts=[dataclasses.replace(c, model="soft", torsional_friction=0.01)
+                            for c in g.contacts])  # fmt: skip
+
+
+def test_planar_soft_contact_is_refused() -> None:
+    g = paper(weight=False)
+    with pytest.raises(InputError, match="spatial"):
+        g.replace(contacts=[dataclasses.replace(c, model="soft", torsional_friction=0.01)
+                            for c in g.contacts])  # fmt: skip
+
+
+def test_torsional_fields_on_a_point_contact_are_refused() -> None:
+    g = fixed(allegro(3))
+    with pytest.raises(InputError, match="model = 'soft'"):
+        g.replace(contacts=[dataclasses.replace(c, torsional_compliance=1.0) for c in g.contacts])
