@@ -8,13 +8,17 @@ contact soft: γ = 1 cm, c_τ = 1 rad/(N·m) unless a test says otherwise.
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import pytest
 from canonical import allegro, paper
 
+from pingrasp.cli import main
 from pingrasp.exceptions import InputError
+from pingrasp.io.grasp_reader import load_grasp
+from pingrasp.io.grasp_writer import dump_grasp
 from pingrasp.model.grasp import Grasp
 from pingrasp.model.soft_contact import soft_linear_limit, split_components
 from pingrasp.stability.energy import work_along_path
@@ -25,6 +29,7 @@ from pingrasp.stability.soft import SoftModel, SoftState
 #: Central differences with h = 1e-6 on unknowns of size ~1 (forces in N, angles in rad):
 #: truncation ~h² · (third derivatives ~1e2) ≈ 1e-10, round-off ~1e-16/h · 1e2 ≈ 1e-8 of
 #: the tangent's largest entry (~1e2): 1e-7 relative is a bound with a margin.
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 FD_STEP = 1e-6
 FD_REL = 1e-7
 GAMMA = 0.01
@@ -223,3 +228,83 @@ def test_torsional_fields_on_a_point_contact_are_refused() -> None:
     g = fixed(allegro(3))
     with pytest.raises(InputError, match="model = 'soft'"):
         g.replace(contacts=[dataclasses.replace(c, torsional_compliance=1.0) for c in g.contacts])
+
+
+# ------------------------------------------------------------------ grasp files
+def _soft_file(tmp_path: Path, extra_grasp: str = "", contact_extra: str = "") -> Path:
+    """The shipped Allegro example made soft: rolling off, every contact a soft pad."""
+    text = (EXAMPLES / "allegro_sphere.toml").read_text()
+    text = text.replace(
+        'cone = "exact"\n',
+        'cone = "exact"\nrolling = false\ncontact_model = "soft"\n'
+        f"torsional_friction = 0.005\ntorsional_compliance = 1.0\n{extra_grasp}",
+    )
+    text = text.replace('finger = "link_3.0_tip"\n', f'finger = "link_3.0_tip"\n{contact_extra}')
+    path = tmp_path / "soft.toml"
+    path.write_text(text)
+    return path
+
+
+def test_grasp_file_soft_contacts_round_trip(tmp_path: Path) -> None:
+    path = _soft_file(tmp_path, contact_extra="torsional_compliance = 0.5\n")
+    grasp = load_grasp(path)
+    assert [c.model for c in grasp.contacts] == ["soft"] * 3
+    assert grasp.contacts[1].torsional_compliance == 0.5
+    assert grasp.contacts[0].torsional_friction == 0.005
+    out = tmp_path / "again.toml"
+    dump_grasp(grasp, out)
+    again = load_grasp(out)
+    assert again.contacts == grasp.contacts
+    np.testing.assert_array_equal(again.q, grasp.q)
+
+
+def test_grasp_file_point_contacts_write_no_soft_keys(tmp_path: Path) -> None:
+    out = tmp_path / "point.toml"
+    dump_grasp(load_grasp(EXAMPLES / "allegro_sphere.toml"), out)
+    text = out.read_text()
+    assert "torsional" not in text and "model" not in text.replace("contact_model", "")
+
+
+@pytest.mark.parametrize(
+    ("extra", "contact", "field"),
+    [
+        ("", "torsional_friction = -0.001\n", "contacts[1].torsional_friction"),
+        ("", 'model = "pad"\n', "contacts[1].model"),
+        ("", "torsional_compliance = -1.0\n", "contacts[1].torsional_compliance"),
+    ],
+)
+def test_grasp_file_bad_soft_values_exit_2_with_one_line(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str], extra: str, contact: str, field: str
+) -> None:
+    path = _soft_file(tmp_path, extra, contact)
+    assert main(["analyse", str(path), "--method", "linear"]) == 2
+    err = capfd.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("pingrasp: error: ") and field in err[0]
+
+
+def test_grasp_file_planar_soft_contact_exits_2(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    text = (EXAMPLES / "paper_planar.toml").read_text()
+    text = text.replace("[grasp]\n", '[grasp]\ncontact_model = "soft"\ntorsional_friction = 0.005\n')
+    path = tmp_path / "planar_soft.toml"
+    path.write_text(text)
+    assert main(["analyse", str(path)]) == 2
+    err = capfd.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "spatial" in err[0] and "grasp.contact_model" in err[0]
+
+
+def test_grasp_file_soft_contact_on_rolling_tips_exits_2(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    path = _soft_file(tmp_path)
+    path.write_text(path.read_text().replace("rolling = false\n", ""))
+    assert main(["analyse", str(path), "--method", "linear"]) == 2
+    err = capfd.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "rolling = false" in err[0] and "contacts[0].model" in err[0]
+
+
+def test_cli_analyse_soft_grasp_all_methods(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = _soft_file(tmp_path)
+    assert main(["analyse", str(path), "--method", "equilibrium", "--direction", "1", "0", "0", "0", "0", "0"]) == 0
+    assert "slip" in capsys.readouterr().out

@@ -132,6 +132,12 @@ def register(subparsers: Any) -> list[argparse.ArgumentParser]:
     grasp.add_argument("--gains", type=float, default=DEFAULT_GAINS, help="joint gain kp [N·m/rad]")
     grasp.add_argument("--mu", type=float, default=DEFAULT_MU, help="friction coefficient")
     grasp.add_argument("--compliance", type=float, default=0.0, help="fingertip compliance [m/N]")
+    grasp.add_argument(
+        "--soft", type=float, nargs=2, metavar=("GAMMA", "CTAU"),
+        help="soft-finger pads on every contact: torsional friction γ [m] and torsional "
+        "compliance c_τ [rad/(N·m)] (3D; the contacts stay at fixed points of the pads, "
+        "rolling off; docs/model.md, 'Soft-finger contacts')",
+    )  # fmt: skip
     grasp.add_argument("--mass", type=float, default=0.0, help="object mass [kg] (needs --gravity)")
     grasp.add_argument(
         "--gravity", type=float, nargs=3, default=DEFAULT_GRAVITY, metavar=("X", "Y", "Z"),
@@ -285,6 +291,14 @@ def cmd_grasp(args: argparse.Namespace, out: TextIO | None = None) -> int:
         pts = np.asarray(args.points, dtype=float).reshape(-1, 3)
         points = {f: p for f, p in zip(fingers, pts, strict=True)}
     name = args.name or (args.output.stem if args.output else "grasp")
+    soft: dict[str, Any] = {}
+    if args.soft is not None:  # soft pads: fixed contact points (no rolling), docs/model.md
+        soft = dict(
+            contact_model="soft",
+            torsional_friction=args.soft[0],
+            torsional_compliance=args.soft[1],
+            rolling=False,
+        )
     grasp = author_grasp(
         hand,
         shape,
@@ -298,6 +312,7 @@ def cmd_grasp(args: argparse.Namespace, out: TextIO | None = None) -> int:
         gravity=args.gravity,
         points=points,
         name=name,
+        **soft,
     )
     check = check_at_rest(grasp)
     problems, risks = check.problems(), check.risks()
@@ -542,6 +557,9 @@ def _shape(args: argparse.Namespace) -> Shape:
 
 
 def _summary(grasp: Any, out: TextIO) -> None:
+    if grasp.has_soft_contacts:
+        _soft_summary(grasp, out)
+        return
     phi = grasp.preload_vector().reshape(grasp.n_contacts, -1)
     margins = grasp.cone_margins(grasp.preload_vector())
     rows = [
@@ -560,6 +578,35 @@ def _summary(grasp: Any, out: TextIO) -> None:
         out,
         rule=False,
     )
+
+
+def _soft_summary(grasp: Any, out: TextIO) -> None:
+    """:func:`_summary` with the pads' moments (soft-finger contacts)."""
+    from ..model.soft_contact import is_soft, split_components
+
+    forces, moments = split_components(grasp.preload_vector(), is_soft(grasp.contacts))
+    margins = grasp.cone_margins(grasp.preload_vector())
+    rows = [
+        [
+            c.finger,
+            c.model,
+            format_vector(1000 * p, 1),
+            f"{f[-1]:.3f}",
+            f"{np.linalg.norm(f[:-1]):.3f}",
+            f"{1000 * m:.3f}",
+            f"{mg:.3f}",
+        ]
+        for c, p, f, m, mg in zip(
+            grasp.contacts, grasp.contact_points(), forces, moments, margins, strict=True
+        )
+    ]
+    print_table(
+        ["finger", "model", "contact [mm]", "normal [N]", "tangential [N]", "moment [N·mm]",
+         "cone margin [N]"],
+        rows,
+        out,
+        rule=False,
+    )  # fmt: skip
 
 
 def _limit(value: float | None) -> str:

@@ -40,6 +40,9 @@ Schema (the full reference, with every default, is ``docs/grasp_file.md``)::
                                    #   sphere centre, r from the surface; "surface": the
                                    #   tip point touches, the centre is r outward
     rolling = true                 # optional: tip spheres roll (default) or stay fixed
+    contact_model = "point"        # optional: "point" (default) or "soft" (3D), every
+                                   #   contact; torsional_friction [m] and
+                                   #   torsional_compliance [rad/(N·m)] as defaults too
 
     [[contacts]]                   # one table per contact
     finger = "finger1_tip"
@@ -47,6 +50,9 @@ Schema (the full reference, with every default, is ``docs/grasp_file.md``)::
     surface = [0.0]                # surface parameters; only (and required) without q
     mu = 1.0                       # optional per-contact override
     compliance = 0.0               # optional per-contact override
+    model = "soft"                 # optional per-contact override: a soft-finger pad
+    torsional_friction = 0.005     #   γ [m] (> 0 for soft), torsional_compliance
+    torsional_compliance = 1.0     #   c_τ [rad/(N·m)], preload_moment [N·m] (default 0)
 
     [load]
     gravity = [0.0, -9.81, 0.0]    # optional [m/s²]; the weight is object.mass * gravity
@@ -102,6 +108,7 @@ from .fields import (
     string,
     vector,
 )
+from .soft_fields import SOFT_CONTACT_KEYS, SOFT_GRASP_KEYS, read_soft_contact, soft_grasp_kwargs
 from .toml_writer import join_key, key_text
 
 Array = NDArray[np.float64]
@@ -127,8 +134,9 @@ _GRASP_KEYS = (
     "contact_tol",
     "tip_geometry",
     "rolling",
+    *SOFT_GRASP_KEYS,
 )
-_CONTACT_KEYS = ("finger", "preload", "surface", "mu", "compliance")
+_CONTACT_KEYS = ("finger", "preload", "surface", "mu", "compliance", *SOFT_CONTACT_KEYS)
 _LOAD_KEYS = ("gravity", "wrench")
 _ANALYSIS_KEYS = ("method", "directions", *METHOD_OPTIONS)
 _TABLES = ("hand", "object", "grasp", "load", "analysis", *METHOD_OPTIONS)
@@ -487,6 +495,7 @@ def _read_contacts(
             c["mu"] = number(t["mu"], f"{field}.mu", positive=True, maximum=MAX_MU)
         if "compliance" in t:
             c["compliance"] = _compliance(t["compliance"], f"{field}.compliance", m)
+        c.update(read_soft_contact(t, field))  # soft-finger pads (docs/model.md)
         if has_q and "surface" in t:
             raise InputError(
                 f"{field}.surface",
@@ -559,6 +568,7 @@ def _grasp_kwargs(
         if not isinstance(t["rolling"], bool):
             raise InputError("grasp.rolling", f"expected true or false, got {t['rolling']!r}")
         kwargs["rolling"] = t["rolling"]
+    kwargs.update(soft_grasp_kwargs(t, contacts, is_planar))
     return kwargs
 
 

@@ -22,6 +22,7 @@ from ..model.grasp import CONTACT_TOL, Grasp
 from ..model.hand import Hand
 from .atomic import atomic_write_text
 from .grasp_reader import wrench_names
+from .soft_fields import write_soft_fields
 from .toml_writer import dumps_toml
 
 Array = NDArray[np.float64]
@@ -106,6 +107,7 @@ def grasp_to_dict(
         if not np.array_equal(cs[k], cs[0]):
             entry["compliance"] = _compliance_value(cs[k])
         contacts.append(entry)
+    write_soft_fields(grasp, g, contacts)  # soft-finger pads; nothing for point contacts
     out["contacts"] = contacts
 
     load = _load_dict(grasp)

@@ -36,6 +36,7 @@ from scipy.optimize import linprog, minimize
 
 from ..constants import DEFAULT_GAINS, DEFAULT_MU, DEFAULT_SQUEEZE
 from ..exceptions import IKError, InputError, InternalForceError
+from . import soft_contact as sc
 from .grasp import Grasp
 from .hand import Hand
 from .objects import Pose, Shape
@@ -66,12 +67,15 @@ class InternalForce:
         best_margin: the largest smallest-margin any internal force of this mean normal
             force has (from the LP) [N].
         corrected: True when the projected squeeze had to be corrected.
+        moments: soft-finger contacts: the pads' moments about the normals [N·m], shape
+            (n,) (0 for point contacts); None for a grasp of point contacts.
     """
 
     phi: Array
     margins: Array
     best_margin: float
     corrected: bool
+    moments: Array | None = None
 
 
 def open_configuration(hand: Hand) -> Array:
@@ -158,8 +162,12 @@ def internal_forces(grasp: Grasp, squeeze: float) -> InternalForce:
             f"the contacts {fingers} admit no internal force (null(G) is empty); "
             "add a finger on the other side of the object",
         )
-    normal_rows = np.zeros((n, n * m))
-    normal_rows[np.arange(n), np.arange(n) * m + m - 1] = 1.0
+    if grasp.has_soft_contacts:  # stacked (t1, t2, n[, m_n]) per contact
+        normal_rows = np.zeros((n, basis.shape[0]))
+        normal_rows[np.arange(n), sc.component_offsets(sc.is_soft(grasp.contacts))[:-1] + 2] = 1.0
+    else:
+        normal_rows = np.zeros((n, n * m))
+        normal_rows[np.arange(n), np.arange(n) * m + m - 1] = 1.0
     mean_row = normal_rows.mean(axis=0)
     best_y, best_t = _max_margin(grasp, basis, mean_row, squeeze)
     phi_best = basis @ best_y
@@ -187,6 +195,15 @@ def internal_forces(grasp: Grasp, squeeze: float) -> InternalForce:
     else:
         phi, corrected = phi_best, True
     phi = basis @ (basis.T @ phi)  # exactly internal (round-off of the blend)
+    if grasp.has_soft_contacts:
+        forces, moments = sc.split_components(phi, sc.is_soft(grasp.contacts))
+        return InternalForce(
+            phi=forces,
+            margins=grasp.cone_margins(phi),
+            best_margin=margin_best,
+            corrected=corrected,
+            moments=moments,
+        )
     return InternalForce(
         phi=phi.reshape(n, m),
         margins=grasp.cone_margins(phi),
@@ -253,6 +270,8 @@ def author_grasp(
     )
     draft = Grasp.from_configuration(hand, q, shape, pose, list(fingers), **common)
     force = internal_forces(draft, squeeze)
+    if force.moments is not None:  # soft pads: the moments chosen with the forces
+        common["preload_moments"] = force.moments
     return Grasp.from_configuration(
         hand, q, shape, pose, list(fingers), preload=force.phi, **common
     )
@@ -510,6 +529,8 @@ def _check_links_outside(
 # ----------------------------------------------------------------------- internal force
 def _cone_rows(grasp: Grasp) -> Array:
     """Rows ``a`` with ``a·φ_k <= 0`` the inscribed polyhedral cones, per contact block."""
+    if grasp.has_soft_contacts:
+        return sc.inscribed_cone_rows(grasp.contacts, LP_FACETS)
     m = grasp.space.n_components
     if m == 2:
         dirs = np.array([[1.0], [-1.0]])

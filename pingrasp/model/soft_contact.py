@@ -263,6 +263,60 @@ def cone_coordinates(
     return fb, fd.reshape(-1, soft.size, 4)
 
 
+def _sphere_directions(facets: int) -> tuple[Array, float]:
+    """Unit directions in (t1, t2, m') and the shrink of the polyhedral cone they bound.
+
+    ``facets`` azimuths on each of five latitudes (0, ±30°, ±60°) and the two poles; the
+    shrink factor ``cos`` of their covering angle (measured on 20 000 seeded random
+    directions, less 1e-3) makes ``u·x <= shrink μ f_n`` for every ``u`` an inscribed
+    cone of ``‖x‖ <= μ f_n``.
+    """
+    dirs = [np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, -1.0])]
+    for lat in np.deg2rad([-60.0, -30.0, 0.0, 30.0, 60.0]):
+        for az in np.arange(facets) * 2 * np.pi / facets:
+            dirs.append(np.array([np.cos(lat) * np.cos(az), np.cos(lat) * np.sin(az), np.sin(lat)]))
+    u = np.array(dirs)
+    probe = np.random.default_rng(0).normal(size=(20000, 3))
+    probe /= np.linalg.norm(probe, axis=1, keepdims=True)
+    shrink = float(np.min(np.max(probe @ u.T, axis=1))) - 1e-3
+    return u, shrink
+
+
+def inscribed_cone_rows(contacts: Sequence[Contact], facets: int) -> Array:
+    """Rows ``a`` with ``a·φ <= 0`` inside the cones, stacked components (point and soft).
+
+    A point contact: ``facets`` faces of a pyramid inscribed in the round cone; a soft
+    contact: the faces of :func:`_sphere_directions` in ``(f_t1, f_t2, (μ/γ) m_n)``, a
+    polyhedral cone inscribed in the elliptic one.
+
+    Returns:
+        Shape (r, 3n + n_soft).
+    """
+    soft = is_soft(contacts)
+    off = component_offsets(soft)
+    ang = np.arange(facets) * 2 * np.pi / facets
+    flat_dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    flat_shrink = float(np.cos(np.pi / facets))
+    round_dirs, round_shrink = _sphere_directions(facets)
+    rows = []
+    for k, c in enumerate(contacts):
+        o = off[k]
+        if soft[k]:
+            for u in round_dirs:
+                row = np.zeros(off[-1])
+                row[o : o + 2] = u[:2]
+                row[o + 3] = u[2] * c.mu / c.torsional_friction
+                row[o + 2] = -c.mu * round_shrink
+                rows.append(row)
+        else:
+            for d in flat_dirs:
+                row = np.zeros(off[-1])
+                row[o : o + 2] = d
+                row[o + 2] = -c.mu * flat_shrink
+                rows.append(row)
+    return np.array(rows)
+
+
 def _check_spatial(grasp: Grasp) -> None:
     if grasp.space.is_planar:
         raise InputError(

@@ -34,6 +34,7 @@ from ..model.fingers import Finger
 from ..model.grasp import Grasp
 from ..model.hand import Hand
 from ..model.objects import Pose
+from ..model.soft_contact import is_soft, mixed_grasp_map, mixed_hand_jacobian, split_components
 from ..model.stiffness import contact_compliance, saddle_solve
 from .options import SolverOptions, option
 from .result import StabilityResult
@@ -157,6 +158,7 @@ def _algorithm_1(
     points_o = np.array([c.point for c in grasp.contacts])
     frames_o = np.array([c.frame for c in grasp.contacts])
     sel = space.component_basis
+    soft = is_soft(grasp.contacts) if grasp.has_soft_contacts else None
 
     def advance(dw: Array) -> tuple[str | None, str | None, NDArray[np.floating[Any]]]:
         """One step of NEW_STATE; returns (failure mode, contact, δX)."""
@@ -174,13 +176,24 @@ def _algorithm_1(
             return "joint_limit", None, dx
         q = q_new
         frames = rotation @ frames_o
-        jc = np.vstack([sel.T @ r.T @ jv for r, jv in zip(frames, jvs, strict=True)])
+        if soft is not None:  # soft pads: the 6 × 4 blocks and the tips' spin rows
+            jws = [
+                hand.point_jacobians(q, f, c.local_point)[2]
+                for f, c in zip(finger_objs, grasp.contacts, strict=True)
+            ]
+            jc = mixed_hand_jacobian(frames, np.array(jvs), np.array(jws), soft)
+            g = mixed_grasp_map(points, frames, position, space, soft)
+        else:
+            jc = np.vstack([sel.T @ r.T @ jv for r, jv in zip(frames, jvs, strict=True)])
+            g = grasp_map(points, frames, position, space)
         cmat = contact_compliance(jc, cq, cs)
-        g = grasp_map(points, frames, position, space)
         margins = grasp.cone_margins(phi_r + phi_i)
         if np.any(margins < 0):
             k = int(np.argmin(margins))
-            phi = (phi_r + phi_i).reshape(n, m)
+            if soft is not None:
+                phi = split_components(phi_r + phi_i, soft)[0]
+            else:
+                phi = (phi_r + phi_i).reshape(n, m)
             mode = "separation" if phi[k, -1] <= 0 else "slip"
             return mode, grasp.contacts[k].finger, dx
         return None, None, dx
@@ -347,6 +360,11 @@ def _pack(
     disp = basis.T @ np.concatenate([pose.position - reference.position, dth])
     diag = {"steps": steps, "newton_iterations": 0, **diag}
     k = len(path_alpha) if record else 0
+    if grasp.has_soft_contacts:  # forces (n, 3); the pads' moments in the diagnostics
+        soft = is_soft(grasp.contacts)
+        phi, moments = split_components(phi, soft)
+        diag["contact_moments"] = moments.tolist()
+        path_forces = [split_components(f, soft)[0] for f in path_forces]
     return StabilityResult(
         alpha_max=alpha,
         direction=d,
