@@ -308,3 +308,24 @@ def test_cli_analyse_soft_grasp_all_methods(tmp_path: Path, capsys: pytest.Captu
     path = _soft_file(tmp_path)
     assert main(["analyse", str(path), "--method", "equilibrium", "--direction", "1", "0", "0", "0", "0", "0"]) == 0
     assert "slip" in capsys.readouterr().out
+
+
+# ------------------------------------------------------------------ viewer
+def test_viewer_draws_each_pads_moment_along_its_normal() -> None:
+    """The double-headed moment arrow of each soft pad: at the contact, along ``m_n n``
+    (object frame, world by the limit pose), ``|m_n| / size`` long on the force scale."""
+    pytest.importorskip("meshcat", reason="meshcat (pingrasp[viz]) is not installed")
+    from pingrasp.viz import meshcat as mv
+
+    g = soft(allegro(3))
+    res = solve_equilibrium(g, np.eye(6)[5])
+    view = mv.scene(g, [res])
+    shift = view.recorder.transform("/pingrasp")
+    rot, pos = res.pose[:3, :3], res.pose[:3, 3]
+    for j, c in enumerate(g.contacts):
+        t = view.recorder.world_transform(f"/pingrasp/directions/0/object/contacts/{c.finger}/moment")
+        base, tip = (t @ [0, 0, 0, 1])[:3], (t @ [0, 1, 0, 1])[:3]
+        expected = view.force_scale * res.diagnostics["contact_moments"][j] / g.shape.bounding_radius
+        # 1e-9 m: float64 transforms on a 0.1 m scene (as tests/test_viewer.py)
+        np.testing.assert_allclose(base, (shift @ np.append(rot @ c.point + pos, 1))[:3], atol=1e-9)
+        np.testing.assert_allclose(tip - base, expected * (rot @ c.normal), atol=1e-9)

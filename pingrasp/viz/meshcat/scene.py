@@ -73,6 +73,7 @@ Array = NDArray[np.float64]
 
 #: Colours (0xRRGGBB). Contact forces are pure orange so that they stand out.
 FORCE_COLOR = 0xFF8000
+MOMENT_COLOR = 0xC06000  # a soft pad's moment about its normal (double-headed arrow)
 CONE_COLOR = 0x4FD0E0
 LIMIT_CONE_COLOR = 0xFF2020
 POINT_COLOR = 0x202020
@@ -384,6 +385,7 @@ class _State:
     pose: Array
     forces: Array
     time: float = 0.0  # animation time [1/_FPS s]
+    moments: Array | None = None  # soft-finger pads: moments about the normals [N·m], (n,)
 
 
 class _Placer:
@@ -510,7 +512,15 @@ class _Drawer:
 
     def _states(self, r: StabilityResult) -> list[_State]:
         """Animation states from α = 0 to α_max, the last one exactly the limit."""
-        limit = _State(r.alpha_max, np.array(r.q), np.array(r.pose), np.array(r.contact_forces))
+        moments = r.diagnostics.get("contact_moments")  # soft-finger pads (docs/model.md)
+        limit = _State(
+            r.alpha_max,
+            np.array(r.q),
+            np.array(r.pose),
+            np.array(r.contact_forces),
+            moments=None if moments is None else np.asarray(moments, dtype=float),
+        )
+        path_moments = np.asarray(r.diagnostics.get("path_moments", []), dtype=float)
         pa = np.asarray(r.path_alpha, dtype=float)
         ok = (
             pa.size >= 2
@@ -527,6 +537,9 @@ class _Drawer:
         tq = np.array([self.grasp.hand.to_tangent(q) for q in np.asarray(r.path_q)[order]])
         poses = np.asarray(r.path_pose)[order]
         forces = np.asarray(r.path_forces)[order]
+        with_moments = path_moments.shape[0] == pa.size
+        if with_moments:
+            path_moments = path_moments[order]
         alphas = np.linspace(0.0, r.alpha_max, self.opts.frames)
         out = []
         for a in alphas[:-1]:
@@ -540,6 +553,9 @@ class _Drawer:
                     q,
                     _interp_pose(poses[j], poses[j + 1], t),
                     (1 - t) * forces[j] + t * forces[j + 1],
+                    moments=(1 - t) * path_moments[j] + t * path_moments[j + 1]
+                    if with_moments
+                    else limit.moments,
                 )
             )
         out.append(limit)
@@ -736,6 +752,26 @@ class _Drawer:
             self.node(f"{base}/force").set_transform(mats[-1])
             if len(states) > 1:
                 self.animate(f"{base}/force", states, mats)
+            if c.model == "soft":
+                self._draw_pad_moment(f"{base}/moment", j, c, states)
+
+    def _draw_pad_moment(self, path: str, j: int, contact: Any, states: list[_State]) -> None:
+        """A soft pad's moment about its normal: a double-headed arrow along ``m_n n``.
+
+        Its length is ``m_n / size`` on the force scale (a moment ``size`` [N·m] is drawn
+        like a force of 1 N), pointing into the object for ``m_n > 0``.
+        """
+        self.arrow(path, MOMENT_COLOR, 0.03 * self.size, double=True)
+        n = np.asarray(contact.normal, dtype=float)
+
+        def vector(s: _State) -> Array:
+            m = 0.0 if s.moments is None else float(s.moments[j])
+            return np.asarray(n * m / self.size)
+
+        mats = [_arrow_matrix(contact.point, vector(s), self.force_scale) for s in states]
+        self.node(path).set_transform(mats[-1])
+        if len(states) > 1:
+            self.animate(path, states, mats)
 
     def draw_loads(self, path: str, states: list[_State], r: StabilityResult | None) -> None:
         w0 = np.asarray(self.grasp.base_load, dtype=float)
@@ -774,6 +810,7 @@ class _Drawer:
             np.array(g.q),
             g.pose.matrix(),
             np.array([c.preload[list(g.space.contact_components)] for c in g.contacts]),
+            moments=np.array([c.preload_moment for c in g.contacts]),
         )
         self.draw_object("rest/object", rest.pose, rest=True)
         self.draw_contacts("rest/object", [rest], None)
