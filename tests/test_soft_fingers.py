@@ -329,3 +329,133 @@ def test_viewer_draws_each_pads_moment_along_its_normal() -> None:
         # 1e-9 m: float64 transforms on a 0.1 m scene (as tests/test_viewer.py)
         np.testing.assert_allclose(base, (shift @ np.append(rot @ c.point + pos, 1))[:3], atol=1e-9)
         np.testing.assert_allclose(tip - base, expected * (rot @ c.normal), atol=1e-9)
+
+
+# ------------------------------------------------------------------ sweeps
+def test_torsional_parameters_are_sweepable() -> None:
+    from pingrasp.design.parameters import Parameterisation, valid_names
+
+    base = soft(allegro(3))
+    names = valid_names(base)
+    assert "torsional_friction" in names and "torsional_compliance.link_3.0_tip" in names
+    assert "torsional_friction" not in valid_names(fixed(allegro(3)))
+    p = Parameterisation(base, ["torsional_compliance", "torsional_friction.link_3.0_tip"])
+    np.testing.assert_array_equal(p.base_values(), [CTAU, GAMMA])
+    g = p.apply([0.5, 0.002])
+    assert [c.torsional_compliance for c in g.contacts] == [0.5] * 3
+    assert [c.torsional_friction for c in g.contacts] == [GAMMA, 0.002, GAMMA]
+    # the built grasp is the one made directly (same linear limit)
+    direct = soft(allegro(3), ctau=0.5).replace(
+        contacts=[
+            dataclasses.replace(c, torsional_friction=0.002) if c.finger == "link_3.0_tip" else c
+            for c in soft(allegro(3), ctau=0.5).contacts
+        ]
+    )
+    d = np.eye(6)[5]
+    assert solve_linear(g, d).alpha_max == pytest.approx(solve_linear(direct, d).alpha_max, rel=1e-12)
+    with pytest.raises(InputError, match="torsional_friction"):
+        p.apply([0.5, -1.0])
+
+
+def test_soft_grasp_sweeps_over_contact_points_and_squeeze() -> None:
+    from pingrasp.design.parameters import Parameterisation
+
+    base = soft(allegro(3))
+    finger = base.contacts[1].finger
+    p = Parameterisation(base, [f"contact.{finger}.azimuth", "squeeze"])
+    v = p.base_values()
+    g = p.apply([v[0] + 0.05, 4.0])
+    assert [c.model for c in g.contacts] == ["soft"] * 3
+    forces, _ = split_components(g.preload_vector(), np.ones(3, bool))
+    assert float(np.mean(forces[:, 2])) == pytest.approx(4.0, rel=1e-12)
+    assert np.all(g.cone_margins(g.preload_vector()) >= 0)
+
+
+# ------------------------------------------------------------------ Algorithm 1, ΔEmin
+def test_incremental_soft_with_free_torsion_is_the_point_algorithm() -> None:
+    """c_τ = 1e6: Algorithm 1 takes the same steps as with point contacts (moments ~1e-8
+    N·m change no cone test), so α_max is the same step."""
+    from pingrasp.stability.incremental import solve_incremental
+
+    d = np.eye(6)[0]
+    a = solve_incremental(soft(allegro(3), ctau=1e6), d, step=0.05)
+    b = solve_incremental(fixed(allegro(3)), d, step=0.05)
+    assert a.alpha_max == pytest.approx(b.alpha_max, abs=1e-12) and a.mode == b.mode
+    assert len(a.diagnostics["contact_moments"]) == 3
+
+
+def test_incremental_soft_approaches_the_linear_limit_for_stiff_servos() -> None:
+    """kp = 3000: the configuration hardly changes, Algorithm 1 stops within one step of
+    the first-order limit (step 1e-3 N·m here)."""
+    from pingrasp.stability.incremental import solve_incremental
+
+    g = soft(allegro(3, kp=3000.0, weight=False))
+    d = np.eye(6)[5]
+    lin = solve_linear(g, d).alpha_max
+    inc = solve_incremental(g, d, step=1e-3).alpha_max
+    assert lin - 1e-3 - 1e-4 * lin <= inc <= lin + 1e-4 * lin
+
+
+def test_min_destabilising_energy_of_soft_pads() -> None:
+    """ΔEmin goes through the solvers: with free torsion (c_τ = 1e6) it is the point
+    grasp's (1e-5), with stiff pads it differs."""
+    from pingrasp.stability.energy import min_destabilising_energy
+
+    kw: dict = dict(method="linear", samples=24, refine=False)
+    point = min_destabilising_energy(fixed(allegro(3, weight=False)), **kw)
+    free = min_destabilising_energy(soft(allegro(3, weight=False), ctau=1e6), **kw)
+    pads = min_destabilising_energy(soft(allegro(3, weight=False), ctau=0.2), **kw)
+    assert free.energy == pytest.approx(point.energy, rel=1e-5)
+    assert abs(pads.energy - point.energy) > 1e-3 * point.energy
+
+
+# ------------------------------------------------------------------ authoring
+def test_inscribed_cone_rows_lie_inside_the_elliptic_cones() -> None:
+    """Random stacked forces and moments (seeded; normal forces 1 to 3 N, tangential ~1 N,
+    moments ~γ · 1 N) that satisfy every row are inside every cone (the polyhedral cones
+    are inscribed), and most points well inside the cones satisfy the rows."""
+    from pingrasp.model.soft_contact import component_offsets, inscribed_cone_rows
+
+    g = soft(allegro(3), only=1)
+    rows = inscribed_cone_rows(g.contacts, 16)
+    off = component_offsets(np.array([False, True, False]))
+    rng = np.random.default_rng(7)
+    phi = rng.normal(scale=0.6, size=(3000, rows.shape[1]))
+    phi[:, off[:-1] + 2] = rng.uniform(1.0, 3.0, size=(3000, 3))
+    phi[:, off[1] + 3] *= GAMMA
+    inside = np.all(phi @ rows.T <= 0, axis=1)
+    assert inside.sum() > 150
+    margins = np.array([g.cone_margins(p) for p in phi])
+    assert np.all(margins[inside] >= -1e-12)
+    deep = np.all(margins >= 0.1 * phi[:, off[:-1] + 2], axis=1)  # 10 % inside every cone
+    assert np.mean(inside[deep]) > 0.9
+
+
+def test_authoring_chooses_an_internal_force_inside_the_soft_cones() -> None:
+    from canonical import SPHERE_DIRS, allegro_hand
+
+    from pingrasp.model.authoring import author_grasp
+    from pingrasp.model.objects import Pose, Sphere
+
+    base = fixed(allegro(3))
+    hand = allegro_hand()
+    g = author_grasp(
+        hand,
+        Sphere(0.035),
+        base.pose,
+        list(base.fingers),
+        squeeze=3.0,
+        gains=3.0,
+        contact_model="soft",
+        torsional_friction=GAMMA,
+        torsional_compliance=CTAU,
+        rolling=False,
+    )
+    assert all(c.model == "soft" for c in g.contacts)
+    phi = g.preload_vector()
+    assert phi.size == 12
+    np.testing.assert_allclose(g.grasp_map() @ phi, 0.0, atol=1e-9)
+    forces, _ = split_components(phi, np.ones(3, bool))
+    assert float(np.mean(forces[:, 2])) == pytest.approx(3.0, rel=1e-9)
+    assert np.all(g.cone_margins(phi) > 0)
+    del SPHERE_DIRS, Pose

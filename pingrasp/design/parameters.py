@@ -30,7 +30,16 @@ name                              what it sets                               uni
                                   contact force ``‖φ₀‖ / √n``
 ``mu``                            friction coefficient of every contact      1
 ``mu.<finger>``                   the same, one contact                      1
+``torsional_friction``            soft-finger pads: γ of every soft contact  m
+``torsional_friction.<finger>``   the same, one soft contact                 m
+``torsional_compliance``          soft-finger pads: c_τ of every soft        rad/(N·m)
+                                  contact
+``torsional_compliance.<finger>`` the same, one soft contact                 rad/(N·m)
 ================================  =========================================  ==========
+
+(The torsional parameters exist for grasps with soft-finger contacts, docs/model.md
+"Soft-finger contacts"; a pad's internal moment is scaled with its force by ``squeeze``
+and ``rms_force``, and chosen with it by the correction of step 4.)
 
 (prismatic joints take their gain in N/m.) A general and a specific name may be combined:
 ``gain`` applies first, then ``gain.<finger>``, then ``gain.<joint>`` (likewise
@@ -87,14 +96,23 @@ from ..exceptions import (
     InternalForceError,
     UnknownNameError,
 )
-from ..model.contact import friction_margin
+from ..model.contact import friction_margin, grasp_map, internal_force_basis
 from ..model.grasp import Contact, Grasp
+from .soft_parameters import SOFT_KINDS, SOFT_UNITS, soft_names, soft_place_kwargs
 from .task import Task
 
 Array = NDArray[np.float64]
 
 #: Parameter kinds, in the order they are applied.
-KINDS: tuple[str, ...] = ("contact", "gain", "compliance", "mu", "squeeze", "rms_force")
+KINDS: tuple[str, ...] = (
+    "contact",
+    "gain",
+    "compliance",
+    "mu",
+    "squeeze",
+    "rms_force",
+    *SOFT_KINDS,
+)
 #: Largest number of contact placements cached per process.
 GEOMETRY_CACHE_SIZE = 4096
 #: IK tolerance used to place moved contacts [m] (as :meth:`Grasp.from_contact_points`).
@@ -103,6 +121,7 @@ IK_TOL = 1e-10
 SAME_POINT_TOL = 1e-12
 
 _UNITS = {"gain": "N·m/rad", "compliance": "m/N", "squeeze": "N", "rms_force": "N", "mu": "1"}
+_UNITS.update(SOFT_UNITS)
 #: Parameter kinds that set the size of the internal force (one measure each).
 _SIZES = ("squeeze", "rms_force")
 
@@ -151,7 +170,7 @@ def valid_names(grasp: Grasp) -> list[str]:
         out += [f"contact.{f}.{p}" for p in _continuous_params(grasp)]
     out += ["compliance", *(f"compliance.{f}" for f in grasp.fingers)]
     out += ["squeeze", "rms_force", "mu", *(f"mu.{f}" for f in grasp.fingers)]
-    return out
+    return out + soft_names(grasp)
 
 
 def _continuous_params(grasp: Grasp) -> tuple[str, ...]:
@@ -179,6 +198,8 @@ def parse_parameter(grasp: Grasp, name: str) -> Parameter:
     head, _, rest = name.partition(".")
     if head in _SIZES and not rest:
         return Parameter(name, head, "all", unit=_UNITS[head])
+    if head in SOFT_KINDS and name in soft_names(grasp):  # soft-finger pads
+        return Parameter(name, head, "finger" if rest else "all", rest or None, unit=_UNITS[head])
     if head in ("gain", "compliance", "mu"):
         unit = _UNITS[head]
         if not rest:
@@ -253,8 +274,20 @@ def _normal_push(grasp: Grasp) -> Array:
     m = grasp.space.n_components
     push = np.zeros((grasp.n_contacts, m))
     push[:, -1] = 1.0
-    basis = grasp.internal_force_basis()
+    basis = _force_basis(grasp)
     return np.asarray(basis @ (basis.T @ push.ravel()))
+
+
+def _force_basis(grasp: Grasp) -> Array:
+    """null(G) of the contact forces, shape (n m, k).
+
+    With soft-finger pads: the null space of the force columns (the point contacts'
+    map), internal forces without pad moments (the moments are set by :meth:`_finish`).
+    """
+    if not grasp.has_soft_contacts:
+        return grasp.internal_force_basis()
+    g = grasp_map(grasp.contact_points(), grasp.contact_frames(), grasp.pose.position, grasp.space)
+    return internal_force_basis(g)
 
 
 def reaim_internal_force(base: Grasp, moved: Grasp) -> Array:
@@ -279,7 +312,7 @@ def reaim_internal_force(base: Grasp, moved: Grasp) -> Array:
         return np.zeros((moved.n_contacts, 3))
     world = np.einsum("kij,kj->ki", base.contact_frames(), phi_base)
     local = np.einsum("kji,kj->ki", moved.contact_frames(), world)  # Rᵀ f
-    basis = moved.internal_force_basis()
+    basis = _force_basis(moved)
     flat = basis @ (basis.T @ _stacked(moved, local))
     phi = _embed(moved, flat)
     m = moved.space.n_components
@@ -378,6 +411,9 @@ class Parameterisation:
                 comp = list(base.space.contact_components)
                 cs = [base.contacts[k].compliance[comp] for k in self._contact_indices(p)]
                 out[i] = _single(np.concatenate(cs))
+            elif p.kind in SOFT_KINDS:
+                cons = [base.contacts[k] for k in self._contact_indices(p)]
+                out[i] = _single(np.array([getattr(c, p.kind) for c in cons if c.model == "soft"]))
             else:  # mu
                 out[i] = _single(np.array([base.contacts[k].mu for k in self._contact_indices(p)]))
         return out
@@ -499,12 +535,15 @@ class Parameterisation:
         )
         if not base.space.is_planar:
             kwargs["object_dofs"] = base.space.object_dofs
+        kwargs.update(soft_place_kwargs(base))  # soft pads keep their model (none: {})
         grasp = Grasp.from_configuration(hand, q, shape, pose, list(base.fingers), **kwargs)
         phi = reaim_internal_force(base, grasp)
         return _with_contacts(grasp, phi=phi)
 
     def _finish(self, grasp: Grasp, v: Array) -> Grasp:
         """Gains, compliance, μ and squeeze on top of the placed grasp."""
+        if grasp.has_soft_contacts:  # with the pads' moments and torsional parameters
+            return self._finish_soft(grasp, v)
         n = grasp.n_contacts
         comp = list(grasp.space.contact_components)
         gains = np.array(grasp.gains, dtype=float)
@@ -536,6 +575,79 @@ class Parameterisation:
             draft = _with_contacts(grasp, phi=np.zeros((n, 3)), compliance=cs, mu=mu)
             phi = _corrected(draft, phi, keep=size[0] if size is not None else "rms_force")
         return _with_contacts(grasp, phi=phi, compliance=cs, mu=mu, gains=gains)
+
+    def _finish_soft(self, grasp: Grasp, v: Array) -> Grasp:
+        """:meth:`_finish` for a grasp with soft-finger pads (docs/model.md).
+
+        The pads' moments scale with their forces (``squeeze``, ``rms_force``); the
+        correction into the cones chooses forces and moments together (the elliptic cones).
+        """
+        comp = list(grasp.space.contact_components)
+        gains = np.array(grasp.gains, dtype=float)
+        cs = np.array([c.compliance for c in grasp.contacts])
+        mu = np.array([c.mu for c in grasp.contacts])
+        soft = {kind: np.array([getattr(c, kind) for c in grasp.contacts]) for kind in SOFT_KINDS}
+        phi = _preloads(grasp)
+        moments = np.array([c.preload_moment for c in grasp.contacts])
+        size: tuple[str, float] | None = None
+        order = {"all": 0, "finger": 1, "joint": 2}
+        ranked = sorted(zip(self.parameters, v, strict=True), key=lambda pv: order[pv[0].scope])
+        for p, x in ranked:
+            if p.kind == "gain":
+                gains[self._gain_indices(p)] = x
+            elif p.kind == "compliance":
+                for k in self._contact_indices(p):
+                    cs[k, comp] = x
+            elif p.kind == "mu":
+                mu[self._contact_indices(p)] = x
+            elif p.kind in SOFT_KINDS:
+                for k in self._contact_indices(p):
+                    if grasp.contacts[k].model == "soft":
+                        soft[p.kind][k] = x
+            elif p.kind in _SIZES:
+                if not (x >= 0):
+                    raise InputError(p.kind, f"expected a size >= 0 N, got {x:g}")
+                size = (p.kind, float(x))
+        if size is not None:
+            of = _MEASURES[size[0]]
+            before = of(phi)
+            phi = self._sized(grasp, phi, *size)
+            moments = moments * (of(phi) / before) if before > 0.0 else np.zeros_like(moments)
+        contacts = [
+            dataclasses.replace(
+                c,
+                preload=np.zeros(3),
+                preload_moment=0.0,
+                compliance=cs[k],
+                mu=float(mu[k]),
+                **(
+                    {kind: float(soft[kind][k]) for kind in SOFT_KINDS}
+                    if c.model == "soft"
+                    else {}
+                ),
+            )
+            for k, c in enumerate(grasp.contacts)
+        ]
+        draft = grasp.replace(contacts=contacts, gains=gains)
+        stacked = np.concatenate(
+            [np.append(phi[k], moments[k]) if c.model == "soft" else phi[k]
+             for k, c in enumerate(draft.contacts)]
+        )  # fmt: skip
+        if np.any(draft.cone_margins(stacked) < 0.0) and _rms(phi) > 0.0:
+            from ..model.authoring import internal_forces
+
+            keep = size[0] if size is not None else "rms_force"
+            force = internal_forces(draft, _mean_normal(phi))
+            scale = 1.0 if keep == "squeeze" else _rms(phi) / _rms(force.phi)
+            phi = force.phi * scale
+            moments = (np.zeros_like(moments) if force.moments is None else force.moments) * scale
+        final = [
+            dataclasses.replace(c, preload=phi[k], preload_moment=float(moments[k]))
+            if c.model == "soft"
+            else dataclasses.replace(c, preload=phi[k])
+            for k, c in enumerate(draft.contacts)
+        ]
+        return draft.replace(contacts=final)
 
     @staticmethod
     def _sized(grasp: Grasp, phi: Array, measure: str, size: float) -> Array:
