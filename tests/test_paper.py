@@ -151,3 +151,30 @@ def test_tip_radius_section(run: tuple[Path, dict[str, Any]]) -> None:
     report = (out / "report.md").read_text()
     assert "## α_max against the fingertip radius (rolling tips)" in report
     assert "| 1 | 2.1575 (slip) |" in report
+
+
+def test_soft_finger_section(run: tuple[Path, dict[str, Any]]) -> None:
+    """The quick run's soft-finger counterpart (issue 19): the shipped Allegro example with
+    fixed contacts, point against soft pads (c_τ = 1 rad/(N·m)), by the exact solver; each
+    row equals the solver called on that grasp, and the report shows the table."""
+    import dataclasses
+
+    from pingrasp.io.grasp_reader import load_grasp
+
+    out, results = run
+    data = results["soft_finger"]
+    assert data["grasp"] == "allegro_sphere" and len(data["rows"]) == 3 * 2
+    grasp = load_grasp("allegro_sphere")
+    fixed = grasp.replace(contacts=[dataclasses.replace(c, rolling=False) for c in grasp.contacts])
+    row = data["rows"][1]  # +x, soft pads
+    assert row["model"] == "soft" and row["torsional_compliance"] == 1.0
+    pads = fixed.replace(
+        contacts=[
+            dataclasses.replace(
+                c, model="soft", torsional_friction=data["gamma"], torsional_compliance=1.0
+            )
+            for c in fixed.contacts
+        ]
+    )
+    assert row["alpha_max"] == max_disturbance(pads, row["direction"]).alpha_max
+    assert "### Soft-finger contacts (3D)" in (out / "report.md").read_text()

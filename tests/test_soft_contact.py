@@ -23,7 +23,8 @@ from pingrasp.model.soft_contact import (
     soft_linear_limit,
     soft_object_stiffness,
 )
-from pingrasp.paper.tip_radius_study import soft_finger_study
+from pingrasp.paper.tip_radius_study import render_soft_markdown, soft_finger_rows
+from pingrasp.stability import max_disturbance
 from pingrasp.stability.linear import solve_linear
 
 
@@ -131,6 +132,21 @@ def test_planar_grasps_refuse_soft_contacts() -> None:
         soft_grasp_map(paper(weight=False))
 
 
-def test_soft_finger_study_table() -> None:
-    text = soft_finger_study(allegro(3), np.eye(6)[[0, 5]], torsion_compliances=(1.0,))
-    assert "| (0, 0, 0, 0, 0, 1) | 0.0848 | 0.0907 |" in text
+def test_soft_finger_study_rows_are_the_exact_solver() -> None:
+    """The paper's soft-finger section: each row is the exact solver on the grasp with
+    fixed contacts (point) or soft pads, the linear limit beside it (0.0907 N·m about z
+    for γ = 1 cm, c_τ = 1, as above)."""
+    d = np.eye(6)[5]
+    point, pads = soft_finger_rows(allegro(3), [d], gamma=0.01, compliances=(1.0,))
+    g = fixed_allegro()
+    assert point.alpha_max == max_disturbance(g, d).alpha_max
+    soft = g.replace(
+        contacts=[
+            dataclasses.replace(c, model="soft", torsional_friction=0.01, torsional_compliance=1.0)
+            for c in g.contacts
+        ]
+    )
+    assert pads.alpha_max == max_disturbance(soft, d).alpha_max
+    assert pads.alpha_linear == pytest.approx(0.090741, rel=1e-4)
+    text = render_soft_markdown([point, pads], "allegro", 0.01)
+    assert f"| (0, 0, 0, 0, 0, 1) | {point.alpha_max:.4f} slip" in text

@@ -420,12 +420,21 @@ def test_inscribed_cone_rows_lie_inside_the_elliptic_cones() -> None:
     rows = inscribed_cone_rows(g.contacts, 16)
     off = component_offsets(np.array([False, True, False]))
     rng = np.random.default_rng(7)
-    phi = rng.normal(scale=0.6, size=(3000, rows.shape[1]))
-    phi[:, off[:-1] + 2] = rng.uniform(1.0, 3.0, size=(3000, 3))
+    phi = rng.normal(scale=0.6, size=(20000, rows.shape[1]))
+    phi[:, off[:-1] + 2] = rng.uniform(1.0, 3.0, size=(20000, 3))
     phi[:, off[1] + 3] *= GAMMA
     inside = np.all(phi @ rows.T <= 0, axis=1)
-    assert inside.sum() > 150
-    margins = np.array([g.cone_margins(p) for p in phi])
+    assert inside.sum() > 1000
+    # margins, vectorised (independently of Grasp.cone_margins): round cones for the point
+    # contacts, μ f_n − ‖(f_t, (μ/γ) m_n)‖ for the soft one (μ = 1)
+    mu = g.contacts[0].mu
+    margins = np.empty((phi.shape[0], 3))
+    for k in range(3):
+        o = off[k]
+        tang = phi[:, o : o + 2]
+        if k == 1:
+            tang = np.column_stack([tang, (mu / GAMMA) * phi[:, o + 3]])
+        margins[:, k] = mu * phi[:, o + 2] - np.linalg.norm(tang, axis=1)
     assert np.all(margins[inside] >= -1e-12)
     deep = np.all(margins >= 0.1 * phi[:, off[:-1] + 2], axis=1)  # 10 % inside every cone
     assert np.mean(inside[deep]) > 0.9

@@ -23,7 +23,7 @@ from .experiments import (
     alphas,
     direction_label,
 )
-from .tip_radius_study import TipRadiusRow, render_markdown
+from .tip_radius_study import TipRadiusRow, render_markdown, render_soft_section
 
 
 def ring_note(entry: Mapping[str, Any], method: str) -> str:
@@ -304,6 +304,9 @@ def render_report(results: Mapping[str, Any]) -> str:
     if "tip_radius" in results:  # pingrasp.paper.tip_radius_study (rolling fingertips)
         rows = [TipRadiusRow(**row) for row in results["tip_radius"]["rows"]]
         add(render_markdown(rows).rstrip("\n"))
+        add("")
+    if "soft_finger" in results:  # the soft-finger counterpart (3D, exact model)
+        add(render_soft_section(results["soft_finger"]).rstrip("\n"))
         add("")
     add("## Discussion")
     add("")

@@ -23,7 +23,13 @@ from ..io.atomic import atomic_write_text, make_folder
 from .experiments import Settings, jsonable, run
 from .figures import make_figures
 from .report import discussion, render_report
-from .tip_radius_study import QUICK_RADII, RADII, as_dicts, tip_radius_study
+from .tip_radius_study import (
+    QUICK_RADII,
+    RADII,
+    as_dicts,
+    soft_finger_section,
+    tip_radius_study,
+)
 
 
 def _write_csv(path: Path, result: SweepResult) -> None:
@@ -65,6 +71,9 @@ def main(out: Path, quick: bool = False, jobs: int | None = None) -> int:
     radii = QUICK_RADII if quick else RADII
     results["tip_radius"] = {"radii": list(radii), "rows": as_dicts(tip_radius_study(radii))}
     results["timing"]["tip_radius"] = time.perf_counter() - t0
+    t0 = time.perf_counter()  # the soft-finger counterpart on a 3D grasp (issue 19)
+    results["soft_finger"] = soft_finger_section(quick)
+    results["timing"]["soft_finger"] = time.perf_counter() - t0
     tables = out / "tables"
     for group in ("fig4", "rings", "sensitivity"):
         for method, res in sweeps[group].items():

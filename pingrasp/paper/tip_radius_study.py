@@ -7,7 +7,8 @@ joints and disc, the spheres' centres moved r outward), rolling (the exact model
 comparison, with the contact kept at a fixed material point of the tip. With and without
 the 1 kg weight. :func:`tip_radius_study` returns the table; :func:`render_markdown`
 writes it as a short report section (a section of ``pingrasp paper``'s report).
-:func:`soft_finger_study` is the soft-finger counterpart (linear model only). Run it as
+:func:`soft_finger_rows` is the soft-finger counterpart on a 3D grasp (the shipped
+Allegro example; exact model, point contacts against soft pads). Run it as
 
     python -m pingrasp.paper.tip_radius_study [--quick]
 """
@@ -29,7 +30,6 @@ from ..model.fingers import FingerSpec
 from ..model.grasp import Grasp, TipGeometry
 from ..model.hand import Hand
 from ..model.objects import Disc, Pose
-from ..model.soft_contact import soft_linear_limit
 from ..stability import max_disturbance
 from ..stability.linear import solve_linear
 from .casestudy import GRAVITY, PAPER_CENTRE, PAPER_FINGERS, PAPER_MASS, PAPER_Q, PAPER_RADIUS
@@ -169,17 +169,127 @@ def as_dicts(rows: Sequence[TipRadiusRow]) -> list[dict[str, Any]]:
     return [dict(vars(r)) for r in rows]
 
 
+#: The soft-finger study's directions (f, m): the weight's axis both ways, a side force,
+#: and moments about the vertical and a horizontal axis [unit].
+SOFT_DIRECTIONS = (
+    (1.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    (0.0, 0.0, 1.0, 0.0, 0.0, 0.0),
+    (0.0, 0.0, -1.0, 0.0, 0.0, 0.0),
+    (0.0, 0.0, 0.0, 1.0, 0.0, 0.0),
+    (0.0, 0.0, 0.0, 0.0, 0.0, 1.0),
+)
+#: Torsional compliances of the soft pads [rad/(N·m)] (quick run: the middle one), and
+#: their torsional friction coefficient γ [m] (a 5 mm pad).
+SOFT_COMPLIANCES = (10.0, 1.0, 0.1)
+SOFT_GAMMA = 5e-3
+
+
+@dataclass(frozen=True)
+class SoftFingerRow:
+    """One direction and contact model of the soft-finger study.
+
+    Attributes:
+        direction: unit world wrench direction (f, m), shape (6,) as a list.
+        model: ``"point"`` (fixed contact points) or ``"soft"``.
+        torsional_compliance: c_τ [rad/(N·m)] (None for point contacts).
+        alpha_max: exact limit [N or N·m] (None: the solve failed).
+        mode: how it ends, or the error.
+        alpha_linear: the linear model's limit, for comparison [N or N·m].
+    """
+
+    direction: list[float]
+    model: str
+    torsional_compliance: float | None
+    alpha_max: float | None
+    mode: str
+    alpha_linear: float | None
+
+
+def soft_finger_rows(
+    grasp: Grasp,
+    directions: ArrayLike = SOFT_DIRECTIONS,
+    gamma: float = SOFT_GAMMA,
+    compliances: Sequence[float] = SOFT_COMPLIANCES,
+) -> list[SoftFingerRow]:
+    """The soft-finger counterpart of the study: exact α_max, point against soft pads.
+
+    The grasp's contacts are kept at fixed material points (soft pads do not roll,
+    docs/model.md "Soft-finger contacts"); the point column is that grasp, the soft ones
+    the same grasp with every contact a soft pad of torsional friction ``gamma`` and each
+    compliance, the same preload (no pad moments at rest). Exact model
+    (:func:`pingrasp.stability.max_disturbance`), linear model beside it.
+
+    Args:
+        grasp: a spatial grasp.
+        directions: unit world wrench directions (f, m), shape (k, 6).
+        gamma: γ [m].
+        compliances: c_τ [rad/(N·m)].
+    """
+    fixed = grasp.replace(contacts=[dataclasses.replace(c, rolling=False) for c in grasp.contacts])
+    variants: list[tuple[str, float | None, Grasp]] = [("point", None, fixed)]
+    for ctau in compliances:
+        pads = [
+            dataclasses.replace(
+                c, model="soft", torsional_friction=gamma, torsional_compliance=float(ctau)
+            )
+            for c in fixed.contacts
+        ]
+        variants.append(("soft", float(ctau), fixed.replace(contacts=pads)))
+    rows = []
+    for d in np.atleast_2d(np.asarray(directions, dtype=float)):
+        unit = d / np.linalg.norm(d)
+        for model, ctau, g in variants:
+            try:
+                res = max_disturbance(g, unit)
+                alpha, mode = res.alpha_max, res.mode
+            except PinGraspError as exc:
+                alpha, mode = None, f"error: {exc}"
+            try:
+                lin: float | None = solve_linear(g, unit).alpha_max
+            except PinGraspError:
+                lin = None
+            rows.append(SoftFingerRow(unit.tolist(), model, ctau, alpha, str(mode), lin))
+    return rows
+
+
+def render_soft_markdown(rows: Sequence[SoftFingerRow], name: str, gamma: float) -> str:
+    """The soft-finger rows as a Markdown section (one line per direction)."""
+    ctaus = list(dict.fromkeys(r.torsional_compliance for r in rows if r.model == "soft"))
+    head = " | ".join(f"soft, c_τ = {c:g}" for c in ctaus)
+    lines = [
+        "### Soft-finger contacts (3D)",
+        "",
+        f"Exact α_max [N, N·m] of {name!r} with its contacts at fixed points, point contacts "
+        f"against soft pads (γ = {gamma * 1e3:g} mm, torsional compliance c_τ [rad/(N·m)], "
+        "elliptic coupled cone; docs/model.md, \"Soft-finger contacts\"); the limit mode, "
+        "then the linear model's α_max in parentheses.",
+        "",
+        f"| direction (f, m) | point | {head} |",
+        "|---" * (2 + len(ctaus)) + "|",
+    ]
+
+    def cell(r: SoftFingerRow) -> str:
+        lin = "-" if r.alpha_linear is None else f"{r.alpha_linear:.4f}"
+        if r.alpha_max is None:
+            return f"failed ({lin})"
+        return f"{r.alpha_max:.4f} {r.mode} ({lin})"
+
+    by_dir: dict[tuple[float, ...], list[SoftFingerRow]] = {}
+    for r in rows:
+        by_dir.setdefault(tuple(r.direction), []).append(r)
+    for d, group in by_dir.items():
+        label = "(" + ", ".join(f"{x:g}" for x in d) + ")"
+        lines.append(f"| {label} | " + " | ".join(cell(r) for r in group) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def soft_finger_study(
     grasp: Grasp,
     directions: ArrayLike,
-    torsion_mu: float = 0.01,
-    torsion_compliances: tuple[float, ...] = (10.0, 1.0, 0.1),
+    torsion_mu: float = SOFT_GAMMA,
+    torsion_compliances: tuple[float, ...] = SOFT_COMPLIANCES,
 ) -> str:
-    """Markdown table: linear α_max with point contacts and with soft fingers.
-
-    The first-order model only (docs/model.md, "Soft-finger contacts"), the point column
-    by :func:`pingrasp.stability.linear.solve_linear` on the same grasp. Rolling tips are
-    fixed for the comparison (the soft-finger algebra has no rolling stiffness).
+    """:func:`soft_finger_rows` rendered by :func:`render_soft_markdown`.
 
     Args:
         grasp: a spatial grasp.
@@ -187,29 +297,51 @@ def soft_finger_study(
         torsion_mu: γ [m].
         torsion_compliances: the pads' torsional compliances c_τ [rad/(N·m)].
     """
-    fixed = grasp.replace(contacts=[dataclasses.replace(c, rolling=False) for c in grasp.contacts])
-    dirs = np.atleast_2d(np.asarray(directions, dtype=float))
-    head = " | ".join(f"soft, c_τ = {c:g}" for c in torsion_compliances)
-    lines = [
-        f"Linear α_max [N, N·m] of {grasp.name!r}, point contacts and soft fingers "
-        f"(γ = {torsion_mu * 1e3:g} mm, elliptic cone).",
-        "",
-        f"| direction (f, m) | point | {head} |",
-        "|---" * (2 + len(torsion_compliances)) + "|",
-    ]
-    for d in dirs:
-        point = solve_linear(fixed, d).alpha_max
-        soft = [soft_linear_limit(fixed, d, torsion_mu, c)[0] for c in torsion_compliances]
-        label = "(" + ", ".join(f"{x:g}" for x in d) + ")"
-        lines.append(f"| {label} | {point:.4f} | " + " | ".join(f"{a:.4f}" for a in soft) + " |")
-    return "\n".join(lines) + "\n"
+    rows = soft_finger_rows(grasp, directions, torsion_mu, torsion_compliances)
+    return render_soft_markdown(rows, grasp.name, torsion_mu)
+
+
+def soft_finger_as_dicts(rows: Sequence[SoftFingerRow]) -> list[dict[str, Any]]:
+    """The rows as JSON-friendly dicts (``SoftFingerRow(**d)`` rebuilds them)."""
+    return [dataclasses.asdict(r) for r in rows]
+
+
+#: The 3D grasp of the soft-finger study: the shipped Allegro example.
+SOFT_EXAMPLE = "allegro_sphere"
+
+
+def soft_finger_section(quick: bool = False) -> dict[str, Any]:
+    """The soft-finger study of :data:`SOFT_EXAMPLE` as results.json data.
+
+    Args:
+        quick: only c_τ = 1 rad/(N·m) and the first three directions.
+    """
+    from ..io.grasp_reader import load_grasp  # (io is above paper's model imports)
+
+    grasp = load_grasp(SOFT_EXAMPLE)
+    dirs = SOFT_DIRECTIONS[:3] if quick else SOFT_DIRECTIONS
+    ctaus = (1.0,) if quick else SOFT_COMPLIANCES
+    rows = soft_finger_rows(grasp, dirs, SOFT_GAMMA, ctaus)
+    return {"grasp": grasp.name, "gamma": SOFT_GAMMA, "rows": soft_finger_as_dicts(rows)}
+
+
+def render_soft_section(data: dict[str, Any]) -> str:
+    """:func:`render_soft_markdown` of :func:`soft_finger_section`'s data."""
+    rows = [SoftFingerRow(**r) for r in data["rows"]]
+    return render_soft_markdown(rows, str(data["grasp"]), float(data["gamma"]))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Print the study as Markdown (``--quick``: four radii)."""
+    """Print the study as Markdown (``--quick``: four radii; ``--soft``: the 3D soft pads)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="radii 0, 1, 5, 10 mm only")
+    parser.add_argument(
+        "--soft", action="store_true", help="only the soft-finger study of the Allegro example"
+    )
     args = parser.parse_args(argv)
+    if args.soft:
+        sys.stdout.write(render_soft_section(soft_finger_section(args.quick)))
+        return 0
     sys.stdout.write(render_markdown(tip_radius_study(QUICK_RADII if args.quick else RADII)))
     return 0
 
