@@ -5,11 +5,14 @@ Allegro 3-finger sphere grasp (12 mm tip spheres, weight), each solved with the 
 rolling (the default) and with the contacts kept at fixed points of the tips
 (``rolling=False``, the model before rolling). Median wall time of one direction through
 ``analyse()`` (stability at rest and settling shared), six task / axis directions, and the
-relative change of α_max. Soft-finger contacts (issue 19, part 1) are not implemented
-yet, so they have no row. Run from the repository root:
+relative change of α_max. Then soft-finger contacts (issue 19, part 1): the Allegro grasp
+with fixed contact points, point contacts against soft pads on every contact and on one
+(γ = 5 mm, c_τ = 1 rad/(N·m)), CPU time (``time.process_time``) per direction, equilibrium
+and linear methods. Run from the repository root:
 
     python benchmarks/bench_contacts.py            # 5 repetitions
     python benchmarks/bench_contacts.py --quick    # 1 repetition
+    python benchmarks/bench_contacts.py --soft-only
 """
 
 from __future__ import annotations
@@ -48,13 +51,78 @@ def per_direction_ms(grasp: Grasp, directions: np.ndarray, repeat: int) -> tuple
     return 1e3 * statistics.median(times), results
 
 
+def soft(grasp: Grasp, only: int | None = None) -> Grasp:
+    """Fixed contacts made soft pads (γ = 5 mm, c_τ = 1 rad/(N·m)): all, or contact ``only``."""
+    return grasp.replace(
+        contacts=[
+            dataclasses.replace(
+                c, rolling=False, model="soft", torsional_friction=5e-3, torsional_compliance=1.0
+            )
+            if only is None or k == only
+            else dataclasses.replace(c, rolling=False)
+            for k, c in enumerate(grasp.contacts)
+        ]
+    )
+
+
+def cpu_per_direction_ms(grasp: Grasp, directions: np.ndarray, repeat: int, method: str) -> float:
+    """Median CPU time of ``analyse`` over all directions, per direction [ms]."""
+    times = []
+    for _ in range(repeat):
+        t0 = time.process_time()
+        analyse(grasp, list(directions), method=method)
+        times.append((time.process_time() - t0) / len(directions))
+    return 1e3 * statistics.median(times)
+
+
+def evaluate_us(grasp: Grasp, calls: int = 200) -> float:
+    """Median CPU time of one exact-model evaluation (residual + tangent) at rest [µs]."""
+    from pingrasp.stability.rolling import make_model
+
+    model = make_model(grasp)
+    state = model.initial_state()
+    w = np.asarray(grasp.base_load)
+    times = []
+    for _ in range(5):
+        t0 = time.process_time()
+        for _ in range(calls):
+            model.evaluate(state, w)
+        times.append((time.process_time() - t0) / calls)
+    return 1e6 * statistics.median(times)
+
+
+def soft_table(repeat: int) -> None:
+    """Issue 19 — soft-finger cost: point against soft pads, CPU ms per direction."""
+    axes = np.vstack([np.eye(6)[i] * s for i in range(6) for s in (1.0, -1.0)])
+    base = fixed(allegro(3))
+    cases = [("point (fixed)", base), ("soft, one pad", soft(base, 1)), ("soft, 3 pads", soft(base))]
+    print("| Allegro 3 fingers, weight, 12 directions | equilibrium CPU ms/dir | ratio | "
+          "one evaluation CPU µs | linear CPU ms/dir | ratio |")  # fmt: skip
+    print("|---|---|---|---|---|---|")
+    ref_e = ref_l = 0.0
+    for name, grasp in cases:
+        t_e = cpu_per_direction_ms(grasp, axes, repeat, "equilibrium")
+        t_l = cpu_per_direction_ms(grasp, axes, repeat, "linear")
+        t_ev = evaluate_us(grasp)
+        ref_e, ref_l = (t_e, t_l) if not ref_e else (ref_e, ref_l)
+        print(
+            f"| {name} | {t_e:.2f} | {t_e / ref_e:.2f} | {t_ev:.0f} | {t_l:.3f} | "
+            f"{t_l / ref_l:.2f} |"
+        )
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--soft-only", action="store_true", help="only the soft-finger table")
     args = parser.parse_args()
     repeat = 1 if args.quick else 5
     print(f"# bench_contacts: {platform.machine()}, python {platform.python_version()}")
     print(f"load average: {os.getloadavg()}")
+    if args.soft_only:
+        soft_table(repeat)
+        print(f"load average after: {os.getloadavg()}")
+        return 0
     axes = np.vstack([np.eye(6)[i] * s for i in range(3) for s in (1.0, -1.0)])
     cases = [
         ("paper, 1 mm tips (centre), weight", paper_grasp_with_tips(1e-3), TASK_DIRECTIONS),
@@ -69,6 +137,8 @@ def main() -> int:
             abs(a.alpha_max - b.alpha_max) / b.alpha_max for a, b in zip(r_roll, r_fix, strict=True)
         )
         print(f"| {name} | {t_fix:.1f} | {t_roll:.1f} | {t_roll / t_fix:.1f} | {change:.3g} |")
+    print()
+    soft_table(repeat)
     print(f"load average after: {os.getloadavg()}")
     return 0
 

@@ -47,6 +47,26 @@ def uses_soft(grasp: Grasp) -> bool:
     return grasp.has_soft_contacts
 
 
+def _cross(u: Array, v: Array) -> Array:
+    """Row-wise cross products of (k, 3) arrays (np.cross costs more on small arrays)."""
+    return np.column_stack(
+        [
+            u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1],
+            u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2],
+            u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0],
+        ]
+    )
+
+
+def _skews(v: Array) -> Array:
+    """Cross-product matrices of stacked 3-vectors, shape (k, 3, 3)."""
+    out = np.zeros((v.shape[0], 3, 3))
+    out[:, 0, 1], out[:, 0, 2] = -v[:, 2], v[:, 1]
+    out[:, 1, 0], out[:, 1, 2] = v[:, 2], -v[:, 0]
+    out[:, 2, 0], out[:, 2, 1] = -v[:, 1], v[:, 0]
+    return out
+
+
 class SoftModel(EquilibriumModel):
     """Residual, tangent, stability and energy of a grasp with soft-finger contacts.
 
@@ -75,6 +95,7 @@ class SoftModel(EquilibriumModel):
         self.size = self.base_size + self.ns
         self.moment_slice = slice(self.base_size, self.size)
         # the tangent axes carried by each soft tip, in its tip frame: R_f0ᵀ R_o0 t_i
+        self._obj_axes = np.ascontiguousarray(self.frames_o[self.soft_idx][:, :, :2])
         self._tip_axes = np.empty((self.ns, 3, 2))
         for j, k in enumerate(self.soft_idx):
             rot_f0 = hand.frame_placement(self.q0, self.fingers[k].tip_frame_id).rotation
@@ -129,6 +150,19 @@ class SoftModel(EquilibriumModel):
         return out
 
     # ------------------------------------------------------------ residual
+    def kinematics(self, q: Array) -> tuple[Array, Array, Array]:
+        """:meth:`EquilibriumModel.kinematics`, keeping the tip Jacobians for the pads."""
+        out = super().kinematics(q)
+        self._last_jw = (q.tobytes(), out[2])
+        return out
+
+    def _tip_jw(self, q: Array) -> Array:
+        """Tip angular-velocity Jacobians at ``q``, (n, 3, nv) (from the last kinematics)."""
+        last = getattr(self, "_last_jw", None)
+        if last is None or last[0] != q.tobytes():
+            return self.kinematics(q)[2]
+        return np.asarray(last[1])
+
     def twist(self, state: State) -> tuple[Array, Array, Array, Array]:
         """The pads' twists and their derivatives at ``state``.
 
@@ -136,20 +170,21 @@ class SoftModel(EquilibriumModel):
             ``θ`` (n_soft,), ``g`` (n_soft, 3), ``G_o = ∂g/∂θ_o`` and ``G_f = ∂g/∂ω_f``
             (n_soft, 3, 3), world axes (docs/model.md, "Soft-finger contacts").
         """
-        ns = self.ns
-        theta, g = np.empty(ns), np.empty((ns, 3))
-        go, gf = np.empty((ns, 3, 3)), np.empty((ns, 3, 3))
-        eye = np.eye(3)
-        for j, k in enumerate(self.soft_idx):
-            rot_f = self.hand.frame_placement(state.q, self.fingers[k].tip_frame_id).rotation
-            a1, a2 = (rot_f @ self._tip_axes[j]).T
-            b1, b2 = (state.rotation @ self.frames_o[k][:, :2]).T
-            c = float(a1 @ b2 - a2 @ b1)
-            theta[j] = 0.5 * c
-            g[j] = 0.5 * (np.cross(a1, b2) - np.cross(a2, b1))
-            go[j] = 0.5 * (c * eye - np.outer(b2, a1) + np.outer(b1, a2))
-            gf[j] = 0.5 * (np.outer(a1, b2) - np.outer(a2, b1) - c * eye)
-        return theta, g, go, gf
+        rot_f = np.array(
+            [
+                self.hand.frame_placement(state.q, self.fingers[k].tip_frame_id).rotation
+                for k in self.soft_idx
+            ]
+        ).reshape(self.ns, 3, 3)
+        a = rot_f @ self._tip_axes  # (ns, 3, 2): tangent axes carried by the tips
+        b = state.rotation @ self._obj_axes  # carried by the object
+        a1, a2, b1, b2 = a[:, :, 0], a[:, :, 1], b[:, :, 0], b[:, :, 1]
+        c = np.sum(a1 * b2, axis=1) - np.sum(a2 * b1, axis=1)
+        g = 0.5 * (_cross(a1, b2) - _cross(a2, b1))
+        eye = np.eye(3)[None, :, :] * c[:, None, None]
+        go = 0.5 * (eye - b2[:, :, None] * a1[:, None, :] + b1[:, :, None] * a2[:, None, :])
+        gf = 0.5 * (a1[:, :, None] * b2[:, None, :] - a2[:, :, None] * b1[:, None, :] - eye)
+        return 0.5 * c, g, go, gf
 
     def evaluate(self, state: State, wrench: Array) -> Evaluation:
         """Residual and tangent: the base model's plus the torsional springs' terms."""
@@ -163,41 +198,50 @@ class SoftModel(EquilibriumModel):
         ell = self.ell
         moments = self._moments(state)
         theta, g, go, gf = self.twist(state)
+        jw = self._tip_jw(state.q)[self.soft_idx]  # (ns, 3, nv)
+        tau = moments[:, None] * g  # the couples on the object (ns, 3)
+        mgo = moments[:, None, None] * go
+        mgf = moments[:, None, None] * gf
         r[sm] = ell * theta - self.ctau * ell * (moments - self.m0)
+        r[sx] -= b_rot.T @ tau.sum(axis=0)
+        r[sq] += np.einsum("kin,ki->n", jw, tau)
+        t[sx, sx] -= b_rot.T @ mgo.sum(axis=0) @ b_rot
+        t[sx, sq] -= b_rot.T @ np.einsum("kij,kjn->in", mgf, jw)
+        t[sq, sx] += np.einsum("kin,kij->nj", jw, mgo) @ b_rot
+        t[sq, sq] += np.einsum("kin,kij,kjm->nm", jw, mgf, jw) + self._couple_hessian(
+            state.q, jw, tau
+        )
+        t[sx, sm] = -ell * (b_rot.T @ g.T)
+        t[sm, sx] = t[sx, sm].T
+        t[sq, sm] = ell * np.einsum("kin,ki->nk", jw, g)
+        t[sm, sq] = t[sq, sm].T
         t[sm, sm] = -np.diag(self.ctau) * ell**2
-        for j, k in enumerate(self.soft_idx):
-            _, _, jw = self.hand.point_jacobians(state.q, self.fingers[k], self.local_points[k])
-            mom = moments[j]
-            tau = mom * g[j]
-            r[sx] -= b_rot.T @ tau
-            r[sq] += jw.T @ tau
-            t[sx, sx] -= mom * (b_rot.T @ go[j] @ b_rot)
-            t[sx, sq] -= mom * (b_rot.T @ gf[j] @ jw)
-            t[sq, sx] += mom * (jw.T @ go[j] @ b_rot)
-            t[sq, sq] += mom * (jw.T @ gf[j] @ jw) + self._couple_hessian(state.q, k, jw, tau)
-            col = sm.start + j
-            t[sx, col] = -ell * (b_rot.T @ g[j])
-            t[sq, col] = ell * (jw.T @ g[j])
-            t[col, sx] = -ell * (g[j] @ b_rot)
-            t[col, sq] = ell * (g[j] @ jw)
         self._pin_inactive(r, t)
         return Evaluation(r=r, T=t, points=base.points)
 
-    def _couple_hessian(self, q: Array, k: int, jw: Array, tau: Array) -> Array:
-        """``∂(J_wᵀ τ)/∂q`` for a constant world couple τ on finger k's tip, (nv, nv).
+    def _couple_hessian(self, q: Array, jw: Array, tau: Array) -> Array:
+        """``Σ ∂(J_wᵀ τ)/∂q`` for constant world couples τ on the soft tips, (nv, nv).
 
         Each joint axis turns with the joints before it: entry (i, j) is ``τ·(w_j × w_i)``
         when joint j is before joint i (as for the couples of rolling tips); coupled
         joints over every joint, then ``Sᵀ H S``.
+
+        Args:
+            q: configuration, shape (nq,).
+            jw: the soft tips' angular Jacobians, shape (n_soft, 3, nv).
+            tau: the couples [N·m], world axes, shape (n_soft, 3).
         """
         if not self.coupled:
-            m1 = jw.T @ skew(tau) @ jw
+            m1 = np.einsum("kin,kij,kjm->nm", jw, _skews(tau), jw)
             return np.asarray(np.where(self.anc_t, m1, 0.0))
-        _, _, jw_full = self.hand.extended_point_jacobians(q, self.fingers[k], np.zeros(3))
-        m1 = jw_full.T @ skew(tau) @ jw_full
-        h = np.where(self.hand.extended_strict_ancestors().T, m1, 0.0)
         s = self.hand.coupling_matrix()
-        return np.asarray(s.T @ h @ s)
+        anc = self.hand.extended_strict_ancestors().T
+        h = np.zeros((self.nv, self.nv))
+        for j, k in enumerate(self.soft_idx):
+            _, _, jw_full = self.hand.extended_point_jacobians(q, self.fingers[k], np.zeros(3))
+            m1 = jw_full.T @ skew(tau[j]) @ jw_full
+            h += s.T @ np.where(anc, m1, 0.0) @ s
+        return h
 
     # ------------------------------------------------------------ energy
     def elastic_energy(self, state: State) -> float:
