@@ -95,7 +95,11 @@ def soft_table(repeat: int) -> None:
     """Issue 19 — soft-finger cost: point against soft pads, CPU ms per direction."""
     axes = np.vstack([np.eye(6)[i] * s for i in range(6) for s in (1.0, -1.0)])
     base = fixed(allegro(3))
-    cases = [("point (fixed)", base), ("soft, one pad", soft(base, 1)), ("soft, 3 pads", soft(base))]
+    cases = [
+        ("point (fixed)", base),
+        ("soft, one pad", soft(base, 1)),
+        ("soft, 3 pads", soft(base)),
+    ]
     print("| Allegro 3 fingers, weight, 12 directions | equilibrium CPU ms/dir | ratio | "
           "one evaluation CPU µs | linear CPU ms/dir | ratio |")  # fmt: skip
     print("|---|---|---|---|---|---|")

@@ -113,7 +113,7 @@ def test_twist_is_the_sine_of_a_pure_twist_about_the_normal() -> None:
     phi = 0.3
     turned = SoftState(rest.q, rest.position, pin.exp3(-phi * n_w) @ rest.rotation, rest.phi,
                        rest.moments)  # fmt: skip
-    theta, g, _, _ = model.twist(turned)
+    theta, _, _, _ = model.twist(turned)
     assert theta[0] == pytest.approx(np.sin(phi), abs=1e-14)  # tip +φ relative to the object
     theta0, g0, _, _ = model.twist(rest)
     np.testing.assert_allclose(theta0, 0.0, atol=1e-15)
@@ -121,13 +121,27 @@ def test_twist_is_the_sine_of_a_pure_twist_about_the_normal() -> None:
 
 
 def test_rest_state_is_an_equilibrium_with_a_preload_moment() -> None:
-    """A preload moment held by the servos (q_ref) and balanced between the pads: three
-    moments about the normals whose sum is zero are internal only if their normals... here
-    a pair on opposite normals does it (two-finger grasp of a sphere along ±x)."""
+    """An internal force with pad moments (a null(G) direction of the soft map that the
+    point map does not have, added to the squeeze): the servos' references hold it, so
+    the grasp at rest is an equilibrium of the exact model (residual at round-off)."""
     g3 = soft(allegro(3))
-    model = SoftModel(g3)
-    ev = model.evaluate(model.initial_state(), g3.base_load * 0.0)
-    assert np.max(np.abs(ev.r)) < 1e-10
+    soft_mask = np.ones(3, bool)
+    basis = g3.internal_force_basis()  # (12, 6)
+    extra = basis[:, int(np.argmax([np.linalg.norm(split_components(b, soft_mask)[1])
+                                    for b in basis.T]))]  # fmt: skip
+    mom_extra = split_components(extra, soft_mask)[1]
+    phi = g3.preload_vector() + 5e-3 * extra / np.max(np.abs(mom_extra))  # moments ≤ 5 N·mm
+    forces, moments = split_components(phi, soft_mask)
+    loaded = g3.replace(
+        contacts=[
+            dataclasses.replace(c, preload=f, preload_moment=float(m))
+            for c, f, m in zip(g3.contacts, forces, moments, strict=True)
+        ]
+    )
+    assert np.max(np.abs(moments)) > 1e-3 and np.all(loaded.cone_margins(phi) > 0)
+    model = SoftModel(loaded)
+    ev = model.evaluate(model.initial_state(), loaded.base_load * 0.0)
+    assert np.max(np.abs(ev.r)) < 1e-12
 
 
 # ------------------------------------------------------------------ grasp quantities
@@ -135,7 +149,9 @@ def test_soft_grasp_has_four_components_per_soft_contact() -> None:
     point, g_soft = fixed(allegro(3)), soft(allegro(3))
     assert g_soft.grasp_map().shape == (6, 12)
     assert g_soft.hand_jacobian().shape == (12, point.hand.nv)
-    assert point.internal_force_basis().shape[1] == 3 and g_soft.internal_force_basis().shape[1] == 6
+    assert (
+        point.internal_force_basis().shape[1] == 3 and g_soft.internal_force_basis().shape[1] == 6
+    )
     mixed = soft(allegro(3), only=0)
     assert mixed.grasp_map().shape == (6, 10) and mixed.internal_force_basis().shape[1] == 4
     # the squeeze of soft contacts is the point contacts' one, with no pad moments
@@ -187,7 +203,10 @@ def test_the_limit_lies_on_the_elliptic_cone() -> None:
     res = solve_equilibrium(g, np.eye(6)[5])
     assert res.mode == "slip"
     stacked = np.concatenate(
-        [np.append(f, m) for f, m in zip(res.contact_forces, res.diagnostics["contact_moments"])]
+        [
+            np.append(f, m)
+            for f, m in zip(res.contact_forces, res.diagnostics["contact_moments"], strict=True)
+        ]
     )
     margins = g.cone_margins(stacked)
     k = g.fingers.index(res.limiting_contact)
@@ -286,7 +305,9 @@ def test_grasp_file_planar_soft_contact_exits_2(
     tmp_path: Path, capfd: pytest.CaptureFixture[str]
 ) -> None:
     text = (EXAMPLES / "paper_planar.toml").read_text()
-    text = text.replace("[grasp]\n", '[grasp]\ncontact_model = "soft"\ntorsional_friction = 0.005\n')
+    text = text.replace(
+        "[grasp]\n", '[grasp]\ncontact_model = "soft"\ntorsional_friction = 0.005\n'
+    )
     path = tmp_path / "planar_soft.toml"
     path.write_text(text)
     assert main(["analyse", str(path)]) == 2
@@ -304,9 +325,28 @@ def test_grasp_file_soft_contact_on_rolling_tips_exits_2(
     assert len(err) == 1 and "rolling = false" in err[0] and "contacts[0].model" in err[0]
 
 
-def test_cli_analyse_soft_grasp_all_methods(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_analyse_soft_grasp_all_methods(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     path = _soft_file(tmp_path)
-    assert main(["analyse", str(path), "--method", "equilibrium", "--direction", "1", "0", "0", "0", "0", "0"]) == 0
+    assert (
+        main(
+            [
+                "analyse",
+                str(path),
+                "--method",
+                "equilibrium",
+                "--direction",
+                "1",
+                "0",
+                "0",
+                "0",
+                "0",
+                "0",
+            ]
+        )
+        == 0
+    )
     assert "slip" in capsys.readouterr().out
 
 
@@ -323,9 +363,13 @@ def test_viewer_draws_each_pads_moment_along_its_normal() -> None:
     shift = view.recorder.transform("/pingrasp")
     rot, pos = res.pose[:3, :3], res.pose[:3, 3]
     for j, c in enumerate(g.contacts):
-        t = view.recorder.world_transform(f"/pingrasp/directions/0/object/contacts/{c.finger}/moment")
+        t = view.recorder.world_transform(
+            f"/pingrasp/directions/0/object/contacts/{c.finger}/moment"
+        )
         base, tip = (t @ [0, 0, 0, 1])[:3], (t @ [0, 1, 0, 1])[:3]
-        expected = view.force_scale * res.diagnostics["contact_moments"][j] / g.shape.bounding_radius
+        expected = (
+            view.force_scale * res.diagnostics["contact_moments"][j] / g.shape.bounding_radius
+        )
         # 1e-9 m: float64 transforms on a 0.1 m scene (as tests/test_viewer.py)
         np.testing.assert_allclose(base, (shift @ np.append(rot @ c.point + pos, 1))[:3], atol=1e-9)
         np.testing.assert_allclose(tip - base, expected * (rot @ c.normal), atol=1e-9)
@@ -352,7 +396,9 @@ def test_torsional_parameters_are_sweepable() -> None:
         ]
     )
     d = np.eye(6)[5]
-    assert solve_linear(g, d).alpha_max == pytest.approx(solve_linear(direct, d).alpha_max, rel=1e-12)
+    assert solve_linear(g, d).alpha_max == pytest.approx(
+        solve_linear(direct, d).alpha_max, rel=1e-12
+    )
     with pytest.raises(InputError, match="torsional_friction"):
         p.apply([0.5, -1.0])
 

@@ -613,21 +613,13 @@ class Parameterisation:
             before = of(phi)
             phi = self._sized(grasp, phi, *size)
             moments = moments * (of(phi) / before) if before > 0.0 else np.zeros_like(moments)
-        contacts = [
-            dataclasses.replace(
-                c,
-                preload=np.zeros(3),
-                preload_moment=0.0,
-                compliance=cs[k],
-                mu=float(mu[k]),
-                **(
-                    {kind: float(soft[kind][k]) for kind in SOFT_KINDS}
-                    if c.model == "soft"
-                    else {}
-                ),
-            )
-            for k, c in enumerate(grasp.contacts)
-        ]
+        contacts = []
+        for k, c in enumerate(grasp.contacts):
+            changes: dict[str, Any] = {"preload": np.zeros(3), "preload_moment": 0.0}
+            changes.update(compliance=cs[k], mu=float(mu[k]))
+            if c.model == "soft":
+                changes.update({kind: float(soft[kind][k]) for kind in SOFT_KINDS})
+            contacts.append(dataclasses.replace(c, **changes))
         draft = grasp.replace(contacts=contacts, gains=gains)
         stacked = np.concatenate(
             [np.append(phi[k], moments[k]) if c.model == "soft" else phi[k]

@@ -178,9 +178,7 @@ def mixed_grasp_map(
     return np.hstack(cols)[list(space.object_dofs)]
 
 
-def mixed_hand_jacobian(
-    frames: Array, jv: Array, jw: Array, soft: NDArray[np.bool_]
-) -> Array:
+def mixed_hand_jacobian(frames: Array, jv: Array, jw: Array, soft: NDArray[np.bool_]) -> Array:
     """Hand Jacobian ``[Rᵀ J_v]`` per point and ``[Rᵀ J_v ; nᵀ J_w]`` per soft contact.
 
     Args:
@@ -212,8 +210,7 @@ def mixed_compliance(contacts: Sequence[Contact]) -> Array:
 def mixed_preload(contacts: Sequence[Contact]) -> Array:
     """Internal forces and pad moments at rest, stacked, shape (3n + n_soft,) [N, N·m]."""
     parts = [
-        np.append(c.preload, c.preload_moment) if c.model == "soft" else c.preload
-        for c in contacts
+        np.append(c.preload, c.preload_moment) if c.model == "soft" else c.preload for c in contacts
     ]
     return np.concatenate(parts).astype(float)
 
@@ -250,9 +247,7 @@ def cone_coordinates(
         ``(fb (n, 4), fd (k, n, 4))``.
     """
     soft = is_soft(contacts)
-    scale = np.array(
-        [c.mu / c.torsional_friction if c.model == "soft" else 0.0 for c in contacts]
-    )
+    scale = np.array([c.mu / c.torsional_friction if c.model == "soft" else 0.0 for c in contacts])
 
     def coords(flat: Array) -> Array:
         forces, moments = split_components(flat, soft)

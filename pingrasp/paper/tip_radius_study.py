@@ -238,17 +238,18 @@ def soft_finger_rows(
     rows = []
     for d in np.atleast_2d(np.asarray(directions, dtype=float)):
         unit = d / np.linalg.norm(d)
-        for model, ctau, g in variants:
+        for model, c_tau, g in variants:
+            alpha: float | None
             try:
                 res = max_disturbance(g, unit)
-                alpha, mode = res.alpha_max, res.mode
+                alpha, mode = res.alpha_max, str(res.mode)
             except PinGraspError as exc:
                 alpha, mode = None, f"error: {exc}"
             try:
                 lin: float | None = solve_linear(g, unit).alpha_max
             except PinGraspError:
                 lin = None
-            rows.append(SoftFingerRow(unit.tolist(), model, ctau, alpha, str(mode), lin))
+            rows.append(SoftFingerRow(unit.tolist(), model, c_tau, alpha, mode, lin))
     return rows
 
 
@@ -261,7 +262,7 @@ def render_soft_markdown(rows: Sequence[SoftFingerRow], name: str, gamma: float)
         "",
         f"Exact α_max [N, N·m] of {name!r} with its contacts at fixed points, point contacts "
         f"against soft pads (γ = {gamma * 1e3:g} mm, torsional compliance c_τ [rad/(N·m)], "
-        "elliptic coupled cone; docs/model.md, \"Soft-finger contacts\"); the limit mode, "
+        'elliptic coupled cone; docs/model.md, "Soft-finger contacts"); the limit mode, '
         "then the linear model's α_max in parentheses.",
         "",
         f"| direction (f, m) | point | {head} |",

@@ -97,7 +97,7 @@ class SoftModel(EquilibriumModel):
         # the tangent axes carried by each soft tip, in its tip frame: R_f0ᵀ R_o0 t_i
         self._obj_axes = np.ascontiguousarray(self.frames_o[self.soft_idx][:, :, :2])
         self._tip_axes = np.empty((self.ns, 3, 2))
-        for j, k in enumerate(self.soft_idx):
+        for j, k in enumerate(map(int, self.soft_idx)):
             rot_f0 = hand.frame_placement(self.q0, self.fingers[k].tip_frame_id).rotation
             self._tip_axes[j] = rot_f0.T @ grasp.pose.rotation @ self.frames_o[k][:, :2]
         # q_ref also holds the preload moments: Kq (q_ref − q0) = Jᵀ λ0 + Σ J_wᵀ m0 n
@@ -170,11 +170,10 @@ class SoftModel(EquilibriumModel):
             ``θ`` (n_soft,), ``g`` (n_soft, 3), ``G_o = ∂g/∂θ_o`` and ``G_f = ∂g/∂ω_f``
             (n_soft, 3, 3), world axes (docs/model.md, "Soft-finger contacts").
         """
+        self.hand._update(state.q)  # the forward kinematics (cached by q), as kinematics()
+        placements = self.hand.data.oMf
         rot_f = np.array(
-            [
-                self.hand.frame_placement(state.q, self.fingers[k].tip_frame_id).rotation
-                for k in self.soft_idx
-            ]
+            [placements[self.fingers[k].tip_frame_id].rotation for k in self.soft_idx]
         ).reshape(self.ns, 3, 3)
         a = rot_f @ self._tip_axes  # (ns, 3, 2): tangent axes carried by the tips
         b = state.rotation @ self._obj_axes  # carried by the object
@@ -204,16 +203,15 @@ class SoftModel(EquilibriumModel):
         mgf = moments[:, None, None] * gf
         r[sm] = ell * theta - self.ctau * ell * (moments - self.m0)
         r[sx] -= b_rot.T @ tau.sum(axis=0)
-        r[sq] += np.einsum("kin,ki->n", jw, tau)
+        jwt = np.transpose(jw, (0, 2, 1))  # (ns, nv, 3)
+        r[sq] += jw.reshape(-1, self.nv).T @ tau.ravel()
         t[sx, sx] -= b_rot.T @ mgo.sum(axis=0) @ b_rot
-        t[sx, sq] -= b_rot.T @ np.einsum("kij,kjn->in", mgf, jw)
-        t[sq, sx] += np.einsum("kin,kij->nj", jw, mgo) @ b_rot
-        t[sq, sq] += np.einsum("kin,kij,kjm->nm", jw, mgf, jw) + self._couple_hessian(
-            state.q, jw, tau
-        )
+        t[sx, sq] -= b_rot.T @ (mgf @ jw).sum(axis=0)
+        t[sq, sx] += (jwt @ mgo).sum(axis=0) @ b_rot
+        t[sq, sq] += (jwt @ (mgf @ jw)).sum(axis=0) + self._couple_hessian(state.q, jw, tau)
         t[sx, sm] = -ell * (b_rot.T @ g.T)
         t[sm, sx] = t[sx, sm].T
-        t[sq, sm] = ell * np.einsum("kin,ki->nk", jw, g)
+        t[sq, sm] = ell * (jwt @ g[:, :, None])[:, :, 0].T
         t[sm, sq] = t[sq, sm].T
         t[sm, sm] = -np.diag(self.ctau) * ell**2
         self._pin_inactive(r, t)
@@ -232,7 +230,7 @@ class SoftModel(EquilibriumModel):
             tau: the couples [N·m], world axes, shape (n_soft, 3).
         """
         if not self.coupled:
-            m1 = np.einsum("kin,kij,kjm->nm", jw, _skews(tau), jw)
+            m1 = (np.transpose(jw, (0, 2, 1)) @ _skews(tau) @ jw).sum(axis=0)
             return np.asarray(np.where(self.anc_t, m1, 0.0))
         s = self.hand.coupling_matrix()
         anc = self.hand.extended_strict_ancestors().T
