@@ -933,6 +933,12 @@ def evaluate(
     """
     names = _metric_names(metrics)
     edges = _check_edges(edges)
+    if grasp.has_soft_contacts:  # issue 19: the metrics' cones and maps are point contacts'
+        raise InputError(
+            "contacts.model",
+            "the classical quality metrics take point contacts only (their polyhedral cones "
+            "and 6 × 3 maps); analyse soft-finger grasps with pingrasp analyse",
+        )
     sums = (edges + 1) ** grasp.n_contacts if not grasp.space.is_planar else 3**grasp.n_contacts
     skip_linf = metrics is None and sums > LINF_DEFAULT_LIMIT
     scale = torque_scale_of(grasp, torque_scale)

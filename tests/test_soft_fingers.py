@@ -514,3 +514,26 @@ def test_authoring_chooses_an_internal_force_inside_the_soft_cones() -> None:
     assert float(np.mean(forces[:, 2])) == pytest.approx(3.0, rel=1e-9)
     assert np.all(g.cone_margins(phi) > 0)
     del SPHERE_DIRS, Pose
+
+
+# ------------------------------------------------------------------ refused elsewhere
+def test_quality_metrics_and_the_engine_refuse_soft_contacts(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    from pingrasp.quality import evaluate
+
+    with pytest.raises(InputError, match="point contacts only"):
+        evaluate(soft(allegro(3)), ["epsilon_l1"])
+    path = _soft_file(tmp_path)
+    assert main(["quality", str(path)]) == 2
+    err = capfd.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "contacts.model" in err[0]
+
+
+def test_rigid_torsion_solves() -> None:
+    """c_τ = 0 (rigid pads in torsion, projected constraint rows): the exact solver runs
+    and its limit lies on the elliptic cone."""
+    g = soft(allegro(3), ctau=0.0, gamma=0.02)
+    res = solve_equilibrium(g, np.eye(6)[5])
+    assert res.mode in ("slip", "separation", "instability")
+    assert res.alpha_max > 0

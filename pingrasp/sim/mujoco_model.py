@@ -498,6 +498,13 @@ def build_model(grasp: Grasp, settings: SimSettings | None = None) -> SimModel:
     mujoco = import_mujoco()
     from ..stability.model import EquilibriumModel
 
+    if grasp.has_soft_contacts:  # issue 19: not bridged (no torsional compliance there)
+        raise InputError(
+            "contacts.model",
+            "soft-finger contacts are not simulated: the MuJoCo bridge writes point "
+            "contacts (condim = 3) and MuJoCo's torsional friction (condim = 4) has no pad "
+            "compliance; simulate the grasp with model = 'point'",
+        )
     settings = settings or SimSettings()
     q_ref = np.asarray(EquilibriumModel(grasp).q_ref, dtype=float)
     if grasp.hand.nq != grasp.hand.nv:
