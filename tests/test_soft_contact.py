@@ -150,3 +150,50 @@ def test_soft_finger_study_rows_are_the_exact_solver() -> None:
     assert pads.alpha_linear == pytest.approx(0.090741, rel=1e-4)
     text = render_soft_markdown([point, pads], "allegro", 0.01)
     assert f"| (0, 0, 0, 0, 0, 1) | {point.alpha_max:.4f} slip" in text
+
+
+def _all_soft(grasp: Grasp, ctau: float, gamma: float = 0.01) -> Grasp:
+    return grasp.replace(
+        contacts=[
+            dataclasses.replace(c, model="soft", torsional_friction=gamma, torsional_compliance=ctau)
+            for c in grasp.contacts
+        ]
+    )
+
+
+def test_soft_grasp_map_and_ko_of_the_grasp_match_the_hand_built_computation() -> None:
+    """The Grasp with soft contacts (model = "soft"): its own G (6 × 4n) and Ko against the
+    6 × 4n maps built by hand (FD Jacobians: Ko to 1e-6 relative, as above)."""
+    grasp = fixed_allegro()
+    g_hand, ko_hand = _by_hand(grasp, ctor=0.5)
+    soft = _all_soft(grasp, 0.5)
+    np.testing.assert_allclose(soft.grasp_map(), g_hand, atol=1e-15)
+    ko = soft.object_stiffness()
+    np.testing.assert_allclose(ko, ko_hand, rtol=1e-6, atol=1e-6 * np.max(np.abs(ko)))
+    assert soft.internal_force_basis().shape == (12, 6)
+
+
+def test_linear_solver_of_free_torsion_pads_is_the_point_model() -> None:
+    """c_τ = 1e9 rad/(N·m): moments ~1e-9 N·m, α_max of the linear solver to 1e-6."""
+    grasp = fixed_allegro()
+    for d in np.eye(6):
+        a = solve_linear(_all_soft(grasp, 1e9), d)
+        b = solve_linear(grasp, d)
+        assert a.alpha_max == pytest.approx(b.alpha_max, rel=1e-6)
+        assert a.mode == b.mode
+
+
+def test_mixed_rolling_point_and_soft_contacts_are_refused() -> None:
+    from pingrasp.stability.rolling import make_model
+
+    g = allegro(3)  # rolling 12 mm tips
+    mixed = g.replace(
+        contacts=[
+            dataclasses.replace(c, model="soft", torsional_friction=0.01, tip_radius=0.0)
+            if k == 0
+            else c
+            for k, c in enumerate(g.contacts)
+        ]
+    )
+    with pytest.raises(InputError, match="rolling = false"):
+        make_model(mixed)

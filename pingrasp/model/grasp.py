@@ -640,6 +640,8 @@ class Grasp:
             (k, n m); k = 0 when ``Kc = C⁻¹`` exists.
         """
         c, active = self.contact_compliance(), self._coupled_components()
+        if self.has_soft_contacts:  # compliances in m/N and rad/(N·m): scaled per component
+            return sc.scaled_null_rows(c[np.ix_(active, active)], active, c.shape[0], RIGID_RTOL)
         return _null_rows(c[np.ix_(active, active)], active, c.shape[0])
 
     def indeterminate_forces(self) -> Array:
@@ -658,6 +660,11 @@ class Grasp:
         if basis.shape[1] == 0:
             return np.zeros((0, c.shape[0]))
         sub = c[np.ix_(active, active)]
+        if self.has_soft_contacts:  # compliances in m/N and rad/(N·m): scaled per component
+            null = sc.scaled_null_space(basis, sub, RIGID_RTOL)
+            out = np.zeros((null.shape[1], c.shape[0]))
+            out[:, active] = null.T
+            return out
         scale = max(float(np.max(np.abs(np.diag(sub)))), 1e-300)
         reduced = basis.T @ sub @ basis
         w, v = np.linalg.eigh(0.5 * (reduced + reduced.T))

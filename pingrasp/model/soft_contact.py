@@ -312,6 +312,60 @@ def inscribed_cone_rows(contacts: Sequence[Contact], facets: int) -> Array:
     return np.array(rows)
 
 
+def _jacobi(sub: Array) -> Array:
+    """Symmetric Jacobi scaling ``1/√diag`` of a PSD matrix (1 where the diagonal is 0)."""
+    d = np.diag(sub).astype(float)
+    return np.where(d > 0, 1.0 / np.sqrt(np.where(d > 0, d, 1.0)), 1.0)
+
+
+def scaled_null_rows(sub: Array, active: list[int], size: int, rtol: float) -> Array:
+    """Directions x with ``C x = 0`` of a compliance with mixed units, one per row.
+
+    The soft-finger counterpart of the relative test of
+    :meth:`pingrasp.model.grasp.Grasp.rigid_contact_directions`: ``C`` is scaled by
+    ``D = diag(C)^(-1/2)`` first (its diagonal becomes 1), so a torsional compliance of
+    1e9 rad/(N·m) beside fingertip compliances of 1e-3 m/N does not make the forces look
+    rigid. Null vectors ``y`` of ``D C D`` give ``x = D y`` (normalised).
+
+    Args:
+        sub: the compliance of the active components, shape (a, a).
+        active: their indices in the stacked components.
+        size: number of stacked components.
+        rtol: eigenvalues below ``rtol`` (the scaled diagonal being 1) count as zero.
+
+    Returns:
+        Shape (k, size).
+    """
+    if not active:
+        return np.zeros((0, size))
+    s = _jacobi(sub)
+    scaled = s[:, None] * sub * s[None, :]
+    w, v = np.linalg.eigh(0.5 * (scaled + scaled.T))
+    null = s[:, None] * v[:, w <= rtol]
+    null = null / np.maximum(np.linalg.norm(null, axis=0, keepdims=True), 1e-300)
+    out = np.zeros((null.shape[1], size))
+    out[:, active] = null.T
+    return out
+
+
+def scaled_null_space(basis: Array, sub: Array, rtol: float) -> Array:
+    """Directions of ``span(basis)`` on which the compliance ``sub`` vanishes, as columns.
+
+    ``Nᵀ C N`` (N = ``basis``) scaled by its own Jacobi diagonal (mixed units, see
+    :func:`scaled_null_rows`); eigenvalues below ``rtol`` count as zero.
+
+    Returns:
+        Shape (a, k).
+    """
+    reduced = basis.T @ sub @ basis
+    s = _jacobi(reduced)
+    scaled = s[:, None] * reduced * s[None, :]
+    w, v = np.linalg.eigh(0.5 * (scaled + scaled.T))
+    y = s[:, None] * v[:, w <= rtol]
+    null = basis @ y
+    return np.asarray(null / np.maximum(np.linalg.norm(null, axis=0, keepdims=True), 1e-300))
+
+
 def _check_spatial(grasp: Grasp) -> None:
     if grasp.space.is_planar:
         raise InputError(

@@ -35,6 +35,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from ..exceptions import InputError
 from ..model.contact import contact_frame
 from ..model.contact_kinematics import frame_derivative, sphere_contact
 from ..model.grasp import Grasp
@@ -125,6 +126,13 @@ def make_model(grasp: Grasp) -> EquilibriumModel:
     if grasp.has_soft_contacts:
         from .soft import SoftModel  # (soft.py does not import this module)
 
+        if uses_rolling(grasp):
+            rolling = [c.finger for c, f in zip(grasp.contacts, rolls(grasp), strict=True) if f]
+            raise InputError(
+                f"contacts[{rolling[0]}].rolling",
+                "a grasp with soft-finger contacts keeps every contact at a fixed point "
+                "(the soft model has no rolling tips); set rolling = false",
+            )
         return SoftModel(grasp)
     return RollingModel(grasp) if uses_rolling(grasp) else EquilibriumModel(grasp)
 
