@@ -537,3 +537,25 @@ def test_rigid_torsion_solves() -> None:
     res = solve_equilibrium(g, np.eye(6)[5])
     assert res.mode in ("slip", "separation", "instability")
     assert res.alpha_max > 0
+
+
+def test_cli_sweep_over_the_torsional_compliance(tmp_path: Path) -> None:
+    """`pingrasp sweep --param torsional_compliance=...`: each row is the linear solver on
+    the grasp with that c_τ (to round-off)."""
+    import csv
+
+    path = _soft_file(tmp_path)
+    out = tmp_path / "sweep"
+    args = ["sweep", str(path), "--param", "torsional_compliance=0.2:5:3", "--method", "linear"]
+    args += ["--direction", "0", "0", "0", "0", "0", "1", "--jobs", "1", "--no-progress"]
+    assert main([*args, "--out", str(out)]) == 0
+    rows = list(csv.DictReader((out / "rows.csv").open()))
+    grasp = load_grasp(path)
+    for row in rows:
+        ctau = float(row["torsional_compliance"])
+        g = grasp.replace(
+            contacts=[dataclasses.replace(c, torsional_compliance=ctau) for c in grasp.contacts]
+        )
+        assert float(row["alpha_max"]) == pytest.approx(
+            solve_linear(g, np.eye(6)[5]).alpha_max, rel=1e-12
+        )
