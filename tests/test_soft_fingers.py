@@ -559,3 +559,56 @@ def test_cli_sweep_over_the_torsional_compliance(tmp_path: Path) -> None:
         assert float(row["alpha_max"]) == pytest.approx(
             solve_linear(g, np.eye(6)[5]).alpha_max, rel=1e-12
         )
+
+
+def _spatial_mimic_hand(tmp_path: Path) -> Path:
+    """Two fingers, joints about x, z and y (the third mimics the second), 0.1 m links."""
+    xml = '<?xml version="1.0"?><robot name="mimic3d"><link name="palm"/>'
+    for k, base_x in ((1, 0.1), (2, -0.1)):
+        parent = "palm"
+        for j, axis in ((1, "1 0 0"), (2, "0 0 1"), (3, "0 1 0")):
+            origin = f"{base_x} 0 0" if j == 1 else "0 0.1 0"
+            mimic = f'<mimic joint="f{k}_j2" multiplier="0.6" offset="0.1"/>' if j == 3 else ""
+            xml += (
+                f'<link name="f{k}_l{j}"/><joint name="f{k}_j{j}" type="revolute">'
+                f'<parent link="{parent}"/><child link="f{k}_l{j}"/><origin xyz="{origin}"/>'
+                f'<axis xyz="{axis}"/><limit lower="-2" upper="2" effort="5" velocity="3"/>'
+                f"{mimic}</joint>"
+            )
+            parent = f"f{k}_l{j}"
+        xml += (
+            f'<link name="f{k}_tip"/><joint name="f{k}_tip_joint" type="fixed">'
+            f'<parent link="{parent}"/><child link="f{k}_tip"/><origin xyz="0 0.1 0"/></joint>'
+        )
+    path = tmp_path / "mimic3d.urdf"
+    path.write_text(xml + "</robot>")
+    return path
+
+
+def test_soft_model_tangent_with_coupled_joints(tmp_path: Path) -> None:
+    """Mimic joints in 3D (axes x, z, y): the coupled branch of the pads' couple Hessian
+    (every joint, then Sᵀ H S) and of the forces, by finite differences."""
+    from pingrasp.model.hand import Hand
+    from pingrasp.model.objects import Pose, Sphere
+
+    hand = Hand.load(_spatial_mimic_hand(tmp_path))
+    assert hand.has_coupling
+    q = np.array([0.3, -0.5, -0.2, 0.6])
+    f1, f2 = hand.finger("f1_tip"), hand.finger("f2_tip")
+    p1, p2 = hand.tip_center(q, f1), hand.tip_center(q, f2)
+    grasp = Grasp.from_configuration(
+        hand,
+        q,
+        Sphere(float(np.linalg.norm(p1 - p2) / 2)),
+        Pose(0.5 * (p1 + p2), np.eye(3)),
+        ["f1_tip", "f2_tip"],
+        gains=3.0,
+        squeeze=2.0,
+        planar=False,
+        contact_model="soft",
+        torsional_friction=GAMMA,
+        torsional_compliance=CTAU,
+    )
+    model = SoftModel(grasp)
+    assert model.coupled
+    _check_tangent(model, _off_rest(model, seed=11, size=3e-2), np.zeros(6))

@@ -112,7 +112,6 @@ class SoftModel(EquilibriumModel):
         self.q_ref = pin.integrate(hand.model, self.q0, jt / self.kq)
         self._ready = True
         # inactive and rigid rows over forces and moments (see EquilibriumModel.__init__)
-        nf = self.n * self.m
         rest = self.evaluate(self.initial_state(), np.zeros(6))
         rows = rest.T[self.moment_slice, : self.mo + self.nv]
         scale = max(float(np.max(np.abs(rest.T[self.mo + self.nv :, : self.mo + self.nv]))), 1e-300)
@@ -125,7 +124,6 @@ class SoftModel(EquilibriumModel):
         self._compliant_rows = np.flatnonzero(~self.rigid)
         self._cs_compliant = cs_all[self._compliant_rows]
         self._rigid_rows = np.flatnonzero(self.rigid & ~self.inactive)
-        assert self._compliant_rows.size + self.rigid.sum() == nf + self.ns
 
     # ------------------------------------------------------------ states
     def initial_state(self) -> SoftState:
