@@ -155,7 +155,9 @@ def test_soft_finger_study_rows_are_the_exact_solver() -> None:
 def _all_soft(grasp: Grasp, ctau: float, gamma: float = 0.01) -> Grasp:
     return grasp.replace(
         contacts=[
-            dataclasses.replace(c, model="soft", torsional_friction=gamma, torsional_compliance=ctau)
+            dataclasses.replace(
+                c, model="soft", torsional_friction=gamma, torsional_compliance=ctau
+            )
             for c in grasp.contacts
         ]
     )
