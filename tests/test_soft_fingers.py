@@ -612,3 +612,19 @@ def test_soft_model_tangent_with_coupled_joints(tmp_path: Path) -> None:
     model = SoftModel(grasp)
     assert model.coupled
     _check_tangent(model, _off_rest(model, seed=11, size=3e-2), np.zeros(6))
+
+
+def test_cli_grasp_writes_soft_pads(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """`pingrasp grasp ... --soft GAMMA CTAU`: the file has soft pads at fixed points, an
+    internal force in null(G) of the 6 × 4 maps, inside the elliptic cones."""
+    out = tmp_path / "soft.toml"
+    args = ["grasp", "allegro_right_hand", "--position", "0.08", "0.04", "0.05"]
+    args += ["--radius", "0.035", "--fingers", "link_15.0_tip", "link_3.0_tip", "link_7.0_tip"]
+    assert main([*args, "--gains", "3", "--soft", "0.005", "1.0", "-o", str(out)]) == 0
+    assert "moment [N·mm]" in capsys.readouterr().out
+    g = load_grasp(out)
+    assert [c.model for c in g.contacts] == ["soft"] * 3 and not any(c.rolling for c in g.contacts)
+    assert {c.torsional_friction for c in g.contacts} == {0.005}
+    phi = g.preload_vector()
+    np.testing.assert_allclose(g.grasp_map() @ phi, 0.0, atol=1e-9)
+    assert np.all(g.cone_margins(phi) > 0)
