@@ -628,3 +628,29 @@ def test_cli_grasp_writes_soft_pads(tmp_path: Path, capsys: pytest.CaptureFixtur
     phi = g.preload_vector()
     np.testing.assert_allclose(g.grasp_map() @ phi, 0.0, atol=1e-9)
     assert np.all(g.cone_margins(phi) > 0)
+
+
+def test_exact_tangent_without_preload_is_the_first_order_model() -> None:
+    """With no preload and no load the exact model's geometric terms vanish (λ = 0, m = 0),
+    so its tangent at rest gives exactly the linear model's response: dX = Co d and the
+    forces and pad moments Δφ of the saddle-point system with the 6 × 4 blocks (two code
+    paths: SoftModel's Lagrangian against Grasp's maps; 1e-9 relative, round-off of two
+    ~10 × 10 solves with condition ~1e4)."""
+    from pingrasp.model.stiffness import saddle_solve
+
+    g = soft(allegro(3, weight=False))
+    g0 = g.replace(contacts=[dataclasses.replace(c, preload=np.zeros(3)) for c in g.contacts])
+    model = SoftModel(g0)
+    ev = model.evaluate(model.initial_state(), np.zeros(6))
+    for d in np.eye(6):
+        v = np.linalg.solve(ev.T, -model.load_derivative(d))
+        dx, dphi = saddle_solve(g0.grasp_map(), g0.contact_compliance(), d[None, :])
+        forces, moments = split_components(dphi[0], np.ones(3, bool))
+        scale = np.max(np.abs(dx))
+        np.testing.assert_allclose(v[model.slices[0]], dx[0], atol=1e-9 * scale)
+        np.testing.assert_allclose(
+            v[model.slices[2]], forces.ravel(), atol=1e-9 * np.max(np.abs(forces))
+        )
+        np.testing.assert_allclose(
+            model.ell * v[model.moment_slice], moments, atol=1e-9 * np.max(np.abs(moments))
+        )
