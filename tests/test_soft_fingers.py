@@ -347,7 +347,8 @@ def test_cli_analyse_soft_grasp_all_methods(
         )
         == 0
     )
-    assert "slip" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "slip" in out and "pad moments about the normals at the limit [N*mm]" in out
 
 
 # ------------------------------------------------------------------ viewer

@@ -139,9 +139,24 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
             print(f"{name}: failed: {why}")
         for note in marks.notes:
             print(note)
+        if grasp.has_soft_contacts:  # issue 19: the pads' moments at each limit
+            _print_pad_moments(grasp, ran, results)
         if args.json is not None:
             print(f"results written to {args.json}")
     return 0
+
+
+def _print_pad_moments(grasp: Grasp, ran: tuple[str, ...], results: dict[str, list[Any]]) -> None:
+    """One line per method and direction: each contact's moment about its normal [N·mm]."""
+    fingers = ", ".join(c.finger for c in grasp.contacts)
+    print(f"pad moments about the normals at the limit [N*mm] ({fingers}):")
+    for name in ran:
+        for k, r in enumerate(results[name]):
+            moments = r.diagnostics.get("contact_moments")
+            if moments is None:
+                continue
+            text = ", ".join(f"{1e3 * m:.3f}" for m in moments)
+            print(f"  {name} d{k}: ({text})")
 
 
 def _dof_labels(grasp: Grasp, size: int) -> tuple[str, ...]:
