@@ -529,6 +529,11 @@ def test_quality_metrics_and_the_engine_refuse_soft_contacts(
     assert main(["quality", str(path)]) == 2
     err = capfd.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "contacts.model" in err[0]
+    pytest.importorskip("mujoco", reason="mujoco (pingrasp[sim]) is not installed")
+    from pingrasp.sim.mujoco_model import build_model
+
+    with pytest.raises(InputError, match="soft-finger contacts are not simulated"):
+        build_model(soft(allegro(3)))
 
 
 def test_rigid_torsion_solves() -> None:
