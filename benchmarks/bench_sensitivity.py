@@ -25,11 +25,11 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
 
-from canonical import INDEX, THUMB, allegro, paper  # noqa: E402
+from canonical import INDEX, THUMB, allegro, paper
 
-from pingrasp.design.sensitivity import GraspParameters, sensitivity  # noqa: E402
-from pingrasp.model.grasp import Grasp  # noqa: E402
-from pingrasp.stability.solver import make_solver  # noqa: E402
+from pingrasp.design.sensitivity import GraspParameters, sensitivity
+from pingrasp.model.grasp import Grasp
+from pingrasp.stability.solver import make_solver
 
 S2 = 1.0 / np.sqrt(2.0)
 

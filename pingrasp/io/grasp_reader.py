@@ -46,6 +46,9 @@ Schema (the full reference, with every default, is ``docs/grasp_file.md``)::
     rolling = true                 # optional: tip spheres roll (default) or stay fixed
     effort = {finger1_joint1 = 2.0}    # optional [N·m] torque limits by joint name,
                                    #   overriding the URDF's effort (inf: no limit)
+    contact_model = "point"        # optional: "point" (default) or "soft" (3D), every
+                                   #   contact; torsional_friction [m] and
+                                   #   torsional_compliance [rad/(N·m)] as defaults too
 
     [[contacts]]                   # one table per contact
     finger = "finger1_tip"
@@ -53,6 +56,9 @@ Schema (the full reference, with every default, is ``docs/grasp_file.md``)::
     surface = [0.0]                # surface parameters; only (and required) without q
     mu = 1.0                       # optional per-contact override
     compliance = 0.0               # optional per-contact override
+    model = "soft"                 # optional per-contact override: a soft-finger pad
+    torsional_friction = 0.005     #   γ [m] (> 0 for soft), torsional_compliance
+    torsional_compliance = 1.0     #   c_τ [rad/(N·m)], preload_moment [N·m] (default 0)
 
     [[contacts]]                   # a contact on any link (issue 15), instead of finger
     link = "palm"                  #   a link of the hand (named "palm", "palm#2", ...)
@@ -126,6 +132,7 @@ from .fields import (
     vector,
 )
 from .mesh_file import MESH_KEYS, read_mesh_object, snapped_params
+from .soft_fields import SOFT_CONTACT_KEYS, SOFT_GRASP_KEYS, read_soft_contact, soft_grasp_kwargs
 from .toml_writer import join_key, key_text
 
 Array = NDArray[np.float64]
@@ -154,6 +161,7 @@ _GRASP_KEYS = (
     "tip_geometry",
     "rolling",
     "effort",
+    *SOFT_GRASP_KEYS,
 )
 #: Keys of a [[contacts]] table on any link and in world axes (issue 15).
 _LINK_CONTACT_KEYS = ("link", "point", "radius", "preload_world")
@@ -165,6 +173,7 @@ _CONTACT_KEYS = (
     "compliance",
     "surface_point",
     *_LINK_CONTACT_KEYS,
+    *SOFT_CONTACT_KEYS,
 )
 _LOAD_KEYS = ("gravity", "wrench")
 _ANALYSIS_KEYS = ("method", "directions", *METHOD_OPTIONS)
@@ -570,6 +579,7 @@ def _read_contacts(
             c["mu"] = number(t["mu"], f"{field}.mu", positive=True, maximum=MAX_MU)
         if "compliance" in t:
             c["compliance"] = _compliance(t["compliance"], f"{field}.compliance", m)
+        c.update(read_soft_contact(t, field))  # soft-finger pads (docs/model.md)
         if has_q and "surface" in t:
             raise InputError(
                 f"{field}.surface",
@@ -788,6 +798,7 @@ def _grasp_kwargs(
         kwargs["rolling"] = t["rolling"]
     if "effort" in t:  # issue 15: torque limits by joint name
         kwargs["effort"] = _effort(t["effort"], hand)
+    kwargs.update(soft_grasp_kwargs(t, contacts, is_planar))
     return kwargs
 
 

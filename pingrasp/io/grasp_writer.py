@@ -24,6 +24,7 @@ from ..model.links import is_link_site
 from .atomic import atomic_write_text
 from .grasp_reader import wrench_names
 from .mesh_file import mesh_file_spec
+from .soft_fields import write_soft_fields
 from .toml_writer import dumps_toml
 
 Array = NDArray[np.float64]
@@ -123,6 +124,7 @@ def grasp_to_dict(
         if not np.array_equal(cs[k], cs[0]):
             entry["compliance"] = _compliance_value(cs[k])
         contacts.append(entry)
+    write_soft_fields(grasp, g, contacts)  # soft-finger pads; nothing for point contacts
     out["contacts"] = contacts
 
     load = _load_dict(grasp)

@@ -36,6 +36,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from ..exceptions import InputError
 from ..model.contact import contact_frame
 from ..model.contact_kinematics import (
     SphereContacts,
@@ -130,7 +131,21 @@ def rolling_notes(grasp: Grasp) -> dict[str, list[str]]:
 
 
 def make_model(grasp: Grasp) -> EquilibriumModel:
-    """The exact model of ``grasp``: :class:`RollingModel` when a tip rolls, else the base."""
+    """The exact model of ``grasp``: :class:`RollingModel` when a tip rolls, else the base.
+
+    Soft-finger contacts (never on rolling tips): :class:`pingrasp.stability.soft.SoftModel`.
+    """
+    if grasp.has_soft_contacts:
+        from .soft import SoftModel  # (soft.py does not import this module)
+
+        if uses_rolling(grasp):
+            rolling = [c.finger for c, f in zip(grasp.contacts, rolls(grasp), strict=True) if f]
+            raise InputError(
+                f"contacts[{rolling[0]}].rolling",
+                "a grasp with soft-finger contacts keeps every contact at a fixed point "
+                "(the soft model has no rolling tips); set rolling = false",
+            )
+        return SoftModel(grasp)
     return RollingModel(grasp) if uses_rolling(grasp) else EquilibriumModel(grasp)
 
 
