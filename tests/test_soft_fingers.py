@@ -626,7 +626,10 @@ def test_cli_grasp_writes_soft_pads(tmp_path: Path, capsys: pytest.CaptureFixtur
     out = tmp_path / "soft.toml"
     args = ["grasp", "allegro_right_hand", "--position", "0.08", "0.04", "0.05"]
     args += ["--radius", "0.035", "--fingers", "link_15.0_tip", "link_3.0_tip", "link_7.0_tip"]
-    assert main([*args, "--gains", "3", "--soft", "0.005", "1.0", "-o", str(out)]) == 0
+    assert (
+        main([*args, "--gains", "3", "--soft", "0.005", "1.0", "--no-collisions", "-o", str(out)])
+        == 0
+    )
     assert "moment [N·mm]" in capsys.readouterr().out
     g = load_grasp(out)
     assert [c.model for c in g.contacts] == ["soft"] * 3 and not any(c.rolling for c in g.contacts)

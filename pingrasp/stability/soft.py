@@ -124,6 +124,9 @@ class SoftModel(EquilibriumModel):
         self._compliant_rows = np.flatnonzero(~self.rigid)
         self._cs_compliant = cs_all[self._compliant_rows]
         self._rigid_rows = np.flatnonzero(self.rigid & ~self.inactive)
+        # the rest evaluation the solver reuses (EquilibriumModel.rest_evaluation): the
+        # soft model's own, with its moment rows pinned as above
+        self._rest = self.evaluate(self.initial_state(), np.zeros(6))
 
     # ------------------------------------------------------------ states
     def initial_state(self) -> SoftState:
