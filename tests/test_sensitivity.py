@@ -406,3 +406,22 @@ def test_direction_is_normalised_like_the_solver() -> None:
     b = sensitivity(grasp, direction_6d(grasp, [-1.0, -1.0, 0.0])[[0, 1, 5]], ["gain"])
     assert a.gradient is not None and b.gradient is not None
     assert a.gradient[0] == pytest.approx(b.gradient[0], rel=1e-12)
+
+
+def test_torque_limit_matches_differences() -> None:
+    # issue 15's torque-limit event: the paper grasp without its weight with finger1_joint1
+    # limited to 1.5 N·m (it holds 1.366 N·m at rest) reaches that limit along +x before
+    # any slip; its margin 1 − |τ|/τ̄ depends on the state and, through τ = kp (q_ref ⊖ q),
+    # on the gains and the squeeze (partials by residual differences)
+    from pingrasp.paper.casestudy import paper_grasp
+
+    grasp = paper_grasp(weight=False)
+    grasp = grasp.replace(effort=np.array([1.5] + [np.nan] * 5))
+    names = ["gain", f"gain.{FINGER1}", "mu", "squeeze", "compliance"]
+    d = np.array([1.0, 0.0, 0.0])
+    s = sensitivity(grasp, d, names, **TIGHT)
+    assert s.mode == "torque_limit" and s.event == "torque", (s.mode, s.reason)
+    assert s.gradient is not None
+    assert s.gradient[names.index("mu")] == 0.0  # μ enters no equation of this limit
+    ref = reference_gradient(grasp, d, names)
+    np.testing.assert_allclose(s.gradient, ref, rtol=RTOL, atol=ATOL)

@@ -185,7 +185,8 @@ def partial_derivatives(
     f_p = np.zeros((n, params.size))
     e_p = np.zeros(params.size)
     how: list[str] = []
-    use = analytic and _analytic(model)
+    # a torque-limit event depends on the gains and q_ref too: its e_p by differences
+    use = analytic and _analytic(model) and point.kind != "torque"
     state = point.state
     for j, name in enumerate(params.names):
         p = params.parameter(name)

@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..model.grasp import Grasp
+from ..model.torque import torque_limits
 from .model import EquilibriumModel, Evaluation, State
 from .result import StabilityResult
 from .rolling import RollingModel, RollingState, make_model
@@ -60,7 +61,8 @@ class EventKind:
     """One kind of limiting event.
 
     Attributes:
-        name: the kind (``"cone"``, ``"normal"``, ``"joint_lower"``, ``"joint_upper"``).
+        name: the kind (``"cone"``, ``"normal"``, ``"joint_lower"``, ``"joint_upper"``,
+            ``"torque"``).
         value: ``(model, state, index) -> e`` (zero at the limit, > 0 while it holds),
             a smooth function of the state alone.
     """
@@ -96,6 +98,17 @@ def _joint_upper(model: EquilibriumModel, state: State, dof: int) -> float:
     return float(model.hand.upper_limits[dof]) - _joint_value(model, state, dof)
 
 
+def _torque(model: EquilibriumModel, state: State, dof: int) -> float:
+    """The relative torque margin ``1 − |τ_j| / τ̄_j`` of the servo torque ``τ = Kq (q_ref ⊖ q)``.
+
+    Besides the state it depends on the gains and ``q_ref`` (squeeze): its parameter
+    partials come from the perturbed models (:func:`pingrasp.design.sensitivity`).
+    """
+    tau = -model.kq * model.joint_deflection(state)
+    limit = float(torque_limits(model.grasp)[dof])
+    return float(1.0 - abs(float(tau[dof])) / limit)
+
+
 #: The state events, by kind (a new solver event: one entry here, one line in _event_of).
 EVENT_KINDS: dict[str, EventKind] = {
     k.name: k
@@ -104,6 +117,7 @@ EVENT_KINDS: dict[str, EventKind] = {
         EventKind("normal", _normal),
         EventKind("joint_lower", _joint_lower),
         EventKind("joint_upper", _joint_upper),
+        EventKind("torque", _torque),  # issue 15: torque limits
     )
 }
 
@@ -209,6 +223,8 @@ def _event_of(
         lower = _joint_lower(model, state, dof)
         upper = _joint_upper(model, state, dof)
         return ("joint_lower", dof) if abs(lower) <= abs(upper) else ("joint_upper", dof)
+    if mode == "torque_limit" and result.limiting_joint in grasp.hand.joint_names:
+        return "torque", list(grasp.hand.joint_names).index(str(result.limiting_joint))
     if mode == "instability":
         kind = result.diagnostics.get("instability_kind", "fold")
         if kind == "fold":
@@ -262,6 +278,12 @@ def _ties(
             value = fn(model, state, dof)
             if np.isfinite(value) and abs(value) <= TIE_TOL:
                 return f"joint {grasp.hand.joint_names[dof]} is also at its limit"
+    limits = torque_limits(grasp)
+    for dof in map(int, np.flatnonzero(np.isfinite(limits))):
+        if kind == "torque" and dof == index:
+            continue
+        if abs(_torque(model, state, dof)) <= TIE_TOL:
+            return f"joint {grasp.hand.joint_names[dof]} is also at its torque limit"
     if kind != "fold":
         rest = float(result.diagnostics.get("stability_margin_at_rest", np.inf))
         at = float(result.diagnostics.get("stability_margin_at_limit", np.inf))
