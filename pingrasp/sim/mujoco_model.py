@@ -23,6 +23,10 @@ What is built (docs/simulate.md gives the reasons for every setting):
 - at each contact a sphere of radius ``tip_radius`` on the fingertip link, tangent to the
   object at the grasp's contact point (centre ``r`` outside it along the outward normal),
   friction μ, ``condim=3`` (point contact with friction); only tip-object pairs collide;
+  with :attr:`SimSettings.grasp_tips` each sphere has its contact's own tip radius
+  (the grasp's fingertip spheres, in either tip geometry: the centre is
+  ``local_point − r n`` as in :class:`~pingrasp.model.grasp.Contact`), so the engine's
+  tips roll on the object as pingrasp's rolling model assumes (issue 19);
 - the weight as MuJoCo gravity ``g = W₀_f / m`` when the base load is a pure force
   through the object origin (else the base load is applied as a constant external wrench).
 """
@@ -79,6 +83,10 @@ class SimSettings:
             strong damper then rings against its contacts (the grasp creeps apart).
         armature_factor: see ``armature``.
         equality_timeconst: ``solref[0]`` of the mimic equality constraints [s].
+        grasp_tips: each contact sphere gets its contact's own ``tip_radius`` (the
+            grasp's fingertip spheres, either tip geometry; a contact with a point tip
+            keeps ``tip_radius`` / :data:`POINT_TIP`). False (default): every contact
+            sphere has radius ``tip_radius``, tangent at the contact point.
     """
 
     timestep: float = 2.5e-4
@@ -98,6 +106,7 @@ class SimSettings:
     armature: float = 1e-5
     armature_factor: float = 10.0
     equality_timeconst: float = 1e-3
+    grasp_tips: bool = False
 
     def __post_init__(self) -> None:
         positive = (
@@ -268,6 +277,19 @@ def contact_tip_radius(grasp: Grasp, settings: SimSettings) -> float:
     return float(settings.tip_radius) if settings.tip_radius is not None else POINT_TIP
 
 
+def contact_tip_radii(grasp: Grasp, settings: SimSettings) -> tuple[float, ...]:
+    """Radius of each contact's sphere [m], one per contact (grasp order).
+
+    :func:`contact_tip_radius` for every contact, except with
+    :attr:`SimSettings.grasp_tips`: a contact with a tip sphere (``tip_radius > 0``) gets
+    that radius, so the engine's tip is the grasp's fingertip sphere.
+    """
+    default = contact_tip_radius(grasp, settings)
+    if not settings.grasp_tips:
+        return tuple(default for _ in grasp.contacts)
+    return tuple(float(c.tip_radius) if c.tip_radius > 0 else default for c in grasp.contacts)
+
+
 def build_xml(grasp: Grasp, settings: SimSettings, q_ref: Array) -> tuple[str, float, Array, Array]:
     """The MJCF text of a grasp (see the module docstring).
 
@@ -278,15 +300,17 @@ def build_xml(grasp: Grasp, settings: SimSettings, q_ref: Array) -> tuple[str, f
 
     Returns:
         ``(xml, tip_radius, gravity, constant_wrench)``: the MJCF; the contact sphere
-        radius [m]; the MuJoCo gravity [m/s²] (3,); the base load applied as an external
-        wrench instead of gravity [N, N·m] (6,).
+        radius [m] (the largest one with :attr:`SimSettings.grasp_tips`); the MuJoCo
+        gravity [m/s²] (3,); the base load applied as an external wrench instead of
+        gravity [N, N·m] (6,).
     """
     hand = grasp.hand
     model = hand.model
     full_q0 = hand.full_configuration(grasp.q)
     act = hand.joint_names
     ref_all = hand.full_configuration(np.asarray(q_ref, dtype=float))
-    radius = contact_tip_radius(grasp, settings)
+    radii = contact_tip_radii(grasp, settings)
+    radius = max(radii)
 
     root = ET.Element("mujoco", model=f"pingrasp_{grasp.name}")
     ET.SubElement(root, "compiler", angle="radian", autolimits="true", inertiafromgeom="false")
@@ -320,7 +344,7 @@ def build_xml(grasp: Grasp, settings: SimSettings, q_ref: Array) -> tuple[str, f
         # the sphere centre: tangent at the contact point, r outside along the outward normal
         oMf = hand.frame_placement(grasp.q, finger.tip_frame_id)
         n_tip = oMf.rotation.T @ frames_w[k][:, 2]  # inward normal in the tip frame
-        centre_f = np.asarray(c.local_point) - radius * n_tip
+        centre_f = np.asarray(c.local_point) - radii[k] * n_tip
         centre_j = frame.placement.act(centre_f)
         tips.setdefault(jid, []).append((k, centre_j))
     for jid in range(1, model.njoints):
@@ -381,7 +405,7 @@ def build_xml(grasp: Grasp, settings: SimSettings, q_ref: Array) -> tuple[str, f
                 "geom",
                 name=f"tip{k}",
                 type="sphere",
-                size=_fmt(radius),
+                size=_fmt(radii[k]),
                 pos=_fmt(centre),
                 friction=_fmt([grasp.contacts[k].mu, 0.0, 0.0]),
                 condim="3",
