@@ -227,3 +227,32 @@ FULL = pytest.mark.skipif(
     not os.environ.get("PINGRASP_SIM_FULL"),
     reason="engine check of ~30 s per case: set PINGRASP_SIM_FULL=1",
 )
+
+#: Cases where the engine is known not to agree within 1 % (docs/simulate.md, "Tip radii",
+#: says why); they run and must still fail, so a change that fixes them is seen.
+DISAGREE: dict[str, str] = {}
+
+
+@pytest.mark.slow
+@FULL
+@pytest.mark.parametrize(
+    "case",
+    [
+        pytest.param(c, marks=pytest.mark.xfail(strict=True, reason=DISAGREE[c.key]))
+        if c.key in DISAGREE
+        else c
+        for c in study.cases(study.RADII)
+    ],
+    ids=lambda c: c.key,
+)
+def test_engine_limit_agrees_with_the_rolling_model_within_1_percent(case):
+    # ramps at 0.5, 1, 2 % of α_max per second fitted to zero rate (slips), or holds at
+    # 1 ∓ 1 % of the fold bisected once (folds); the tolerance, 1 %
+    row = study.run_case(case)
+    if row["method"] == "ramp":
+        assert row["mode"] == row["mode_exact"], row
+    else:  # a fold: held at (1 − 1 %) of pingrasp's, lost at (1 + 1 %)
+        lo, hi = row["bracket"]
+        assert lo is not None and hi is not None, row
+        assert 0.99 * row["alpha_exact"] <= lo + 1e-12 and hi <= 1.01 * row["alpha_exact"] + 1e-12
+    assert abs(row["relative_error"]) < study.TOLERANCE, row

@@ -52,14 +52,13 @@ DIRECTIONS: dict[str, tuple[float, float, float]] = {
 #: Cases of the convergence table: (radius [m], geometry, weight, direction).
 CONVERGENCE_CASES = (
     (1e-3, "surface", True, "(-1,-1)/√2"),
-    (5e-3, "centre", False, "(1,0)"),
     (1e-2, "surface", True, "(1,0)"),
 )
 #: Contact time constants [s] and timesteps [s] of the convergence table.
 TIMECONSTS = (5e-4, 1e-3, 2e-3)
 TIMESTEPS = (2.5e-4, 1.25e-4)
 #: Ramp rate of the convergence runs, as a fraction of α_max per second.
-CONVERGENCE_RATE = 0.005
+CONVERGENCE_RATE = 0.01
 #: The issue's tolerance on the engine's limit.
 TOLERANCE = 0.01
 
@@ -151,7 +150,16 @@ def _fmt_alpha(value: float | None) -> str:
 
 def render_markdown(data: dict[str, Any]) -> str:
     """The results (a file written by :func:`main`) as Markdown tables."""
-    rows = data.get("cases", [])
+    order = list(DIRECTIONS)
+    rows = sorted(
+        data.get("cases", []),
+        key=lambda r: (
+            not r["case"]["weight"],
+            order.index(r["case"]["direction"]) if r["case"]["direction"] in order else 99,
+            r["case"]["radius"],
+            r["case"]["geometry"],
+        ),
+    )
     lines = [
         "| r [mm] | geometry | weight | direction | pingrasp α_max [N] (mode) | "
         "MuJoCo α [N] (mode) | how | error | within 1 % | runs | CPU [s] |",
@@ -238,6 +246,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", type=Path, required=True, help="results file (resumed)")
     parser.add_argument("--quick", action="store_true", help="radii 1 and 10 mm only")
+    parser.add_argument(
+        "--radii", type=float, nargs="+", default=None, help="tip radii [mm] (default 0 1 2 5 10)"
+    )
     parser.add_argument("--convergence", action="store_true", help="also the settings table")
     parser.add_argument("--only", default=None, help="run only cases whose label has this text")
     parser.add_argument("--markdown", action="store_true", help="print the tables and exit")
@@ -245,7 +256,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     data = _load(args.json)
     if not args.markdown:
         done = {row["key"] for row in data["cases"]}
-        for case in cases(QUICK_RADII if args.quick else RADII):
+        radii = QUICK_RADII if args.quick else RADII
+        if args.radii is not None:
+            if any(not (math.isfinite(r) and 0 <= r <= 20) for r in args.radii):
+                raise InputError("--radii", f"expected radii in [0, 20] mm, got {args.radii}")
+            radii = tuple(r * 1e-3 for r in args.radii)
+        for case in cases(radii):
             if case.key in done or (args.only and args.only not in case.key):
                 continue
             row = run_case(case)

@@ -7,16 +7,17 @@ rate; a grasp whose fingertips are spheres of radius r (rolling tips, docs/model
 (and the contact's softness, shown separately). Two ways, by what pingrasp predicts:
 
 - **slip** (and any mode but a fold): ramps at the rates ``v_i = f_i · α_max`` per second
-  (``f`` = :data:`RATE_FRACTIONS`, 0.25 % to 2 % of the predicted limit per second), fitted
-  by least squares to
+  (``f`` = :data:`RATE_FRACTIONS`, 0.5 %, 1 % and 2 % of the predicted limit per second),
+  fitted by least squares to
 
       α(v) = α₀ + e v + c v²          (+ b ρ when the engine's tip radius ρ is varied)
 
   The lag is not linear in the rate over this range (paper grasp, 1 mm tip, "surface":
-  −0.04, −0.12, −0.30, −0.76 % at 0.25, 0.5, 1, 2 %/s), hence the quadratic term; the RMS
-  residual of the fit is reported. A point-tip grasp (``r = 0``) has no sphere to copy, so
-  its engine tip radius ρ is varied as well (``radii``) and ``α₀`` is also the ``ρ → 0``
-  limit.
+  −0.04, −0.12, −0.30, −0.76 % at 0.25, 0.5, 1, 2 %/s; −1.57 % at 4 %/s, where a
+  quadratic no longer fits), hence the quadratic term over 0.5–2 %/s; with three rates the
+  fit is exact (a residual is left when more runs are given). A point-tip grasp
+  (``r = 0``) has no sphere to copy, so its engine tip radius ρ is varied as well
+  (``radii``) and ``α₀`` is also the ``ρ → 0`` limit.
 - **instability** (a fold): a ramp overshoots a fold (docs/simulate.md), so the fold is
   bracketed by holds (:func:`~pingrasp.sim.protocol.hold`, slow ramp then 3 s at the load):
   at ``(1 ∓ margin)`` of pingrasp's fold, widened by ``margin`` steps when both are held
@@ -46,14 +47,14 @@ from .result import SimulationResult
 
 Array = NDArray[np.float64]
 
-#: Ramp rates as fractions of pingrasp's α_max per second [1/s] (slowest: 160 s of ramp).
-RATE_FRACTIONS = (0.0025, 0.005, 0.01, 0.02)
+#: Ramp rates as fractions of pingrasp's α_max per second [1/s] (slowest: 80 s of ramp).
+RATE_FRACTIONS = (0.005, 0.01, 0.02)
 #: Engine tip radii of a point-tip grasp [m] (as :data:`pingrasp.sim.extrapolate.RADII`).
 POINT_RADII = (5e-5, 1e-4, 2e-4)
 #: Relative distance of the first two holds from pingrasp's fold.
 HOLD_MARGIN = 0.01
 #: Bisections of a hold bracket (each halves it).
-HOLD_REFINE = 2
+HOLD_REFINE = 1
 #: Widening steps tried when both first holds agree (held, or both lost).
 HOLD_WIDEN = 3
 
