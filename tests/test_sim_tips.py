@@ -175,18 +175,27 @@ def test_report_marks_cases_outside_one_percent(tmp_path, capsys):
                 "key": "a",
                 "alpha_exact": 2.0,
                 "runs": [
-                    {"timestep": 2.5e-4, "contact_timeconst": 1e-3, "alpha": 1.99, "mode": "slip"}
+                    {"timestep": 2.5e-4, "contact_timeconst": 1e-3, "alpha": 1.99, "mode": "slip"},
+                    {
+                        "timestep": 1.25e-4,
+                        "contact_timeconst": 1e-3,
+                        "alpha": 2.01,
+                        "mode": "instability",
+                        "bracket": [2.0, 2.02],
+                    },
                 ],
             }
         ],
     }
     text = study.render_markdown(data)
     lines = text.splitlines()
-    assert "+0.20 % | yes |" in lines[2]
-    assert "holds [1.9900, 2.0100]" in lines[3] and "| yes |" in lines[3]
+    assert "| 2 rates, exact fit | +0.20 % | yes | 12 |" in lines[2]
+    assert "| holds: held 1.9900, lost 2.0100 | [-0.50, +0.50] % | yes |" in lines[3]
     assert "-3.00 % | **no** |" in lines[4]
-    assert "| a | -0.50 % | -1.00 % | +0.20 % |" in text  # the rate table
+    # the rate table: each rate, the fit, and the straight line through the two slowest
+    assert "| a | -0.50 % | -1.00 % | +0.20 % | +0.00 % |" in text
     assert "| a | 0.25 | 1 | 1.9900 (slip) | -0.50 % |" in text  # the settings table
+    assert "| a | 0.125 | 1 | held 2.0000, lost 2.0200 | [+0.00, +1.00] % |" in text
     path = tmp_path / "r.json"
     path.write_text(json.dumps(data))
     assert study.main(["--json", str(path), "--markdown"]) == 0

@@ -34,7 +34,7 @@ import numpy as np
 from ..exceptions import InputError
 from ..io.atomic import atomic_write_text
 from ..model.grasp import Grasp
-from ..sim.converge import converged_limit
+from ..sim.converge import converged_limit, hold_limit
 from ..sim.mujoco_model import SimSettings, build_model
 from ..sim.protocol import RampProtocol, simulate
 from ..stability import max_disturbance
@@ -53,6 +53,7 @@ DIRECTIONS: dict[str, tuple[float, float, float]] = {
 CONVERGENCE_CASES = (
     (1e-3, "surface", True, "(-1,-1)/√2"),
     (1e-2, "surface", True, "(1,0)"),
+    (5e-3, "centre", True, "(-1,-1)/√2"),  # a fold: the hold bracket per setting
 )
 #: Contact time constants [s] and timesteps [s] of the convergence table.
 TIMECONSTS = (5e-4, 1e-3, 2e-3)
@@ -116,8 +117,12 @@ def run_case(case: Case) -> dict[str, Any]:
 def engine_convergence(case: Case) -> dict[str, Any]:
     """One ramp at :data:`CONVERGENCE_RATE` per contact time constant and timestep.
 
+    Where pingrasp predicts a fold, the hold bracket of
+    :func:`~pingrasp.sim.converge.hold_limit` per setting instead of a ramp.
+
     Returns:
-        A JSON row: the case, pingrasp's limit, and per run the settings, α and mode.
+        A JSON row: the case, pingrasp's limit, and per run the settings, α and mode (and
+        the hold bracket for a fold).
     """
     grasp = case.grasp()
     d = np.array(DIRECTIONS[case.direction])
@@ -130,8 +135,21 @@ def engine_convergence(case: Case) -> dict[str, Any]:
     wall0, cpu0 = time.perf_counter(), time.process_time()
     for dt, tc in variants:
         settings = SimSettings(timestep=dt, contact_timeconst=tc, grasp_tips=True)
-        sim = simulate(build_model(grasp, settings), d, protocol, ref)
-        runs.append({"timestep": dt, "contact_timeconst": tc, "alpha": sim.alpha, "mode": sim.mode})
+        if str(ref.mode) == "instability":
+            held = hold_limit(grasp, d, settings=settings, reference=ref)
+            alpha, mode, bracket = held.alpha, held.mode, list(held.bracket)
+        else:
+            sim = simulate(build_model(grasp, settings), d, protocol, ref)
+            alpha, mode, bracket = sim.alpha, sim.mode, None
+        runs.append(
+            {
+                "timestep": dt,
+                "contact_timeconst": tc,
+                "alpha": alpha,
+                "mode": mode,
+                "bracket": bracket,
+            }
+        )
     return {
         "case": dataclasses.asdict(case),
         "key": case.key,
@@ -162,24 +180,38 @@ def render_markdown(data: dict[str, Any]) -> str:
     )
     lines = [
         "| r [mm] | geometry | weight | direction | pingrasp α_max [N] (mode) | "
-        "MuJoCo α [N] (mode) | how | error | within 1 % | runs | CPU [s] |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "MuJoCo α [N] (mode) | how | error | within 1 % | CPU [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in rows:
         c = row["case"]
         err = row["relative_error"]
-        ok = err is not None and math.isfinite(err) and abs(err) < TOLERANCE
-        how = (
-            f"rate fit, ±{row['residual']:.4f} N RMS"
-            if row["method"] == "ramp"
-            else "holds [" + ", ".join(_fmt_alpha(b) for b in row["bracket"]) + "]"
-        )
+        exact = row["alpha_exact"]
+        finite = err is not None and math.isfinite(err)
+        if row["method"] == "ramp":
+            ok = finite and abs(err) < TOLERANCE
+            n_rates = len({run["rate"] for run in row["runs"]})
+            how = (
+                f"{n_rates} rates, exact fit"
+                if len(row["runs"]) == n_rates
+                else f"{len(row['runs'])} runs, RMS {row['residual']:.4f} N"
+            )
+            error = f"{100 * err:+.2f} %" if finite else "—"
+        else:
+            lo, hi = row["bracket"]
+            ok = lo is not None and hi is not None
+            ok = ok and (1 - TOLERANCE) * exact <= lo + 1e-12 and hi <= (1 + TOLERANCE) * exact
+            how = "holds: held " + _fmt_alpha(lo) + ", lost " + _fmt_alpha(hi)
+            error = (
+                f"[{100 * (lo / exact - 1):+.2f}, {100 * (hi / exact - 1):+.2f}] %"
+                if lo is not None and hi is not None
+                else "—"
+            )
         lines.append(
             f"| {c['radius'] * 1e3:g} | {c['geometry']} | {'yes' if c['weight'] else 'no'} | "
-            f"{c['direction']} | {row['alpha_exact']:.4f} ({row['mode_exact']}) | "
-            f"{_fmt_alpha(row['alpha'])} ({row['mode']}) | {how} | "
-            + (f"{100 * err:+.2f} %" if err is not None and math.isfinite(err) else "—")
-            + f" | {'yes' if ok else '**no**'} | {len(row['runs'])} | {row['cpu_time']:.0f} |"
+            f"{c['direction']} | {exact:.4f} ({row['mode_exact']}) | "
+            f"{_fmt_alpha(row['alpha'])} ({row['mode']}) | {how} | {error}"
+            f" | {'yes' if ok else '**no**'} | {row['cpu_time']:.0f} |"
         )
     out = "\n".join(lines) + "\n"
     ramps = [r for r in rows if r["method"] == "ramp"]
@@ -191,7 +223,9 @@ def render_markdown(data: dict[str, Any]) -> str:
         out += (
             "\nRamp-rate convergence (engine α / pingrasp α_max − 1 at each ramp rate, as a "
             "fraction of α_max per second; smallest engine tip radius for r = 0):\n\n"
-            f"| case | {head} | fit α₀ |\n|---" + "|---" * (len(fracs) + 1) + "|\n"
+            f"| case | {head} | fit α₀ | linear, 2 slowest |\n|---"
+            + "|---" * (len(fracs) + 2)
+            + "|\n"
         )
         for r in ramps:
             radius = min(run["tip_radius"] for run in r["runs"])
@@ -204,25 +238,44 @@ def render_markdown(data: dict[str, Any]) -> str:
                 f"{100 * (by_rate[f] / r['alpha_exact'] - 1):+.2f} %" if f in by_rate else "—"
                 for f in fracs
             ]
+            slow = sorted(by_rate)[:2]
+            linear = "—"
+            if len(slow) == 2 and len({run["tip_radius"] for run in r["runs"]}) == 1:
+                (f1, a1), (f2, a2) = ((f, by_rate[f]) for f in slow)
+                a0 = a1 - f1 * (a2 - a1) / (f2 - f1)
+                linear = f"{100 * (a0 / r['alpha_exact'] - 1):+.2f} %"
             out += (
                 f"| {r['key']} | "
                 + " | ".join(cells)
-                + f" | {100 * r['relative_error']:+.2f} % |\n"
+                + f" | {100 * r['relative_error']:+.2f} % | {linear} |\n"
             )
     conv = data.get("convergence", [])
     if conv:
         out += (
             "\nContact stiffness and timestep (one ramp at "
-            f"{100 * CONVERGENCE_RATE:g} % of α_max per second; error against pingrasp):\n\n"
+            f"{100 * CONVERGENCE_RATE:g} % of α_max per second, or for a fold the hold "
+            "bracket; error against pingrasp):\n\n"
             "| case | timestep [ms] | solref τ [ms] | MuJoCo α [N] (mode) | error |\n"
             "|---|---|---|---|---|\n"
         )
         for row in conv:
+            exact = row["alpha_exact"]
             for run in row["runs"]:
+                bracket = run.get("bracket")
+                if bracket:  # a fold: the hold bracket
+                    lo, hi = bracket
+                    value = f"held {_fmt_alpha(lo)}, lost {_fmt_alpha(hi)}"
+                    error = (
+                        f"[{100 * (lo / exact - 1):+.2f}, {100 * (hi / exact - 1):+.2f}] %"
+                        if lo is not None and hi is not None
+                        else "—"
+                    )
+                else:
+                    value = f"{run['alpha']:.4f} ({run['mode']})"
+                    error = f"{100 * (run['alpha'] / exact - 1):+.2f} %"
                 out += (
                     f"| {row['key']} | {run['timestep'] * 1e3:g} | "
-                    f"{run['contact_timeconst'] * 1e3:g} | {run['alpha']:.4f} ({run['mode']}) | "
-                    f"{100 * (run['alpha'] / row['alpha_exact'] - 1):+.2f} % |\n"
+                    f"{run['contact_timeconst'] * 1e3:g} | {value} | {error} |\n"
                 )
     return out
 
