@@ -252,7 +252,14 @@ DISAGREE: dict[str, str] = {}
         else c
         for c in study.cases(study.RADII)
     ],
-    ids=lambda c: c.key,
+    ids=lambda c: "-".join(
+        [
+            f"r{c.radius * 1e3:g}mm",
+            c.geometry,
+            "weight" if c.weight else "noweight",
+            {"(-1,-1)/√2": "diag", "(1,0)": "x"}[c.direction],
+        ]
+    ),
 )
 def test_engine_limit_agrees_with_the_rolling_model_within_1_percent(case):
     # ramps at 0.5, 1, 2 % of α_max per second fitted to zero rate (slips), or holds at
