@@ -31,7 +31,7 @@ import numpy as np
 from ..exceptions import InputError, OutputError
 from ..io.atomic import atomic_write_text
 from .common import format_vector, positive_int, print_table, whole_number
-from .select import _common, _executor, _inputs, parse_param
+from .select import add_common_options, executor_from_args, parse_param, sweep_inputs
 
 _SEED = whole_number(0, "an integer seed", "a seed >= 0")
 
@@ -48,7 +48,7 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
             "first-order estimate from the sensitivities."
         ),
     )
-    _common(p)
+    add_common_options(p)
     p.add_argument(
         "--uncertain",
         nargs="+",
@@ -85,7 +85,7 @@ def cmd_robust(args: argparse.Namespace) -> int:
         raise InputError("--confidence", f"expected a level in (0, 1), got {args.confidence:g}")
     if args.resume and args.out is None:
         raise InputError("--resume", "needs --out DIR (the folder of the sweep to resume)")
-    gf, _, directions, threshold, method, _ = _inputs(args)
+    gf, _, directions, threshold, method, _ = sweep_inputs(args)
     if method != "equilibrium":
         raise InputError("--method", "robustness uses the equilibrium method")
     grid: dict[str, Any] | None = None
@@ -102,7 +102,7 @@ def cmd_robust(args: argparse.Namespace) -> int:
     options = gf.options_for("equilibrium")
     sweep_dir = None if args.out is None else args.out / "samples"
     try:
-        with _executor(args) as executor:
+        with executor_from_args(args) as executor:
             res = robustness(
                 gf.grasp,
                 dists,

@@ -83,7 +83,7 @@ def register(subparsers: Any) -> list[argparse.ArgumentParser]:
             "and S* drawn for two parameters."
         ),
     )
-    _common(sweep)
+    add_common_options(sweep)
     sweep.add_argument(
         "--param",
         action="append",
@@ -136,7 +136,7 @@ def register(subparsers: Any) -> list[argparse.ArgumentParser]:
             "points; the optimum is checked by a direct solve."
         ),
     )
-    _common(opt)
+    add_common_options(opt)
     opt.add_argument(
         "--param",
         action="append",
@@ -180,7 +180,8 @@ def register(subparsers: Any) -> list[argparse.ArgumentParser]:
     return [sweep, opt]
 
 
-def _common(p: argparse.ArgumentParser) -> None:
+def add_common_options(p: argparse.ArgumentParser) -> None:
+    """The options every selection command shares (grasp, task, parameters, executor)."""
     p.add_argument("grasp", metavar="GRASP", help="a TOML grasp file, or a shipped example name")
     p.add_argument(
         "--task", type=Path, metavar="TASK", help="a task file (TOML; examples/paper_task.toml)"
@@ -325,7 +326,9 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def _inputs(args: argparse.Namespace) -> tuple[Any, Any, Array | Any, float, str, dict[str, Any]]:
+def sweep_inputs(
+    args: argparse.Namespace,
+) -> tuple[Any, Any, Array | Any, float, str, dict[str, Any]]:
     """(grasp file, task file or None, directions or Task, threshold, method, metadata)."""
     from ..design.task_file import load_task_file
     from ..io.grasp_reader import load_grasp_file, resolve_grasp_path
@@ -366,7 +369,7 @@ def _inputs(args: argparse.Namespace) -> tuple[Any, Any, Array | Any, float, str
 
 
 @contextmanager
-def _executor(args: argparse.Namespace) -> Iterator[Executor | None]:
+def executor_from_args(args: argparse.Namespace) -> Iterator[Executor | None]:
     """The executor of ``--jobs`` / ``--dask`` (None: the library's default pool)."""
     from ..design.executors import SerialExecutor, process_pool
 
@@ -408,11 +411,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from ..design.parameters import Parameterisation
     from ..design.sweep import DEFAULT_FALLBACKS, SweepInterrupted, sweep
 
-    gf, _, directions, threshold, method, meta = _inputs(args)
+    gf, _, directions, threshold, method, meta = sweep_inputs(args)
     quality_kw = _quality_options(args)
     design = build_design(args.param, args.design, args.samples, args.seed, args.max_points)
     build = Parameterisation(gf.grasp, design.names)
-    with _executor(args) as executor:
+    with executor_from_args(args) as executor:
         try:
             res = sweep(
                 build,
@@ -514,7 +517,7 @@ def cmd_optimise(args: argparse.Namespace) -> int:
         )
     args.metric = [args.objective] if args.objective in METRIC_OBJECTIVES else None
     quality_kw = _quality_options(args)
-    gf, _, directions, threshold, method, _ = _inputs(args)
+    gf, _, directions, threshold, method, _ = sweep_inputs(args)
     bounds: dict[str, tuple[float, float]] = {}
     for text in args.param:
         name, spec = parse_param(text)
@@ -524,7 +527,7 @@ def cmd_optimise(args: argparse.Namespace) -> int:
             raise InputError("--param", f"{name} is given twice")
         bounds[name] = (spec[0], spec[1])
     build = Parameterisation(gf.grasp, list(bounds))
-    with _executor(args) as executor:
+    with executor_from_args(args) as executor:
         res = optimise(
             build,
             bounds,
