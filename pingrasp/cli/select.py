@@ -181,7 +181,7 @@ def register(subparsers: Any) -> list[argparse.ArgumentParser]:
 
 
 def add_common_options(p: argparse.ArgumentParser) -> None:
-    """The options every selection command shares (grasp, task, parameters, executor)."""
+    """Options every selection command shares: grasp, task, directions, threshold, method, jobs."""
     p.add_argument("grasp", metavar="GRASP", help="a TOML grasp file, or a shipped example name")
     p.add_argument(
         "--task", type=Path, metavar="TASK", help="a task file (TOML; examples/paper_task.toml)"
