@@ -70,6 +70,7 @@ def paper_grasp(
     internal_force: float = 5.0,
     mu: float = 1.0,
     hand: Hand | None = None,
+    q: Array | None = None,
 ) -> Grasp:
     """The paper's grasp, or a variant of it.
 
@@ -85,6 +86,9 @@ def paper_grasp(
             φ₀ = (0, 5) N per contact: 5 N).
         mu: friction coefficient.
         hand: reuse an already loaded hand.
+        q: the IK solution :func:`contact_one_configuration` returns for
+            ``contact_angle`` (a cached one; default: solved here). Only used when
+            ``contact_angle`` is not 0.
 
     Raises:
         IKError: contact 1 cannot be reached at that angle.
@@ -110,15 +114,34 @@ def paper_grasp(
             name="paper",
             **common,
         )
-    grasp = Grasp.from_contact_points(
-        hand,
-        disc,
-        pose,
-        {PAPER_FINGERS[0]: [contact_angle], PAPER_FINGERS[1]: [math.pi]},
-        q_start=PAPER_Q,
-        **common,
-    )
+    if q is None:
+        q = contact_one_configuration(hand, contact_angle)
+    grasp = Grasp.from_configuration(hand, q, disc, pose, PAPER_FINGERS, **common)
     return grasp.replace(contacts=_aim_along_chord(grasp, internal_force), name="paper")
+
+
+def contact_one_configuration(hand: Hand, contact_angle: float) -> Array:
+    """The joints with contact 1 at α_Xc1 = ``contact_angle`` [rad], contact 2 kept.
+
+    The IK of :meth:`Grasp.from_contact_points` (tip centres one tip radius outside the
+    disc at the two points, minimum joint change from :data:`PAPER_Q`, tolerance 1e-10 m),
+    done apart so that callers can cache it: it depends on the angle only, not on the
+    gains, compliance, μ, weight or internal force.
+
+    Returns:
+        The configuration, shape (nq,).
+
+    Raises:
+        IKError: contact 1 cannot be reached at that angle.
+    """
+    disc = Disc(PAPER_RADIUS)
+    pose = Pose(PAPER_CENTRE, np.eye(3))
+    targets = {}
+    for name, angle in ((PAPER_FINGERS[0], contact_angle), (PAPER_FINGERS[1], math.pi)):
+        p_o, n_o = disc.surface_point([angle])
+        targets[name] = pose.transform_point(p_o - hand.finger(name).tip_radius * np.asarray(n_o))
+    q0 = hand.check_configuration(PAPER_Q, "q_start")
+    return hand.solve_ik(targets, q0, tol=1e-10)
 
 
 def _aim_along_chord(grasp: Grasp, force: float) -> list[Contact]:

@@ -25,8 +25,9 @@ import math
 import os
 import threading
 import time
+from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import Executor
+from concurrent.futures import Executor, Future, ThreadPoolExecutor
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -35,6 +36,7 @@ from numpy.typing import NDArray
 from scipy.optimize import brentq
 
 from ..constants import FAILED_AT_REST
+from ..design.executors import SerialExecutor, T, executor_workers
 from ..design.sweep import SweepResult, sweep
 from ..design.task import PROFILES, Task
 from ..exceptions import IKError, InputError, SolverError, UnknownNameError
@@ -149,6 +151,40 @@ def shared_hand() -> Hand:
     return hand
 
 
+#: Largest number of contact-1 IK solutions kept per thread (Fig. 4 has ~100 angles).
+IK_CACHE_SIZE = 1024
+
+
+def contact_one_q(angle: float) -> Array:
+    """:func:`casestudy.contact_one_configuration` on the shared hand, cached per thread.
+
+    The IK depends on α_Xc1 only, so a sweep over (kp, α_Xc1) solves it once per angle
+    instead of once per point; the cached configuration is the one the IK returns (the
+    grasps are bit-identical to uncached ones). Unreachable angles are cached too.
+
+    Raises:
+        IKError: contact 1 cannot be reached at that angle (the same error each time).
+    """
+    cache: OrderedDict[float, Array | IKError] | None = getattr(_LOCAL, "ik", None)
+    if cache is None:
+        cache = OrderedDict()
+        _LOCAL.ik = cache
+    hit = cache.get(angle)
+    if hit is None:
+        try:
+            hit = cs.contact_one_configuration(shared_hand(), angle)
+        except IKError as exc:
+            hit = exc
+        cache[angle] = hit
+        while len(cache) > IK_CACHE_SIZE:
+            cache.popitem(last=False)
+    else:
+        cache.move_to_end(angle)
+    if isinstance(hit, IKError):
+        raise hit.with_traceback(None)  # cached: no growing traceback
+    return hit
+
+
 def build_paper_grasp(params: Mapping[str, Any], **fixed: Any) -> Grasp:
     """The paper's grasp with some parameters changed (the sweeps' build function).
 
@@ -173,7 +209,38 @@ def build_paper_grasp(params: Mapping[str, Any], **fixed: Any) -> Grasp:
     kwargs: dict[str, Any] = {}
     for key, value in merged.items():
         kwargs[key] = bool(value) if key == "weight" else float(value)
-    return cs.paper_grasp(hand=shared_hand(), **kwargs)
+    kp = kwargs.pop("kp", NOMINAL_KP)
+    geometry = _geometry_grasp(tuple(sorted(kwargs.items())))
+    if kp == NOMINAL_KP:
+        return geometry
+    # the gains enter no other field of the grasp: replacing them is building it anew
+    return geometry.replace(gains=np.full(geometry.hand.nv, kp))
+
+
+def _geometry_grasp(key: tuple[tuple[str, Any], ...]) -> Grasp:
+    """:func:`casestudy.paper_grasp` at kp = 5 for the other parameters ``key``, cached.
+
+    The build of a (kp, α_Xc1) grid point is this grasp with other gains, so the IK, the
+    contact frames and the internal force are computed once per angle.
+    """
+    cache: OrderedDict[tuple[tuple[str, Any], ...], Grasp] | None = getattr(
+        _LOCAL, "geometry", None
+    )
+    if cache is None:
+        cache = OrderedDict()
+        _LOCAL.geometry = cache
+    grasp = cache.get(key)
+    if grasp is None:
+        kwargs = dict(key)
+        angle = kwargs.get("contact_angle", 0.0)
+        q = contact_one_q(angle) if angle != 0.0 else None
+        grasp = cs.paper_grasp(kp=NOMINAL_KP, hand=shared_hand(), q=q, **kwargs)
+        cache[key] = grasp
+        while len(cache) > IK_CACHE_SIZE:
+            cache.popitem(last=False)
+    else:
+        cache.move_to_end(key)
+    return grasp
 
 
 # ---------------------------------------------------------------------- helpers
@@ -237,24 +304,35 @@ def _fallbacks(method: str) -> tuple[dict[str, float], ...]:
 # ---------------------------------------------------------------------- Table I
 def table_one(settings: Settings, executor: Executor) -> tuple[dict[str, Any], list[SweepResult]]:
     """Table I: the six task directions, both methods, with and without the weight."""
+    sweeps = [table_one_sweep(settings, executor, method) for method in METHODS]
+    return table_one_summary(settings, sweeps), sweeps
+
+
+def table_one_sweep(
+    settings: Settings, executor: Executor, method: str, progress: bool = True
+) -> SweepResult:
+    """The sweep of one method's Table I column (weight off and on, six directions)."""
+    return sweep(
+        build_paper_grasp,
+        {"weight": [False, True]},
+        cs.TASK_DIRECTIONS,
+        method,
+        THRESHOLD,
+        executor,
+        chunksize=1,
+        options=_options(method, settings.table_step),
+        fallback_options=_fallbacks(method),
+        progress=progress,
+        description=f"Table I, {method}",
+    )
+
+
+def table_one_summary(settings: Settings, sweeps: Sequence[SweepResult]) -> dict[str, Any]:
+    """Table I from its sweeps (one per method of :data:`METHODS`, in that order)."""
     dirs = cs.TASK_DIRECTIONS
     rows: list[dict[str, Any]] = []
-    sweeps = []
-    for method in METHODS:
+    for method, res in zip(METHODS, sweeps, strict=True):
         opts = _options(method, settings.table_step)
-        res = sweep(
-            build_paper_grasp,
-            {"weight": [False, True]},
-            dirs,
-            method,
-            THRESHOLD,
-            executor,
-            chunksize=1,
-            options=opts,
-            fallback_options=_fallbacks(method),
-            description=f"Table I, {method}",
-        )
-        sweeps.append(res)
         for r in res.rows:
             d = dirs[r.direction_index]
             paper = cs.PAPER_TABLE_I[r.direction_index]
@@ -289,7 +367,7 @@ def table_one(settings: Settings, executor: Executor) -> tuple[dict[str, Any], l
         "paper_alpha": paper_alpha.tolist(),
         "paper_compliance_2E_over_W2": stiff.tolist(),
         "rows": rows,
-    }, sweeps
+    }
 
 
 def alphas(table: Mapping[str, Any], method: str, weight: bool) -> Array:
@@ -374,29 +452,35 @@ def fig4_grid(n_kp: int, n_angle: int) -> dict[str, Array]:
 
 def fig4(settings: Settings, executor: Executor) -> dict[str, SweepResult]:
     """The Fig. 4 sweeps (threshold 0.7 N), one per panel of :data:`FIG4_PANELS`."""
-    out = {}
-    for key, method, weight, _ in FIG4_PANELS:
-        if method == "incremental":
-            grid = fig4_grid(*settings.fig4_incremental_grid)
-            opts = {
-                "step": settings.fig4_incremental_step,
-                "alpha_limit": settings.fig4_incremental_alpha_limit,
-            }
-        else:
-            shape = settings.fig4_grid if weight else settings.fig4_no_weight_grid
-            grid, opts = fig4_grid(*shape), {}
-        out[key] = sweep(
-            functools.partial(build_paper_grasp, weight=weight),
-            grid,
-            cs.TASK_DIRECTIONS,
-            method,
-            THRESHOLD,
-            executor,
-            options=opts,
-            fallback_options=_fallbacks(method),
-            description=f"Fig. 4, {key}",
-        )
-    return out
+    return {key: fig4_sweep(settings, executor, key) for key, *_ in FIG4_PANELS}
+
+
+def fig4_sweep(
+    settings: Settings, executor: Executor, key: str, progress: bool = True
+) -> SweepResult:
+    """The sweep of one Fig. 4 panel (``key`` of :data:`FIG4_PANELS`)."""
+    _, method, weight, _ = next(p for p in FIG4_PANELS if p[0] == key)
+    if method == "incremental":
+        grid = fig4_grid(*settings.fig4_incremental_grid)
+        opts: dict[str, float] = {
+            "step": settings.fig4_incremental_step,
+            "alpha_limit": settings.fig4_incremental_alpha_limit,
+        }
+    else:
+        shape = settings.fig4_grid if weight else settings.fig4_no_weight_grid
+        grid, opts = fig4_grid(*shape), {}
+    return sweep(
+        functools.partial(build_paper_grasp, weight=weight),
+        grid,
+        cs.TASK_DIRECTIONS,
+        method,
+        THRESHOLD,
+        executor,
+        options=opts,
+        fallback_options=_fallbacks(method),
+        progress=progress,
+        description=f"Fig. 4, {key}",
+    )
 
 
 def _fig4_summary(res: SweepResult) -> dict[str, Any]:
@@ -451,27 +535,32 @@ def ring_directions(n: int) -> Array:
 
 def rings(settings: Settings, executor: Executor) -> dict[str, SweepResult]:
     """α_max over a dense ring of directions for the Fig. 5/6 grasps and kp = 5."""
+    return {method: ring_sweep(settings, executor, method) for method in METHODS}
+
+
+def ring_sweep(
+    settings: Settings, executor: Executor, method: str, progress: bool = True
+) -> SweepResult:
+    """One method's rings: the Fig. 5/6 grasps and kp = 5, :attr:`Settings.ring` directions."""
     if settings.ring % 8:
         raise InputError("ring", f"expected a multiple of 8 directions, got {settings.ring}")
     grid = {
         "kp": [FIG5_GRASP[0], NOMINAL_KP],
         "contact_angle": [FIG5_GRASP[1], FIG6_GRASP[1]],
     }
-    out = {}
-    for method in METHODS:
-        out[method] = sweep(
-            build_paper_grasp,
-            grid,
-            ring_directions(settings.ring),
-            method,
-            THRESHOLD,
-            executor,
-            chunksize=1,
-            options=_options(method, settings.ring_incremental_step),
-            fallback_options=_fallbacks(method),
-            description=f"Fig. 5/6 rings, {method}",
-        )
-    return out
+    return sweep(
+        build_paper_grasp,
+        grid,
+        ring_directions(settings.ring),
+        method,
+        THRESHOLD,
+        executor,
+        chunksize=1,
+        options=_options(method, settings.ring_incremental_step),
+        fallback_options=_fallbacks(method),
+        progress=progress,
+        description=f"Fig. 5/6 rings, {method}",
+    )
 
 
 def _polygon_area(xy: Array) -> float:
@@ -523,25 +612,30 @@ def _ring_summary(res: SweepResult) -> list[dict[str, Any]]:
 # ---------------------------------------------------------------------- sensitivity
 def sensitivity(settings: Settings, executor: Executor) -> dict[str, SweepResult]:
     """Table I's α_max and modes vs fingertip compliance and weight."""
+    return {method: sensitivity_sweep(settings, executor, method) for method in METHODS}
+
+
+def sensitivity_sweep(
+    settings: Settings, executor: Executor, method: str, progress: bool = True
+) -> SweepResult:
+    """One method's sensitivity sweep: (compliance, weight) × the six task directions."""
     grid: dict[str, list[Any]] = {
         "compliance": [c * 1e-3 for c in settings.compliances_mm],
         "weight": [False, True],
     }
-    return {
-        method: sweep(
-            build_paper_grasp,
-            grid,
-            cs.TASK_DIRECTIONS,
-            method,
-            THRESHOLD,
-            executor,
-            chunksize=1,
-            options=_options(method, settings.sensitivity_step),
-            fallback_options=_fallbacks(method),
-            description=f"sensitivity, {method}",
-        )
-        for method in METHODS
-    }
+    return sweep(
+        build_paper_grasp,
+        grid,
+        cs.TASK_DIRECTIONS,
+        method,
+        THRESHOLD,
+        executor,
+        chunksize=1,
+        options=_options(method, settings.sensitivity_step),
+        fallback_options=_fallbacks(method),
+        progress=progress,
+        description=f"sensitivity, {method}",
+    )
 
 
 def _sensitivity_summary(res: SweepResult, compliances_mm: Sequence[float]) -> dict[str, Any]:
@@ -635,21 +729,33 @@ def _weight_threshold(angle: float, lo: float, hi: float, xtol: float) -> dict[s
 
 def critical_gains(quick: bool) -> dict[str, Any]:
     """Critical kp: the grasp unstable at rest below it, and (weight) unable to hold it."""
-    xtol = 1e-4 if quick else 1e-8
-    out: dict[str, Any] = {"xtol": xtol, "weight_xtol": 1e-2 if quick else 1e-4, "cases": []}
-    for angle in (FIG5_GRASP[1], FIG6_GRASP[1]):
-        lo, hi = 0.05, NOMINAL_KP
-        entry: dict[str, Any] = {"contact_angle": angle}
-        m_lo, m_hi = _margin_at_rest(lo, angle), _margin_at_rest(hi, angle)
-        entry["margin_bracket"] = [m_lo, m_hi]
-        kp_rest = None
-        if m_lo < 0 < m_hi:
-            kp_rest = float(brentq(_margin_at_rest, lo, hi, args=(angle,), xtol=xtol))
-        entry["kp_unstable_at_rest"] = kp_rest
-        weight = _weight_threshold(angle, kp_rest or lo, hi, out["weight_xtol"])
-        entry.update(weight)
-        out["cases"].append(entry)
+    out = _critical_tolerances(quick)
+    out["cases"] = [critical_gain_case(angle, quick) for angle in CRITICAL_ANGLES]
     return out
+
+
+#: The α_Xc1 [rad] of the critical-gain study: the grasps of Fig. 5 and Fig. 6.
+CRITICAL_ANGLES = (FIG5_GRASP[1], FIG6_GRASP[1])
+
+
+def _critical_tolerances(quick: bool) -> dict[str, Any]:
+    return {"xtol": 1e-4 if quick else 1e-8, "weight_xtol": 1e-2 if quick else 1e-4}
+
+
+def critical_gain_case(angle: float, quick: bool) -> dict[str, Any]:
+    """One case of :func:`critical_gains`: the critical kp at α_Xc1 = ``angle`` [rad]."""
+    tol = _critical_tolerances(quick)
+    lo, hi = 0.05, NOMINAL_KP
+    entry: dict[str, Any] = {"contact_angle": angle}
+    m_lo, m_hi = _margin_at_rest(lo, angle), _margin_at_rest(hi, angle)
+    entry["margin_bracket"] = [m_lo, m_hi]
+    kp_rest = None
+    if m_lo < 0 < m_hi:
+        kp_rest = float(brentq(_margin_at_rest, lo, hi, args=(angle,), xtol=tol["xtol"]))
+    entry["kp_unstable_at_rest"] = kp_rest
+    weight = _weight_threshold(angle, kp_rest or lo, hi, tol["weight_xtol"])
+    entry.update(weight)
+    return entry
 
 
 def _finger1_distance(angle: float) -> float:
@@ -685,18 +791,153 @@ def reach_limit(xtol: float = 1e-6) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------------- main
+class Jobs:
+    """The parts of the reproduction as jobs: all at once on a pool, or one after another.
+
+    With a pool of two or more workers, every sweep is driven by a thread of this process
+    (a sweep only hands chunks to the pool and waits), so all sweeps' chunks and the other
+    jobs (:meth:`remote`) share the workers at once instead of one part after another;
+    with a :class:`SerialExecutor` (``--jobs 1``) or a one-worker pool each job runs when
+    it is submitted, in submission order. The numbers do not depend on the mode: every
+    job is deterministic and the sweeps sort their rows.
+
+    Args:
+        executor: the pool (or serial executor) the sweeps and jobs run on.
+
+    Attributes:
+        parallel: whether jobs run at once.
+        spans: part name → [first submission, last completion] (``time.perf_counter``).
+    """
+
+    def __init__(self, executor: Executor) -> None:
+        self.executor = executor
+        self.parallel = not isinstance(executor, SerialExecutor) and executor_workers(executor) > 1
+        self.threads: Executor = (
+            ThreadPoolExecutor(max_workers=32, thread_name_prefix="pingrasp-paper")
+            if self.parallel
+            else SerialExecutor()
+        )
+        self.spans: dict[str, list[float]] = {}
+        self._lock = threading.Lock()
+
+    def _track(self, part: str, future: Future[T]) -> Future[T]:
+        def done(_: Future[T]) -> None:
+            with self._lock:
+                self.spans[part][1] = max(self.spans[part][1], time.perf_counter())
+
+        future.add_done_callback(done)
+        return future
+
+    def _start(self, part: str) -> None:
+        now = time.perf_counter()
+        with self._lock:
+            self.spans.setdefault(part, [now, now])
+
+    def local(self, part: str, fn: Callable[..., T], *args: Any) -> Future[T]:
+        """Run ``fn(*args)`` in a thread of this process (a sweep that uses the pool)."""
+        self._start(part)
+        return self._track(part, self.threads.submit(fn, *args))
+
+    def remote(self, part: str, fn: Callable[..., T], *args: Any) -> Future[T]:
+        """Run ``fn(*args)`` on the pool (``fn`` and its arguments picklable)."""
+        self._start(part)
+        where = self.executor if self.parallel else self.threads
+        return self._track(part, where.submit(fn, *args))
+
+    def seconds(self, part: str) -> float:
+        """Wall time of a part: its first submission to its last completion [s]."""
+        start, end = self.spans[part]
+        return end - start
+
+    def shutdown(self) -> None:
+        """Stop the driving threads (pending ones cancelled)."""
+        self.threads.shutdown(wait=True, cancel_futures=True)
+
+
 def run(settings: Settings, executor: Executor) -> tuple[dict[str, Any], dict[str, Any]]:
     """Compute everything; returns (results as JSON-able data, the sweep objects)."""
+    results, sweeps, _ = run_all(settings, executor)
+    return results, sweeps
+
+
+def run_all(
+    settings: Settings,
+    executor: Executor,
+    tip_radii: Sequence[float] | None = None,
+) -> tuple[dict[str, Any], dict[str, Any], Any]:
+    """:func:`run`, and the tip-radius study's rows at the same time when ``tip_radii`` is given.
+
+    Returns:
+        ``(results, sweeps, tip_rows)``; ``tip_rows`` is the list of
+        :class:`~pingrasp.paper.tip_radius_study.TipRadiusRow` (None without ``tip_radii``),
+        its wall time in ``results["timing"]["tip_radius"]``.
+    """
+    from .tip_radius_study import study_cases, study_row
+
+    jobs = Jobs(executor)
+    try:
+        return _run(settings, jobs, tip_radii, study_cases, study_row)
+    finally:
+        jobs.shutdown()
+
+
+def _run(
+    settings: Settings,
+    jobs: Jobs,
+    tip_radii: Sequence[float] | None,
+    study_cases: Callable[[Sequence[float]], list[tuple[Any, ...]]],
+    study_row: Callable[..., Any],
+) -> tuple[dict[str, Any], dict[str, Any], Any]:
+    executor = jobs.executor
+    progress = not jobs.parallel  # bars of sweeps running at once would overwrite each other
     timing: dict[str, float] = {}
     task = Task.paper(settings.task_lengths, mass=cs.PAPER_MASS, g=cs.GRAVITY)
-    t1, t1_sweeps = _timed(timing, "Table I", lambda: table_one(settings, executor))
+    # the longest jobs first: the pool takes tasks in submission order
+    t1_jobs = [
+        jobs.local("Table I", table_one_sweep, settings, executor, m, progress) for m in METHODS
+    ]
+    sens_jobs = {
+        m: jobs.local("sensitivity", sensitivity_sweep, settings, executor, m, progress)
+        for m in METHODS
+    }
+    f4_jobs = {
+        key: jobs.local("Fig. 4 sweeps", fig4_sweep, settings, executor, key, progress)
+        for key, *_ in FIG4_PANELS
+    }
+    rg_jobs = {
+        m: jobs.local("Fig. 5/6 rings", ring_sweep, settings, executor, m, progress)
+        for m in METHODS
+    }
+    tip_jobs = (
+        [jobs.remote("tip_radius", study_row, *case) for case in study_cases(tip_radii)]
+        if tip_radii is not None
+        else None
+    )
+    crit_jobs = [
+        jobs.remote("critical kp", critical_gain_case, angle, settings.quick)
+        for angle in CRITICAL_ANGLES
+    ]
+    reach_job = jobs.remote("reach limit", reach_limit, 1e-4 if settings.quick else 1e-7)
+
+    t1_sweeps = [f.result() for f in t1_jobs]
+    t1 = table_one_summary(settings, t1_sweeps)
+    timing["Table I"] = jobs.seconds("Table I")
     t2 = table_two(t1, task)
     traj = _timed(timing, "trajectory", lambda: trajectory(t2, task, settings))
-    f4 = _timed(timing, "Fig. 4 sweeps", lambda: fig4(settings, executor))
-    rg = _timed(timing, "Fig. 5/6 rings", lambda: rings(settings, executor))
-    sens = _timed(timing, "sensitivity", lambda: sensitivity(settings, executor))
-    crit = _timed(timing, "critical kp", lambda: critical_gains(settings.quick))
-    reach = _timed(timing, "reach limit", lambda: reach_limit(1e-4 if settings.quick else 1e-7))
+    f4 = {key: f.result() for key, f in f4_jobs.items()}
+    timing["Fig. 4 sweeps"] = jobs.seconds("Fig. 4 sweeps")
+    rg = {m: f.result() for m, f in rg_jobs.items()}
+    timing["Fig. 5/6 rings"] = jobs.seconds("Fig. 5/6 rings")
+    sens = {m: f.result() for m, f in sens_jobs.items()}
+    timing["sensitivity"] = jobs.seconds("sensitivity")
+    crit = {**_critical_tolerances(settings.quick), "cases": [f.result() for f in crit_jobs]}
+    timing["critical kp"] = jobs.seconds("critical kp")
+    reach = reach_job.result()
+    timing["reach limit"] = jobs.seconds("reach limit")
+    tip_rows = None
+    if tip_jobs is not None:
+        tip_rows = [f.result() for f in tip_jobs]
+        timing["tip_radius"] = jobs.seconds("tip_radius")
     grasp = build_paper_grasp({})
     constants = {
         "link": LINK,
@@ -737,4 +978,4 @@ def run(settings: Settings, executor: Executor) -> tuple[dict[str, Any], dict[st
         "timing": timing,
     }
     sweeps = {"table_I": t1_sweeps, "fig4": f4, "rings": rg, "sensitivity": sens}
-    return results, sweeps
+    return results, sweeps, tip_rows

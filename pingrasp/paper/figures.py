@@ -7,7 +7,8 @@ through :mod:`pingrasp.viz.plots`).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from concurrent.futures import Executor
 from pathlib import Path
 from typing import Any
 
@@ -32,12 +33,48 @@ Array = NDArray[np.float64]
 
 
 # ---------------------------------------------------------------------- figures
-def make_figures(results: Mapping[str, Any], sweeps: Mapping[str, Any], out: Path) -> list[str]:
-    """Draw every figure into ``out``; returns the file names."""
+def make_figures(
+    results: Mapping[str, Any],
+    sweeps: Mapping[str, Any],
+    out: Path,
+    executor: Executor | None = None,
+) -> list[str]:
+    """Draw every figure into ``out``; returns the file names.
+
+    Args:
+        results: the results of :func:`pingrasp.paper.experiments.run`.
+        sweeps: its sweeps.
+        out: the output folder.
+        executor: draw the figures on this pool, one job per figure (default: here, one
+            after another). The files are the same.
+    """
+    labels = results["table_I"]["labels"]
+    jobs: list[tuple[Callable[..., list[str]], tuple[Any, ...]]] = [
+        (_fig4_figures, (labels, sweeps["fig4"], out)),
+    ]
+    jobs += [
+        (_ring_figure, (entry_eq, entry_inc, out))
+        for entry_eq, entry_inc in zip(
+            results["rings"]["equilibrium"], results["rings"]["incremental"], strict=True
+        )
+    ]
+    jobs += [
+        (_trajectory_figure, (results["settings"], results["table_II"], out)),
+        (_sensitivity_figure, (labels, results["sensitivity"], results["table_I"], out)),
+    ]
+    if executor is None:
+        names = [fn(*args) for fn, args in jobs]
+    else:
+        futures = [executor.submit(fn, *args) for fn, args in jobs]
+        names = [f.result() for f in futures]
+    return [name for group in names for name in group]
+
+
+def _fig4_figures(labels: list[str], fig4: Mapping[str, SweepResult], out: Path) -> list[str]:
+    """Fig. 4: admissible sets and the smallest α_max (two files)."""
     from ..viz import plots
 
     files: list[str] = []
-    labels = results["table_I"]["labels"]
 
     # Fig. 4: admissible sets and the smallest α_max
     n = len(FIG4_PANELS)
@@ -46,7 +83,7 @@ def make_figures(results: Mapping[str, Any], sweeps: Mapping[str, Any], out: Pat
     fig2 = plots.new_figure(6.6 * n, 4.8)
     axes2 = fig2.subplots(1, n)
     for ax, ax2, (key, method, _, title) in zip(axes, axes2, FIG4_PANELS, strict=True):
-        res: SweepResult = sweeps["fig4"][key]
+        res: SweepResult = fig4[key]
         kp, ang = res.axes
         extra = ""
         if method == "incremental":
@@ -83,61 +120,74 @@ def make_figures(results: Mapping[str, Any], sweeps: Mapping[str, Any], out: Pat
     fig2.subplots_adjust(wspace=0.45)
     files.append(plots.save(fig, out / "fig4_admissible_sets.png").name)
     files.append(plots.save(fig2, out / "fig4_alpha_min.png").name)
+    return files
 
-    # Fig. 5/6: tolerated forces and P_move per grasp
+
+def _ring_figure(
+    entry_eq: Mapping[str, Any], entry_inc: Mapping[str, Any], out: Path
+) -> list[str]:
+    """Fig. 5/6: tolerated forces and P_move of one grasp, both methods (one file)."""
+    from ..viz import plots
+
+    files: list[str] = []
     hand = shared_hand()
-    for entry_eq, entry_inc in zip(
-        results["rings"]["equilibrium"], results["rings"]["incremental"], strict=True
-    ):
-        kp, angle = entry_eq["kp"], entry_eq["contact_angle"]
-        name = ring_file(kp, angle)
-        fig = plots.new_figure(12, 11.5)
-        grid = fig.add_gridspec(2, 2, hspace=0.35)
-        try:
-            grasp = build_paper_grasp({"kp": kp, "contact_angle": angle})
-        except IKError:
-            grasp = None
-        for col, entry in enumerate((entry_eq, entry_inc)):
-            method = METHODS[col]
-            ax = fig.add_subplot(grid[0, col], projection="polar")
-            note = ring_note(entry, method)
-            plots.plot_tolerated_forces(
-                ax,
-                entry["theta"],
-                entry["alpha"],
-                np.asarray(entry["theta"])[entry["task_index"]],
-                entry["task_alpha"],
-                THRESHOLD,
-                note=note,
-                title=f"(a) {METHOD_NAMES[method]}: maximum tolerated force [N]",
-            )
-            ax_b = fig.add_subplot(grid[1, col])
-            if grasp is not None:
-                held = not (entry["unstable_at_rest"] or entry["weight_not_held"])
-                plots.plot_equilibrium_region(
-                    ax_b,
-                    hand,
-                    grasp.q,
-                    grasp.pose.position,
-                    cs.PAPER_RADIUS,
-                    grasp.contact_points(),
-                    ["C1", "C2"],
-                    entry["positions"] if held else None,
-                    entry["reference"],
-                    note=note,
-                    title=f"(b) {METHOD_NAMES[method]}: equilibrium region P_move",
-                )
-        fig.suptitle(
-            f"kp = {kp:g} N·m/rad, α_Xc1 = {angle:.4g} rad, "
-            f"weight {cs.PAPER_MASS:g} kg (base load)",
-            fontsize=11,
+    kp, angle = entry_eq["kp"], entry_eq["contact_angle"]
+    name = ring_file(kp, angle)
+    fig = plots.new_figure(12, 11.5)
+    grid = fig.add_gridspec(2, 2, hspace=0.35)
+    try:
+        grasp = build_paper_grasp({"kp": kp, "contact_angle": angle})
+    except IKError:
+        grasp = None
+    for col, entry in enumerate((entry_eq, entry_inc)):
+        method = METHODS[col]
+        ax = fig.add_subplot(grid[0, col], projection="polar")
+        note = ring_note(entry, method)
+        plots.plot_tolerated_forces(
+            ax,
+            entry["theta"],
+            entry["alpha"],
+            np.asarray(entry["theta"])[entry["task_index"]],
+            entry["task_alpha"],
+            THRESHOLD,
+            note=note,
+            title=f"(a) {METHOD_NAMES[method]}: maximum tolerated force [N]",
         )
-        files.append(plots.save(fig, out / name).name)
+        ax_b = fig.add_subplot(grid[1, col])
+        if grasp is not None:
+            held = not (entry["unstable_at_rest"] or entry["weight_not_held"])
+            plots.plot_equilibrium_region(
+                ax_b,
+                hand,
+                grasp.q,
+                grasp.pose.position,
+                cs.PAPER_RADIUS,
+                grasp.contact_points(),
+                ["C1", "C2"],
+                entry["positions"] if held else None,
+                entry["reference"],
+                note=note,
+                title=f"(b) {METHOD_NAMES[method]}: equilibrium region P_move",
+            )
+    fig.suptitle(
+        f"kp = {kp:g} N·m/rad, α_Xc1 = {angle:.4g} rad, "
+        f"weight {cs.PAPER_MASS:g} kg (base load)",
+        fontsize=11,
+    )
+    files.append(plots.save(fig, out / name).name)
+    return files
 
-    # trajectory
-    task = Task.paper(results["settings"]["task_lengths"])
-    limits = np.asarray(results["table_II"]["ours"]["equilibrium"]["weight"])
-    safety = results["settings"]["safety"]
+
+def _trajectory_figure(
+    settings: Mapping[str, Any], table_two: Mapping[str, Any], out: Path
+) -> list[str]:
+    """The time-scaled task within the exact model's limits (one file)."""
+    from ..viz import plots
+
+    files: list[str] = []
+    task = Task.paper(settings["task_lengths"])
+    limits = np.asarray(table_two["ours"]["equilibrium"]["weight"])
+    safety = settings["safety"]
     fig = plots.new_figure(13, 6.5)
     axes = fig.subplots(2, 2, sharex="col")
     for col, (profile, colour) in enumerate(zip(PROFILES, ("tab:blue", "tab:orange"), strict=True)):
@@ -155,12 +205,23 @@ def make_figures(results: Mapping[str, Any], sweeps: Mapping[str, Any], out: Pat
         axes[0, col].set_title(f"{profile} profile, safety {safety:g}", fontsize=10, pad=14)
     fig.suptitle("time-scaled task within the exact model's limits (with the weight)", fontsize=11)
     files.append(plots.save(fig, out / "trajectory.png").name)
+    return files
 
-    # sensitivity
+
+def _sensitivity_figure(
+    labels: list[str],
+    sensitivity: Mapping[str, Any],
+    table_one: Mapping[str, Any],
+    out: Path,
+) -> list[str]:
+    """α_max against the fingertip compliance, both methods, weight off and on (one file)."""
+    from ..viz import plots
+
+    files: list[str] = []
     fig = plots.new_figure(12, 9)
     axes = fig.subplots(2, 2)
     for i, method in enumerate(METHODS):
-        sens = results["sensitivity"][method]
+        sens = sensitivity[method]
         alpha = np.asarray(sens["alpha"], dtype=float)
         for j, weight in enumerate((False, True)):
             plots.plot_sensitivity(
@@ -170,7 +231,7 @@ def make_figures(results: Mapping[str, Any], sweeps: Mapping[str, Any], out: Pat
                 labels,
                 title=f"{METHOD_NAMES[method]}, {'with' if weight else 'without'} the weight "
                 "(mirror directions coincide)",
-                paper=results["table_I"]["paper_alpha"],
+                paper=table_one["paper_alpha"],
                 show=(0, 1, 2),
             )
     files.append(plots.save(fig, out / "sensitivity.png").name)

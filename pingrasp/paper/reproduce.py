@@ -1,9 +1,10 @@
 """``pingrasp paper``: compute the case study, write its tables, figures and report.
 
-:func:`main` runs :func:`pingrasp.paper.experiments.run` on a process pool, then the
-tip-radius study (:mod:`pingrasp.paper.tip_radius_study`: the radii ``RADII``, or
-``QUICK_RADII`` with ``--quick``), and writes ``DIR/report.md``, ``DIR/results.json``,
-the PNG figures and ``DIR/tables/*.csv``.
+:func:`main` runs :func:`pingrasp.paper.experiments.run_all` on a process pool: every
+sweep, the critical gains, the reach limit and the tip-radius study
+(:mod:`pingrasp.paper.tip_radius_study`: the radii ``RADII``, or ``QUICK_RADII`` with
+``--quick``) at the same time; then it draws the PNG figures on the same pool and writes
+``DIR/report.md``, ``DIR/results.json`` and ``DIR/tables/*.csv``.
 """
 
 from __future__ import annotations
@@ -20,10 +21,10 @@ from ..design.executors import SerialExecutor, process_pool
 from ..design.sweep import SweepResult
 from ..exceptions import InputError
 from ..io.atomic import atomic_write_text, make_folder
-from .experiments import Settings, jsonable, run
+from .experiments import Settings, jsonable, run_all
 from .figures import make_figures
 from .report import discussion, render_report
-from .tip_radius_study import QUICK_RADII, RADII, as_dicts, tip_radius_study
+from .tip_radius_study import QUICK_RADII, RADII, as_dicts
 
 
 def _write_csv(path: Path, result: SweepResult) -> None:
@@ -57,23 +58,23 @@ def main(out: Path, quick: bool = False, jobs: int | None = None) -> int:
         raise InputError("jobs", f"expected a positive number of processes, got {jobs!r}")
     settings = Settings.coarse() if quick else Settings.full()
     executor: Executor = SerialExecutor() if jobs == 1 else process_pool(jobs or os.cpu_count())
+    radii = QUICK_RADII if quick else RADII
     try:
-        results, sweeps = run(settings, executor)
+        # the tip-radius rows run on the pool beside the sweeps (issue 12)
+        results, sweeps, tip_rows = run_all(settings, executor, radii)
+        results["tip_radius"] = {"radii": list(radii), "rows": as_dicts(tip_rows)}
+        t0 = time.perf_counter()
+        pool = None if isinstance(executor, SerialExecutor) else executor
+        results["figures"] = make_figures(results, sweeps, out, pool)
+        results["timing"]["figures"] = time.perf_counter() - t0
     finally:
         executor.shutdown(wait=True, cancel_futures=True)
-    t0 = time.perf_counter()
-    radii = QUICK_RADII if quick else RADII
-    results["tip_radius"] = {"radii": list(radii), "rows": as_dicts(tip_radius_study(radii))}
-    results["timing"]["tip_radius"] = time.perf_counter() - t0
     tables = out / "tables"
     for group in ("fig4", "rings", "sensitivity"):
         for method, res in sweeps[group].items():
             _write_csv(tables / f"{group}_{method}.csv", res)
     for res in sweeps["table_I"]:
         _write_csv(tables / f"table_I_{res.method}.csv", res)
-    t0 = time.perf_counter()
-    results["figures"] = make_figures(results, sweeps, out)
-    results["timing"]["figures"] = time.perf_counter() - t0
     results["timing"]["total"] = time.perf_counter() - start
     data = jsonable(results)  # what results.json holds: the report is made from it only
     data["discussion"] = discussion(data)

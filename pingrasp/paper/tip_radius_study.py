@@ -105,21 +105,30 @@ def tip_radius_study(radii: Sequence[float] = RADII) -> list[TipRadiusRow]:
     Returns:
         One row per (radius, geometry, weight, rolling), in that nesting order.
     """
-    rows = []
-    for weight in (True, False):
-        for geometry in ("centre", "surface"):
-            for radius in radii:
-                for rolling in (True, False):
-                    try:
-                        grasp = paper_grasp_with_tips(
-                            radius, geometry, rolling=rolling, weight=weight
-                        )
-                        res = max_disturbance(grasp, DIRECTION)
-                        alpha, mode = float(res.alpha_max), str(res.mode)
-                    except PinGraspError as exc:  # reported, not hidden
-                        alpha, mode = None, f"error: {exc}"
-                    rows.append(TipRadiusRow(radius, geometry, weight, rolling, alpha, mode))
-    return rows
+    return [study_row(*case) for case in study_cases(radii)]
+
+
+def study_cases(radii: Sequence[float]) -> list[tuple[float, TipGeometry, bool, bool]]:
+    """The (radius, geometry, weight, rolling) of every row of :func:`tip_radius_study`."""
+    geometries: tuple[TipGeometry, ...] = ("centre", "surface")
+    return [
+        (float(radius), geometry, weight, rolling)
+        for weight in (True, False)
+        for geometry in geometries
+        for radius in radii
+        for rolling in (True, False)
+    ]
+
+
+def study_row(radius: float, geometry: TipGeometry, weight: bool, rolling: bool) -> TipRadiusRow:
+    """One row of :func:`tip_radius_study` (``pingrasp paper`` runs each on its pool)."""
+    try:
+        grasp = paper_grasp_with_tips(radius, geometry, rolling=rolling, weight=weight)
+        res = max_disturbance(grasp, DIRECTION)
+        alpha, mode = float(res.alpha_max), str(res.mode)
+    except PinGraspError as exc:  # reported, not hidden
+        alpha, mode = None, f"error: {exc}"
+    return TipRadiusRow(radius, geometry, weight, rolling, alpha, mode)
 
 
 def render_markdown(rows: Sequence[TipRadiusRow]) -> str:

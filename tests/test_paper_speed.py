@@ -1,0 +1,70 @@
+"""The shortcuts of ``pingrasp paper`` (issue 12) give the numbers of the plain path.
+
+Each fast path is compared with the computation it replaces: bit for bit (``==`` on
+floats and arrays), since every shortcut only skips recomputing something already known.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pingrasp.exceptions import IKError
+from pingrasp.model.grasp import Grasp
+from pingrasp.model.objects import Disc, Pose
+from pingrasp.paper import casestudy as cs
+from pingrasp.paper import experiments as ex
+
+
+def _plain_paper_grasp(kp: float, angle: float, weight: bool, compliance: float = 0.0) -> Grasp:
+    """casestudy.paper_grasp as it was written before the caches: IK inside the build."""
+    hand = ex.shared_hand()
+    common = dict(
+        gains=kp,
+        mu=1.0,
+        compliance=compliance,
+        mass=cs.PAPER_MASS,
+        gravity=[0.0, -cs.GRAVITY, 0.0] if weight else None,
+    )
+    grasp = Grasp.from_contact_points(
+        hand,
+        Disc(cs.PAPER_RADIUS),
+        Pose(cs.PAPER_CENTRE, np.eye(3)),
+        {cs.PAPER_FINGERS[0]: [angle], cs.PAPER_FINGERS[1]: [math.pi]},
+        q_start=cs.PAPER_Q,
+        **common,
+    )
+    return grasp.replace(contacts=cs._aim_along_chord(grasp, 5.0), name="paper")
+
+
+def _same_grasp(a: Grasp, b: Grasp) -> None:
+    assert np.array_equal(a.q, b.q)
+    assert np.array_equal(a.gains, b.gains)
+    assert np.array_equal(a.base_load, b.base_load)
+    assert a.mass == b.mass and a.name == b.name and a.cone == b.cone
+    assert a.contacts == b.contacts  # value equality of every field (arrays with ==)
+    for ca, cb in zip(a.contacts, b.contacts, strict=True):
+        for name in ("point", "frame", "local_point", "compliance", "preload"):
+            assert np.array_equal(getattr(ca, name), getattr(cb, name)), name
+
+
+@pytest.mark.parametrize("weight", [False, True])
+def test_cached_builds_equal_the_plain_build_bit_for_bit(weight: bool) -> None:
+    # two kp at each angle: the second build comes from the IK and geometry caches
+    for angle in (-0.6, -math.pi / 8, 0.1, 0.2):
+        for kp in (0.3, 1.7, 0.3):
+            fast = ex.build_paper_grasp({"kp": kp, "contact_angle": angle, "weight": weight})
+            _same_grasp(fast, _plain_paper_grasp(kp, angle, weight))
+    fast = ex.build_paper_grasp({"compliance": 2e-3, "weight": weight})
+    _same_grasp(fast, cs.paper_grasp(compliance=2e-3, weight=weight))
+
+
+def test_an_unreachable_angle_raises_the_same_error_from_the_cache() -> None:
+    with pytest.raises(IKError) as plain:
+        _plain_paper_grasp(1.0, 0.9, True)
+    for _ in range(2):  # the second time from the cache
+        with pytest.raises(IKError) as fast:
+            ex.build_paper_grasp({"kp": 1.0, "contact_angle": 0.9})
+        assert str(fast.value) == str(plain.value)
