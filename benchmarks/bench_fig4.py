@@ -11,7 +11,11 @@ repository root:
     python benchmarks/bench_fig4.py --n 30       # a smaller grid
     python benchmarks/bench_fig4.py --profile 20 # cProfile of a 20 x 20 grid, serially
 
-Target (issue "Grasp selection at scale"): 100 x 100 x 6 in under 2 minutes on 2 cores.
+Targets: 100 x 100 x 6 in under 2 minutes on 2 cores (issue "Grasp selection at scale");
+under 10 s on 2 workers (issue 12). The script prints the wall time and the CPU time of
+this process and its pool workers (user + system), and the load average before and after:
+on a shared machine the CPU time divided by the workers is the estimate of the idle wall
+time (benchmarks/README.md, "Issue 12 — session 3").
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ import cProfile
 import os
 import platform
 import pstats
+import resource
 import time
 
 from pingrasp.design.designs import Design
@@ -42,6 +47,8 @@ def design(n_kp: int, n_angle: int, kp: tuple[float, float] = (0.02, 2.0)) -> De
 def run(n: int, chunksize: int | None, serial: bool, weight: bool, kp: tuple[float, float]) -> None:
     build = Parameterisation(cs.paper_grasp(kp=5.0, weight=weight), NAMES)
     executor = SerialExecutor() if serial else None
+    load0 = os.getloadavg()[0]
+    cpu0 = _cpu()
     start = time.perf_counter()
     res = sweep(
         build,
@@ -55,6 +62,8 @@ def run(n: int, chunksize: int | None, serial: bool, weight: bool, kp: tuple[flo
         description=f"Fig. 4 {n}x{n}",
     )
     wall = time.perf_counter() - start
+    cpu = _cpu() - cpu0  # the pool is shut down: its workers are reaped children
+    load1 = os.getloadavg()[0]
     points = res.n_points
     print(
         f"Fig. 4 grid {n} x {n} x {res.n_directions} directions, kp in [{kp[0]:g}, {kp[1]:g}] "
@@ -63,6 +72,12 @@ def run(n: int, chunksize: int | None, serial: bool, weight: bool, kp: tuple[flo
         f"({platform.processor() or platform.machine()}, {os.cpu_count()} CPUs)"
     )
     print(f"wall time: {wall:.1f} s ({1e3 * wall / points:.2f} ms per grasp point)")
+    workers = 1 if serial else os.cpu_count() or 1
+    print(
+        f"CPU time: {cpu:.1f} s (this process and its workers; {1e3 * cpu / points:.2f} ms "
+        f"per grasp point; / {workers} workers = {cpu / workers:.1f} s); load average "
+        f"{load0:.1f} before, {load1:.1f} after"
+    )
     print("rows per mode:")
     for mode, count in res.mode_counts().items():
         print(f"  {mode:22s} {count:7d}")
@@ -71,6 +86,13 @@ def run(n: int, chunksize: int | None, serial: bool, weight: bool, kp: tuple[flo
         f"{int(res.failed_at_rest().sum())}, S* (alpha_max >= 0.7 N for all six) "
         f"{int(res.admissible_all().sum())}"
     )
+
+
+def _cpu() -> float:
+    """User + system CPU time of this process and its reaped children [s]."""
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
 def profile(n: int) -> None:

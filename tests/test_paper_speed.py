@@ -6,12 +6,15 @@ floats and arrays), since every shortcut only skips recomputing something alread
 
 from __future__ import annotations
 
+import json
 import math
+from collections.abc import Sequence
 
 import numpy as np
 import pytest
 
 from pingrasp.exceptions import IKError
+from pingrasp.io.sweep_store import SweepRow
 from pingrasp.model.grasp import Grasp
 from pingrasp.model.objects import Disc, Pose
 from pingrasp.paper import casestudy as cs
@@ -37,6 +40,11 @@ def _plain_paper_grasp(kp: float, angle: float, weight: bool, compliance: float 
         **common,
     )
     return grasp.replace(contacts=cs._aim_along_chord(grasp, 5.0), name="paper")
+
+
+def _rows(rows: Sequence[SweepRow]) -> list[str]:
+    """Rows as JSON text: float for float, NaN equal to NaN (it is not with ``==``)."""
+    return [json.dumps(r.to_dict(), sort_keys=True) for r in rows]
 
 
 def _same_grasp(a: Grasp, b: Grasp) -> None:
@@ -68,3 +76,58 @@ def test_an_unreachable_angle_raises_the_same_error_from_the_cache() -> None:
         with pytest.raises(IKError) as fast:
             ex.build_paper_grasp({"kp": 1.0, "contact_angle": 0.9})
         assert str(fast.value) == str(plain.value)
+
+
+def test_grouped_chunks_give_the_same_rows() -> None:
+    # points handed out by contact angle (one IK per angle and worker): same rows, same order
+    from pingrasp.design.executors import SerialExecutor
+    from pingrasp.design.parameters import Parameterisation
+    from pingrasp.design.sweep import sweep
+    from pingrasp.exceptions import InputError
+
+    build = Parameterisation(cs.paper_grasp(weight=False), ["gain", "contact.finger1_tip.angle"])
+    grid = {"gain": [0.5, 2.0, 5.0], "contact.finger1_tip.angle": [-0.3, 0.0, 0.2]}
+    dirs = cs.TASK_DIRECTIONS[:2]
+    common = dict(executor=SerialExecutor(), chunksize=2, progress=False)
+    plain = sweep(build, grid, dirs, "linear", **common, group_by=())
+    grouped = sweep(build, grid, dirs, "linear", **common)  # default: by the contact angle
+    assert _rows(plain.rows) == _rows(grouped.rows)
+    with pytest.raises(InputError, match="group_by"):
+        sweep(build, grid, dirs, "linear", **common, group_by=("kp",))
+
+
+@pytest.mark.slow
+def test_parts_at_once_on_a_pool_equal_the_serial_run() -> None:
+    """run_all on a 2-worker pool (sweeps driven by threads, jobs interleaved) gives the
+    serial run's results exactly (tiny grids; the timings differ)."""
+    from pingrasp.design.executors import SerialExecutor, process_pool
+
+    settings = ex.Settings(
+        quick=True,
+        table_step=0.1,
+        fig4_grid=(3, 3),
+        fig4_no_weight_grid=(2, 2),
+        fig4_incremental_grid=(2, 2),
+        fig4_incremental_step=0.25,
+        ring=8,
+        ring_incremental_step=0.25,
+        compliances_mm=(0.0,),
+        sensitivity_step=0.25,
+    )
+    radii = (0.0, 1e-3)
+    serial = ex.run_all(settings, SerialExecutor(), radii)
+    pool = process_pool(2)
+    try:
+        parallel = ex.run_all(settings, pool, radii)
+    finally:
+        pool.shutdown()
+    for r in (serial[0], parallel[0]):
+        r.pop("timing")
+        r.pop("machine")
+        for f4 in r["fig4"].values():
+            f4.pop("elapsed_s")
+    assert json.dumps(ex.jsonable(serial[0])) == json.dumps(ex.jsonable(parallel[0]))
+    assert serial[2] == parallel[2]  # the tip-radius rows
+    for group in ("fig4", "rings", "sensitivity"):
+        for key, res in serial[1][group].items():
+            assert _rows(res.rows) == _rows(parallel[1][group][key].rows)

@@ -615,6 +615,7 @@ def sweep(
     metrics: Sequence[str] | None = None,
     edges: int = DEFAULT_EDGES,
     torque_scale: float | None = None,
+    group_by: Sequence[str] | None = None,
 ) -> SweepResult:
     """``alpha_max`` over a design of grasp parameters and a set of directions.
 
@@ -652,6 +653,12 @@ def sweep(
             ``sweep.json`` and checked on resume. Default: none.
         edges: edges of each spatial polyhedral friction cone of the metrics (ε, volumes).
         torque_scale: the metrics' torque scale [m] (default: the object's bounding radius).
+        group_by: design parameters whose points should share chunks: the points are
+            handed out ordered by these values first, so points with the same values run
+            in the same worker and its caches (the IK of a contact placement) serve them
+            all. Default: the ``contact.*`` parameters of a
+            :class:`~pingrasp.design.parameters.Parameterisation`, none otherwise. Does
+            not change the result (rows are sorted by point at the end).
 
     Returns:
         The rows, sorted by point then direction.
@@ -679,6 +686,7 @@ def sweep(
     columns = quality_columns(metrics, edges, torque_scale)
     metric_names = columns.names if columns is not None else ()
     design = grid if isinstance(grid, Design) else Design.grid(grid)
+    grouping = _grouping(build, design.names, group_by)
     own_names = getattr(build, "names", None)
     if isinstance(own_names, tuple) and set(own_names) != set(design.names):
         raise InputError(
@@ -706,6 +714,8 @@ def sweep(
         done = _prepare_folder(folder, meta, design, dirs.shape[0], resume, metric_names)
     finished = {r.point for r in done}
     points = [(i, p) for i, p in enumerate(design.points) if i not in finished]
+    if grouping:  # stable: within a group the design's order
+        points.sort(key=lambda ip: tuple(float(ip[1][n]) for n in grouping))
 
     start = time.perf_counter()
     own = executor is None
@@ -791,6 +801,22 @@ def sweep(
         total = len(design.points) * dirs.shape[0]
         raise SweepInterrupted(result, total, folder / ROWS_FILE if folder else None)
     return result
+
+
+def _grouping(
+    build: Any, names: Sequence[str], group_by: Sequence[str] | None
+) -> tuple[str, ...]:
+    """The design parameters the points are grouped by (see :func:`sweep`'s ``group_by``)."""
+    if group_by is None:
+        from .parameters import Parameterisation
+
+        if not isinstance(build, Parameterisation):
+            return ()
+        group_by = [p.name for p in build.parameters if p.kind == "contact"]
+    unknown = [n for n in group_by if n not in names]
+    if unknown:
+        raise InputError("group_by", f"{unknown} are not parameters of the design {list(names)}")
+    return tuple(group_by)
 
 
 def build_payload(build: Any, executor: Executor) -> tuple[str, Any]:

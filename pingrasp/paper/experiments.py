@@ -480,6 +480,7 @@ def fig4_sweep(
         fallback_options=_fallbacks(method),
         progress=progress,
         description=f"Fig. 4, {key}",
+        group_by=("contact_angle",),  # one IK per angle and worker
     )
 
 
