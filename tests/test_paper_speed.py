@@ -61,10 +61,15 @@ def _same_grasp(a: Grasp, b: Grasp) -> None:
 @pytest.mark.parametrize("weight", [False, True])
 def test_cached_builds_equal_the_plain_build_bit_for_bit(weight: bool) -> None:
     # two kp at each angle: the second build comes from the IK and geometry caches
-    for angle in (-0.6, -math.pi / 8, 0.1, 0.2):
+    for angle in (-0.6, -math.pi / 8, 0.0, 0.1, 0.2):
         for kp in (0.3, 1.7, 0.3):
             fast = ex.build_paper_grasp({"kp": kp, "contact_angle": angle, "weight": weight})
-            _same_grasp(fast, _plain_paper_grasp(kp, angle, weight))
+            plain = (
+                cs.paper_grasp(kp=kp, weight=weight)  # angle 0: the paper's q, no IK
+                if angle == 0.0
+                else _plain_paper_grasp(kp, angle, weight)
+            )
+            _same_grasp(fast, plain)
     fast = ex.build_paper_grasp({"compliance": 2e-3, "weight": weight})
     _same_grasp(fast, cs.paper_grasp(compliance=2e-3, weight=weight))
 
