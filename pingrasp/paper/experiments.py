@@ -23,6 +23,7 @@ import functools
 import itertools
 import math
 import os
+import sys
 import threading
 import time
 from collections import OrderedDict
@@ -846,8 +847,13 @@ class Jobs:
         return self._track(part, where.submit(fn, *args))
 
     def seconds(self, part: str) -> float:
-        """Wall time of a part: its first submission to its last completion [s]."""
+        """Wall time of a part: its first submission to its last completion [s].
+
+        When jobs run at once (no progress bars then), also one line on stderr.
+        """
         start, end = self.spans[part]
+        if self.parallel:
+            print(f"pingrasp paper: {part} done in {end - start:.1f} s", file=sys.stderr)
         return end - start
 
     def shutdown(self) -> None:
