@@ -180,7 +180,9 @@ def urdf_text(scene: Scene) -> str:
                 f'  <joint name="f{i}_j{j}" type="revolute">',
                 f'    <parent link="{parent}"/><child link="{child}"/>',
                 f'    <origin {origin}/><axis xyz="0 0 1"/>',
-                '    <limit lower="-6.2" upper="6.2" effort="10" velocity="1"/>',
+                # effort 0: no torque limit (URDF convention, docs/model.md "Torque
+                # limits"): these properties are about the cones and the stability
+                '    <limit lower="-6.2" upper="6.2" effort="0" velocity="1"/>',
                 "  </joint>",
                 f'  <link name="{child}"/>',
             ]
