@@ -401,21 +401,11 @@ def robustness(
     values = sample_points(dists, samples, seed)
     check_design_size(values.shape[0], MAX_DESIGN_POINTS, "samples")
     design = Design.from_points(names, values)
-    res = sweep(
-        params,
-        design,
-        dirs,
-        "equilibrium",
-        float(threshold),
-        executor,
-        options=dict(options or {}),
-        fallback_options=DEFAULT_FALLBACKS["equilibrium"],
-        progress=progress,
+    res = _sample_sweep(
+        params, design, dirs, threshold, executor, options, progress, out, resume,
         description=f"robust {grasp.name}",
-        out=out,
-        resume=resume,
         metadata={"robust": [d.to_dict() for d in dists], "seed": seed},
-    )
+    )  # fmt: skip
     alpha = res.alpha().reshape(values.shape[0], dirs.shape[0])
     modes = res.modes().reshape(values.shape[0], dirs.shape[0])
     alpha = np.where(np.isfinite(alpha), alpha, 0.0)
@@ -534,21 +524,12 @@ def robust_sweep(
     )
     all_names = [*names, *(d.name for d in dists)]
     params = GraspParameters(grasp, all_names)
-    res = sweep(
-        params,
-        Design.from_points(all_names, pts),
-        dirs,
-        "equilibrium",
-        float(threshold),
-        executor,
-        options=dict(options or {}),
-        fallback_options=DEFAULT_FALLBACKS["equilibrium"],
-        progress=progress,
+    res = _sample_sweep(
+        params, Design.from_points(all_names, pts), dirs, threshold, executor, options,
+        progress, out, resume,
         description=f"robust map {grasp.name}",
-        out=out,
-        resume=resume,
         metadata={"robust": [d.to_dict() for d in dists], "seed": seed, "grid": list(names)},
-    )
+    )  # fmt: skip
     alpha = res.alpha().reshape(n1, n2, values.shape[0], dirs.shape[0])
     held = np.where(np.isfinite(alpha), alpha, 0.0) >= threshold
     return RobustMap(
@@ -559,4 +540,35 @@ def robust_sweep(
         float(threshold),
         dirs,
         res,
+    )
+
+
+def _sample_sweep(
+    params: GraspParameters,
+    design: Design,
+    dirs: NDArray[np.float64],
+    threshold: float,
+    executor: Executor | None,
+    options: Mapping[str, Any] | None,
+    progress: bool,
+    out: str | os.PathLike[str] | None,
+    resume: bool,
+    description: str,
+    metadata: dict[str, Any],
+) -> SweepResult:
+    """The equilibrium sweep of sampled grasps (the robustness runs; any executor, resumable)."""
+    return sweep(
+        params,
+        design,
+        dirs,
+        "equilibrium",
+        float(threshold),
+        executor,
+        options=dict(options or {}),
+        fallback_options=DEFAULT_FALLBACKS["equilibrium"],
+        progress=progress,
+        description=description,
+        out=out,
+        resume=resume,
+        metadata=metadata,
     )
