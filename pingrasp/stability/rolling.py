@@ -58,6 +58,63 @@ Array = NDArray[np.float64]
 _EZ = np.array([0.0, 0.0, 1.0])
 
 
+def _log3_stack(rot: Array) -> Array:
+    """Rotation vectors ``log(R_k)`` of stacked rotations (k, 3, 3), angles below π, (k, 3)."""
+    w = 0.5 * np.stack(
+        [rot[:, 2, 1] - rot[:, 1, 2], rot[:, 0, 2] - rot[:, 2, 0], rot[:, 1, 0] - rot[:, 0, 1]],
+        axis=1,
+    )  # sin θ · axis
+    sin = np.sqrt(np.einsum("ki,ki->k", w, w))
+    cos = 0.5 * (rot[:, 0, 0] + rot[:, 1, 1] + rot[:, 2, 2] - 1.0)
+    theta = np.arctan2(sin, cos)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        scale = np.where(sin > 1e-12, theta / sin, 1.0 + theta * theta / 6.0)
+    return np.asarray(scale[:, None] * w)
+
+
+def _jlog3_left_stack(a: Array) -> Array:
+    """Inverse left Jacobians of SO(3) at rotation vectors a (k, 3), shape (k, 3, 3).
+
+    ``log(exp(δ) exp(a)) = a + J_l⁻¹(a) δ + O(δ²)``:
+    ``J_l⁻¹(a) = I − ½ [a]× + β [a]×²``, ``β = 1/θ² − (1 + cos θ) / (2 θ sin θ)``
+    (the transpose of Pinocchio's ``Jlog3``).
+    """
+    theta2 = np.einsum("ki,ki->k", a, a)
+    theta = np.sqrt(theta2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        beta = np.where(
+            theta > 1e-4,
+            1.0 / theta2 - (1.0 + np.cos(theta)) / (2.0 * theta * np.sin(theta)),
+            1.0 / 12.0 + theta2 / 720.0,
+        )
+    sk = skew_stack(a)
+    return np.asarray(np.eye(3) - 0.5 * sk + beta[:, None, None] * (sk @ sk))
+
+
+def rolling_drift(rel_tip: Array, rel_object: Array, u_tip: Array, u_object: Array) -> Array:
+    """Second-order estimate of how far rolling parts the anchored material points [m].
+
+    Rolling without slipping from the anchor (docs/model.md, "Rolling fingertips"), the
+    anchored tip point ``P_a`` and object point ``C_a`` part at the rate
+    ``ω_f × (P_a − c) − ω_o × (C_a − c)`` (c the current touching point); the trapezoidal
+    rule over the step (the rate is 0 at its start) gives
+    ``G = ½ (Δθ_f × u_f − Δθ_o × u_o)``, ``u_f = P_a − c``, ``u_o = C_a − c``, ``Δθ`` the
+    rotation vectors of the tip and the object from the anchor (world axes), exact to
+    ``O(h³)`` in a step of length h.
+
+    Args:
+        rel_tip: ``Δθ_f`` of each contact, shape (r, 3).
+        rel_object: ``Δθ_o``, shape (3,) or (r, 3).
+        u_tip: ``P_a − c``, world [m], shape (r, 3).
+        u_object: ``C_a − c``, world [m], shape (r, 3).
+
+    Returns:
+        ``G``, shape (r, 3) [m].
+    """
+    ao = np.broadcast_to(rel_object, u_object.shape)
+    return np.asarray(0.5 * (_cross(rel_tip, u_tip) - _cross(ao, u_object)))
+
+
 @dataclass(frozen=True)
 class RollingAnchor:
     """The material points in contact where a continuation step starts.
@@ -315,7 +372,11 @@ class RollingModel(EquilibriumModel):
                 ta = (rot @ anchor.frames[k][:, self.comp])[:, :-1]
                 big_p = oMf.act(anchor.tip_points[k])
                 big_c = o + rot @ anchor.object_points[k]
-                slip[k] = anchor.slip[k] + ta.T @ (big_p - big_c)
+                c = centre + self.radius[k] * n_w
+                d_f = pin.log3(oMf.rotation @ anchor.tip_rotations[k].T)
+                d_o = pin.log3(rot @ anchor.rotation.T)
+                drift = 0.5 * (np.cross(d_f, big_p - c) - np.cross(d_o, big_c - c))
+                slip[k] = anchor.slip[k] + ta.T @ (big_p - big_c - drift)
         keep = ~self.rolls
         frames[keep] = anchor.frames[keep]
         points[keep] = anchor.object_points[keep]
@@ -543,9 +604,29 @@ class RollingModel(EquilibriumModel):
             )
             ta = (rot @ anchor.frames[k][:, self.comp])[:, :-1]  # anchored tangent axes
             big_c = o + rot @ anchor.object_points[k]
-            r[rows] = anchor.slip[k] + ta.T @ (big_p - big_c) - self.cs[k, :-1] * dphi[:-1]
-            t[rows, sq] = ta.T @ jp_a
-            t[rows, sx] = ta.T @ (skew(big_p - o) @ b_rot - b_lin)
+            # the rolling drift G = ½ (Δθ_f × u_f − Δθ_o × u_o) (see rolling_drift)
+            c = points[k]
+            u_f, u_o = big_p - c, big_c - c
+            rot_f = self.hand.frame_placement(state.q, finger.tip_frame_id).rotation
+            d_f = pin.log3(rot_f @ anchor.tip_rotations[k].T)
+            d_o = pin.log3(rot @ anchor.rotation.T)
+            drift = 0.5 * (np.cross(d_f, u_f) - np.cross(d_o, u_o))
+            jl_f = pin.Jlog3(rot_f @ anchor.tip_rotations[k].T).T  # J_l⁻¹(Δθ_f)
+            jl_o = pin.Jlog3(rot @ anchor.rotation.T).T
+            rdn = self.radius[k] * dn
+            dc_dq = (np.eye(3) + rdn) @ jn  # the touching point c = p + r n
+            dc_do = -rdn
+            dc_dth = rdn @ arm_n - self.radius[k] * skew(normal)
+            dg_dq = 0.5 * (-skew(u_f) @ jl_f @ jw + skew(d_f) @ (jp_a - dc_dq) + skew(d_o) @ dc_dq)
+            dg_do = 0.5 * (-skew(d_f) @ dc_do - skew(d_o) @ (np.eye(3) - dc_do))
+            dg_dth = 0.5 * (
+                -skew(d_f) @ dc_dth + skew(u_o) @ jl_o - skew(d_o) @ (-skew(big_c - o) - dc_dth)
+            )
+            r[rows] = anchor.slip[k] + ta.T @ (big_p - big_c - drift) - self.cs[k, :-1] * dphi[:-1]
+            t[rows, sq] = ta.T @ (jp_a - dg_dq)
+            t[rows, sx] = ta.T @ (
+                (skew(big_p - o) - dg_dth - skew(drift)) @ b_rot - (b_lin + dg_do @ b_lin)
+            )
         t[sq, sq] = self._kq_diag + acc.hq
         r[sq] += acc.rq
         t[sq, sx] = acc.tqx @ self.B
@@ -706,7 +787,11 @@ class RollingModel(EquilibriumModel):
                 ta = (rot @ anchor.frames[ridx])[:, :, self.comp][:, :, :-1]
                 big_p, _ = self._points(rf, trans[ridx], jac[ridx], anchor.tip_points[ridx])
                 big_c = o + anchor.object_points[ridx] @ rot.T
-                slip[ridx] = anchor.slip[ridx] + ((big_p - big_c)[:, None, :] @ ta)[:, 0, :]
+                c = geo.pn + self.radius[ridx, None] * n_w
+                af = _log3_stack(rf @ anchor.tip_rotations[ridx].transpose(0, 2, 1))
+                ao = _log3_stack((rot @ anchor.rotation.T)[None])[0]
+                gap = big_p - big_c - rolling_drift(af, ao, big_p - c, big_c - c)
+                slip[ridx] = anchor.slip[ridx] + (gap[:, None, :] @ ta)[:, 0, :]
         keep = ~self.rolls
         frames[keep] = anchor.frames[keep]
         points[keep] = anchor.object_points[keep]
@@ -808,6 +893,33 @@ class RollingModel(EquilibriumModel):
                 dfc = radius[:, None, None] * skew_stack(normal) @ fw
                 couple = (tau, mw @ jn, -mw, dth, dfc)
                 rows[ridx, :-1] += anchor.slip[ridx]
+                # minus the rolling drift G of the anchored pair (second order, see
+                # rolling_drift) and its derivatives: δΔθ = J_l⁻¹(Δθ) δθ, δc = δp + r δn
+                c = points[ridx]
+                big_cr = big_c[ridx]
+                uf, uo = big_p[ridx] - c, big_cr - c
+                af = _log3_stack(rotf[ridx] @ anchor.tip_rotations[ridx].transpose(0, 2, 1))
+                ao = _log3_stack((rot @ anchor.rotation.T)[None])
+                g = rolling_drift(af, ao[0], uf, uo)
+                tat = fat[ridx][:, :-1, :]  # anchored tangent axes (rows), (r, m − 1, 3)
+                rows[ridx, :-1] -= (tat @ g[:, :, None])[:, :, 0]
+                rdn = radius[:, None, None] * dn
+                dc_dq = jn + rdn @ jn
+                dc_dth = rdn @ skew_stack(pn - o) - radius[:, None, None] * skew_stack(normal)
+                saf, sao = skew_stack(af), skew_stack(ao)
+                dg_dq = 0.5 * (
+                    -skew_stack(uf) @ _jlog3_left_stack(af) @ jw[ridx]
+                    + saf @ (jp_a[ridx] - dc_dq)
+                    + sao @ dc_dq
+                )
+                dg_do = 0.5 * (saf @ rdn - sao @ (np.eye(3) + rdn))
+                dg_dth = 0.5 * (
+                    -saf @ dc_dth
+                    + skew_stack(uo) @ _jlog3_left_stack(ao)
+                    + sao @ (skew_stack(big_cr - o) + dc_dth)
+                ) + skew_stack(g)
+                tq_rows[ridx, :-1] -= tat @ dg_dq
+                tx_rows[ridx, :-1] -= tat @ (dg_do @ b_lin + dg_dth @ b_rot)
         lam = (dirs @ phi[:, :, None])[:, :, 0]  # (n, 3) world contact forces
         d = x - o
         sk = skew_stack(d)
