@@ -14,6 +14,14 @@ and linear methods. Run from the repository root:
     python benchmarks/bench_contacts.py --quick    # 1 repetition
     python benchmarks/bench_contacts.py --cpu      # process CPU time (a shared machine)
     python benchmarks/bench_contacts.py --soft-only
+    python benchmarks/bench_contacts.py --rolling-path   # 3D rolling: α_max against max_step
+
+``--rolling-path`` (session 4): the path convergence of 3D rolling tips, α_max at the
+default steps and at max_step = 0.01, 0.003, 0.001, 3e-4 with the observed order and the
+relative error of each against the Richardson extrapolation of the two finest (for the
+observed order), model evaluations and CPU time: the soft-servo Allegro grasp (kp = 1
+N·m/rad, moment +Mx, with and without collisions) and the shipped Allegro sphere example
+along ±x, ±y, ±z (the table of docs/model.md, "Rolling fingertips").
 """
 
 from __future__ import annotations
@@ -120,11 +128,59 @@ def soft_table(repeat: int) -> None:
         )
 
 
+#: The max_step values of the path-convergence table (None: the default options).
+PATH_STEPS: tuple[float | None, ...] = (None, 0.01, 0.003, 0.001, 3e-4)
+
+
+def rolling_path_table() -> None:
+    """α_max of 3D rolling against the continuation's max_step (docs/model.md table)."""
+    from pingrasp.io.grasp_reader import load_grasp
+    from pingrasp.stability.equilibrium import EquilibriumSolver
+
+    here = os.path.dirname(__file__)
+    example = load_grasp(os.path.join(here, "..", "examples", "allegro_sphere.toml"))
+    cases = [
+        ("kp = 1, +Mx, collisions off", allegro(3, kp=1.0), np.eye(6)[3], False),
+        ("kp = 1, +Mx, collisions on", allegro(3, kp=1.0), np.eye(6)[3], True),
+    ]
+    for i, axis in enumerate("xyz"):
+        for sign, name in ((1.0, "+"), (-1.0, "-")):
+            cases.append((f"example, {name}{axis}", example, sign * np.eye(6)[i], False))
+    head = " | ".join("default" if s is None else f"{s:g}" for s in PATH_STEPS)
+    print(f"| case (mode) | α_max at max_step = {head} | order | rel. error at default | "
+          "evaluations default / 3e-4 | CPU s default / 3e-4 |")  # fmt: skip
+    print("|---|" + "---|" * (len(PATH_STEPS) + 4))
+    for name, grasp, d, coll in cases:
+        alphas, evals, cpu, mode = [], [], [], ""
+        for step in PATH_STEPS:
+            kw = {} if step is None else {"max_step": step, "max_steps": 100000}
+            t0 = time.process_time()
+            res = EquilibriumSolver(grasp, collisions=coll, **kw).solve(d)
+            cpu.append(time.process_time() - t0)
+            alphas.append(res.alpha_max)
+            evals.append(res.diagnostics.get("evaluations"))
+            mode = res.mode
+        # observed order from the three finest (step ratios 10/3), Richardson limit
+        a1, a2, a3 = alphas[-3:]
+        ratio = 0.001 / 3e-4
+        with np.errstate(divide="ignore", invalid="ignore"):
+            order = float(np.log(abs(a1 - a2) / abs(a2 - a3)) / np.log(ratio))
+        p = order if np.isfinite(order) and order > 0.5 else 2.0
+        limit = a3 + (a3 - a2) / (ratio**p - 1.0)
+        err = abs(alphas[0] - limit) / abs(limit)
+        vals = " | ".join(f"{a:.8g}" for a in alphas)
+        print(f"| {name} ({mode}) | {vals} | {order:.2f} | {err:.2g} | "
+              f"{evals[0]} / {evals[-1]} | {cpu[0]:.2f} / {cpu[-1]:.1f} |")  # fmt: skip
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--cpu", action="store_true", help="process CPU time, not wall time")
     parser.add_argument("--soft-only", action="store_true", help="only the soft-finger table")
+    parser.add_argument(
+        "--rolling-path", action="store_true", help="only the 3D rolling path-convergence table"
+    )
     args = parser.parse_args()
     global CLOCK
     if args.cpu:
@@ -132,6 +188,10 @@ def main() -> int:
     repeat = 1 if args.quick else 5
     print(f"# bench_contacts: {platform.machine()}, python {platform.python_version()}")
     print(f"load average: {os.getloadavg()}, clock: {'CPU' if args.cpu else 'wall'}")
+    if args.rolling_path:
+        rolling_path_table()
+        print(f"load average after: {os.getloadavg()}")
+        return 0
     if args.soft_only:
         soft_table(repeat)
         print(f"load average after: {os.getloadavg()}")

@@ -167,12 +167,15 @@ def test_allegro_collision_located():
     assert on.alpha_max < off.alpha_max
     assert _box_sphere_gap(grasp, on, "link_6.0") == pytest.approx(-COLLISION_TOL, abs=1e-9)
     # 3D rolling tips are path-dependent (their slip is integrated along the path), so α
-    # depends on the steps taken: measured 0.100069 N·m (default steps), 0.100508
-    # (max_step 0.01), 0.100856 (0.003), 0.100963 (0.001); the default is within 1 % of a
-    # fine path (the discretisation error of this soft-servo grasp, docs/model.md)
+    # depends on the steps taken. Before session 4 (no rolling drift term, first order):
+    # 0.100069 N·m (default steps), 0.100508 (max_step 0.01), 0.100856 (0.003), 0.100963
+    # (0.001), within 1 % of a fine path. With the second-order drift term (docs/model.md,
+    # "Rolling fingertips"): 0.1010326 (default), 0.1010229 (0.01), 0.1010186 (0.003),
+    # 0.1010182 (0.001), 0.1010181 (3e-4): the default is 1.4e-4 from the converged
+    # value; tolerance 1e-3 (7x the measured error)
     fine = EquilibriumSolver(grasp, collisions=True, max_step=0.003).solve(d)
     assert fine.mode == "collision"
-    assert on.alpha_max == pytest.approx(fine.alpha_max, rel=1e-2)
+    assert on.alpha_max == pytest.approx(fine.alpha_max, rel=1e-3)
     # shown in the viewer: the pair named in the label, its nearest points marked
     pytest.importorskip("meshcat")
     from pingrasp.viz.meshcat.scene import direction_label, scene

@@ -256,14 +256,45 @@ def contact_frames(normals: Array) -> Array:
     return out
 
 
+#: ``[v]×`` flattened row-major is ``v @ _SKEW_BASIS`` (each entry ±one component or 0,
+#: so the product is exact).
+_SKEW_BASIS = np.zeros((3, 9))
+_SKEW_BASIS[2, 1], _SKEW_BASIS[1, 2], _SKEW_BASIS[2, 3] = -1.0, 1.0, 1.0
+_SKEW_BASIS[0, 5], _SKEW_BASIS[1, 6], _SKEW_BASIS[0, 7] = -1.0, -1.0, 1.0
+
+
+def contact_frames_and_derivatives(normals: Array) -> tuple[Array, Array]:
+    """:func:`contact_frames` and :func:`frame_derivatives` of unit normals (k, 3) at once.
+
+    The same numbers as the two functions (the same operations), sharing the reference
+    axes and the first tangent: shapes (k, 3, 3) and (k, 3, 3, 3).
+    """
+    n = np.asarray(normals, dtype=float).reshape(-1, 3)
+    e, u, near = _reference_axes(n)
+    norm = np.sqrt(np.einsum("ki,ki->k", u, u))
+    t1 = u / norm[:, None]
+    frames = np.empty((n.shape[0], 3, 3))
+    frames[:, :, 0] = t1
+    frames[:, :, 1] = _cross(n, t1)
+    frames[:, :, 2] = n
+    cross_e = skew_stack(e) if near.any() else _SKEW_EZ
+    proj = np.eye(3) - t1[:, :, None] * t1[:, None, :]
+    dt1 = proj @ cross_e / norm[:, None, None]
+    dt2 = -skew_stack(t1) + skew_stack(n) @ dt1
+    out = np.empty((n.shape[0], 3, 3, 3))
+    out[:, :, 0, :] = dt1
+    out[:, :, 1, :] = dt2
+    out[:, :, 2, :] = np.eye(3)
+    return frames, out
+
+
 def skew_stack(v: Array) -> Array:
-    """Cross-product matrices ``[v_k]×`` of stacked 3-vectors (k, 3), shape (k, 3, 3)."""
+    """Cross-product matrices ``[v_k]×`` of stacked 3-vectors (k, 3), shape (k, 3, 3).
+
+    One product with a constant basis (exact: every entry is ±one component or 0).
+    """
     v = np.asarray(v, dtype=float).reshape(-1, 3)
-    out = np.zeros((v.shape[0], 3, 3))
-    out[:, 0, 1], out[:, 0, 2] = -v[:, 2], v[:, 1]
-    out[:, 1, 0], out[:, 1, 2] = v[:, 2], -v[:, 0]
-    out[:, 2, 0], out[:, 2, 1] = -v[:, 1], v[:, 0]
-    return out
+    return np.asarray((v @ _SKEW_BASIS).reshape(-1, 3, 3))
 
 
 _SKEW_EZ = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])

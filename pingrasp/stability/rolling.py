@@ -14,8 +14,12 @@ object frame and ``d(y)`` its distance from the surface, the normal equation is
   Lagrangian model whose tangential force is ``φ_t κ t`` through the centre plus the
   couple ``r φ_t e_z`` (the force at the touching point);
 - otherwise (3D: non-holonomic) every state holds an *anchor*, the material points in
-  contact at the state its step started from: ``s = s_a + T_aᵀ (P_a(q) − C_a(X))``, exact
-  to ``O(h³)`` per step, and the contact force is ``λ = F(n) φ`` at the current touching
+  contact at the state its step started from:
+  ``s = s_a + T_aᵀ (P_a(q) − C_a(X) − G)``, ``G = ½ (Δθ_f × u_f − Δθ_o × u_o)`` the
+  trapezoidal rule of the rate at which rolling parts the anchored pair
+  (:func:`rolling_drift`; without it a tip spinning about the normal made the anchored
+  slip err by ``O(h²)`` per step, ``O(h)`` over a path), exact to ``O(h³)`` per step, and
+  the contact force is ``λ = F(n) φ`` at the current touching
   point in the current frame (the reaction of the no-slip condition there); the residual
   is then not a gradient and its exact tangent not symmetric.
 
@@ -42,6 +46,7 @@ from ..model.contact_kinematics import (
     SphereContacts,
     _cross,
     contact_frames,
+    contact_frames_and_derivatives,
     frame_derivative,
     frame_derivatives,
     skew_stack,
@@ -59,36 +64,26 @@ _EZ = np.array([0.0, 0.0, 1.0])
 
 
 def _log3_stack(rot: Array) -> Array:
-    """Rotation vectors ``log(R_k)`` of stacked rotations (k, 3, 3), angles below π, (k, 3)."""
-    w = 0.5 * np.stack(
-        [rot[:, 2, 1] - rot[:, 1, 2], rot[:, 0, 2] - rot[:, 2, 0], rot[:, 1, 0] - rot[:, 0, 1]],
-        axis=1,
-    )  # sin θ · axis
-    sin = np.sqrt(np.einsum("ki,ki->k", w, w))
-    cos = 0.5 * (rot[:, 0, 0] + rot[:, 1, 1] + rot[:, 2, 2] - 1.0)
-    theta = np.arctan2(sin, cos)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        scale = np.where(sin > 1e-12, theta / sin, 1.0 + theta * theta / 6.0)
-    return np.asarray(scale[:, None] * w)
+    """Rotation vectors ``log(R_k)`` of stacked rotations (k, 3, 3), shape (k, 3).
 
-
-def _jlog3_left_stack(a: Array) -> Array:
-    """Inverse left Jacobians of SO(3) at rotation vectors a (k, 3), shape (k, 3, 3).
-
-    ``log(exp(δ) exp(a)) = a + J_l⁻¹(a) δ + O(δ²)``:
-    ``J_l⁻¹(a) = I − ½ [a]× + β [a]×²``, ``β = 1/θ² − (1 + cos θ) / (2 θ sin θ)``
-    (the transpose of Pinocchio's ``Jlog3``).
+    (Pinocchio's ``log3`` row by row: on a few rotations cheaper than stacked NumPy.)
     """
-    theta2 = np.einsum("ki,ki->k", a, a)
-    theta = np.sqrt(theta2)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        beta = np.where(
-            theta > 1e-4,
-            1.0 / theta2 - (1.0 + np.cos(theta)) / (2.0 * theta * np.sin(theta)),
-            1.0 / 12.0 + theta2 / 720.0,
-        )
-    sk = skew_stack(a)
-    return np.asarray(np.eye(3) - 0.5 * sk + beta[:, None, None] * (sk @ sk))
+    out = np.empty((rot.shape[0], 3))
+    for i, r in enumerate(rot):
+        out[i] = pin.log3(r)
+    return out
+
+
+def _jlog3_left_stack(rot: Array) -> Array:
+    """Inverse left Jacobians ``J_l⁻¹(log R_k)`` of SO(3), shape (k, 3, 3).
+
+    ``log(exp(δ) R) = log R + J_l⁻¹ δ + O(δ²)``; ``J_l⁻¹(a) = J_r⁻¹(a)ᵀ``, the transpose
+    of Pinocchio's ``Jlog3``.
+    """
+    out = np.empty((rot.shape[0], 3, 3))
+    for i, r in enumerate(rot):
+        out[i] = pin.Jlog3(r).T
+    return out
 
 
 def rolling_drift(rel_tip: Array, rel_object: Array, u_tip: Array, u_object: Array) -> Array:
@@ -111,8 +106,9 @@ def rolling_drift(rel_tip: Array, rel_object: Array, u_tip: Array, u_object: Arr
     Returns:
         ``G``, shape (r, 3) [m].
     """
-    ao = np.broadcast_to(rel_object, u_object.shape)
-    return np.asarray(0.5 * (_cross(rel_tip, u_tip) - _cross(ao, u_object)))
+    d_tip = skew_stack(rel_tip) @ u_tip[:, :, None]
+    d_obj = skew_stack(rel_object) @ u_object[:, :, None]
+    return np.asarray(0.5 * (d_tip - d_obj)[:, :, 0])
 
 
 @dataclass(frozen=True)
@@ -206,6 +202,16 @@ def make_model(grasp: Grasp) -> EquilibriumModel:
     return RollingModel(grasp) if uses_rolling(grasp) else EquilibriumModel(grasp)
 
 
+#: Entries of each cache of :class:`RollingModel` (the last results, newest first).
+_CACHE_SIZE = 4
+
+
+def _remember(cache: list, key: object, value: object) -> None:
+    """Put ``(key, value)`` first in ``cache``, keeping the newest ``_CACHE_SIZE``."""
+    cache.insert(0, (key, value))
+    del cache[_CACHE_SIZE:]
+
+
 class _Geometry(NamedTuple):
     """Where the rolling tips touch the object at one state (r rolling contacts).
 
@@ -219,6 +225,8 @@ class _Geometry(NamedTuple):
         sc: the touching points (object frame), see :func:`sphere_contacts`.
         normal: the normals there, world, shape (r, 3).
         frames: the contact frames there, object axes, shape (r, 3, 3).
+        frame_grad: their derivatives by the normal (object axes; 3D only, else None),
+            see :func:`frame_derivatives`, shape (r, 3, 3, 3).
     """
 
     rotf: Array
@@ -230,6 +238,7 @@ class _Geometry(NamedTuple):
     sc: SphereContacts
     normal: Array
     frames: Array
+    frame_grad: Array | None
 
 
 class RollingModel(EquilibriumModel):
@@ -265,9 +274,11 @@ class RollingModel(EquilibriumModel):
         #: exact: the continuation then corrects every point to the final tolerance
         self.path_dependent = bool(np.any(self.rolls)) and not self.planar_exact
         self._roll_idx = np.flatnonzero(self.rolls)
-        self._kin_cache: tuple[bytes, tuple[Array, Array, Array]] | None = None
-        self._geo_cache: tuple[bytes, _Geometry] | None = None
-        self._reanchor_cache: tuple[State, RollingState] | None = None
+        # the last few results (a path alternates between a few states: the anchor of the
+        # corrector, the point it found, the points of an event location)
+        self._kin_cache: list[tuple[bytes, tuple[Array, Array, Array]]] = []
+        self._geo_cache: list[tuple[bytes, _Geometry]] = []
+        self._reanchor_cache: list[tuple[State, RollingState]] = []
         self._anchor_cache: RollingAnchor | None = None
         super().__init__(grasp)
 
@@ -645,11 +656,12 @@ class RollingModel(EquilibriumModel):
 
         One forward pass (Pinocchio's joint Jacobians), then each tip frame's
         ``LOCAL_WORLD_ALIGNED`` Jacobian, as :meth:`Hand.point_jacobians` does; cached for
-        the last configuration (a Newton iterate is evaluated, then its events).
+        the last few configurations (a Newton iterate is evaluated, then its events).
         """
         key = q.tobytes()
-        if self._kin_cache is not None and self._kin_cache[0] == key:
-            return self._kin_cache[1]
+        for cached_key, cached in self._kin_cache:
+            if cached_key == key:
+                return cached
         hand = self.hand
         hand._update(q)
         model, data = hand.model, hand.data
@@ -663,7 +675,7 @@ class RollingModel(EquilibriumModel):
             rot[k] = placement.rotation
             trans[k] = placement.translation
         out = (rot, trans, jac)
-        self._kin_cache = (key, out)
+        _remember(self._kin_cache, key, out)
         return out
 
     @staticmethod
@@ -680,21 +692,24 @@ class RollingModel(EquilibriumModel):
     def _geometry(self, state: State) -> _Geometry:
         """Where the rolling tips touch the object at ``state`` (cached by value)."""
         q, o, rot = state.q, state.position, state.rotation
-        key = q.tobytes() + o.tobytes() + rot.tobytes()
-        if self._geo_cache is not None and self._geo_cache[0] == key:
-            return self._geo_cache[1]
+        # (the shape's identity too: a test swaps the shape of a built model)
+        key = q.tobytes() + o.tobytes() + rot.tobytes() + id(self.shape).to_bytes(8, "little")
+        for cached_key, cached_geo in self._geo_cache:
+            if cached_key == key:
+                return cached_geo
         rotf, trans, jac = self._tip_kinematics(q)
         ridx = self._roll_idx
         pn, jn = self._points(rotf[ridx], trans[ridx], jac[ridx], self.centres[ridx])
         y = (pn - o) @ rot  # centres in the object frame, Rᵀ (p − o)
         sc = sphere_contacts(self.shape, y)
         normal = sc.normal @ rot.T  # world
+        grad = None
         if self.space.is_planar:  # t = Rz(+90°) n in the world plane, t2 = +z world
             frames = rot.T[None] @ contact_frames(normal)
-        else:
-            frames = contact_frames(normal @ rot)
-        geo = _Geometry(rotf, trans, jac, pn, jn, y, sc, normal, frames)
-        self._geo_cache = (key, geo)
+        else:  # (the frame derivatives too: every 3D evaluation needs them)
+            frames, grad = contact_frames_and_derivatives(normal @ rot)
+        geo = _Geometry(rotf, trans, jac, pn, jn, y, sc, normal, frames, grad)
+        _remember(self._geo_cache, key, geo)
         return geo
 
     def _current(self, state: State) -> tuple[Array, Array, Array]:
@@ -762,12 +777,12 @@ class RollingModel(EquilibriumModel):
         The multipliers are kept (they are components in the current contact frame); the
         slip there is carried over (the exact one in the plane, the anchored increment
         added in 3D). Stacked over the contacts (:meth:`reanchor_reference`: contact by
-        contact); the last result is cached for the same state object (a corrector
+        contact); the last results are cached for the same state objects (a corrector
         retracts from one anchor many times).
         """
-        cached = self._reanchor_cache
-        if cached is not None and cached[0] is state:
-            return cached[1]
+        for cached_state, anchored in self._reanchor_cache:
+            if cached_state is state:
+                return anchored
         anchor = self._anchor_of(state)
         points, frames, _ = self._current(state)
         tips = anchor.tip_points.copy()
@@ -797,7 +812,7 @@ class RollingModel(EquilibriumModel):
         points[keep] = anchor.object_points[keep]
         new = RollingAnchor(tips, points, frames, slip, rot.copy(), rotf.copy())
         out = RollingState(state.q, state.position, state.rotation, state.phi.copy(), new)
-        self._reanchor_cache = (state, out)
+        _remember(self._reanchor_cache, state, out)
         return out
 
     def evaluate(self, state: State, wrench: Array) -> Evaluation:
@@ -875,10 +890,9 @@ class RollingModel(EquilibriumModel):
                 # no-slip condition from the anchor (the fixed-point rows plus the slip)
                 fw = (rot @ geo.frames)[:, :, self.comp]  # current contact axes, world
                 lam_r = (fw @ phi_r[:, :, None])[:, :, 0]
-                if self.space.is_planar:  # the frame is built in world axes
+                grad = geo.frame_grad
+                if grad is None:  # planar: the frame is built in world axes
                     grad = frame_derivatives(normal)
-                else:
-                    grad = frame_derivatives(normal @ rot)
                 sphi = np.zeros((ridx.size, 3))
                 sphi[:, self.comp] = phi_r
                 g_o = np.einsum("kacj,kc->kaj", grad, sphi)
@@ -898,28 +912,30 @@ class RollingModel(EquilibriumModel):
                 c = points[ridx]
                 big_cr = big_c[ridx]
                 uf, uo = big_p[ridx] - c, big_cr - c
-                af = _log3_stack(rotf[ridx] @ anchor.tip_rotations[ridx].transpose(0, 2, 1))
-                ao = _log3_stack((rot @ anchor.rotation.T)[None])
-                g = rolling_drift(af, ao[0], uf, uo)
+                rel_f = rotf[ridx] @ anchor.tip_rotations[ridx].transpose(0, 2, 1)
+                rel_o = (rot @ anchor.rotation.T)[None]
+                af, ao = _log3_stack(rel_f), _log3_stack(rel_o)
+                saf, sao, sd = skew_stack(af), skew_stack(ao), skew_stack(af - ao)
+                g = 0.5 * ((saf @ uf[:, :, None]) - (sao @ uo[:, :, None]))[:, :, 0]
                 tat = fat[ridx][:, :-1, :]  # anchored tangent axes (rows), (r, m − 1, 3)
                 rows[ridx, :-1] -= (tat @ g[:, :, None])[:, :, 0]
+                # ∂G/∂q = ½ (−[u_f]× J_l⁻¹ J_w + [Δθ_f]× J_Pa − [Δθ_f − Δθ_o]× ∂c/∂q),
+                # ∂c/∂q = (I + r ∂n/∂p) J_p; ∂G/∂o = ½ ([Δθ_f − Δθ_o]× r ∂n/∂p − [Δθ_o]×);
+                # ∂G/∂θ = ½ (−[Δθ_f − Δθ_o]× ∂c/∂θ + [u_o]× J_l⁻¹ + [Δθ_o]× [C_a − o]×)
+                # (rows premultiplied by the anchored tangent axes, then −[G]× δθ of them)
+                th = 0.5 * tat
                 rdn = radius[:, None, None] * dn
-                dc_dq = jn + rdn @ jn
+                a3 = (th @ sd) @ (np.eye(3) + rdn)
+                a1 = th @ (-skew_stack(uf) @ _jlog3_left_stack(rel_f))
+                tq_rows[ridx, :-1] -= a1 @ jw[ridx] + (th @ saf) @ jp_a[ridx] - a3 @ jn
                 dc_dth = rdn @ skew_stack(pn - o) - radius[:, None, None] * skew_stack(normal)
-                saf, sao = skew_stack(af), skew_stack(ao)
-                dg_dq = 0.5 * (
-                    -skew_stack(uf) @ _jlog3_left_stack(af) @ jw[ridx]
-                    + saf @ (jp_a[ridx] - dc_dq)
-                    + sao @ dc_dq
-                )
-                dg_do = 0.5 * (saf @ rdn - sao @ (np.eye(3) + rdn))
-                dg_dth = 0.5 * (
-                    -saf @ dc_dth
-                    + skew_stack(uo) @ _jlog3_left_stack(ao)
-                    + sao @ (skew_stack(big_cr - o) + dc_dth)
-                ) + skew_stack(g)
-                tq_rows[ridx, :-1] -= tat @ dg_dq
-                tx_rows[ridx, :-1] -= tat @ (dg_do @ b_lin + dg_dth @ b_rot)
+                b1 = th @ (sd @ rdn - sao)
+                b2 = th @ (
+                    -sd @ dc_dth
+                    + skew_stack(uo) @ _jlog3_left_stack(rel_o)
+                    + sao @ skew_stack(big_cr - o)
+                ) + tat @ skew_stack(g)
+                tx_rows[ridx, :-1] -= b1 @ b_lin + b2 @ b_rot
         lam = (dirs @ phi[:, :, None])[:, :, 0]  # (n, 3) world contact forces
         d = x - o
         sk = skew_stack(d)
