@@ -200,7 +200,7 @@ def sphere_contacts(shape: Shape, ys: Array) -> SphereContacts:
         disc = isinstance(shape, Disc)
         v = ys * _PLANE_DIAG if disc else ys
         rho = np.sqrt(np.einsum("ki,ki->k", v, v))
-        if np.any(rho <= 1e-12 * shape.radius):
+        if (rho <= 1e-12 * shape.radius).any():
             raise InputError("tip_radius", "the fingertip centre is at the object's centre")
         e = v / rho[:, None]
         dn = (e[:, :, None] * e[:, None, :] - (_PLANE if disc else _EYE3)) / rho[:, None, None]
@@ -234,7 +234,7 @@ def _reference_axes(n: Array) -> tuple[Array, Array, NDArray[np.bool_]]:
     near = u[:, 0] ** 2 + u[:, 1] ** 2 < 1e-18
     e = np.zeros_like(n)
     e[:, 2] = 1.0
-    if np.any(near):
+    if near.any():
         e[near] = (0.0, 1.0, 0.0)
         u[near] = _cross(e[near], n[near])
     return e, u, near
@@ -266,24 +266,28 @@ _SKEW_BASIS[0, 5], _SKEW_BASIS[1, 6], _SKEW_BASIS[0, 7] = -1.0, -1.0, 1.0
 def contact_frames_and_derivatives(normals: Array) -> tuple[Array, Array]:
     """:func:`contact_frames` and :func:`frame_derivatives` of unit normals (k, 3) at once.
 
-    The same numbers as the two functions (the same operations), sharing the reference
-    axes and the first tangent: shapes (k, 3, 3) and (k, 3, 3, 3).
+    The frames are the same numbers as :func:`contact_frames` (the same operations); the
+    derivatives equal :func:`frame_derivatives` to round-off, in closed form for
+    ``e = e_z``: with ``u = e × n = (−n_y, n_x, 0)``, ``ρ = |u|``, ``t1 = u / ρ`` and
+    ``w = t1 × e = (n_x, n_y, 0) / ρ``, ``∂t1/∂n = ([e]× − t1 wᵀ) / ρ`` and
+    ``∂t2/∂n = −[t1]× + [n]× ∂t1/∂n``. Shapes (k, 3, 3) and (k, 3, 3, 3).
     """
     n = np.asarray(normals, dtype=float).reshape(-1, 3)
-    e, u, near = _reference_axes(n)
+    _, u, near = _reference_axes(n)
+    if near.any():  # (some normal along ±z: the general derivative)
+        return contact_frames(n), frame_derivatives(n)
     norm = np.sqrt(np.einsum("ki,ki->k", u, u))
     t1 = u / norm[:, None]
     frames = np.empty((n.shape[0], 3, 3))
     frames[:, :, 0] = t1
     frames[:, :, 1] = _cross(n, t1)
     frames[:, :, 2] = n
-    cross_e = skew_stack(e) if near.any() else _SKEW_EZ
-    proj = np.eye(3) - t1[:, :, None] * t1[:, None, :]
-    dt1 = proj @ cross_e / norm[:, None, None]
-    dt2 = -skew_stack(t1) + skew_stack(n) @ dt1
+    w = np.zeros_like(t1)
+    w[:, 0], w[:, 1] = t1[:, 1], -t1[:, 0]
+    dt1 = (_SKEW_EZ - t1[:, :, None] * w[:, None, :]) / norm[:, None, None]
     out = np.empty((n.shape[0], 3, 3, 3))
     out[:, :, 0, :] = dt1
-    out[:, :, 1, :] = dt2
+    out[:, :, 1, :] = skew_stack(n) @ dt1 - skew_stack(t1)
     out[:, :, 2, :] = np.eye(3)
     return frames, out
 
@@ -307,7 +311,7 @@ def frame_derivatives(normals: Array) -> Array:
     norm = np.sqrt(np.einsum("ki,ki->k", u, u))
     t1 = u / norm[:, None]
     # ∂u/∂n = [e]× (one matrix unless some normal is along ±z)
-    cross_e = skew_stack(e) if np.any(near) else _SKEW_EZ
+    cross_e = skew_stack(e) if near.any() else _SKEW_EZ
     proj = np.eye(3) - t1[:, :, None] * t1[:, None, :]
     dt1 = proj @ cross_e / norm[:, None, None]
     dt2 = -skew_stack(t1) + skew_stack(n) @ dt1  # d(n × t1) = dn × t1 + n × dt1
