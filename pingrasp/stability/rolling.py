@@ -712,33 +712,37 @@ class RollingModel(EquilibriumModel):
         _remember(self._geo_cache, key, geo)
         return geo
 
-    def _current(self, state: State) -> tuple[Array, Array, Array]:
+    def _current(self, state: State, forces: bool = True) -> tuple[Array, Array, Array | None]:
         """Contact points, frames and world contact forces at ``state``.
 
         Returns:
             The contact points in the object frame (n, 3) [m] (the touching points for
             rolling contacts), the frames in object axes (n, 3, 3) and the world contact
-            forces (n, 3) [N]. Stacked over the contacts; :meth:`_current_reference` is the
-            contact-by-contact original.
+            forces (n, 3) [N] (None unless ``forces``). Stacked over the contacts;
+            :meth:`_current_reference` is the contact-by-contact original.
         """
         anchor = self._anchor_of(state)
         rot = state.rotation
         points = anchor.object_points.copy()
         frames = anchor.frames.copy()
-        lam = ((rot @ anchor.frames)[:, :, self.comp] @ state.phi[:, :, None])[:, :, 0]
+        lam = None
+        if forces:
+            lam = ((rot @ anchor.frames)[:, :, self.comp] @ state.phi[:, :, None])[:, :, 0]
         ridx = self._roll_idx
         if ridx.size:
             geo = self._geometry(state)
             points[ridx] = geo.sc.point
             frames[ridx] = geo.frames
             phi = state.phi[ridx]
-            if self.planar_exact:  # φ_t along κ t, κ = (R + r) / ρ (1 when touching)
+            if (
+                lam is not None and self.planar_exact
+            ):  # φ_t along κ t, κ = (R + r) / ρ (1 when touching)
                 kappa = (self._circle_radius + self.radius[ridx]) / np.hypot(
                     geo.y[:, 0], geo.y[:, 1]
                 )
                 tang = kappa[:, None] * _cross(_EZ[None], geo.normal)
                 lam[ridx] = tang * phi[:, :1] + geo.normal * phi[:, -1:]
-            else:
+            elif lam is not None:
                 lam[ridx] = ((rot @ geo.frames)[:, :, self.comp] @ phi[:, :, None])[:, :, 0]
         return points, frames, lam
 
@@ -753,6 +757,7 @@ class RollingModel(EquilibriumModel):
         if not (self.planar_exact and self._roll_idx.size):
             return state.phi
         _, frames, lam = self._current(state)
+        assert lam is not None
         fw = (state.rotation @ frames)[:, :, self.comp]  # (n, 3, m)
         return np.asarray((lam[:, None, :] @ fw)[:, 0, :])
 
@@ -784,7 +789,7 @@ class RollingModel(EquilibriumModel):
             if cached_state is state:
                 return anchored
         anchor = self._anchor_of(state)
-        points, frames, _ = self._current(state)
+        points, frames, _ = self._current(state, forces=False)
         tips = anchor.tip_points.copy()
         slip = anchor.slip.copy()
         rot, o = state.rotation, state.position
@@ -856,7 +861,8 @@ class RollingModel(EquilibriumModel):
             radius = self.radius[ridx]
             dn = rot @ geo.sc.normal_derivative @ rot.T  # ∂n/∂p, world
             points[ridx] = pn + radius[:, None] * normal
-            arm_x = skew_stack(pn - o) @ b_rot - b_lin  # (r, 3, mo)
+            s_po = skew_stack(pn - o)  # [p − o]×
+            arm_x = s_po @ b_rot - b_lin  # (r, 3, mo)
             # normal row: r − d − cs_n (φ_n − φ₀n)
             rows[ridx, -1] = radius - geo.sc.distance - self.cs[ridx, -1] * dphi[ridx, -1]
             tq_rows[ridx, -1] = (normal[:, None, :] @ jn)[:, 0, :]
@@ -899,12 +905,13 @@ class RollingModel(EquilibriumModel):
                 h_lam = g_o @ dn if self.space.is_planar else rot @ g_o @ rot.T @ dn
                 dirs[ridx], h[ridx] = fw, h_lam
                 # the couple τ = r n × λ and its derivatives (see _Accumulator.torque)
-                tau = radius[:, None] * _cross(normal, lam_r)
-                mw = radius[:, None, None] * (-skew_stack(lam_r) @ dn + skew_stack(normal) @ h_lam)
-                dth = mw @ skew_stack(pn - o) + radius[:, None, None] * skew_stack(
-                    _cross(lam_r, normal)
-                )
-                dfc = radius[:, None, None] * skew_stack(normal) @ fw
+                lxn = _cross(lam_r, normal)  # λ × n = −(n × λ) exactly
+                tau = radius[:, None] * -lxn
+                s_n = skew_stack(normal)
+                rad3 = radius[:, None, None]
+                mw = rad3 * (-skew_stack(lam_r) @ dn + s_n @ h_lam)
+                dth = mw @ s_po + rad3 * skew_stack(lxn)
+                dfc = rad3 * s_n @ fw
                 couple = (tau, mw @ jn, -mw, dth, dfc)
                 rows[ridx, :-1] += anchor.slip[ridx]
                 # minus the rolling drift G of the anchored pair (second order, see
@@ -928,7 +935,7 @@ class RollingModel(EquilibriumModel):
                 a3 = (th @ sd) @ (np.eye(3) + rdn)
                 a1 = th @ (-skew_stack(uf) @ _jlog3_left_stack(rel_f))
                 tq_rows[ridx, :-1] -= a1 @ jw[ridx] + (th @ saf) @ jp_a[ridx] - a3 @ jn
-                dc_dth = rdn @ skew_stack(pn - o) - radius[:, None, None] * skew_stack(normal)
+                dc_dth = rdn @ s_po - rad3 * s_n
                 b1 = th @ (sd @ rdn - sao)
                 b2 = th @ (
                     -sd @ dc_dth
