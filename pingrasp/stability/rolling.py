@@ -274,6 +274,12 @@ class RollingModel(EquilibriumModel):
         #: exact: the continuation then corrects every point to the final tolerance
         self.path_dependent = bool(np.any(self.rolls)) and not self.planar_exact
         self._roll_idx = np.flatnonzero(self.rolls)
+        self._n_roll = int(self._roll_idx.size)
+        #: selects the rolling contacts: a slice when every contact rolls (views, no
+        #: copies; the same numbers), else their indices
+        self._roll_sel: slice | NDArray[np.intp] = (
+            slice(None) if self._n_roll == len(self.rolls) else self._roll_idx
+        )
         # the last few results (a path alternates between a few states: the anchor of the
         # corrector, the point it found, the points of an event location)
         self._kin_cache: list[tuple[bytes, tuple[Array, Array, Array]]] = []
@@ -698,7 +704,7 @@ class RollingModel(EquilibriumModel):
             if cached_key == key:
                 return cached_geo
         rotf, trans, jac = self._tip_kinematics(q)
-        ridx = self._roll_idx
+        ridx = self._roll_sel
         pn, jn = self._points(rotf[ridx], trans[ridx], jac[ridx], self.centres[ridx])
         y = (pn - o) @ rot  # centres in the object frame, Rᵀ (p − o)
         sc = sphere_contacts(self.shape, y)
@@ -728,8 +734,8 @@ class RollingModel(EquilibriumModel):
         lam = None
         if forces:
             lam = ((rot @ anchor.frames)[:, :, self.comp] @ state.phi[:, :, None])[:, :, 0]
-        ridx = self._roll_idx
-        if ridx.size:
+        ridx = self._roll_sel
+        if self._n_roll:
             geo = self._geometry(state)
             points[ridx] = geo.sc.point
             frames[ridx] = geo.frames
@@ -762,7 +768,12 @@ class RollingModel(EquilibriumModel):
         return np.asarray((lam[:, None, :] @ fw)[:, 0, :])
 
     def _planar_slips(
-        self, state: State, anchor: RollingAnchor, ridx: NDArray[np.intp], y: Array, rotf: Array
+        self,
+        state: State,
+        anchor: RollingAnchor,
+        ridx: slice | NDArray[np.intp],
+        y: Array,
+        rotf: Array,
     ) -> Array:
         """:meth:`_planar_slip` of the rolling contacts ``ridx`` [m], shape (r,)."""
         rc = self._circle_radius
@@ -794,8 +805,8 @@ class RollingModel(EquilibriumModel):
         slip = anchor.slip.copy()
         rot, o = state.rotation, state.position
         rotf, trans, jac = self._tip_kinematics(state.q)
-        ridx = self._roll_idx
-        if ridx.size:
+        ridx = self._roll_sel
+        if self._n_roll:
             geo = self._geometry(state)
             n_w = frames[ridx][:, :, 2] @ rot.T
             rf = rotf[ridx]
@@ -853,9 +864,9 @@ class RollingModel(EquilibriumModel):
         h = np.zeros((n, 3, 3))
         local = anchor.tip_points.copy()  # x in the tip frame (coupled joint Hessians)
         points = big_p.copy()
-        ridx = self._roll_idx
+        ridx = self._roll_sel
         couple: tuple[Array, Array | None, Array | None, Array | None, Array] | None = None
-        if ridx.size:
+        if self._n_roll:
             geo = self._geometry(state)
             pn, jn, normal = geo.pn, geo.jn, geo.normal
             radius = self.radius[ridx]
@@ -875,7 +886,7 @@ class RollingModel(EquilibriumModel):
                 yy = geo.y
                 rho = np.hypot(yy[:, 0], yy[:, 1])
                 v = ((rc + radius) / rho)[:, None] * _cross(_EZ[None], normal)
-                hess_a = np.zeros((ridx.size, 3, 3))
+                hess_a = np.zeros((self._n_roll, 3, 3))
                 xy, d2 = 2 * yy[:, 0] * yy[:, 1], yy[:, 1] ** 2 - yy[:, 0] ** 2
                 rho4 = rho**4
                 hess_a[:, 0, 0], hess_a[:, 0, 1] = xy / rho4, d2 / rho4
@@ -883,7 +894,7 @@ class RollingModel(EquilibriumModel):
                 ha = (rc + radius)[:, None, None] * (rot @ hess_a @ rot.T)
                 dirs[ridx] = np.stack([v, normal], axis=2)
                 h[ridx] = phi_r[:, -1, None, None] * dn - phi_r[:, 0, None, None] * ha
-                arm = np.zeros((ridx.size, 3, m))
+                arm = np.zeros((self._n_roll, 3, m))
                 arm[:, 2, 0] = radius
                 couple = (radius[:, None] * _EZ[None] * phi_r[:, :1], None, None, None, arm)
                 slip = self._planar_slips(state, anchor, ridx, yy, rotf[ridx])
@@ -899,7 +910,7 @@ class RollingModel(EquilibriumModel):
                 grad = geo.frame_grad
                 if grad is None:  # planar: the frame is built in world axes
                     grad = frame_derivatives(normal)
-                sphi = np.zeros((ridx.size, 3))
+                sphi = np.zeros((self._n_roll, 3))
                 sphi[:, self.comp] = phi_r
                 g_o = np.einsum("kacj,kc->kaj", grad, sphi)
                 h_lam = g_o @ dn if self.space.is_planar else rot @ g_o @ rot.T @ dn
@@ -979,13 +990,13 @@ class RollingModel(EquilibriumModel):
         txf[3:] = (sk @ dirs).transpose(1, 0, 2).reshape(3, n * m)
         if couple is not None:
             tau, dq, do, dth, dfc = couple
-            nr = ridx.size
+            nr = self._n_roll
             jw_r = jw[ridx]
             big_jw = jw_r.reshape(3 * nr, nv)
             rq = rq + tau.ravel() @ big_jw
             fm[3:] += tau.sum(axis=0)
             if self.coupled:
-                for i, k in enumerate(map(int, ridx)):
+                for i, k in enumerate(map(int, self._roll_idx)):
                     hq += self.torque_hessian(state.q, k, jw[k], tau[i])
             else:  # entry (i, j): τ·(w_j × w_i) when joint j is before joint i
                 m1 = (jw_r.transpose(0, 2, 1) @ skew_stack(tau) @ jw_r).sum(axis=0)
