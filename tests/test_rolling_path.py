@@ -133,9 +133,9 @@ def test_default_path_equals_a_fine_path_on_the_shipped_allegro_example() -> Non
 
 
 def test_frames_and_derivatives_at_once_equal_the_separate_functions() -> None:
-    """``contact_frames_and_derivatives`` (the 3D geometry of every evaluation): the frames
-    are bit for bit those of ``contact_frames``, the derivatives those of
-    ``frame_derivatives`` to round-off, also with a normal along ±z (the other axis)."""
+    """``contact_frames_and_derivatives`` (the 3D geometry of every evaluation, in closed
+    form) equals ``contact_frames`` and ``frame_derivatives`` to round-off, also with a
+    normal along ±z (the other reference axis)."""
     from pingrasp.model.contact_kinematics import (
         contact_frames,
         contact_frames_and_derivatives,
@@ -147,5 +147,5 @@ def test_frames_and_derivatives_at_once_equal_the_separate_functions() -> None:
     n /= np.linalg.norm(n, axis=1)[:, None]
     for normals in (n, np.vstack([n, [[0.0, 0.0, -1.0]]])):
         frames, grad = contact_frames_and_derivatives(normals)
-        np.testing.assert_array_equal(frames, contact_frames(normals))
+        np.testing.assert_allclose(frames, contact_frames(normals), rtol=0, atol=1e-15)
         np.testing.assert_allclose(grad, frame_derivatives(normals), rtol=0, atol=1e-14)

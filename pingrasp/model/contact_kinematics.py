@@ -263,28 +263,33 @@ _SKEW_BASIS[2, 1], _SKEW_BASIS[1, 2], _SKEW_BASIS[2, 3] = -1.0, 1.0, 1.0
 _SKEW_BASIS[0, 5], _SKEW_BASIS[1, 6], _SKEW_BASIS[0, 7] = -1.0, -1.0, 1.0
 
 
+#: ``u = e_z × n`` is ``n @ _EZ_CROSS`` and ``w = (n_x, n_y, 0)`` is ``n @ _XY`` (exact).
+_EZ_CROSS = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+_XY = np.diag([1.0, 1.0, 0.0])
+
+
 def contact_frames_and_derivatives(normals: Array) -> tuple[Array, Array]:
     """:func:`contact_frames` and :func:`frame_derivatives` of unit normals (k, 3) at once.
 
-    The frames are the same numbers as :func:`contact_frames` (the same operations); the
-    derivatives equal :func:`frame_derivatives` to round-off, in closed form for
-    ``e = e_z``: with ``u = e × n = (−n_y, n_x, 0)``, ``ρ = |u|``, ``t1 = u / ρ`` and
-    ``w = t1 × e = (n_x, n_y, 0) / ρ``, ``∂t1/∂n = ([e]× − t1 wᵀ) / ρ`` and
-    ``∂t2/∂n = −[t1]× + [n]× ∂t1/∂n``. Shapes (k, 3, 3) and (k, 3, 3, 3).
+    Closed form for ``e = e_z`` (the general functions where some normal is along ±z):
+    ``u = e × n = (−n_y, n_x, 0)``, ``ρ = |u|``, ``t1 = u / ρ``,
+    ``t2 = n × t1 = (−n_z n_x, −n_z n_y, ρ²) / ρ``, and with ``w = t1 × e = (n_x, n_y, 0) / ρ``
+    ``∂t1/∂n = ([e]× − t1 wᵀ) / ρ``, ``∂t2/∂n = −[t1]× + [n]× ∂t1/∂n``; equal to the two
+    functions to round-off. Shapes (k, 3, 3) and (k, 3, 3, 3).
     """
     n = np.asarray(normals, dtype=float).reshape(-1, 3)
-    _, u, near = _reference_axes(n)
-    if near.any():  # (some normal along ±z: the general derivative)
+    rho2 = n[:, 0] * n[:, 0] + n[:, 1] * n[:, 1]
+    if (rho2 < 1e-18).any():  # (some normal along ±z: the other reference axis)
         return contact_frames(n), frame_derivatives(n)
-    norm = np.sqrt(np.einsum("ki,ki->k", u, u))
-    t1 = u / norm[:, None]
+    inv = 1.0 / np.sqrt(rho2)
+    t1 = (n @ _EZ_CROSS) * inv[:, None]
+    w = (n @ _XY) * inv[:, None]
     frames = np.empty((n.shape[0], 3, 3))
     frames[:, :, 0] = t1
-    frames[:, :, 1] = _cross(n, t1)
+    frames[:, :, 1] = -n[:, 2:3] * w
+    frames[:, 2, 1] = rho2 * inv
     frames[:, :, 2] = n
-    w = np.zeros_like(t1)
-    w[:, 0], w[:, 1] = t1[:, 1], -t1[:, 0]
-    dt1 = (_SKEW_EZ - t1[:, :, None] * w[:, None, :]) / norm[:, None, None]
+    dt1 = (_SKEW_EZ - t1[:, :, None] * w[:, None, :]) * inv[:, None, None]
     out = np.empty((n.shape[0], 3, 3, 3))
     out[:, :, 0, :] = dt1
     out[:, :, 1, :] = skew_stack(n) @ dt1 - skew_stack(t1)
