@@ -52,6 +52,7 @@ The first step of a path is as long as allowed, with a short Newton budget (issu
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -65,7 +66,7 @@ from ..exceptions import SolverError
 from ..model.collision import CollisionChecker, check_no_collision
 from ..model.grasp import Grasp
 from ..model.soft_contact import is_soft, join_components
-from ..model.torque import limited_joints, torque_limits, torque_margins
+from ..model.torque import limited_joints, torque_limits
 from .model import EquilibriumModel, Evaluation, State
 from .options import SolverOptions, option
 from .result import StabilityResult
@@ -168,6 +169,55 @@ class EquilibriumOptions(SolverOptions):
         return cls.parse(kwargs)
 
 
+#: (an empty event block)
+_EMPTY = np.zeros(0)
+
+
+@dataclass(frozen=True)
+class _PathConstants:
+    """What every :class:`_Path` of one model shares (built once per model, see
+    :func:`_path_constants`): joint and torque limits of the moving dofs, the force
+    scale, the friction coefficients, the cone kind, the soft contacts."""
+
+    limits: tuple[Array, Array, NDArray[np.intp], Array]  # lo, hi, limited dofs, neutral q
+    limited: tuple[Array, Array, Array]  # lo, hi and neutral q of the limited dofs
+    force_scale: float
+    mu: Array
+    exact_cone: bool
+    soft: NDArray[np.bool_] | None  # soft-finger contacts (None: the model has no moments)
+    torque: tuple[Array, NDArray[np.intp], Array]  # limits (nv,), limited dofs, their limits
+
+
+def _path_constants(model: EquilibriumModel) -> _PathConstants:
+    """The :class:`_PathConstants` of ``model`` (cached on the model)."""
+    cached = model.solver_cache.get("path")
+    if isinstance(cached, _PathConstants):
+        return cached
+    grasp = model.grasp
+    lo, hi, limited, neutral = model.joint_limit_data()
+    force_scale = max(
+        float(np.max(np.abs(model.phi0))) if model.phi0.size else 0.0,
+        float(np.linalg.norm(grasp.base_load)),
+        1.0,
+    )
+    moving = np.array(sorted({i for f in model.fingers for i in f.v_indices}), dtype=int)
+    limits = torque_limits(grasp)
+    torque_idx = limited_joints(limits, moving)
+    # the model computes moments (soft fingers) when it overrides contact_moments
+    has_moments = type(model).contact_moments is not EquilibriumModel.contact_moments
+    out = _PathConstants(
+        limits=(lo, hi, limited, neutral),
+        limited=(lo[limited], hi[limited], neutral[limited]),
+        force_scale=force_scale,
+        mu=np.array([c.mu for c in grasp.contacts]),
+        exact_cone=grasp.cone == "exact" or model.m == 2,
+        soft=is_soft(grasp.contacts) if has_moments else None,
+        torque=(limits, torque_idx, limits[torque_idx]),
+    )
+    model.solver_cache["path"] = out
+    return out
+
+
 @dataclass
 class _Point:
     state: State
@@ -201,27 +251,22 @@ class _Path:
         self.r_alpha = model.load_derivative(d6)
         self.newton_total = 0
         self.evaluations = 0
-        lo, hi, self.limited, self._neutral = model.joint_limit_data()
-        self.lo, self.hi = lo, hi
-        self._lo_lim, self._hi_lim = lo[self.limited], hi[self.limited]
-        grasp = model.grasp
-        self.force_scale = max(
-            float(np.max(np.abs(model.phi0))) if model.phi0.size else 0.0,
-            float(np.linalg.norm(grasp.base_load)),
-            1.0,
-        )
+        fixed = _path_constants(model)  # (the same for every path of this model)
+        self.lo, self.hi, self.limited, self._neutral = fixed.limits
+        self._lo_lim, self._hi_lim, self._neutral_lim = fixed.limited
+        self.force_scale = fixed.force_scale
         self.sigma = np.ones(model.size + 1)
-        self.mu = np.array([c.mu for c in grasp.contacts])
-        self.exact_cone = grasp.cone == "exact" or model.m == 2
+        self._sigma_n = self.sigma[: model.size]
+        self.mu = fixed.mu
+        self.exact_cone = fixed.exact_cone
+        self._soft = fixed.soft
         self._negatives = 0
         self.limit_info: dict[str, Any] = {}
         self.rescue = False  # the last-resort retry of _follow (4x Newton budget) is on
         self.locate_failure = ""  # why the last event location failed
         self.last_failure = ""  # what the last failed corrector did not achieve
         # issue 15: torque limits of the moving dofs (events after the joint limits)
-        moving = np.array(sorted({i for f in model.fingers for i in f.v_indices}), dtype=int)
-        self.torque_limits = torque_limits(grasp)
-        self.torque_idx = limited_joints(self.torque_limits, moving)
+        self.torque_limits, self.torque_idx, self._torque_lim = fixed.torque
 
     # ------------------------------------------------------------ pieces
     def set_scales(self, point: _Point) -> None:
@@ -235,6 +280,7 @@ class _Path:
             sig[sl] = max(float(np.max(block)) if block.size else 0.0, floor)
         sig[-1] = f
         self.sigma = sig
+        self._sigma_n = sig[: self.model.size]
 
     @staticmethod
     def _solve(a: Array, b: Array) -> Array:
@@ -243,7 +289,7 @@ class _Path:
         (Small systems: NumPy's wrapper costs more than the factorisation.)
         """
         _, _, x, info = lapack.dgesv(a, b)
-        if info == 0 and np.isfinite(x.sum()):
+        if info == 0 and math.isfinite(x.sum()):
             return np.asarray(x)
         return np.asarray(np.linalg.lstsq(a, b, rcond=None)[0])
 
@@ -263,32 +309,33 @@ class _Path:
         model = self.model
         phi = model.contact_forces(state)  # in the current contact frames (rolling tips)
         if self.exact_cone:
-            tang = np.sqrt(np.sum(phi[:, :-1] ** 2, axis=1))
+            tang = np.sqrt((phi[:, :-1] ** 2).sum(axis=1))
             cones = (self.mu * phi[:, -1] - tang) / self.force_scale
         else:
             cones = model.grasp.cone_margins(phi.ravel()) / self.force_scale
-        moments = model.contact_moments(state)
-        if moments is not None:  # soft fingers: the elliptic coupled cone (docs/model.md)
-            soft = is_soft(model.grasp.contacts)
-            stacked = join_components(phi, moments, soft)
-            cones = model.grasp.cone_margins(stacked) / self.force_scale
+        if self._soft is not None:
+            moments = model.contact_moments(state)
+            if moments is not None:  # soft fingers: the elliptic coupled cone (docs/model.md)
+                stacked = join_components(phi, moments, self._soft)
+                cones = model.grasp.cone_margins(stacked) / self.force_scale
         if ev is None:
-            stab = np.array([np.inf])
+            stab: tuple[float] = (np.inf,)
         else:
             margin, self._negatives = model.stability_spectrum(ev.T)
-            stab = np.array([margin])
+            stab = (margin,)
         if self.limited.size:
             if model._vector_q:  # tangent coordinates are the joint values themselves
-                v = state.q[self.limited] - self._neutral[self.limited]
+                v = state.q[self.limited] - self._neutral_lim
             else:
                 v = model.hand.to_tangent(state.q)[self.limited]
             dist = np.minimum(v - self._lo_lim, self._hi_lim - v)
         else:
-            dist = np.zeros(0)
+            dist = _EMPTY
         if self.torque_idx.size or self.collision is not None:  # issue 15
             # servo torques τ = Kq (q_ref ⊖ q) within their limits; signed distances
+            # (torque_margins, with the limits of the dofs taken once)
             tau = -self.model.kq * model.joint_deflection(state)
-            torque = torque_margins(tau, self.torque_limits, self.torque_idx)
+            torque = 1.0 - np.abs(tau[self.torque_idx]) / self._torque_lim
             if self.collision is None:
                 return np.concatenate([cones, stab, dist, torque])
             gap = self.collision.margins(state.q, state.position, state.rotation)
@@ -339,7 +386,7 @@ class _Path:
         b = np.zeros(n + 1)
         b[-1] = 1.0
         t = self._solve(a, b)
-        return np.asarray(t / np.linalg.norm(t))
+        return np.asarray(t / math.sqrt(t.dot(t)))  # (np.linalg.norm's own formula)
 
     def correct(
         self,
@@ -376,7 +423,7 @@ class _Path:
             ev = model.evaluate(state, self.wrench(alpha))
             self.evaluations += 1
             self.newton_total += 1
-            if not np.isfinite(ev.r.sum()):
+            if not math.isfinite(ev.r.sum()):
                 self.last_failure = "the residual became NaN/inf"
                 return None
             if it > 2 and self._residual_converged(ev):
@@ -398,7 +445,7 @@ class _Path:
                 rhs[n] = -(alpha - alpha_fixed)
             step = self._solve(a, rhs)
             y = y + step
-            if float(np.max(np.abs(step / sig))) < (newton_tol or self.opts.newton_tol):
+            if float(np.abs(step / sig).max()) < (newton_tol or self.opts.newton_tol):
                 state = model.retract(anchor.state, y[:n])
                 if lazy:
                     events = self.events(state, ev)
@@ -422,8 +469,8 @@ class _Path:
         unknown; a residual below ``_RESIDUAL_TOL`` of it is an equilibrium to that
         relative accuracy.
         """
-        rows = np.max(np.abs(ev.T * self.sigma[None, : self.model.size]), axis=1)
-        return bool(np.all(np.abs(ev.r) <= _RESIDUAL_TOL * np.maximum(rows, 1e-300)))
+        rows = np.abs(ev.T * self._sigma_n).max(axis=1)
+        return bool((np.abs(ev.r) <= _RESIDUAL_TOL * np.maximum(rows, 1e-300)).all())
 
 
 def _event_info(path: _Path, index: int, pt: _Point) -> tuple[str, str | None, str | None]:

@@ -30,6 +30,7 @@ of the rigid constraints (compliant constraints eliminated) is positive definite
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -91,8 +92,8 @@ def _project(h: Array, a: Array) -> Array:
     if k < npr:
         qr, tau, _, info = lapack.dgeqrf(a.T)
         if info == 0:
-            diag = np.abs(np.diag(qr[:k, :k]))
-            if float(np.min(diag)) > 1e-10 * max(float(np.max(diag)), 1e-300):
+            diag = np.abs(qr.diagonal()[:k])
+            if float(diag.min()) > 1e-10 * max(float(diag.max()), 1e-300):
                 full = np.zeros((npr, npr))
                 full[:, :k] = qr
                 q, _, info = lapack.dorgqr(full, tau)
@@ -163,6 +164,9 @@ class EquilibriumModel:
         self._neg_cs_diag = -np.diag(self.cs.ravel())
         self._setup_fast_assembly()
         self._limit_data: tuple[Array, Array, NDArray[np.intp], Array] | None = None
+        #: what a solver derives from the model once (e.g. the equilibrium solver's limits
+        #: and scales of its paths, pingrasp.stability.equilibrium._path_constants)
+        self.solver_cache: dict[str, object] = {}
         self.inactive = np.zeros(self.n * self.m, dtype=bool)
         self.inactive_idx = np.zeros(0, dtype=int)
         rest = self.evaluate(self.initial_state(), np.zeros(6))
@@ -490,7 +494,7 @@ class EquilibriumModel:
         if hr.size == 0:
             return np.inf, 0
         eig, _, info = lapack.dsyevd(hr, compute_v=0)  # (LAPACK directly: small matrix)
-        if info != 0 or not np.isfinite(eig.sum()):
+        if info != 0 or not math.isfinite(eig.sum()):
             eig = np.linalg.eigvalsh(hr)
         return float(eig[0]), int(np.count_nonzero(eig < 0))
 
