@@ -115,6 +115,9 @@ _LAZY_SAFE = 0.1
 #: Newton iterations allowed to the long first step of a path (see _follow): a corrector
 #: that needs more starts the usual short steps instead.
 _BOLD_NEWTON = 5
+#: A Newton step (scaled) larger than this many times both the step before it and the
+#: arclength step means the corrector diverges: it gives up at once (see _Path.correct).
+_DIVERGING = 2.0
 #: Forward-difference step (scaled arclength) of the state-only event slopes.
 _SLOPE_STEP = 1e-6
 #: The step bound grows with α: ``max_step · max(1, _STEP_GROWTH · α / force scale)``, so
@@ -398,6 +401,7 @@ class _Path:
         newton_tol: float | None = None,
         lazy: bool = False,
         max_newton: int | None = None,
+        give_up: bool = False,
     ) -> _Point | None:
         """Newton corrector from ``anchor`` along ``tau`` by ``ds`` (or at fixed α).
 
@@ -407,6 +411,8 @@ class _Path:
         the cone and joint events, which depend on the state alone, are exact (used by the
         event location for the cone events; see :meth:`exact`). ``max_newton`` replaces
         the option's iteration budget (a tentative long step gives up early).
+        ``give_up``: a diverging Newton iteration (see ``_DIVERGING``) returns None at once
+        (a continuation step, which the caller shortens).
         """
         model = self.model
         n = model.size
@@ -415,6 +421,7 @@ class _Path:
         if alpha_fixed is not None:
             y[-1] = alpha_fixed - anchor.alpha
         budget = (max_newton or self.opts.max_newton) * (4 if self.rescue else 1)
+        last = np.inf  # the previous Newton step (scaled), to detect divergence
         if self.rescue and newton_tol is not None:
             newton_tol = 10.0 * newton_tol
         for it in range(1, budget + 1):
@@ -445,7 +452,8 @@ class _Path:
                 rhs[n] = -(alpha - alpha_fixed)
             step = self._solve(a, rhs)
             y = y + step
-            if float(np.abs(step / sig).max()) < (newton_tol or self.opts.newton_tol):
+            size = float(np.abs(step / sig).max())
+            if size < (newton_tol or self.opts.newton_tol):
                 state = model.retract(anchor.state, y[:n])
                 if lazy:
                     events = self.events(state, ev)
@@ -455,6 +463,15 @@ class _Path:
                 pt = self.point(state, anchor.alpha + y[-1], it)
                 pt.y = y
                 return pt
+            if give_up and it >= 2 and size > _DIVERGING * max(last, ds) and not self.rescue:
+                # Newton diverges (its step grows past the step before and the arclength
+                # step): give up now rather than after max_newton evaluations; the caller
+                # shortens the step (the last-resort retry of _follow lets it run)
+                self.last_failure = (
+                    f"Newton diverged (scaled steps {last:.3g} then {size:.3g} at iteration {it})"
+                )
+                return None
+            last = size
         self.last_failure = (
             f"Newton did not converge within max_newton = {self.opts.max_newton} iterations "
             f"{'(x4 on the retry) ' if self.rescue else ''}"
@@ -607,7 +624,14 @@ def _follow(
             # are corrected as tightly as the limit
             tol = opts.newton_tol if getattr(path.model, "path_dependent", False) else opts.path_tol
             new = path.correct(
-                anchor, tau, ds, guess=guess, newton_tol=tol, lazy=True, max_newton=budget
+                anchor,
+                tau,
+                ds,
+                guess=guess,
+                newton_tol=tol,
+                lazy=True,
+                max_newton=budget,
+                give_up=True,
             )
             if new is not None and new.y is not None:
                 # a corrector that lands far from its predictor may be on another branch
