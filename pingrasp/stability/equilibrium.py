@@ -115,9 +115,6 @@ _LAZY_SAFE = 0.1
 #: Newton iterations allowed to the long first step of a path (see _follow): a corrector
 #: that needs more starts the usual short steps instead.
 _BOLD_NEWTON = 5
-#: The next step is at most as long as the tangent turns by this angle [rad] at the
-#: curvature of the last step (a fraction of the continuity limit acos(_MIN_COS) ≈ 0.45).
-_TURN_TARGET = 0.6 * math.acos(_MIN_COS)
 #: A Newton step (scaled) larger than this many times both the step before it and the
 #: arclength step means the corrector diverges: it gives up at once (see _Path.correct).
 _DIVERGING = 2.0
@@ -750,21 +747,15 @@ def _follow(
         if new.alpha >= target - 1e-15 * max(1.0, target):
             return points, new, (None if alpha_end is not None else -1), steps
         kappa = (tau_new - tau) / ds_used
-        turn = math.acos(min(1.0, float(tau_new @ tau)))  # [rad] over this step
         tau = tau_new
         anchor = new
         aim = True
         if resume is not None:
             ds, resume = resume, None
-        else:
-            if new.newton <= 3:
-                ds = min(ds * 1.6, ds_cap)
-            elif new.newton >= 7:
-                ds *= 0.6
-            if turn * ds > _TURN_TARGET * ds_used:
-                # the tangent would turn past the continuity limit (_MIN_COS) in the next
-                # step at this curvature: a step that is then rejected costs a corrector
-                ds = _TURN_TARGET * ds_used / turn
+        elif new.newton <= 3:
+            ds = min(ds * 1.6, ds_cap)
+        elif new.newton >= 7:
+            ds *= 0.6
     if alpha_end is not None:
         raise SolverError(
             f"equilibrium: the base load ({alpha_end:.6g} N) was not settled within "
