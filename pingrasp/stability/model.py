@@ -202,8 +202,19 @@ class EquilibriumModel:
         self._frames_comp = np.ascontiguousarray(self.frames_o[:, :, self.comp])  # (n, 3, m)
         k, i, j = np.meshgrid(np.arange(n), np.arange(3), np.arange(m), indexing="ij")
         self._rc_idx = ((3 * k + i).ravel(), (m * k + j).ravel())
+        # (flat indices of the same entries: one 1-D scatter instead of a 2-D one)
+        self._rc_flat = np.ravel_multi_index(self._rc_idx, (3 * n, n * m))
         k, i, j = np.meshgrid(np.arange(n), np.arange(3), np.arange(3), indexing="ij")
         self._lx_idx = ((3 * k + i).ravel(), (3 * k + j).ravel())
+        self._lx_flat = np.ravel_multi_index(self._lx_idx, (3 * n, 3 * n))
+        self._bt = np.ascontiguousarray(self.B.T)
+        self._b_rot_t = np.ascontiguousarray(self.B[3:].T)
+        # an object basis that selects coordinates (planar: x, y, θz; spatial: all six):
+        # Bᵀ M B is then M[sel][:, sel] (the same numbers: products by 1 and sums of 0)
+        cols = np.argmax(self.B, axis=0)
+        unit = np.zeros_like(self.B)
+        unit[cols, np.arange(self.B.shape[1])] = 1.0
+        self._b_sel: Array | None = cols if np.array_equal(unit, self.B) else None
         s3 = np.tile(np.eye(3), (1, n))  # (3, 3n)
         b_lin, b_rot = self.B[:3], self.B[3:]
         self._bl_s3 = b_lin.T @ s3  # (mo, 3n)
@@ -328,25 +339,27 @@ class EquilibriumModel:
         """
         m, n, nv = self.m, self.n, self.nv
         sx, sq, sf = self.slices
-        b_rot = self.B[3:]
         p, jv, jw = self.kinematics(state.q)
-        rs = state.rotation @ self._frames_comp  # (n, 3, m) world contact axes
+        rotation, position = state.rotation, state.position
+        rs = rotation @ self._frames_comp  # (n, 3, m) world contact axes
         lam = (rs @ state.phi[:, :, None])[:, :, 0]  # (n, 3)
-        s = p - state.position
-        c = state.position + self.points_o @ state.rotation.T
+        s = p - position
+        c = position + self.points_o @ rotation.T
         lx = (lam @ self._skew_map).reshape(n, 3, 3)
         sxm = (s @ self._skew_map).reshape(n, 3, 3)
         big_jv = jv.reshape(3 * n, nv)
-        rc = np.zeros((3 * n, n * m))
-        rc[self._rc_idx] = rs.ravel()
-        lxd = np.zeros((3 * n, 3 * n))
-        lxd[self._lx_idx] = lx.ravel()
+        rc = np.zeros(3 * n * n * m)
+        rc[self._rc_flat] = rs.ravel()
+        rc = rc.reshape(3 * n, n * m)
+        lxd = np.zeros(9 * n * n)
+        lxd[self._lx_flat] = lx.ravel()
+        lxd = lxd.reshape(3 * n, 3 * n)
         lamv = lam.ravel()
         sx_row = sxm.transpose(1, 0, 2).reshape(3, 3 * n)
-        bg = self._bl_s3 + b_rot.T @ sx_row  # Bᵀ Gw, (mo, 3n)
+        bg = self._bl_s3 + self._b_rot_t @ sx_row  # Bᵀ Gw, (mo, 3n)
 
         r = np.empty(self.size)
-        t = np.zeros((self.size, self.size))
+        t = np.empty((self.size, self.size))  # (every block is set below)
         r[sq] = self.kq * self.joint_deflection(state) + lamv @ big_jv
         if self.coupled:  # Sᵀ H_full S, see Hand.contact_hessian_term
             hq = np.zeros((nv, nv))
@@ -365,13 +378,18 @@ class EquilibriumModel:
         t[sx, sq] = t_xq
         t[sq, sx] = t_xq.T
         total = np.asarray(wrench, dtype=float)
-        r[sx] = -(self.B.T @ total + bg @ lamv)
+        r[sx] = -(self._bt @ total + bg @ lamv)
         lsum = lx.sum(axis=0)
-        txx = np.zeros((6, 6))
+        txx = np.empty((6, 6))
+        txx[:3, :3] = 0.0
         txx[:3, 3:] = -lsum
         txx[3:, :3] = lsum
         txx[3:, 3:] = -sx_row @ lx.reshape(3 * n, 3)
-        t[sx, sx] = -self.B.T @ txx @ self.B
+        sel = self._b_sel
+        if sel is not None:
+            t[sx, sx] = -txx[sel][:, sel]
+        else:
+            t[sx, sx] = -self.B.T @ txx @ self.B
         t_xf = -bg @ rc
         t[sx, sf] = t_xf
         t[sf, sx] = t_xf.T
