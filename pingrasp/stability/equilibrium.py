@@ -115,6 +115,9 @@ _LAZY_SAFE = 0.1
 #: Newton iterations allowed to the long first step of a path (see _follow): a corrector
 #: that needs more starts the usual short steps instead.
 _BOLD_NEWTON = 5
+#: An iterate of the Brent location whose event value is below this fraction of the
+#: location tolerance times the bracket's secant slope is the root (see _brent_root).
+_ROOT_FTOL = 0.1
 #: A Newton step (scaled) larger than this many times both the step before it and the
 #: arclength step means the corrector diverges: it gives up at once (see _Path.correct).
 _DIVERGING = 2.0
@@ -994,13 +997,8 @@ def _locate(
                     )
                 s_root = _newton_root(path, at, tau, idx, f0, hi, float(f_hi), xtol, s_start)
             if s_root is None:
-                s_root = brentq(
-                    lambda s, i=idx: float(at(s).events[i]),
-                    0.0,
-                    hi,
-                    xtol=xtol,
-                    rtol=1e-15,
-                    maxiter=200,
+                s_root = _brent_root(
+                    lambda s, i=idx: float(at(s).events[i]), hi, float(f0), float(f_hi), xtol
                 )
             # the root must be a zero of a continuous event function, not a jump
             if abs(float(at(s_root).events[idx])) > _ROOT_JUMP * (f0 - f_hi) + 1e-300:
@@ -1020,6 +1018,37 @@ def _locate(
         final.events, np.where(np.arange(final.events.size) == best, 0, -np.inf)
     )
     return final, best
+
+
+class _RootFound(Exception):
+    """An iterate of :func:`_brent_root` close enough to the root (its ``s``)."""
+
+    def __init__(self, s: float) -> None:
+        super().__init__(s)
+        self.s = s
+
+
+def _brent_root(fun: Any, hi: float, f_lo: float, f_hi: float, xtol: float) -> float:
+    """Root of ``fun`` on ``[0, hi]`` (``fun(0) = f_lo > 0 > f_hi = fun(hi)``), Brent's method.
+
+    Brent's method stops when its bracket is below ``xtol``, which costs one more point
+    (a step of ``xtol`` to the other side of the root) after an iterate that is already
+    within it: here an iterate whose value is below ``_ROOT_FTOL · xtol`` times the
+    bracket's secant slope is taken at once (the root is then within a tenth of ``xtol``
+    of it while the event is this close to linear; issue 12, session 4).
+    """
+    ftol = _ROOT_FTOL * xtol * (f_lo - f_hi) / hi
+
+    def checked(s: float) -> float:
+        value = float(fun(s))
+        if 0.0 < s < hi and abs(value) <= ftol:
+            raise _RootFound(s)
+        return value
+
+    try:
+        return float(brentq(checked, 0.0, hi, xtol=xtol, rtol=1e-15, maxiter=200))
+    except _RootFound as found:
+        return found.s
 
 
 def _newton_root(
