@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from pingrasp.model.torque import torque_margins
 from pingrasp.paper.casestudy import TASK_DIRECTIONS, paper_grasp
 from pingrasp.stability import analyse
 from pingrasp.stability.equilibrium import (
@@ -20,7 +21,6 @@ from pingrasp.stability.equilibrium import (
     _Path,
     _path_constants,
 )
-from pingrasp.model.torque import torque_margins
 
 #: ``analyse`` of the paper hand at kp = 4 with its weight, the six task directions, by the
 #: code before session 4 (ec0de31): α_max [N] and mode.

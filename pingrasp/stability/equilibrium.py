@@ -181,9 +181,11 @@ _EMPTY = np.zeros(0)
 
 @dataclass(frozen=True)
 class _PathConstants:
-    """What every :class:`_Path` of one model shares (built once per model, see
-    :func:`_path_constants`): joint and torque limits of the moving dofs, the force
-    scale, the friction coefficients, the cone kind, the soft contacts."""
+    """What every :class:`_Path` of one model shares (see :func:`_path_constants`).
+
+    The joint and torque limits of the moving dofs, the force scale, the friction
+    coefficients, the cone kind, the soft contacts: built once per model.
+    """
 
     limits: tuple[Array, Array, NDArray[np.intp], Array]  # lo, hi, limited dofs, neutral q
     limited: tuple[Array, Array, Array]  # lo, hi and neutral q of the limited dofs

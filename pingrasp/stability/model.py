@@ -211,10 +211,10 @@ class EquilibriumModel:
         self._b_rot_t = np.ascontiguousarray(self.B[3:].T)
         # an object basis that selects coordinates (planar: x, y, θz; spatial: all six):
         # Bᵀ M B is then M[sel][:, sel] (the same numbers: products by 1 and sums of 0)
-        cols = np.argmax(self.B, axis=0)
+        cols = np.argmax(self.B, axis=0).astype(np.intp)
         unit = np.zeros_like(self.B)
         unit[cols, np.arange(self.B.shape[1])] = 1.0
-        self._b_sel: Array | None = cols if np.array_equal(unit, self.B) else None
+        self._b_sel: NDArray[np.intp] | None = cols if np.array_equal(unit, self.B) else None
         s3 = np.tile(np.eye(3), (1, n))  # (3, 3n)
         b_lin, b_rot = self.B[:3], self.B[3:]
         self._bl_s3 = b_lin.T @ s3  # (mo, 3n)
@@ -348,12 +348,12 @@ class EquilibriumModel:
         lx = (lam @ self._skew_map).reshape(n, 3, 3)
         sxm = (s @ self._skew_map).reshape(n, 3, 3)
         big_jv = jv.reshape(3 * n, nv)
-        rc = np.zeros(3 * n * n * m)
-        rc[self._rc_flat] = rs.ravel()
-        rc = rc.reshape(3 * n, n * m)
-        lxd = np.zeros(9 * n * n)
-        lxd[self._lx_flat] = lx.ravel()
-        lxd = lxd.reshape(3 * n, 3 * n)
+        rc_flat = np.zeros(3 * n * n * m)
+        rc_flat[self._rc_flat] = rs.ravel()
+        rc = rc_flat.reshape(3 * n, n * m)
+        lxd_flat = np.zeros(9 * n * n)
+        lxd_flat[self._lx_flat] = lx.ravel()
+        lxd = lxd_flat.reshape(3 * n, 3 * n)
         lamv = lam.ravel()
         sx_row = sxm.transpose(1, 0, 2).reshape(3, 3 * n)
         bg = self._bl_s3 + self._b_rot_t @ sx_row  # Bᵀ Gw, (mo, 3n)
