@@ -2,9 +2,11 @@
 
 A diverging Newton corrector of a continuation step gives up at once (the step it would
 have converged to lies far from its predictor and is rejected anyway), the data every path
-of a model shares is built once per model, and the limits are unchanged: the paper hand
-at kp = 4 (whose fold directions used to spend most evaluations in diverging correctors)
-against the values of the code before these changes (commit ec0de31).
+of a model shares is built once per model, a cone or joint-limit event is located by
+Newton on the equilibrium and the event together (with the event's exact gradient), and
+the limits are unchanged or closer to a tight-tolerance run: the paper hand at kp = 4
+(whose fold directions used to spend most evaluations in diverging correctors) against
+the values of the code before these changes (commit ec0de31).
 """
 
 from __future__ import annotations
@@ -76,7 +78,9 @@ def test_limits_are_those_of_the_code_before() -> None:
     results = analyse(grasp, TASK_DIRECTIONS)
     for res, (alpha, mode) in zip(results, KP4_REFERENCE, strict=True):
         assert res.mode == mode
-        assert res.alpha_max == pytest.approx(alpha, rel=1e-12)
+        # folds: the same to round-off; slips are located more precisely now (by Newton on
+        # the event, measured 2e-12 relative from before), within a tenth of tol = 1e-8
+        assert res.alpha_max == pytest.approx(alpha, rel=1e-12 if mode != "slip" else 1e-9)
     # the fold directions: fewer evaluations than before (105 and 104 at ec0de31)
     assert results[2].diagnostics["evaluations"] < 105
 
@@ -98,3 +102,48 @@ def test_path_constants_are_shared_by_the_paths_of_a_model() -> None:
     torque = torque_margins(tau, a.torque_limits, a.torque_idx)
     start = model.n + 1 + a.limited.size
     np.testing.assert_array_equal(events[start : start + torque.size], torque)
+
+
+# ------------------------------------------- the direct location of state-only events
+def test_event_gradients_match_finite_differences() -> None:
+    """The exact gradients of the cone and joint-limit events (the direct location's
+    Newton row) against central differences of the events along every increment."""
+    grasp = paper_grasp(weight=False)
+    solver = EquilibriumSolver(grasp)
+    model = solver.prepare().model
+    zero = np.zeros(6)
+    path = _Path(model, zero, zero, solver.opts)
+    rng = np.random.default_rng(1)
+    state = model.retract(model.initial_state(), 1e-2 * rng.standard_normal(model.size))
+    h = 1e-7
+    checked = 0
+    for idx in [*range(model.n), *range(model.n + 1, model.n + 1 + path.limited.size)]:
+        grad = path.event_gradient(idx, state)
+        assert grad is not None
+        fd = np.empty(model.size)
+        for j in range(model.size):
+            dz = np.zeros(model.size)
+            dz[j] = h
+            up = path.state_events(model.retract(state, dz))[idx]
+            down = path.state_events(model.retract(state, -dz))[idx]
+            fd[j] = (up - down) / (2 * h)
+        np.testing.assert_allclose(grad, fd, rtol=1e-6, atol=1e-6 * np.abs(fd).max())
+        checked += 1
+    assert checked == model.n + path.limited.size
+    # no exact gradient: the stability event (it needs the tangent matrix)
+    assert path.event_gradient(model.n, state) is None
+
+
+@pytest.mark.parametrize("weight", [True, False], ids=["weight", "no-weight"])
+def test_slip_limits_are_those_of_a_tight_run(weight: bool) -> None:
+    """The direct location (Newton on the equilibrium and the event together) puts a slip
+    at the tight-tolerance limit: measured 8e-15 (weight) and 2e-14 (no weight) relative,
+    where the search along the arclength (before session 4) was off by 1e-10 and 3e-10,
+    within its tolerance tol = 1e-8."""
+    grasp = paper_grasp(weight=weight)
+    default = analyse(grasp, TASK_DIRECTIONS)
+    tight = analyse(grasp, TASK_DIRECTIONS, tol=1e-12, newton_tol=1e-10)
+    for a, b in zip(default, tight, strict=True):
+        assert a.mode == b.mode
+        if a.mode == "slip":
+            assert a.alpha_max == pytest.approx(b.alpha_max, rel=1e-12)

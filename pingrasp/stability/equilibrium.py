@@ -273,6 +273,7 @@ class _Path:
         self.rescue = False  # the last-resort retry of _follow (4x Newton budget) is on
         self.locate_failure = ""  # why the last event location failed
         self.last_failure = ""  # what the last failed corrector did not achieve
+        self.direct_point: _Point | None = None  # the last point of _direct_root
         # issue 15: torque limits of the moving dofs (events after the joint limits)
         self.torque_limits, self.torque_idx, self._torque_lim = fixed.torque
 
@@ -349,6 +350,43 @@ class _Path:
             gap = self.collision.margins(state.q, state.position, state.rotation)
             return np.concatenate([cones, stab, dist, torque, gap])
         return np.concatenate([cones, stab, dist])
+
+    def event_gradient(self, idx: int, state: State) -> Array | None:
+        """Gradient of state-only event ``idx`` in the increments of :meth:`retract`, (N,).
+
+        Exact where the event is a simple function of the unknowns: the exact friction
+        cone of a contact whose forces are the multipliers themselves
+        (``μ φ_n − |φ_t|``, scaled) and the distance of a joint to its limit on vector
+        joints. None otherwise (e.g. rolling tips, pyramid cones, torque limits,
+        collisions; a cone at zero tangential force, where it is not differentiable).
+        """
+        model = self.model
+        n_c = model.n
+        out = np.zeros(model.size)
+        if idx < n_c:
+            if (
+                not self.exact_cone
+                or self._soft is not None
+                or type(model).contact_forces is not EquilibriumModel.contact_forces
+            ):
+                return None
+            phi = state.phi[idx]
+            tang = float(np.sqrt((phi[:-1] ** 2).sum()))
+            if tang <= 0.0:
+                return None
+            m = model.m
+            start = model.slices[2].start + idx * m
+            out[start : start + m - 1] = -phi[:-1] / (tang * self.force_scale)
+            out[start + m - 1] = self.mu[idx] / self.force_scale
+            return out
+        k = idx - n_c - 1
+        if 0 <= k < self.limited.size and model._vector_q:
+            dof = int(self.limited[k])
+            v = float(state.q[dof] - self._neutral[dof])
+            below = v - float(self._lo_lim[k]) <= float(self._hi_lim[k]) - v
+            out[model.slices[1].start + dof] = 1.0 if below else -1.0
+            return out
+        return None
 
     def slopes(self, pt: _Point, tan: Array) -> Array:
         """Derivatives of the events per unit scaled arclength along ``tan`` at ``pt``.
@@ -941,21 +979,22 @@ def _locate(
         # increments from *this* anchor (the anchor's own y refers to its predecessor)
         return np.zeros(tau.size) if c == 0.0 else cache[c].y
 
+    def guess_at(s: float) -> Array | None:
+        below = [c for c in cache if c < s]
+        above = [c for c in cache if c > s]
+        y_lo = increments(max(below)) if below else None
+        y_hi = increments(min(above)) if above else None
+        if y_lo is not None and y_hi is not None:
+            # interpolate between the bracketing solutions (exact on the arclength)
+            w = (s - max(below)) / (min(above) - max(below))
+            return np.asarray((1.0 - w) * y_lo + w * y_hi)
+        near = min(cache, key=lambda c: abs(c - s))
+        base = increments(near)
+        return None if base is None else np.asarray(base + (s - near) * tau * path.sigma)
+
     def at(s: float) -> _Point:
         if s not in cache:
-            below = [c for c in cache if c < s]
-            above = [c for c in cache if c > s]
-            y_lo = increments(max(below)) if below else None
-            y_hi = increments(min(above)) if above else None
-            guess: Array | None
-            if y_lo is not None and y_hi is not None:
-                # interpolate between the bracketing solutions (exact on the arclength)
-                w = (s - max(below)) / (min(above) - max(below))
-                guess = (1.0 - w) * y_lo + w * y_hi
-            else:
-                near = min(cache, key=lambda c: abs(c - s))
-                base = increments(near)
-                guess = None if base is None else base + (s - near) * tau * path.sigma
+            guess = guess_at(s)
             pt = path.correct(anchor, tau, s, guess=guess, lazy=lazy[0])
             if pt is None and guess is not None:
                 pt = path.correct(anchor, tau, s, lazy=lazy[0])
@@ -997,7 +1036,12 @@ def _locate(
                         float(new.slopes[idx]),
                         ds,
                     )
-                s_root = _newton_root(path, at, tau, idx, f0, hi, float(f_hi), xtol, s_start)
+                s_first = hi * f0 / (f0 - f_hi) if s_start is None else s_start
+                s_root = _direct_root(path, anchor, tau, idx, guess_at(s_first), hi)
+                if s_root is not None and path.direct_point is not None:
+                    cache[s_root] = path.direct_point
+                else:
+                    s_root = _newton_root(path, at, tau, idx, f0, hi, float(f_hi), xtol, s_start)
             if s_root is None:
                 s_root = _brent_root(
                     lambda s, i=idx: float(at(s).events[i]), hi, float(f0), float(f_hi), xtol
@@ -1020,6 +1064,68 @@ def _locate(
         final.events, np.where(np.arange(final.events.size) == best, 0, -np.inf)
     )
     return final, best
+
+
+def _direct_root(
+    path: _Path, anchor: _Point, tau: Array, idx: int, guess: Array | None, hi: float
+) -> float | None:
+    """Root of a state-only event on ``(0, hi)`` by Newton on the equilibrium and the event.
+
+    The unknowns (state increments from ``anchor`` and α) solve ``r = 0`` and
+    ``g_idx(state) = 0`` together, with the event's exact gradient
+    (:meth:`_Path.event_gradient`) in the place of the arclength equation: one model
+    evaluation per iteration, quadratic convergence from the cubic Hermite start, instead
+    of a corrector on the arclength at each iterate of a root search along it (issue 12,
+    session 4). The point is corrected to ``newton_tol`` like every located limit; its
+    arclength ``s = τ · (y / σ)`` must lie inside the bracket, and the caller verifies it
+    as any root. None (the caller then searches along the arclength) when the event has
+    no exact gradient here, Newton does not converge within ``max_newton`` iterations or
+    the root leaves the bracket. The point is left in ``path.direct_point``.
+    """
+    if guess is None:
+        return None
+    model = path.model
+    n = model.size
+    sig = path.sigma
+    y = guess.copy()
+    tol = path.opts.newton_tol
+    last = np.inf
+    for it in range(1, path.opts.max_newton + 1):
+        state = model.retract(anchor.state, y[:n])
+        alpha = anchor.alpha + y[-1]
+        grad = path.event_gradient(idx, state)
+        if grad is None:
+            return None
+        ev = model.evaluate(state, path.wrench(alpha))
+        path.evaluations += 1
+        path.newton_total += 1
+        if not math.isfinite(ev.r.sum()):
+            return None
+        a = np.zeros((n + 1, n + 1))
+        a[:n, :n] = ev.T
+        a[:n, n] = path.r_alpha
+        a[n, :n] = grad
+        rhs = np.zeros(n + 1)
+        rhs[:n] = -ev.r
+        rhs[n] = -float(path.state_events(state)[idx])
+        step = path._solve(a, rhs)
+        y = y + step
+        size = float(np.abs(step / sig).max())
+        if size < tol:
+            s = float(tau @ (y / sig))
+            # inside the bracket, and near the curve between its ends (one branch)
+            if not 0.0 < s < hi or float(np.abs((y - guess) / sig).max()) > _MAX_JUMP * hi:
+                return None
+            state = model.retract(anchor.state, y[:n])
+            events = path.events(state, ev)
+            path.direct_point = _Point(
+                state, anchor.alpha + y[-1], ev, events, it, y, path._negatives, False
+            )
+            return s
+        if size > _DIVERGING * last:
+            return None
+        last = size
+    return None
 
 
 class _RootFound(Exception):
