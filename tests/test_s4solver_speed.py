@@ -106,8 +106,9 @@ def test_path_constants_are_shared_by_the_paths_of_a_model() -> None:
 
 # ------------------------------------------- the direct location of state-only events
 def test_event_gradients_match_finite_differences() -> None:
-    """The exact gradients of the cone and joint-limit events (the direct location's
-    Newton row) against central differences of the events along every increment."""
+    """The exact gradients of the cone, joint-limit and torque-limit events (the direct
+    location's Newton row) against central differences of the events along every
+    increment."""
     grasp = paper_grasp(weight=False)
     solver = EquilibriumSolver(grasp)
     model = solver.prepare().model
@@ -117,7 +118,9 @@ def test_event_gradients_match_finite_differences() -> None:
     state = model.retract(model.initial_state(), 1e-2 * rng.standard_normal(model.size))
     h = 1e-7
     checked = 0
-    for idx in [*range(model.n), *range(model.n + 1, model.n + 1 + path.limited.size)]:
+    n_state = path.limited.size + path.torque_idx.size  # joint limits, then torque limits
+    assert path.torque_idx.size  # (the paper hand's servos have effort limits)
+    for idx in [*range(model.n), *range(model.n + 1, model.n + 1 + n_state)]:
         grad = path.event_gradient(idx, state)
         assert grad is not None
         fd = np.empty(model.size)
@@ -129,7 +132,7 @@ def test_event_gradients_match_finite_differences() -> None:
             fd[j] = (up - down) / (2 * h)
         np.testing.assert_allclose(grad, fd, rtol=1e-6, atol=1e-6 * np.abs(fd).max())
         checked += 1
-    assert checked == model.n + path.limited.size
+    assert checked == model.n + n_state
     # no exact gradient: the stability event (it needs the tangent matrix)
     assert path.event_gradient(model.n, state) is None
 

@@ -13,9 +13,12 @@ Path following on the exact model (:mod:`pingrasp.stability.model`):
    to its limits, then (issue 15) each servo's torque margin ``1 − |τ|/τ̄``
    (:mod:`pingrasp.model.torque`) and, with ``collisions``, the signed distance of each
    checked pair of bodies (:mod:`pingrasp.model.collision`). The first event that
-   changes sign is located on the arclength (a safeguarded Newton iteration for the
-   state-only events, Brent's method for the stability margin), so ``alpha_max`` is
-   found to a relative tolerance (default 1e-8), not just "the last step that passed".
+   changes sign is located: a cone, joint or torque limit by Newton on the equilibrium
+   and the event together (the event's exact gradient in place of the arclength
+   equation, :func:`_direct_root`), with a safeguarded Newton iteration on the
+   arclength as the fallback (and for collisions); the stability margin by Brent's
+   method on the arclength. So ``alpha_max`` is found to a relative tolerance (default
+   1e-8), not just "the last step that passed".
 
 No silent branch jumps (issue 12). Every step is checked for continuity before it is
 accepted: the corrected point must lie near its predictor, the unit tangent may turn by at
@@ -47,6 +50,9 @@ evaluation; the stability margin's secant): the next step is aimed just past the
 predicted root, so a limit is bracketed in one step instead of being approached by
 halving margins, and the event location starts from the cubic Hermite root of the step.
 The first step of a path is as long as allowed, with a short Newton budget (issue 12).
+A continuation corrector whose Newton steps grow gives up at once (the point it would
+reach lies far from its predictor and is rejected anyway), and the data every path of a
+model shares (limits, scales) is built once per model (issue 12, session 4).
 """
 
 from __future__ import annotations
@@ -356,9 +362,10 @@ class _Path:
 
         Exact where the event is a simple function of the unknowns: the exact friction
         cone of a contact whose forces are the multipliers themselves
-        (``μ φ_n − |φ_t|``, scaled) and the distance of a joint to its limit on vector
-        joints. None otherwise (e.g. rolling tips, pyramid cones, torque limits,
-        collisions; a cone at zero tangential force, where it is not differentiable).
+        (``μ φ_n − |φ_t|``, scaled), and on vector joints the distance of a joint to its
+        limit and a servo's torque margin. None otherwise (e.g. rolling tips, pyramid
+        cones, collisions; a cone at zero tangential force or a servo at zero torque,
+        where the event is not differentiable).
         """
         model = self.model
         n_c = model.n
@@ -380,13 +387,23 @@ class _Path:
             out[start + m - 1] = self.mu[idx] / self.force_scale
             return out
         k = idx - n_c - 1
-        if 0 <= k < self.limited.size and model._vector_q:
+        if not model._vector_q or k < 0:
+            return None
+        if k < self.limited.size:
             dof = int(self.limited[k])
             v = float(state.q[dof] - self._neutral[dof])
             below = v - float(self._lo_lim[k]) <= float(self._hi_lim[k]) - v
             out[model.slices[1].start + dof] = 1.0 if below else -1.0
             return out
-        return None
+        k -= self.limited.size
+        if k < self.torque_idx.size:  # 1 − |τ|/τ̄ with τ = −Kq (q − q_ref)
+            dof = int(self.torque_idx[k])
+            tau = float(-model.kq[dof] * (state.q[dof] - model.q_ref[dof]))
+            if tau == 0.0:
+                return None
+            out[model.slices[1].start + dof] = np.sign(tau) * model.kq[dof] / self._torque_lim[k]
+            return out
+        return None  # collisions
 
     def slopes(self, pt: _Point, tan: Array) -> Array:
         """Derivatives of the events per unit scaled arclength along ``tan`` at ``pt``.
