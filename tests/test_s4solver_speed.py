@@ -150,3 +150,30 @@ def test_slip_limits_are_those_of_a_tight_run(weight: bool) -> None:
         assert a.mode == b.mode
         if a.mode == "slip":
             assert a.alpha_max == pytest.approx(b.alpha_max, rel=1e-12)
+
+
+# ------------------------------------------------ the early stop of lazy path points
+def test_quadratic_estimate_stops_a_path_corrector_one_evaluation_early() -> None:
+    """A lazy path point stops when Newton's quadratic convergence predicts an error below
+    the tolerance after the step just taken: one evaluation less for (nearly) the same
+    point, well inside path_tol of the fully converged one."""
+    grasp = paper_grasp(weight=True)
+    solver = EquilibriumSolver(grasp)
+    prep = solver.prepare()
+    assert prep.reference is not None
+    d6 = grasp.space.object_basis @ np.asarray(TASK_DIRECTIONS[1])
+    out = {}
+    for estimate in (False, True):
+        path = _Path(prep.model, np.asarray(grasp.base_load, dtype=float), d6, solver.opts)
+        start = path.point(prep.reference.state, 0.0)
+        path.set_scales(start)
+        tau0 = np.zeros(prep.model.size + 1)
+        tau0[-1] = 1.0
+        tau = path.tangent(start, tau0)
+        before = path.evaluations
+        pt = path.correct(start, tau, 0.5, newton_tol=1e-4, lazy=True, estimate=estimate)
+        assert pt is not None and pt.y is not None
+        out[estimate] = (path.evaluations - before, pt.y / path.sigma)
+    (n_full, y_full), (n_early, y_early) = out[False], out[True]
+    assert n_early == n_full - 1
+    assert float(np.max(np.abs(y_early - y_full))) < 1e-5  # scaled; path_tol is 1e-4

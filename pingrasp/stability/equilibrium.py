@@ -462,6 +462,7 @@ class _Path:
         lazy: bool = False,
         max_newton: int | None = None,
         give_up: bool = False,
+        estimate: bool = False,
     ) -> _Point | None:
         """Newton corrector from ``anchor`` along ``tau`` by ``ds`` (or at fixed α).
 
@@ -472,7 +473,9 @@ class _Path:
         event location for the cone events; see :meth:`exact`). ``max_newton`` replaces
         the option's iteration budget (a tentative long step gives up early).
         ``give_up``: a diverging Newton iteration (see ``_DIVERGING``) returns None at once
-        (a continuation step, which the caller shortens).
+        (a continuation step, which the caller shortens). ``estimate`` (a lazy path point):
+        Newton also stops when the error its quadratic convergence predicts after this
+        step (``|Δ_k|³ / |Δ_{k−1}|²``) is below the tolerance, one evaluation earlier.
         """
         model = self.model
         n = model.size
@@ -513,7 +516,15 @@ class _Path:
             step = self._solve(a, rhs)
             y = y + step
             size = float(np.abs(step / sig).max())
-            if size < (newton_tol or self.opts.newton_tol):
+            tol = newton_tol or self.opts.newton_tol
+            quadratic = (
+                estimate
+                and lazy
+                and it >= 2
+                and size < 0.1 * last
+                and size**3 < 0.1 * tol * last**2
+            )
+            if size < tol or quadratic:
                 state = model.retract(anchor.state, y[:n])
                 if lazy:
                     events = self.events(state, ev)
@@ -692,6 +703,7 @@ def _follow(
                 lazy=True,
                 max_newton=budget,
                 give_up=True,
+                estimate=not getattr(path.model, "path_dependent", False),
             )
             if new is not None and new.y is not None:
                 # a corrector that lands far from its predictor may be on another branch
