@@ -359,7 +359,7 @@ class EquilibriumModel:
         bg = self._bl_s3 + self._b_rot_t @ sx_row  # Bᵀ Gw, (mo, 3n)
 
         r = np.empty(self.size)
-        t = np.empty((self.size, self.size))  # (every block is set below)
+        t = np.zeros((self.size, self.size))  # (subclasses add rows: soft-finger moments)
         r[sq] = self.kq * self.joint_deflection(state) + lamv @ big_jv
         if self.coupled:  # Sᵀ H_full S, see Hand.contact_hessian_term
             hq = np.zeros((nv, nv))
