@@ -81,8 +81,10 @@ def test_limits_are_those_of_the_code_before() -> None:
         # folds: the same to round-off; slips are located more precisely now (by Newton on
         # the event, measured 2e-12 relative from before), within a tenth of tol = 1e-8
         assert res.alpha_max == pytest.approx(alpha, rel=1e-12 if mode != "slip" else 1e-9)
-    # the fold directions: fewer evaluations than before (105 and 104 at ec0de31)
-    assert results[2].diagnostics["evaluations"] < 105
+    # the fold directions: 104 evaluations at ec0de31 (first steps rejected for turning:
+    # the contact forces respond 20x less at the start than later); 27 with the floor of
+    # the force scales (_FORCE_FLOOR)
+    assert results[2].diagnostics["evaluations"] < 40
 
 
 def test_path_constants_are_shared_by_the_paths_of_a_model() -> None:

@@ -124,6 +124,12 @@ _BOLD_NEWTON = 5
 #: An iterate of the Brent location whose event value is below this fraction of the
 #: location tolerance times the bracket's secant slope is the root (see _brent_root).
 _ROOT_FTOL = 0.1
+#: The smallest scale of the contact-force unknowns, as a fraction of the force scale (see
+#: _Path.set_scales; it was 1e-9: a first-order response of 0.01 N/N at the start of a
+#: path then made a force change of 0.2 N count like 2 N of load). Measured: inactive
+#: (every response larger) on the paper hand at kp = 1.2 … 8 except kp = 4 with its
+#: weight, on Allegro and the issue's grasps; 0.5 would be active on all of them.
+_FORCE_FLOOR = 0.2
 #: A Newton step (scaled) larger than this many times both the step before it and the
 #: arclength step means the corrector diverges: it gives up at once (see _Path.correct).
 _DIVERGING = 2.0
@@ -285,11 +291,17 @@ class _Path:
 
     # ------------------------------------------------------------ pieces
     def set_scales(self, point: _Point) -> None:
-        """Scale the unknowns by their response to a unit-force change of α."""
+        """Scale the unknowns by their response to a unit-force change of α.
+
+        The contact forces are scaled by at least ``_FORCE_FLOOR`` of the force scale: a
+        grasp whose forces barely respond at the start of a path (and much more later,
+        e.g. the paper hand at kp = 4 under its weight) would otherwise have its arclength
+        dominated by them and its first steps rejected for turning (issue 12, session 4).
+        """
         v = self._solve(point.ev.T, -self.r_alpha)
         f = self.force_scale
         sig = np.ones(self.model.size + 1)
-        floors = (1e-9, 1e-9, 1e-9 * f)
+        floors = (1e-9, 1e-9, _FORCE_FLOOR * f)
         for sl, floor in zip(self.model.slices, floors, strict=True):
             block = np.abs(v[sl]) * f
             sig[sl] = max(float(np.max(block)) if block.size else 0.0, floor)
