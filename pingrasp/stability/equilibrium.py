@@ -13,9 +13,12 @@ Path following on the exact model (:mod:`pingrasp.stability.model`):
    to its limits, then (issue 15) each servo's torque margin ``1 − |τ|/τ̄``
    (:mod:`pingrasp.model.torque`) and, with ``collisions``, the signed distance of each
    checked pair of bodies (:mod:`pingrasp.model.collision`). The first event that
-   changes sign is located on the arclength (a safeguarded Newton iteration for the
-   state-only events, Brent's method for the stability margin), so ``alpha_max`` is
-   found to a relative tolerance (default 1e-8), not just "the last step that passed".
+   changes sign is located: a cone, joint or torque limit by Newton on the equilibrium
+   and the event together (the event's exact gradient in place of the arclength
+   equation, :func:`_direct_root`), with a safeguarded Newton iteration on the
+   arclength as the fallback (and for collisions); the stability margin by Brent's
+   method on the arclength. So ``alpha_max`` is found to a relative tolerance (default
+   1e-8), not just "the last step that passed".
 
 No silent branch jumps (issue 12). Every step is checked for continuity before it is
 accepted: the corrected point must lie near its predictor, the unit tangent may turn by at
@@ -47,11 +50,15 @@ evaluation; the stability margin's secant): the next step is aimed just past the
 predicted root, so a limit is bracketed in one step instead of being approached by
 halving margins, and the event location starts from the cubic Hermite root of the step.
 The first step of a path is as long as allowed, with a short Newton budget (issue 12).
+A continuation corrector whose Newton steps grow gives up at once (the point it would
+reach lies far from its predictor and is rejected anyway), and the data every path of a
+model shares (limits, scales) is built once per model (issue 12, session 4).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -65,7 +72,7 @@ from ..exceptions import SolverError
 from ..model.collision import CollisionChecker, check_no_collision
 from ..model.grasp import Grasp
 from ..model.soft_contact import is_soft, join_components
-from ..model.torque import limited_joints, torque_limits, torque_margins
+from ..model.torque import limited_joints, torque_limits
 from .model import EquilibriumModel, Evaluation, State
 from .options import SolverOptions, option
 from .result import StabilityResult
@@ -114,6 +121,18 @@ _LAZY_SAFE = 0.1
 #: Newton iterations allowed to the long first step of a path (see _follow): a corrector
 #: that needs more starts the usual short steps instead.
 _BOLD_NEWTON = 5
+#: An iterate of the Brent location whose event value is below this fraction of the
+#: location tolerance times the bracket's secant slope is the root (see _brent_root).
+_ROOT_FTOL = 0.1
+#: The smallest scale of the contact-force unknowns, as a fraction of the force scale (see
+#: _Path.set_scales; it was 1e-9: a first-order response of 0.01 N/N at the start of a
+#: path then made a force change of 0.2 N count like 2 N of load). Measured: inactive
+#: (every response larger) on the paper hand at kp = 1.2 … 8 except kp = 4 with its
+#: weight, on Allegro and the issue's grasps; 0.5 would be active on all of them.
+_FORCE_FLOOR = 0.2
+#: A Newton step (scaled) larger than this many times both the step before it and the
+#: arclength step means the corrector diverges: it gives up at once (see _Path.correct).
+_DIVERGING = 2.0
 #: Forward-difference step (scaled arclength) of the state-only event slopes.
 _SLOPE_STEP = 1e-6
 #: The step bound grows with α: ``max_step · max(1, _STEP_GROWTH · α / force scale)``, so
@@ -168,6 +187,57 @@ class EquilibriumOptions(SolverOptions):
         return cls.parse(kwargs)
 
 
+#: (an empty event block)
+_EMPTY = np.zeros(0)
+
+
+@dataclass(frozen=True)
+class _PathConstants:
+    """What every :class:`_Path` of one model shares (see :func:`_path_constants`).
+
+    The joint and torque limits of the moving dofs, the force scale, the friction
+    coefficients, the cone kind, the soft contacts: built once per model.
+    """
+
+    limits: tuple[Array, Array, NDArray[np.intp], Array]  # lo, hi, limited dofs, neutral q
+    limited: tuple[Array, Array, Array]  # lo, hi and neutral q of the limited dofs
+    force_scale: float
+    mu: Array
+    exact_cone: bool
+    soft: NDArray[np.bool_] | None  # soft-finger contacts (None: the model has no moments)
+    torque: tuple[Array, NDArray[np.intp], Array]  # limits (nv,), limited dofs, their limits
+
+
+def _path_constants(model: EquilibriumModel) -> _PathConstants:
+    """The :class:`_PathConstants` of ``model`` (cached on the model)."""
+    cached = model.solver_cache.get("path")
+    if isinstance(cached, _PathConstants):
+        return cached
+    grasp = model.grasp
+    lo, hi, limited, neutral = model.joint_limit_data()
+    force_scale = max(
+        float(np.max(np.abs(model.phi0))) if model.phi0.size else 0.0,
+        float(np.linalg.norm(grasp.base_load)),
+        1.0,
+    )
+    moving = np.array(sorted({i for f in model.fingers for i in f.v_indices}), dtype=int)
+    limits = torque_limits(grasp)
+    torque_idx = limited_joints(limits, moving)
+    # the model computes moments (soft fingers) when it overrides contact_moments
+    has_moments = type(model).contact_moments is not EquilibriumModel.contact_moments
+    out = _PathConstants(
+        limits=(lo, hi, limited, neutral),
+        limited=(lo[limited], hi[limited], neutral[limited]),
+        force_scale=force_scale,
+        mu=np.array([c.mu for c in grasp.contacts]),
+        exact_cone=grasp.cone == "exact" or model.m == 2,
+        soft=is_soft(grasp.contacts) if has_moments else None,
+        torque=(limits, torque_idx, limits[torque_idx]),
+    )
+    model.solver_cache["path"] = out
+    return out
+
+
 @dataclass
 class _Point:
     state: State
@@ -201,40 +271,43 @@ class _Path:
         self.r_alpha = model.load_derivative(d6)
         self.newton_total = 0
         self.evaluations = 0
-        lo, hi, self.limited, self._neutral = model.joint_limit_data()
-        self.lo, self.hi = lo, hi
-        self._lo_lim, self._hi_lim = lo[self.limited], hi[self.limited]
-        grasp = model.grasp
-        self.force_scale = max(
-            float(np.max(np.abs(model.phi0))) if model.phi0.size else 0.0,
-            float(np.linalg.norm(grasp.base_load)),
-            1.0,
-        )
+        fixed = _path_constants(model)  # (the same for every path of this model)
+        self.lo, self.hi, self.limited, self._neutral = fixed.limits
+        self._lo_lim, self._hi_lim, self._neutral_lim = fixed.limited
+        self.force_scale = fixed.force_scale
         self.sigma = np.ones(model.size + 1)
-        self.mu = np.array([c.mu for c in grasp.contacts])
-        self.exact_cone = grasp.cone == "exact" or model.m == 2
+        self._sigma_n = self.sigma[: model.size]
+        self.mu = fixed.mu
+        self.exact_cone = fixed.exact_cone
+        self._soft = fixed.soft
         self._negatives = 0
         self.limit_info: dict[str, Any] = {}
         self.rescue = False  # the last-resort retry of _follow (4x Newton budget) is on
         self.locate_failure = ""  # why the last event location failed
         self.last_failure = ""  # what the last failed corrector did not achieve
+        self.direct_point: _Point | None = None  # the last point of _direct_root
         # issue 15: torque limits of the moving dofs (events after the joint limits)
-        moving = np.array(sorted({i for f in model.fingers for i in f.v_indices}), dtype=int)
-        self.torque_limits = torque_limits(grasp)
-        self.torque_idx = limited_joints(self.torque_limits, moving)
+        self.torque_limits, self.torque_idx, self._torque_lim = fixed.torque
 
     # ------------------------------------------------------------ pieces
     def set_scales(self, point: _Point) -> None:
-        """Scale the unknowns by their response to a unit-force change of α."""
+        """Scale the unknowns by their response to a unit-force change of α.
+
+        The contact forces are scaled by at least ``_FORCE_FLOOR`` of the force scale: a
+        grasp whose forces barely respond at the start of a path (and much more later,
+        e.g. the paper hand at kp = 4 under its weight) would otherwise have its arclength
+        dominated by them and its first steps rejected for turning (issue 12, session 4).
+        """
         v = self._solve(point.ev.T, -self.r_alpha)
         f = self.force_scale
         sig = np.ones(self.model.size + 1)
-        floors = (1e-9, 1e-9, 1e-9 * f)
+        floors = (1e-9, 1e-9, _FORCE_FLOOR * f)
         for sl, floor in zip(self.model.slices, floors, strict=True):
             block = np.abs(v[sl]) * f
             sig[sl] = max(float(np.max(block)) if block.size else 0.0, floor)
         sig[-1] = f
         self.sigma = sig
+        self._sigma_n = sig[: self.model.size]
 
     @staticmethod
     def _solve(a: Array, b: Array) -> Array:
@@ -243,7 +316,7 @@ class _Path:
         (Small systems: NumPy's wrapper costs more than the factorisation.)
         """
         _, _, x, info = lapack.dgesv(a, b)
-        if info == 0 and np.isfinite(x.sum()):
+        if info == 0 and math.isfinite(x.sum()):
             return np.asarray(x)
         return np.asarray(np.linalg.lstsq(a, b, rcond=None)[0])
 
@@ -263,37 +336,86 @@ class _Path:
         model = self.model
         phi = model.contact_forces(state)  # in the current contact frames (rolling tips)
         if self.exact_cone:
-            tang = np.sqrt(np.sum(phi[:, :-1] ** 2, axis=1))
+            tang = np.sqrt((phi[:, :-1] ** 2).sum(axis=1))
             cones = (self.mu * phi[:, -1] - tang) / self.force_scale
         else:
             cones = model.grasp.cone_margins(phi.ravel()) / self.force_scale
-        moments = model.contact_moments(state)
-        if moments is not None:  # soft fingers: the elliptic coupled cone (docs/model.md)
-            soft = is_soft(model.grasp.contacts)
-            stacked = join_components(phi, moments, soft)
-            cones = model.grasp.cone_margins(stacked) / self.force_scale
+        if self._soft is not None:
+            moments = model.contact_moments(state)
+            if moments is not None:  # soft fingers: the elliptic coupled cone (docs/model.md)
+                stacked = join_components(phi, moments, self._soft)
+                cones = model.grasp.cone_margins(stacked) / self.force_scale
         if ev is None:
-            stab = np.array([np.inf])
+            stab: tuple[float] = (np.inf,)
         else:
             margin, self._negatives = model.stability_spectrum(ev.T)
-            stab = np.array([margin])
+            stab = (margin,)
         if self.limited.size:
             if model._vector_q:  # tangent coordinates are the joint values themselves
-                v = state.q[self.limited] - self._neutral[self.limited]
+                v = state.q[self.limited] - self._neutral_lim
             else:
                 v = model.hand.to_tangent(state.q)[self.limited]
             dist = np.minimum(v - self._lo_lim, self._hi_lim - v)
         else:
-            dist = np.zeros(0)
+            dist = _EMPTY
         if self.torque_idx.size or self.collision is not None:  # issue 15
             # servo torques τ = Kq (q_ref ⊖ q) within their limits; signed distances
+            # (torque_margins, with the limits of the dofs taken once)
             tau = -self.model.kq * model.joint_deflection(state)
-            torque = torque_margins(tau, self.torque_limits, self.torque_idx)
+            torque = 1.0 - np.abs(tau[self.torque_idx]) / self._torque_lim
             if self.collision is None:
                 return np.concatenate([cones, stab, dist, torque])
             gap = self.collision.margins(state.q, state.position, state.rotation)
             return np.concatenate([cones, stab, dist, torque, gap])
         return np.concatenate([cones, stab, dist])
+
+    def event_gradient(self, idx: int, state: State) -> Array | None:
+        """Gradient of state-only event ``idx`` in the increments of :meth:`retract`, (N,).
+
+        Exact where the event is a simple function of the unknowns: the exact friction
+        cone of a contact whose forces are the multipliers themselves
+        (``μ φ_n − |φ_t|``, scaled), and on vector joints the distance of a joint to its
+        limit and a servo's torque margin. None otherwise (e.g. rolling tips, pyramid
+        cones, collisions; a cone at zero tangential force or a servo at zero torque,
+        where the event is not differentiable).
+        """
+        model = self.model
+        n_c = model.n
+        out = np.zeros(model.size)
+        if idx < n_c:
+            if (
+                not self.exact_cone
+                or self._soft is not None
+                or type(model).contact_forces is not EquilibriumModel.contact_forces
+            ):
+                return None
+            phi = state.phi[idx]
+            tang = float(np.sqrt((phi[:-1] ** 2).sum()))
+            if tang <= 0.0:
+                return None
+            m = model.m
+            start = model.slices[2].start + idx * m
+            out[start : start + m - 1] = -phi[:-1] / (tang * self.force_scale)
+            out[start + m - 1] = self.mu[idx] / self.force_scale
+            return out
+        k = idx - n_c - 1
+        if not model._vector_q or k < 0:
+            return None
+        if k < self.limited.size:
+            dof = int(self.limited[k])
+            v = float(state.q[dof] - self._neutral[dof])
+            below = v - float(self._lo_lim[k]) <= float(self._hi_lim[k]) - v
+            out[model.slices[1].start + dof] = 1.0 if below else -1.0
+            return out
+        k -= self.limited.size
+        if k < self.torque_idx.size:  # 1 − |τ|/τ̄ with τ = −Kq (q − q_ref)
+            dof = int(self.torque_idx[k])
+            tau = float(-model.kq[dof] * (state.q[dof] - model.q_ref[dof]))
+            if tau == 0.0:
+                return None
+            out[model.slices[1].start + dof] = np.sign(tau) * model.kq[dof] / self._torque_lim[k]
+            return out
+        return None  # collisions
 
     def slopes(self, pt: _Point, tan: Array) -> Array:
         """Derivatives of the events per unit scaled arclength along ``tan`` at ``pt``.
@@ -339,7 +461,7 @@ class _Path:
         b = np.zeros(n + 1)
         b[-1] = 1.0
         t = self._solve(a, b)
-        return np.asarray(t / np.linalg.norm(t))
+        return np.asarray(t / math.sqrt(t.dot(t)))  # (np.linalg.norm's own formula)
 
     def correct(
         self,
@@ -351,6 +473,8 @@ class _Path:
         newton_tol: float | None = None,
         lazy: bool = False,
         max_newton: int | None = None,
+        give_up: bool = False,
+        estimate: bool = False,
     ) -> _Point | None:
         """Newton corrector from ``anchor`` along ``tau`` by ``ds`` (or at fixed α).
 
@@ -360,6 +484,10 @@ class _Path:
         the cone and joint events, which depend on the state alone, are exact (used by the
         event location for the cone events; see :meth:`exact`). ``max_newton`` replaces
         the option's iteration budget (a tentative long step gives up early).
+        ``give_up``: a diverging Newton iteration (see ``_DIVERGING``) returns None at once
+        (a continuation step, which the caller shortens). ``estimate`` (a lazy path point):
+        Newton also stops when the error its quadratic convergence predicts after this
+        step (``|Δ_k|³ / |Δ_{k−1}|²``) is below the tolerance, one evaluation earlier.
         """
         model = self.model
         n = model.size
@@ -368,6 +496,7 @@ class _Path:
         if alpha_fixed is not None:
             y[-1] = alpha_fixed - anchor.alpha
         budget = (max_newton or self.opts.max_newton) * (4 if self.rescue else 1)
+        last = np.inf  # the previous Newton step (scaled), to detect divergence
         if self.rescue and newton_tol is not None:
             newton_tol = 10.0 * newton_tol
         for it in range(1, budget + 1):
@@ -376,7 +505,7 @@ class _Path:
             ev = model.evaluate(state, self.wrench(alpha))
             self.evaluations += 1
             self.newton_total += 1
-            if not np.isfinite(ev.r.sum()):
+            if not math.isfinite(ev.r.sum()):
                 self.last_failure = "the residual became NaN/inf"
                 return None
             if it > 2 and self._residual_converged(ev):
@@ -398,7 +527,16 @@ class _Path:
                 rhs[n] = -(alpha - alpha_fixed)
             step = self._solve(a, rhs)
             y = y + step
-            if float(np.max(np.abs(step / sig))) < (newton_tol or self.opts.newton_tol):
+            size = float(np.abs(step / sig).max())
+            tol = newton_tol or self.opts.newton_tol
+            quadratic = (
+                estimate
+                and lazy
+                and it >= 2
+                and size < 0.1 * last
+                and size**3 < 0.1 * tol * last**2
+            )
+            if size < tol or quadratic:
                 state = model.retract(anchor.state, y[:n])
                 if lazy:
                     events = self.events(state, ev)
@@ -408,6 +546,15 @@ class _Path:
                 pt = self.point(state, anchor.alpha + y[-1], it)
                 pt.y = y
                 return pt
+            if give_up and it >= 2 and size > _DIVERGING * max(last, ds) and not self.rescue:
+                # Newton diverges (its step grows past the step before and the arclength
+                # step): give up now rather than after max_newton evaluations; the caller
+                # shortens the step (the last-resort retry of _follow lets it run)
+                self.last_failure = (
+                    f"Newton diverged (scaled steps {last:.3g} then {size:.3g} at iteration {it})"
+                )
+                return None
+            last = size
         self.last_failure = (
             f"Newton did not converge within max_newton = {self.opts.max_newton} iterations "
             f"{'(x4 on the retry) ' if self.rescue else ''}"
@@ -422,8 +569,8 @@ class _Path:
         unknown; a residual below ``_RESIDUAL_TOL`` of it is an equilibrium to that
         relative accuracy.
         """
-        rows = np.max(np.abs(ev.T * self.sigma[None, : self.model.size]), axis=1)
-        return bool(np.all(np.abs(ev.r) <= _RESIDUAL_TOL * np.maximum(rows, 1e-300)))
+        rows = np.abs(ev.T * self._sigma_n).max(axis=1)
+        return bool((np.abs(ev.r) <= _RESIDUAL_TOL * np.maximum(rows, 1e-300)).all())
 
 
 def _event_info(path: _Path, index: int, pt: _Point) -> tuple[str, str | None, str | None]:
@@ -560,7 +707,15 @@ def _follow(
             # are corrected as tightly as the limit
             tol = opts.newton_tol if getattr(path.model, "path_dependent", False) else opts.path_tol
             new = path.correct(
-                anchor, tau, ds, guess=guess, newton_tol=tol, lazy=True, max_newton=budget
+                anchor,
+                tau,
+                ds,
+                guess=guess,
+                newton_tol=tol,
+                lazy=True,
+                max_newton=budget,
+                give_up=True,
+                estimate=not getattr(path.model, "path_dependent", False),
             )
             if new is not None and new.y is not None:
                 # a corrector that lands far from its predictor may be on another branch
@@ -865,21 +1020,22 @@ def _locate(
         # increments from *this* anchor (the anchor's own y refers to its predecessor)
         return np.zeros(tau.size) if c == 0.0 else cache[c].y
 
+    def guess_at(s: float) -> Array | None:
+        below = [c for c in cache if c < s]
+        above = [c for c in cache if c > s]
+        y_lo = increments(max(below)) if below else None
+        y_hi = increments(min(above)) if above else None
+        if y_lo is not None and y_hi is not None:
+            # interpolate between the bracketing solutions (exact on the arclength)
+            w = (s - max(below)) / (min(above) - max(below))
+            return np.asarray((1.0 - w) * y_lo + w * y_hi)
+        near = min(cache, key=lambda c: abs(c - s))
+        base = increments(near)
+        return None if base is None else np.asarray(base + (s - near) * tau * path.sigma)
+
     def at(s: float) -> _Point:
         if s not in cache:
-            below = [c for c in cache if c < s]
-            above = [c for c in cache if c > s]
-            y_lo = increments(max(below)) if below else None
-            y_hi = increments(min(above)) if above else None
-            guess: Array | None
-            if y_lo is not None and y_hi is not None:
-                # interpolate between the bracketing solutions (exact on the arclength)
-                w = (s - max(below)) / (min(above) - max(below))
-                guess = (1.0 - w) * y_lo + w * y_hi
-            else:
-                near = min(cache, key=lambda c: abs(c - s))
-                base = increments(near)
-                guess = None if base is None else base + (s - near) * tau * path.sigma
+            guess = guess_at(s)
             pt = path.correct(anchor, tau, s, guess=guess, lazy=lazy[0])
             if pt is None and guess is not None:
                 pt = path.correct(anchor, tau, s, lazy=lazy[0])
@@ -921,15 +1077,15 @@ def _locate(
                         float(new.slopes[idx]),
                         ds,
                     )
-                s_root = _newton_root(path, at, tau, idx, f0, hi, float(f_hi), xtol, s_start)
+                s_first = hi * f0 / (f0 - f_hi) if s_start is None else s_start
+                s_root = _direct_root(path, anchor, tau, idx, guess_at(s_first), hi)
+                if s_root is not None and path.direct_point is not None:
+                    cache[s_root] = path.direct_point
+                else:
+                    s_root = _newton_root(path, at, tau, idx, f0, hi, float(f_hi), xtol, s_start)
             if s_root is None:
-                s_root = brentq(
-                    lambda s, i=idx: float(at(s).events[i]),
-                    0.0,
-                    hi,
-                    xtol=xtol,
-                    rtol=1e-15,
-                    maxiter=200,
+                s_root = _brent_root(
+                    lambda s, i=idx: float(at(s).events[i]), hi, float(f0), float(f_hi), xtol
                 )
             # the root must be a zero of a continuous event function, not a jump
             if abs(float(at(s_root).events[idx])) > _ROOT_JUMP * (f0 - f_hi) + 1e-300:
@@ -949,6 +1105,99 @@ def _locate(
         final.events, np.where(np.arange(final.events.size) == best, 0, -np.inf)
     )
     return final, best
+
+
+def _direct_root(
+    path: _Path, anchor: _Point, tau: Array, idx: int, guess: Array | None, hi: float
+) -> float | None:
+    """Root of a state-only event on ``(0, hi)`` by Newton on the equilibrium and the event.
+
+    The unknowns (state increments from ``anchor`` and α) solve ``r = 0`` and
+    ``g_idx(state) = 0`` together, with the event's exact gradient
+    (:meth:`_Path.event_gradient`) in the place of the arclength equation: one model
+    evaluation per iteration, quadratic convergence from the cubic Hermite start, instead
+    of a corrector on the arclength at each iterate of a root search along it (issue 12,
+    session 4). The point is corrected to ``newton_tol`` like every located limit; its
+    arclength ``s = τ · (y / σ)`` must lie inside the bracket, and the caller verifies it
+    as any root. None (the caller then searches along the arclength) when the event has
+    no exact gradient here, Newton does not converge within ``max_newton`` iterations or
+    the root leaves the bracket. The point is left in ``path.direct_point``.
+    """
+    if guess is None:
+        return None
+    model = path.model
+    n = model.size
+    sig = path.sigma
+    y = guess.copy()
+    tol = path.opts.newton_tol
+    last = np.inf
+    for it in range(1, path.opts.max_newton + 1):
+        state = model.retract(anchor.state, y[:n])
+        alpha = anchor.alpha + y[-1]
+        grad = path.event_gradient(idx, state)
+        if grad is None:
+            return None
+        ev = model.evaluate(state, path.wrench(alpha))
+        path.evaluations += 1
+        path.newton_total += 1
+        if not math.isfinite(ev.r.sum()):
+            return None
+        a = np.zeros((n + 1, n + 1))
+        a[:n, :n] = ev.T
+        a[:n, n] = path.r_alpha
+        a[n, :n] = grad
+        rhs = np.zeros(n + 1)
+        rhs[:n] = -ev.r
+        rhs[n] = -float(path.state_events(state)[idx])
+        step = path._solve(a, rhs)
+        y = y + step
+        size = float(np.abs(step / sig).max())
+        if size < tol:
+            s = float(tau @ (y / sig))
+            # inside the bracket, and near the curve between its ends (one branch)
+            if not 0.0 < s < hi or float(np.abs((y - guess) / sig).max()) > _MAX_JUMP * hi:
+                return None
+            state = model.retract(anchor.state, y[:n])
+            events = path.events(state, ev)
+            path.direct_point = _Point(
+                state, anchor.alpha + y[-1], ev, events, it, y, path._negatives, False
+            )
+            return s
+        if size > _DIVERGING * last:
+            return None
+        last = size
+    return None
+
+
+class _RootFound(Exception):
+    """An iterate of :func:`_brent_root` close enough to the root (its ``s``)."""
+
+    def __init__(self, s: float) -> None:
+        super().__init__(s)
+        self.s = s
+
+
+def _brent_root(fun: Any, hi: float, f_lo: float, f_hi: float, xtol: float) -> float:
+    """Root of ``fun`` on ``[0, hi]`` (``fun(0) = f_lo > 0 > f_hi = fun(hi)``), Brent's method.
+
+    Brent's method stops when its bracket is below ``xtol``, which costs one more point
+    (a step of ``xtol`` to the other side of the root) after an iterate that is already
+    within it: here an iterate whose value is below ``_ROOT_FTOL · xtol`` times the
+    bracket's secant slope is taken at once (the root is then within a tenth of ``xtol``
+    of it while the event is this close to linear; issue 12, session 4).
+    """
+    ftol = _ROOT_FTOL * xtol * (f_lo - f_hi) / hi
+
+    def checked(s: float) -> float:
+        value = float(fun(s))
+        if 0.0 < s < hi and abs(value) <= ftol:
+            raise _RootFound(s)
+        return value
+
+    try:
+        return float(brentq(checked, 0.0, hi, xtol=xtol, rtol=1e-15, maxiter=200))
+    except _RootFound as found:
+        return found.s
 
 
 def _newton_root(

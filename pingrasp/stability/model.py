@@ -30,6 +30,7 @@ of the rigid constraints (compliant constraints eliminated) is positive definite
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -91,8 +92,8 @@ def _project(h: Array, a: Array) -> Array:
     if k < npr:
         qr, tau, _, info = lapack.dgeqrf(a.T)
         if info == 0:
-            diag = np.abs(np.diag(qr[:k, :k]))
-            if float(np.min(diag)) > 1e-10 * max(float(np.max(diag)), 1e-300):
+            diag = np.abs(qr.diagonal()[:k])
+            if float(diag.min()) > 1e-10 * max(float(diag.max()), 1e-300):
                 full = np.zeros((npr, npr))
                 full[:, :k] = qr
                 q, _, info = lapack.dorgqr(full, tau)
@@ -163,6 +164,9 @@ class EquilibriumModel:
         self._neg_cs_diag = -np.diag(self.cs.ravel())
         self._setup_fast_assembly()
         self._limit_data: tuple[Array, Array, NDArray[np.intp], Array] | None = None
+        #: what a solver derives from the model once (e.g. the equilibrium solver's limits
+        #: and scales of its paths, pingrasp.stability.equilibrium._path_constants)
+        self.solver_cache: dict[str, object] = {}
         self.inactive = np.zeros(self.n * self.m, dtype=bool)
         self.inactive_idx = np.zeros(0, dtype=int)
         rest = self.evaluate(self.initial_state(), np.zeros(6))
@@ -198,8 +202,19 @@ class EquilibriumModel:
         self._frames_comp = np.ascontiguousarray(self.frames_o[:, :, self.comp])  # (n, 3, m)
         k, i, j = np.meshgrid(np.arange(n), np.arange(3), np.arange(m), indexing="ij")
         self._rc_idx = ((3 * k + i).ravel(), (m * k + j).ravel())
+        # (flat indices of the same entries: one 1-D scatter instead of a 2-D one)
+        self._rc_flat = np.ravel_multi_index(self._rc_idx, (3 * n, n * m))
         k, i, j = np.meshgrid(np.arange(n), np.arange(3), np.arange(3), indexing="ij")
         self._lx_idx = ((3 * k + i).ravel(), (3 * k + j).ravel())
+        self._lx_flat = np.ravel_multi_index(self._lx_idx, (3 * n, 3 * n))
+        self._bt = np.ascontiguousarray(self.B.T)
+        self._b_rot_t = np.ascontiguousarray(self.B[3:].T)
+        # an object basis that selects coordinates (planar: x, y, θz; spatial: all six):
+        # Bᵀ M B is then M[sel][:, sel] (the same numbers: products by 1 and sums of 0)
+        cols = np.argmax(self.B, axis=0).astype(np.intp)
+        unit = np.zeros_like(self.B)
+        unit[cols, np.arange(self.B.shape[1])] = 1.0
+        self._b_sel: NDArray[np.intp] | None = cols if np.array_equal(unit, self.B) else None
         s3 = np.tile(np.eye(3), (1, n))  # (3, 3n)
         b_lin, b_rot = self.B[:3], self.B[3:]
         self._bl_s3 = b_lin.T @ s3  # (mo, 3n)
@@ -324,25 +339,27 @@ class EquilibriumModel:
         """
         m, n, nv = self.m, self.n, self.nv
         sx, sq, sf = self.slices
-        b_rot = self.B[3:]
         p, jv, jw = self.kinematics(state.q)
-        rs = state.rotation @ self._frames_comp  # (n, 3, m) world contact axes
+        rotation, position = state.rotation, state.position
+        rs = rotation @ self._frames_comp  # (n, 3, m) world contact axes
         lam = (rs @ state.phi[:, :, None])[:, :, 0]  # (n, 3)
-        s = p - state.position
-        c = state.position + self.points_o @ state.rotation.T
+        s = p - position
+        c = position + self.points_o @ rotation.T
         lx = (lam @ self._skew_map).reshape(n, 3, 3)
         sxm = (s @ self._skew_map).reshape(n, 3, 3)
         big_jv = jv.reshape(3 * n, nv)
-        rc = np.zeros((3 * n, n * m))
-        rc[self._rc_idx] = rs.ravel()
-        lxd = np.zeros((3 * n, 3 * n))
-        lxd[self._lx_idx] = lx.ravel()
+        rc_flat = np.zeros(3 * n * n * m)
+        rc_flat[self._rc_flat] = rs.ravel()
+        rc = rc_flat.reshape(3 * n, n * m)
+        lxd_flat = np.zeros(9 * n * n)
+        lxd_flat[self._lx_flat] = lx.ravel()
+        lxd = lxd_flat.reshape(3 * n, 3 * n)
         lamv = lam.ravel()
         sx_row = sxm.transpose(1, 0, 2).reshape(3, 3 * n)
-        bg = self._bl_s3 + b_rot.T @ sx_row  # Bᵀ Gw, (mo, 3n)
+        bg = self._bl_s3 + self._b_rot_t @ sx_row  # Bᵀ Gw, (mo, 3n)
 
         r = np.empty(self.size)
-        t = np.zeros((self.size, self.size))
+        t = np.zeros((self.size, self.size))  # (subclasses add rows: soft-finger moments)
         r[sq] = self.kq * self.joint_deflection(state) + lamv @ big_jv
         if self.coupled:  # Sᵀ H_full S, see Hand.contact_hessian_term
             hq = np.zeros((nv, nv))
@@ -361,13 +378,18 @@ class EquilibriumModel:
         t[sx, sq] = t_xq
         t[sq, sx] = t_xq.T
         total = np.asarray(wrench, dtype=float)
-        r[sx] = -(self.B.T @ total + bg @ lamv)
+        r[sx] = -(self._bt @ total + bg @ lamv)
         lsum = lx.sum(axis=0)
-        txx = np.zeros((6, 6))
+        txx = np.empty((6, 6))
+        txx[:3, :3] = 0.0
         txx[:3, 3:] = -lsum
         txx[3:, :3] = lsum
         txx[3:, 3:] = -sx_row @ lx.reshape(3 * n, 3)
-        t[sx, sx] = -self.B.T @ txx @ self.B
+        sel = self._b_sel
+        if sel is not None:
+            t[sx, sx] = -txx[sel][:, sel]
+        else:
+            t[sx, sx] = -self.B.T @ txx @ self.B
         t_xf = -bg @ rc
         t[sx, sf] = t_xf
         t[sf, sx] = t_xf.T
@@ -490,7 +512,7 @@ class EquilibriumModel:
         if hr.size == 0:
             return np.inf, 0
         eig, _, info = lapack.dsyevd(hr, compute_v=0)  # (LAPACK directly: small matrix)
-        if info != 0 or not np.isfinite(eig.sum()):
+        if info != 0 or not math.isfinite(eig.sum()):
             eig = np.linalg.eigvalsh(hr)
         return float(eig[0]), int(np.count_nonzero(eig < 0))
 
