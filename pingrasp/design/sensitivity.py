@@ -24,8 +24,10 @@ build per side, no solve), with relative step :data:`FD_STEP`; the tests check t
 against the analytic columns and against steps of half the size to 1e-7.
 
 α_max is not differentiable at a tie between two events, a bifurcation, a grasp unstable at
-rest or not holding its base load, at the search limit, and with 3D rolling tips (the limit
-depends on the path); the result then says why (:attr:`Sensitivity.reason`).
+rest or not holding its base load, at the search limit, with 3D rolling tips (the limit
+depends on the path), and at a separation in a parameter that moves the separating
+contact's tangential force off zero (a kink: :func:`pingrasp.stability.sensitivity.apex_kinks`);
+the result then says why (:attr:`Sensitivity.reason`).
 
 A compliance of 0 (rigid tips) can only grow: its derivative there is the one-sided one
 (the residual is linear in the compliance, so the analytic column is that derivative).
@@ -46,8 +48,10 @@ from ..stability.model import EquilibriumModel
 from ..stability.result import StabilityResult, json_value
 from ..stability.rolling import RollingModel, make_model
 from ..stability.sensitivity import (
+    TIE_TOL,
     LimitPoint,
     NotDifferentiable,
+    apex_kinks,
     implicit_derivative,
     limit_point,
     residual,
@@ -179,9 +183,7 @@ def partial_derivatives(
     grasp = model.grasp
     n = model.size
     sx, sq, sf = model.slices
-    values = (
-        params.base_values() if values is None else np.array(values, dtype=float).reshape(-1)
-    )
+    values = params.base_values() if values is None else np.array(values, dtype=float).reshape(-1)
     f_p = np.zeros((n, params.size))
     e_p = np.zeros(params.size)
     how: list[str] = []
@@ -248,6 +250,43 @@ def _difference(
     return (fa - fb) / (a - b), (ea - eb) / (a - b)
 
 
+def _apex_kinks(
+    point: LimitPoint, params: GraspParameters, values: Array, f_p: Array, e_p: Array, grad: Array
+) -> str | None:
+    """Why α_max is kinked at a separation in some of the parameters, or None.
+
+    docs/model.md, "Separation": the parameters that move the separating contact's
+    tangential force off zero give one-sided derivatives ``g ∓ kink``.
+    """
+    t_p = None
+    if type(point.model) is not EquilibriumModel:  # contact forces of rolling tips: κ φ_t
+        t_p = np.zeros((point.model.m - 1, params.size))
+        for j in range(params.size):
+            h = FD_STEP * max(abs(float(values[j])), 1.0)
+            sides = []
+            for sign in (1.0, -1.0):
+                v = values.copy()
+                v[j] += sign * h
+                m = make_model(params.apply(v))
+                sides.append(m.contact_forces(_anchored(m, point))[point.index, :-1])
+            t_p[:, j] = (sides[0] - sides[1]) / (2.0 * h)
+    kinks = apex_kinks(point, f_p, e_p, t_p)
+    scale = np.maximum(np.abs(grad), abs(point.alpha) / np.maximum(np.abs(values), 1.0))
+    bad = np.flatnonzero(kinks > TIE_TOL * scale)
+    if bad.size == 0:
+        return None
+    finger = point.model.grasp.contacts[point.index].finger
+    listed = ", ".join(
+        f"{params.names[j]}: right {grad[j] - kinks[j]:.6g}, left {grad[j] + kinks[j]:.6g}"
+        for j in bad
+    )
+    return (
+        f"not differentiable: contact {finger} separates at the apex of its friction cone and "
+        f"these parameters move its tangential force off zero (a kink; one-sided "
+        f"derivatives {listed})"
+    )
+
+
 def _anchored(model: EquilibriumModel, point: LimitPoint) -> Any:
     if isinstance(model, RollingModel):
         return model.anchored_at(point.state)
@@ -311,6 +350,12 @@ def sensitivity(
         )
     f_p, e_p, how = partial_derivatives(point, gp, values=values)
     grad = implicit_derivative(point, f_p, e_p)
+    if point.kind == "normal":
+        kinked = _apex_kinks(point, gp, values, f_p, e_p, grad)
+        if kinked:
+            return Sensitivity(
+                gp.names, values, result.alpha_max, result.mode, None, kinked, None, (), result
+            )
     return Sensitivity(
         gp.names,
         values,

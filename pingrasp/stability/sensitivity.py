@@ -15,7 +15,9 @@ equation holds, and the pair is differentiated (docs/model.md, "Sensitivities of
 
 A bifurcation, two events at once, a grasp unstable at rest, a base load not held, the
 search limit and path-dependent models (3D rolling tips: the state carries history) have no
-derivative; :func:`limit_point` says why instead. This module owns the limit point, the
+derivative; :func:`limit_point` says why instead. At a separation (the force at the
+cone's apex) α_max is kinked in every parameter that moves the contact's tangential force
+off zero: :func:`apex_kinks` measures the kink. This module owns the limit point, the
 event kinds and the solve; the partial derivatives ``F_p``, ``e_p`` of named grasp
 parameters are built in :mod:`pingrasp.design.sensitivity`.
 
@@ -417,3 +419,62 @@ def implicit_derivative(point: LimitPoint, f_p: Array, e_p: Array) -> Array:
     a[n, :n] = event_gradient(point)
     rhs = -np.vstack([f_p, np.asarray(e_p, dtype=float).reshape(1, -1)])
     return np.asarray(np.linalg.solve(a, rhs)[n])
+
+
+def tangential_gradient(point: LimitPoint) -> Array:
+    """``∂φ_t/∂z`` of the limiting contact's tangential force at the limit, shape (m−1, N).
+
+    Central differences along each state increment like :func:`event_gradient` (the
+    force is a function of the state alone).
+    """
+    model = point.model
+    out = np.zeros((model.m - 1, model.size))
+    for i in range(model.size):
+        dz = np.zeros(model.size)
+        dz[i] = EVENT_STEP
+        plus = model.contact_forces(model.retract(point.state, dz))[point.index, :-1]
+        minus = model.contact_forces(model.retract(point.state, -dz))[point.index, :-1]
+        out[:, i] = (plus - minus) / (2.0 * EVENT_STEP)
+    return out
+
+
+def apex_kinks(point: LimitPoint, f_p: Array, e_p: Array, t_p: Array | None = None) -> Array:
+    """The kink of α_max in each parameter at a separation (docs/model.md, "Separation").
+
+    At a separation the limiting contact's whole force is at the cone's apex (its
+    tangential force ``φ_t`` stays 0 on the path). A parameter that moves ``φ_t`` off zero
+    at the rate ``D = dφ_t/dp`` turns the limit into the cone ``μ φ_n = ‖φ_t‖``, reached
+    at ``φ_n ≈ ‖D δp‖/μ``: α_max changes by ``g δp − ‖D δp‖/(μ |A|)``, ``A = dφ_n/dα``.
+
+    Args:
+        point: the limit (:func:`limit_point`).
+        f_p: ``∂F/∂p`` at fixed state and α, shape (N, p).
+        e_p: ``∂e/∂p`` of the limiting event, shape (p,).
+        t_p: ``∂φ_t/∂p`` at the fixed state, shape (m−1, p) (None: 0, point tips).
+
+    Returns:
+        ``‖D_j‖ / (μ |A|)`` per parameter [N per unit]: the one-sided derivatives are
+        ``g_j ∓`` this; zeros for any other event than a separation.
+    """
+    f_p = np.asarray(f_p, dtype=float).reshape(point.model.size, -1)
+    if point.kind != "normal":
+        return np.zeros(f_p.shape[1])
+    model = point.model
+    n = model.size
+    r_alpha = model.load_derivative(point.direction)
+    t = point.evaluation.T
+    ez = event_gradient(point)
+    a = np.zeros((n + 1, n + 1))
+    a[:n, :n] = t
+    a[:n, n] = r_alpha
+    a[n, :n] = ez
+    rhs = -np.vstack([f_p, np.asarray(e_p, dtype=float).reshape(1, -1)])
+    dz_dp = np.linalg.solve(a, rhs)[:n]  # along the limit: e = 0 held
+    tz = tangential_gradient(point)
+    d = tz @ dz_dp + (0.0 if t_p is None else np.asarray(t_p, dtype=float))
+    slope = float(ez @ np.linalg.solve(t, -r_alpha))  # A = dφ_n/dα along the path
+    mu = float(model.grasp.contacts[point.index].mu)
+    size = np.linalg.norm(d.reshape(model.m - 1, -1), axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = np.where(size > 0, size / (mu * abs(slope)), 0.0)
+    return np.asarray(out, dtype=float)
