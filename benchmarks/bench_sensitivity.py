@@ -26,6 +26,8 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
 
 from canonical import INDEX, THUMB, allegro, paper
+from test_sensitivity_separation import NAMES as SEPARATION_NAMES
+from test_sensitivity_separation import along_the_chord
 
 from pingrasp.design.sensitivity import GraspParameters, sensitivity
 from pingrasp.model.grasp import Grasp
@@ -72,9 +74,13 @@ def main() -> None:
             np.array([1.0, 0, 0, 0, 0, 0]),
             ["gain", f"gain.{THUMB}", "mu", "squeeze", "mass", f"contact.{INDEX}.azimuth"],
         ),
+        # a separation (tests/test_sensitivity_separation.py): the apex-kink check included
+        ("chord, separation +x", along_the_chord(), np.array([1.0, 0.0, 0.0]), SEPARATION_NAMES),
     ]
     print(f"load average {os.getloadavg()[0]:.2f} at the start; CPU ms, median of {args.repeat}")
-    print(f"{'case':28s} {'p':>2s} {'solve':>8s} {'sens':>8s} {'ratio':>6s} {'1 call':>8s} {'+sens':>8s}")
+    print(
+        f"{'case':28s} {'p':>2s} {'solve':>8s} {'sens':>8s} {'ratio':>6s} {'1 call':>8s} {'+sens':>8s}"
+    )
     for label, grasp, d, names in cases:
         gp = GraspParameters(grasp, names)
         solver = make_solver(grasp)
