@@ -803,6 +803,42 @@ class Hand:
         jv = jac[:3, :] - skew(arm) @ jw
         return PointJacobians(p, jv, jw)
 
+    def points_jacobians(
+        self, q: ArrayLike, fingers: Sequence[Finger], local_points: ArrayLike
+    ) -> PointJacobians:
+        """:meth:`point_jacobians` of several points at one configuration, stacked.
+
+        The same numbers as one :meth:`point_jacobians` call per point (bit for bit: the
+        same operations), with the kinematics updated once and less Python per point
+        (Algorithm 1's per-step IK, issue 12).
+
+        Args:
+            q: configuration, shape (nq,).
+            fingers: the finger of each point, n of them.
+            local_points: the points in their tip frames [m], shape (n, 3).
+
+        Returns:
+            ``PointJacobians`` with shapes (n, 3), (n, 3, nv), (n, 3, nv).
+        """
+        q = np.asarray(q, dtype=float)
+        self._update(q)
+        local = np.asarray(local_points, dtype=float)
+        n, nv = len(fingers), self.model.nv
+        p, jv, jw = np.empty((n, 3)), np.empty((n, 3, nv)), np.empty((n, 3, nv))
+        model, data, oMfs = self.model, self.data, self.data.oMf
+        world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        for k, finger in enumerate(fingers):
+            fid = finger.tip_frame_id
+            oMf = oMfs[fid]
+            jac = pin.getFrameJacobian(model, data, fid, world).reshape(6, nv)
+            arm = oMf.rotation @ local[k]
+            p[k] = oMf.translation + arm
+            ang = jac[3:, :]
+            jw[k] = ang
+            x, y, z = float(arm[0]), float(arm[1]), float(arm[2])  # skew(arm)
+            jv[k] = jac[:3, :] - np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]]) @ ang
+        return PointJacobians(p, jv, jw)
+
     def extended_point_jacobians(
         self, q: ArrayLike, finger: Finger, local_point: ArrayLike
     ) -> tuple[Array, Array, Array]:

@@ -19,6 +19,7 @@ is ``Σ Xoᵀ δW``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -28,8 +29,7 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from ..constants import ALPHA_LIMIT
-from ..exceptions import InputError
-from ..model.contact import grasp_map
+from ..exceptions import DegenerateGraspError, InputError
 from ..model.fingers import Finger
 from ..model.grasp import Grasp
 from ..model.hand import Hand
@@ -45,6 +45,12 @@ from ..model.torque import (
 )
 from .options import SolverOptions, option
 from .result import StabilityResult
+
+_umath_linalg: Any
+try:  # the gufuncs behind np.linalg.solve and lstsq (issue 12: the step without their checks)
+    from numpy.linalg import _umath_linalg
+except ImportError:  # pragma: no cover - depends on the NumPy version
+    _umath_linalg = None
 
 Array = NDArray[np.float64]
 
@@ -106,12 +112,33 @@ class IncrementalSolver:
         self.grasp = grasp
         self.options = options
         self._settled: dict[float, Any] = {}
+        self._stiffness_error: DegenerateGraspError | None = None
+        self._checked = False
 
     def solve(self, direction: Array) -> StabilityResult:
-        """Largest disturbance along a unit world wrench direction ``(f, m)``, shape (6,)."""
+        """Largest disturbance along a unit world wrench direction ``(f, m)``, shape (6,).
+
+        Raises:
+            DegenerateGraspError: ``Kc`` does not exist (checked on the first call; the same
+                error on every call).
+        """
+        if not self._checked:  # it does not depend on the direction: once per grasp
+            try:
+                self.grasp.check_contact_stiffness("incremental")
+            except DegenerateGraspError as exc:
+                self._stiffness_error = exc
+            self._checked = True
+        if self._stiffness_error is not None:
+            raise self._stiffness_error.with_traceback(None)
         opts = self.options
         return _algorithm_1(
-            self.grasp, direction, opts.step, opts.alpha_limit, opts.record_path, self._settled
+            self.grasp,
+            direction,
+            opts.step,
+            opts.alpha_limit,
+            opts.record_path,
+            self._settled,
+            checked=True,
         )
 
 
@@ -134,9 +161,20 @@ def _algorithm_1(
     alpha_limit: float,
     record_path: bool,
     settled: dict[float, Any] | None,
+    checked: bool = False,
 ) -> StabilityResult:
-    """Algorithm 1 with validated options; ``settled`` caches the base-load state by step."""
-    grasp.check_contact_stiffness("incremental")
+    """Algorithm 1 with validated options; ``settled`` caches the base-load state by step.
+
+    ``checked``: :meth:`Grasp.check_contact_stiffness` has passed (the solver's first call).
+
+    The step is computed with the operations of the library functions it stands for
+    (:func:`~pingrasp.model.stiffness.saddle_solve`, :func:`~pingrasp.model.contact.grasp_map`,
+    :meth:`Grasp.cone_margins`, :meth:`Hand.point_jacobians`), on preallocated arrays and
+    without their input checks, so the numbers are theirs bit for bit (issue 12); the
+    pose is kept as arrays and validated as a :class:`Pose` where one is returned or kept.
+    """
+    if not checked:
+        grasp.check_contact_stiffness("incremental")
     hand = grasp.hand
     space = grasp.space
     basis = space.object_basis
@@ -151,6 +189,7 @@ def _algorithm_1(
     cmat = grasp.contact_compliance()
     g = grasp.grasp_map()
     pose = grasp.pose
+    position, rotation = pose.position, pose.rotation
     q = grasp.q
     reference_pose = pose
     energy = 0.0
@@ -161,10 +200,13 @@ def _algorithm_1(
     n, m = grasp.n_contacts, space.n_components
 
     finger_objs = [hand.finger(f) for f in fingers]
-    lo, hi = hand.lower_limits, hand.upper_limits
+    ik = _Tracker(hand, finger_objs, np.array([c.local_point for c in grasp.contacts]))
     points_o = np.array([c.point for c in grasp.contacts])
     frames_o = np.array([c.frame for c in grasp.contacts])
     sel = space.component_basis
+    sel_t = sel.T
+    dofs, comps = list(space.object_dofs), list(space.contact_components)
+    kkt = _Saddle(g.shape[0], g.shape[1])
     # issue 15: servo torques τ = Kq (q_ref ⊖ q) within the torque limits of moving joints
     t_limits = torque_limits(grasp)
     t_moving = np.array(sorted({i for f in finger_objs for i in f.v_indices}), dtype=np.intp)
@@ -172,41 +214,48 @@ def _algorithm_1(
     q_ref = reference_configuration(grasp) if t_idx.size else grasp.q
     limiting: dict[str, Any] = {}
     soft = is_soft(grasp.contacts) if grasp.has_soft_contacts else None
+    # the exact cone of point contacts (Grasp.cone_margins → friction_margin), inlined
+    mu = np.array([c.mu for c in grasp.contacts], dtype=float)
+    exact_cone = soft is None and (grasp.cone == "exact" or m == 2)
+    # line 16's rotation vector only matters where the step moves a rotational dof
+    rotation_needed = bool(np.any((basis[3:, :] != 0) & (d != 0)[None, :]))
 
     def advance(dw: Array) -> tuple[str | None, str | None, NDArray[np.floating[Any]]]:
         """One step of NEW_STATE; returns (failure mode, contact, δX)."""
-        nonlocal cmat, g, pose, q, phi_r
-        dxs, dphis = saddle_solve(g, cmat, dw[None, :])
-        dx = dxs[0]
+        nonlocal cmat, g, position, rotation, q, phi_r
+        dx, dphi = kkt.solve(g, cmat, dw)
         twist = basis @ dx
-        position = pose.position + twist[:3]
-        rotation = pin.exp3(twist[3:]) @ pose.rotation
+        position = position + twist[:3]
+        rotation = pin.exp3(twist[3:]) @ rotation
+        if not (math.isfinite(float(position.sum())) and math.isfinite(float(rotation.sum()))):
+            Pose(position, rotation)  # NaN or inf: the pose's own error, as before
         points = position + points_o @ rotation.T
-        phi_r = phi_r + dphis[0]
-        pose = Pose(position, rotation)
-        q_new, jvs = _track(hand, finger_objs, grasp, q, points, lo, hi)
+        phi_r = phi_r + dphi
+        q_new, jv = ik.track(q, points)
         if q_new is None:
             return "joint_limit", None, dx
         q = q_new
         frames = rotation @ frames_o
         if soft is not None:  # soft pads: the 6 × 4 blocks and the tips' spin rows
-            jws = [
-                hand.point_jacobians(q, f, c.local_point)[2]
-                for f, c in zip(finger_objs, grasp.contacts, strict=True)
-            ]
-            jc = mixed_hand_jacobian(frames, np.array(jvs), np.array(jws), soft)
+            jws = hand.points_jacobians(q, finger_objs, ik.local).angular
+            jc = mixed_hand_jacobian(frames, jv, jws, soft)
             g = mixed_grasp_map(points, frames, position, space, soft)
         else:
-            jc = np.vstack([sel.T @ r.T @ jv for r, jv in zip(frames, jvs, strict=True)])
-            g = grasp_map(points, frames, position, space)
+            jc = np.vstack([sel_t @ r.T @ j for r, j in zip(frames, jv, strict=True)])
+            g = _grasp_map(points, frames, position, dofs, comps)
         cmat = contact_compliance(jc, cq, cs)
-        margins = grasp.cone_margins(phi_r + phi_i)
-        if np.any(margins < 0):
+        phi = phi_r + phi_i
+        if exact_cone:
+            f = phi.reshape(n, m)
+            margins = mu * f[:, -1] - np.linalg.norm(f[:, :-1], axis=1)
+        else:
+            margins = grasp.cone_margins(phi)
+        if margins.min() < 0:
             k = int(np.argmin(margins))
             if soft is not None:
-                phi = split_components(phi_r + phi_i, soft)[0]
+                phi = split_components(phi, soft)[0]
             else:
-                phi = (phi_r + phi_i).reshape(n, m)
+                phi = phi.reshape(n, m)
             mode = "separation" if phi[k, -1] <= 0 else "slip"
             return mode, grasp.contacts[k].finger, dx
         if t_idx.size:
@@ -230,6 +279,7 @@ def _algorithm_1(
     cached = settled.get(step) if settled is not None else None
     if cached is not None:
         cmat, g, pose, q, phi_r, steps, failure = cached
+        position, rotation = pose.position, pose.rotation
         phi_r = phi_r.copy()
         if failure is not None:
             return _pack(
@@ -245,6 +295,7 @@ def _algorithm_1(
             steps += 1
             mode, contact, _ = advance(w0 / k_base)
             if mode is not None:
+                pose = Pose(position, rotation)
                 if settled is not None:
                     settled[step] = (cmat, g, pose, q, phi_r.copy(), steps, (mode, contact))
                 return _pack(
@@ -267,6 +318,7 @@ def _algorithm_1(
                     path_forces,
                     record_path,
                 )
+        pose = Pose(position, rotation)
         reference_pose = pose
         # the path starts at the settled reference state, like the equilibrium solver's
         path_q[0], path_pose[0], path_forces[0] = q, pose.matrix(), phi_r + phi_i
@@ -274,25 +326,31 @@ def _algorithm_1(
         settled[step] = (cmat, g, pose, q, phi_r.copy(), steps, None)
     mode = None
     contact = None
+    sd = step * d
     while mode is None:
         if alpha + step > alpha_limit:
             mode = "search_limit"
             break
-        saved = (pose, q, phi_r.copy())
+        saved = (position, rotation, q, phi_r.copy())
         steps += 1
-        mode, contact, dx = advance(step * d)
+        mode, contact, dx = advance(sd)
         if mode is not None:
-            pose, q, phi_r = saved
+            position, rotation, q, phi_r = saved
             break
         energy += (alpha + 0.5 * step) * float(d @ dx)
-        xo = np.concatenate([pose.position, Rotation.from_matrix(pose.rotation).as_rotvec()])
-        energy_paper += float((basis.T @ xo) @ (step * d))  # Xoᵀ G Kc Gᵀ δXo = Xoᵀ δW
+        if rotation_needed:
+            rotvec = Rotation.from_matrix(rotation).as_rotvec()
+            xo = np.concatenate([position, rotvec])
+        else:  # the rotation vector's terms are multiplied by zeros: left out, same sum
+            xo = np.concatenate([position, _ZERO3])
+        energy_paper += float((basis.T @ xo) @ sd)  # Xoᵀ G Kc Gᵀ δXo = Xoᵀ δW
         alpha += step
         if record_path:
             path_alpha.append(alpha)
             path_q.append(q)
-            path_pose.append(pose.matrix())
+            path_pose.append(_matrix(position, rotation))
             path_forces.append(phi_r + phi_i)
+    pose = Pose(position, rotation)
     diag = {"bracket": [alpha, alpha + step], "step": step}
     if mode == "torque_limit":
         diag["torque_limit"] = limiting["torque_limit"]
@@ -319,49 +377,161 @@ def _algorithm_1(
     )
 
 
-def _track(
-    hand: Hand,
-    fingers: list[Finger],
-    grasp: Grasp,
-    q: Array,
-    targets: Array,
-    lo: Array,
-    hi: Array,
-) -> tuple[Array | None, list[Array]]:
-    """IK of line 11: the finger contact points onto ``targets`` (n, 3), warm-started.
+_ZERO3 = np.zeros(3)
 
-    Gauss-Newton with minimum-norm steps (the minimum joint change, to first order) from
-    the previous configuration; falls back to :meth:`Hand.inverse_kinematics` when it does
-    not converge. Returns (configuration or None when a joint limit or the workspace
-    stops the fingers, the contact-point Jacobians at the solution).
+
+def _matrix(position: Array, rotation: Array) -> Array:
+    """:meth:`Pose.matrix` of a position and a rotation, shape (4, 4)."""
+    out = np.eye(4)
+    out[:3, :3] = rotation
+    out[:3, 3] = position
+    return out
+
+
+def _grasp_map(
+    points: Array, frames: Array, origin: Array, dofs: list[int], comps: list[int]
+) -> Array:
+    """:func:`~pingrasp.model.contact.grasp_map` with the same operations (bit for bit).
+
+    ``np.cross`` rounds each product and then the difference; so does this.
     """
-    local = [c.local_point for c in grasp.contacts]
-    for _ in range(20):
-        errs, jvs = [], []
-        for f, lp, tgt in zip(fingers, local, targets, strict=True):
-            p, jv, _ = hand.point_jacobians(q, f, lp)
-            errs.append(p - tgt)
-            jvs.append(jv)
-        err = np.concatenate(errs)
-        dq = np.linalg.lstsq(np.vstack(jvs), -err, rcond=1e-12)[0]
-        # converged, or stalled: a finger with fewer than 3 joints cannot follow its target
-        # beyond first order; the residual (orthogonal to its motions) is left to the contact
-        if float(np.max(np.abs(err))) < 1e-12 or float(np.max(np.abs(dq))) < 1e-13:
-            v = hand.to_tangent(q)
-            if np.any(v < lo - 1e-12) or np.any(v > hi + 1e-12):
-                return None, jvs
-            return q, jvs
-        q = pin.integrate(hand.model, q, dq)
-    res = hand.inverse_kinematics(
-        {f.name: t for f, t in zip(fingers, targets, strict=True)},
-        q,
-        local_points={f.name: lp for f, lp in zip(fingers, local, strict=True)},
-        tol=1e-10,
-    )
-    if not res.success:
-        return None, []
-    jvs = [hand.point_jacobians(res.q, f, lp)[1] for f, lp in zip(fingers, local, strict=True)]
-    return res.q, jvs
+    a = points - origin  # (n, 3)
+    b = frames[:, :, comps]  # (n, 3, m): the kept columns of each contact frame
+    a0, a1, a2 = a[:, 0, None], a[:, 1, None], a[:, 2, None]
+    rows = []
+    for dof in dofs:
+        if dof < 3:
+            rows.append(b[:, dof, :])
+        elif dof == 3:
+            rows.append(a1 * b[:, 2, :] - a2 * b[:, 1, :])
+        elif dof == 4:
+            rows.append(a2 * b[:, 0, :] - a0 * b[:, 2, :])
+        else:
+            rows.append(a0 * b[:, 1, :] - a1 * b[:, 0, :])
+    return np.stack(rows).reshape(len(dofs), -1)
+
+
+class _Saddle:
+    """:func:`~pingrasp.model.stiffness.saddle_solve` for one wrench, on kept arrays.
+
+    The saddle-point matrix ``[[0, G], [Gᵀ, C]]`` and the right-hand side are filled in
+    place; the solve is NumPy's (the same LAPACK call, so the same bits); a singular
+    system goes to :func:`saddle_solve` itself (its least-squares answer or its error).
+    """
+
+    def __init__(self, mo: int, nf: int) -> None:
+        self.mo = mo
+        self.kkt = np.zeros((mo + nf, mo + nf))
+        self.rhs = np.zeros((mo + nf, 1))
+
+    def solve(self, g: Array, c: Array, w: Array) -> tuple[Array, Array]:
+        """``(dX, Δφ)`` for the wrench ``w`` (mo,): shapes (mo,) and (nf,)."""
+        mo, kkt, rhs = self.mo, self.kkt, self.rhs
+        kkt[:mo, mo:] = g
+        kkt[mo:, :mo] = g.T
+        kkt[mo:, mo:] = c
+        rhs[:mo, 0] = -w
+        try:
+            sol = _solve(kkt, rhs)
+        except np.linalg.LinAlgError:
+            dxs, dphis = saddle_solve(g, c, w[None, :])
+            return dxs[0], dphis[0]
+        return sol[:mo, 0], sol[mo:, 0]
+
+
+def _raise_singular(err: Any, flag: Any) -> None:
+    raise np.linalg.LinAlgError("Singular matrix")
+
+
+def _raise_lstsq(err: Any, flag: Any) -> None:
+    raise np.linalg.LinAlgError("SVD did not converge in Linear Least Squares")
+
+
+def _solve(a: Array, b: Array) -> Array:
+    """``np.linalg.solve(a, b)`` for float (n, n) and (n, k), without its argument checks."""
+    if _umath_linalg is None:  # pragma: no cover - NumPy without the gufunc module
+        return np.asarray(np.linalg.solve(a, b))
+    with np.errstate(
+        call=_raise_singular, invalid="call", over="ignore", divide="ignore", under="ignore"
+    ):
+        return np.asarray(_umath_linalg.solve(a, b, signature="dd->d"))
+
+
+def _lstsq(a: Array, b: Array, rcond: float) -> Array:
+    """``np.linalg.lstsq(a, b, rcond)[0]`` for float (m, n) and (m,), without its checks."""
+    if _umath_linalg is None:  # pragma: no cover - NumPy without the gufunc module
+        return np.asarray(np.linalg.lstsq(a, b, rcond=rcond)[0])
+    with np.errstate(
+        call=_raise_lstsq, invalid="call", over="ignore", divide="ignore", under="ignore"
+    ):
+        x = _umath_linalg.lstsq(a, b[:, None], rcond, signature="ddd->ddid")[0]
+    return np.asarray(x[:, 0])
+
+
+class _Tracker:
+    """IK of line 11: the finger contact points onto targets, warm-started.
+
+    Args:
+        hand: the hand.
+        fingers: the contact fingers.
+        local: the contact points in their tip frames [m], shape (n, 3).
+    """
+
+    def __init__(self, hand: Hand, fingers: list[Finger], local: Array) -> None:
+        self.hand, self.fingers, self.local = hand, fingers, local
+        self.lo, self.hi = hand.lower_limits, hand.upper_limits
+        self.neutral = pin.neutral(hand.model)
+        # the last kinematics evaluated: the next step's IK starts at that configuration
+        self._last: tuple[bytes, Array, Array] = (b"", np.zeros((0, 3)), np.zeros((0, 3, 0)))
+
+    def _points(self, q: Array) -> tuple[Array, Array]:
+        """Contact points (n, 3) and their Jacobians (n, 3, nv) at ``q`` (kept for the next)."""
+        key = q.tobytes()
+        if key == self._last[0]:
+            return self._last[1], self._last[2]
+        p, jv, _ = self.hand.points_jacobians(q, self.fingers, self.local)
+        p.setflags(write=False)
+        jv.setflags(write=False)
+        self._last = (key, p, jv)
+        return p, jv
+
+    def track(self, q: Array, targets: Array) -> tuple[Array | None, Array]:
+        """The configuration with the contact points on ``targets`` (n, 3).
+
+        Gauss-Newton with minimum-norm steps (the minimum joint change, to first order) from
+        the previous configuration ``q``; falls back to :meth:`Hand.inverse_kinematics` when
+        it does not converge. Returns (configuration or None when a joint limit or the
+        workspace stops the fingers, the contact-point Jacobians at the solution (n, 3, nv)).
+        """
+        hand, model = self.hand, self.hand.model
+        for _ in range(20):
+            p, jv = self._points(q)
+            err = (p - targets).ravel()
+            # converged, or stalled: a finger with fewer than 3 joints cannot follow its
+            # target beyond first order; the residual (orthogonal to its motions) is left
+            # to the contact
+            if float(np.abs(err).max()) < 1e-12:
+                return self._within_limits(q), jv
+            dq = _lstsq(jv.reshape(-1, jv.shape[-1]), -err, 1e-12)
+            if float(np.abs(dq).max()) < 1e-13:
+                return self._within_limits(q), jv
+            q = pin.integrate(model, q, dq)
+        fingers, local = self.fingers, self.local
+        res = hand.inverse_kinematics(
+            {f.name: t for f, t in zip(fingers, targets, strict=True)},
+            q,
+            local_points={f.name: lp for f, lp in zip(fingers, local, strict=True)},
+            tol=1e-10,
+        )
+        if not res.success:
+            return None, np.zeros((0, 3, hand.nv))
+        return res.q, hand.points_jacobians(res.q, fingers, local).linear
+
+    def _within_limits(self, q: Array) -> Array | None:
+        v = pin.difference(self.hand.model, self.neutral, q)  # Hand.to_tangent
+        if np.any(v < self.lo - 1e-12) or np.any(v > self.hi + 1e-12):
+            return None
+        return q
 
 
 def _pack(
