@@ -28,7 +28,7 @@ import threading
 import time
 from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import Executor, Future, ThreadPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ThreadPoolExecutor, wait
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -871,8 +871,19 @@ def run_all(
     settings: Settings,
     executor: Executor,
     tip_radii: Sequence[float] | None = None,
+    on_ready: Callable[[str, Any], None] | None = None,
 ) -> tuple[dict[str, Any], dict[str, Any], Any]:
     """:func:`run`, and the tip-radius study's rows at the same time when ``tip_radii`` is given.
+
+    Args:
+        settings: the resolution.
+        executor: the pool (or a :class:`SerialExecutor`).
+        tip_radii: the tip radii of the study [m] (None: no study).
+        on_ready: called in this thread as ``on_ready(part, value)`` as soon as a part is
+            computed, in the order they finish: ``"settings"``, ``"table_I"``,
+            ``"table_II"``, ``"rings"``, ``"sensitivity"`` (the values results.json holds
+            under those keys) and ``"fig4"`` (the Fig. 4 sweeps); ``pingrasp paper`` starts
+            the figures there (:class:`pingrasp.paper.figures.FigureJobs`).
 
     Returns:
         ``(results, sweeps, tip_rows)``; ``tip_rows`` is the list of
@@ -883,7 +894,7 @@ def run_all(
 
     jobs = Jobs(executor)
     try:
-        return _run(settings, jobs, tip_radii, study_cases, study_row)
+        return _run(settings, jobs, tip_radii, study_cases, study_row, on_ready)
     finally:
         jobs.shutdown()
 
@@ -894,6 +905,7 @@ def _run(
     tip_radii: Sequence[float] | None,
     study_cases: Callable[[Sequence[float]], list[tuple[Any, ...]]],
     study_row: Callable[..., Any],
+    on_ready: Callable[[str, Any], None] | None = None,
 ) -> tuple[dict[str, Any], dict[str, Any], Any]:
     executor = jobs.executor
     progress = not jobs.parallel  # bars of sweeps running at once would overwrite each other
@@ -926,16 +938,43 @@ def _run(
     ]
     reach_job = jobs.remote("reach limit", reach_limit, 1e-4 if settings.quick else 1e-7)
 
-    t1_sweeps = [f.result() for f in t1_jobs]
-    t1 = table_one_summary(settings, t1_sweeps)
+    settings_data = {**asdict(settings), "threshold": THRESHOLD}
+    notify = on_ready if on_ready is not None else (lambda part, value: None)
+    notify("settings", settings_data)
+    # the parts in the order they finish, each handed on at once (its figures start then)
+    waiting: dict[str, list[Future[Any]]] = {
+        "Table I": t1_jobs,
+        "Fig. 4 sweeps": list(f4_jobs.values()),
+        "Fig. 5/6 rings": list(rg_jobs.values()),
+        "sensitivity": list(sens_jobs.values()),
+    }
+    while waiting:
+        wait([f for fs in waiting.values() for f in fs], return_when=FIRST_COMPLETED)
+        for part in [p for p, fs in waiting.items() if all(f.done() for f in fs)]:
+            del waiting[part]
+            if part == "Table I":
+                t1_sweeps = [f.result() for f in t1_jobs]
+                t1 = table_one_summary(settings, t1_sweeps)
+                t2 = table_two(t1, task)
+                notify("table_I", t1)
+                notify("table_II", t2)
+            elif part == "Fig. 4 sweeps":
+                f4 = {key: f.result() for key, f in f4_jobs.items()}
+                notify("fig4", f4)
+            elif part == "Fig. 5/6 rings":
+                rg = {m: f.result() for m, f in rg_jobs.items()}
+                rings_data = {m: _ring_summary(r) for m, r in rg.items()}
+                notify("rings", rings_data)
+            else:
+                sens = {m: f.result() for m, f in sens_jobs.items()}
+                sens_data = {
+                    m: _sensitivity_summary(r, settings.compliances_mm) for m, r in sens.items()
+                }
+                notify("sensitivity", sens_data)
     timing["Table I"] = jobs.seconds("Table I")
-    t2 = table_two(t1, task)
     traj = _timed(timing, "trajectory", lambda: trajectory(t2, task, settings))
-    f4 = {key: f.result() for key, f in f4_jobs.items()}
     timing["Fig. 4 sweeps"] = jobs.seconds("Fig. 4 sweeps")
-    rg = {m: f.result() for m, f in rg_jobs.items()}
     timing["Fig. 5/6 rings"] = jobs.seconds("Fig. 5/6 rings")
-    sens = {m: f.result() for m, f in sens_jobs.items()}
     timing["sensitivity"] = jobs.seconds("sensitivity")
     crit = {**_critical_tolerances(settings.quick), "cases": [f.result() for f in crit_jobs]}
     timing["critical kp"] = jobs.seconds("critical kp")
@@ -969,17 +1008,15 @@ def _run(
         "model_md_fitted_rms": 0.08,
     }
     results: dict[str, Any] = {
-        "settings": {**asdict(settings), "threshold": THRESHOLD},
+        "settings": settings_data,
         "constants": constants,
         "machine": {"cpus": os.cpu_count(), "workers": getattr(executor, "_max_workers", 1)},
         "table_I": t1,
         "table_II": t2,
         "trajectory": traj,
         "fig4": {k: _fig4_summary(r) for k, r in f4.items()},
-        "rings": {m: _ring_summary(r) for m, r in rg.items()},
-        "sensitivity": {
-            m: _sensitivity_summary(r, settings.compliances_mm) for m, r in sens.items()
-        },
+        "rings": rings_data,
+        "sensitivity": sens_data,
         "critical_kp": crit,
         "reach": reach,
         "timing": timing,

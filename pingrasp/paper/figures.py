@@ -7,8 +7,9 @@ through :mod:`pingrasp.viz.plots`).
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Mapping
-from concurrent.futures import Executor
+from concurrent.futures import Executor, Future
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +18,7 @@ from numpy.typing import NDArray
 
 from ..design.sweep import SweepResult
 from ..design.task import PROFILES, Task
-from ..exceptions import IKError
+from ..exceptions import IKError, InputError
 from . import casestudy as cs
 from .experiments import (
     FIG4_PANELS,
@@ -33,6 +34,15 @@ Array = NDArray[np.float64]
 
 
 # ---------------------------------------------------------------------- figures
+#: The figure groups in file order, and the computed parts each needs (results.json keys).
+FIGURE_NEEDS: dict[str, tuple[str, ...]] = {
+    "fig4": ("table_I", "fig4"),
+    "rings": ("rings",),
+    "trajectory": ("settings", "table_II"),
+    "sensitivity": ("table_I", "sensitivity"),
+}
+
+
 def make_figures(
     results: Mapping[str, Any],
     sweeps: Mapping[str, Any],
@@ -48,79 +58,155 @@ def make_figures(
         executor: draw the figures on this pool, one job per figure (default: here, one
             after another). The files are the same.
     """
-    labels = results["table_I"]["labels"]
-    jobs: list[tuple[Callable[..., list[str]], tuple[Any, ...]]] = [
-        (_fig4_figures, (labels, sweeps["fig4"], out)),
-    ]
-    jobs += [
-        (_ring_figure, (entry_eq, entry_inc, out))
-        for entry_eq, entry_inc in zip(
-            results["rings"]["equilibrium"], results["rings"]["incremental"], strict=True
-        )
-    ]
-    jobs += [
-        (_trajectory_figure, (results["settings"], results["table_II"], out)),
-        (_sensitivity_figure, (labels, results["sensitivity"], results["table_I"], out)),
-    ]
-    if executor is None:
-        names = [fn(*args) for fn, args in jobs]
-    else:
-        futures = [executor.submit(fn, *args) for fn, args in jobs]
-        names = [f.result() for f in futures]
-    return [name for group in names for name in group]
+    figures = FigureJobs(out, executor)
+    for part in ("table_I", "table_II", "settings", "rings", "sensitivity"):
+        figures.ready(part, results[part])
+    figures.ready("fig4", sweeps["fig4"])
+    return figures.names()
 
 
-def _fig4_figures(labels: list[str], fig4: Mapping[str, SweepResult], out: Path) -> list[str]:
-    """Fig. 4: admissible sets and the smallest α_max (two files)."""
+class FigureJobs:
+    """The figures as jobs, each submitted as soon as the parts it draws are computed.
+
+    ``pingrasp paper`` hands each part to :meth:`ready` when it is done (issue 12), so the
+    figures are drawn on the pool while the other parts still run instead of after all of
+    them; the files and their order are those of :func:`make_figures`.
+
+    Args:
+        out: the output folder.
+        executor: the pool (default: draw here, at once).
+    """
+
+    def __init__(self, out: Path, executor: Executor | None = None) -> None:
+        self.out = out
+        self.executor = executor
+        self.parts: dict[str, Any] = {}
+        self.jobs: dict[str, list[Future[list[str]] | list[str]]] = {}
+        self.start: float | None = None
+
+    def ready(self, part: str, value: Any) -> None:
+        """A computed part (a key of :data:`FIGURE_NEEDS`' lists); submits what it completes."""
+        self.parts[part] = value
+        for group, needs in FIGURE_NEEDS.items():
+            if group not in self.jobs and all(n in self.parts for n in needs):
+                if self.start is None:
+                    self.start = time.perf_counter()
+                self.jobs[group] = [self._submit(fn, args) for fn, args in self._group(group)]
+
+    def names(self) -> list[str]:
+        """Wait for every figure; the file names in :func:`make_figures`' order.
+
+        Raises:
+            InputError: a part was never given (a figure could not be drawn).
+        """
+        missing = [g for g in FIGURE_NEEDS if g not in self.jobs]
+        if missing:
+            raise InputError("figures", f"no data for the figures {missing}")
+        names: list[str] = []
+        for group in FIGURE_NEEDS:
+            for job in self.jobs[group]:
+                names += job if isinstance(job, list) else job.result()
+        return names
+
+    def _submit(
+        self, fn: Callable[..., list[str]], args: tuple[Any, ...]
+    ) -> Future[list[str]] | list[str]:
+        if self.executor is None:
+            return fn(*args)
+        return self.executor.submit(fn, *args)
+
+    def _group(self, group: str) -> list[tuple[Callable[..., list[str]], tuple[Any, ...]]]:
+        parts, out = self.parts, self.out
+        if group == "fig4":
+            labels = parts["table_I"]["labels"]
+            return [
+                (_fig4_figure, (labels, parts["fig4"], out, kind)) for kind in FIG4_FILES
+            ]
+        if group == "rings":
+            rings = parts["rings"]
+            return [
+                (_ring_figure, (entry_eq, entry_inc, out))
+                for entry_eq, entry_inc in zip(
+                    rings["equilibrium"], rings["incremental"], strict=True
+                )
+            ]
+        if group == "trajectory":
+            return [(_trajectory_figure, (parts["settings"], parts["table_II"], out))]
+        labels = parts["table_I"]["labels"]
+        return [(_sensitivity_figure, (labels, parts["sensitivity"], parts["table_I"], out))]
+
+
+#: Fig. 4's two files: the admissible sets and the smallest α_max (one job each).
+FIG4_FILES = ("admissible_sets", "alpha_min")
+
+
+def _fig4_figure(
+    labels: list[str], fig4: Mapping[str, SweepResult], out: Path, kind: str
+) -> list[str]:
+    """One file of :func:`_fig4_figures` (``kind``: one of :data:`FIG4_FILES`)."""
+    return _fig4_figures(labels, fig4, out, kinds=(kind,))
+
+
+def _fig4_figures(
+    labels: list[str],
+    fig4: Mapping[str, SweepResult],
+    out: Path,
+    kinds: tuple[str, ...] = FIG4_FILES,
+) -> list[str]:
+    """Fig. 4: admissible sets and the smallest α_max (two files, or the ``kinds`` asked)."""
     from ..viz import plots
 
     files: list[str] = []
-
-    # Fig. 4: admissible sets and the smallest α_max
     n = len(FIG4_PANELS)
-    fig = plots.new_figure(6.6 * n, 5.6)
-    axes = fig.subplots(1, n)
-    fig2 = plots.new_figure(6.6 * n, 4.8)
-    axes2 = fig2.subplots(1, n)
-    for ax, ax2, (key, method, _, title) in zip(axes, axes2, FIG4_PANELS, strict=True):
-        res: SweepResult = fig4[key]
-        kp, ang = res.axes
-        extra = ""
-        if method == "incremental":
-            extra = f", δα = {res.options['step']:g} N"
-        modes = res.modes()
-        plots.plot_admissible_sets(
-            ax,
-            kp,
-            ang,
-            res.admissible(),
-            res.reachable(),
-            np.any(modes == "unstable_at_rest", axis=-1),
-            np.any(modes == "base_load_not_held", axis=-1),
-            labels,
-            THRESHOLD,
-            title=f"{title}{extra}\nS_dk and S* (α_max ≥ {THRESHOLD:g} N)",
-            errors=np.any(res.errors(), axis=-1),
-        )
-        plots.plot_alpha_map(
-            ax2,
-            kp,
-            ang,
-            np.min(res.alpha(), axis=-1),
-            THRESHOLD,
-            title=f"{title}{extra}\nmin over directions of α_max; white: {THRESHOLD:g} N",
-            colour_label="min over directions of α_max [N]"
-            + (
-                f" (search stopped at {res.options['alpha_limit']:g} N)"
-                if "alpha_limit" in res.options
-                else ""
-            ),
-        )
-    fig.subplots_adjust(wspace=0.25)
-    fig2.subplots_adjust(wspace=0.45)
-    files.append(plots.save(fig, out / "fig4_admissible_sets.png").name)
-    files.append(plots.save(fig2, out / "fig4_alpha_min.png").name)
+    if "admissible_sets" in kinds:
+        fig = plots.new_figure(6.6 * n, 5.6)
+        for ax, (key, method, _, title) in zip(fig.subplots(1, n), FIG4_PANELS, strict=True):
+            res: SweepResult = fig4[key]
+            kp, ang = res.axes
+            modes = res.modes()
+            plots.plot_admissible_sets(
+                ax,
+                kp,
+                ang,
+                res.admissible(),
+                res.reachable(),
+                np.any(modes == "unstable_at_rest", axis=-1),
+                np.any(modes == "base_load_not_held", axis=-1),
+                labels,
+                THRESHOLD,
+                title=f"{title}{_step_note(res, method)}\nS_dk and S* (α_max ≥ {THRESHOLD:g} N)",
+                errors=np.any(res.errors(), axis=-1),
+            )
+        fig.subplots_adjust(wspace=0.25)
+        files.append(plots.save(fig, out / "fig4_admissible_sets.png").name)
+    if "alpha_min" in kinds:
+        fig2 = plots.new_figure(6.6 * n, 4.8)
+        for ax2, (key, method, _, title) in zip(fig2.subplots(1, n), FIG4_PANELS, strict=True):
+            res = fig4[key]
+            kp, ang = res.axes
+            plots.plot_alpha_map(
+                ax2,
+                kp,
+                ang,
+                np.min(res.alpha(), axis=-1),
+                THRESHOLD,
+                title=f"{title}{_step_note(res, method)}\nmin over directions of α_max; "
+                f"white: {THRESHOLD:g} N",
+                colour_label="min over directions of α_max [N]"
+                + (
+                    f" (search stopped at {res.options['alpha_limit']:g} N)"
+                    if "alpha_limit" in res.options
+                    else ""
+                ),
+            )
+        fig2.subplots_adjust(wspace=0.45)
+        files.append(plots.save(fig2, out / "fig4_alpha_min.png").name)
     return files
+
+
+def _step_note(res: SweepResult, method: str) -> str:
+    """``", δα = 0.05 N"`` for Algorithm 1's panels (empty for the exact model's)."""
+    return f", δα = {res.options['step']:g} N" if method == "incremental" else ""
 
 
 def _ring_figure(

@@ -3,8 +3,9 @@
 :func:`main` runs :func:`pingrasp.paper.experiments.run_all` on a process pool: every
 sweep, the critical gains, the reach limit and the tip-radius study
 (:mod:`pingrasp.paper.tip_radius_study`: the radii ``RADII``, or ``QUICK_RADII`` with
-``--quick``) at the same time; then it draws the PNG figures on the same pool and writes
-``DIR/report.md``, ``DIR/results.json`` and ``DIR/tables/*.csv``.
+``--quick``) and the soft-finger section at the same time; each PNG figure is drawn on the
+same pool as soon as the parts it shows are done; then it writes ``DIR/report.md``,
+``DIR/results.json`` and ``DIR/tables/*.csv``.
 """
 
 from __future__ import annotations
@@ -16,13 +17,14 @@ import os
 import time
 from concurrent.futures import Executor
 from pathlib import Path
+from typing import Any
 
 from ..design.executors import SerialExecutor, process_pool
 from ..design.sweep import SweepResult
 from ..exceptions import InputError
 from ..io.atomic import atomic_write_text, make_folder
 from .experiments import Settings, jsonable, run_all
-from .figures import make_figures
+from .figures import FigureJobs
 from .report import discussion, render_report
 from .tip_radius_study import QUICK_RADII, RADII, as_dicts, soft_finger_section
 
@@ -38,6 +40,12 @@ def _write_csv(path: Path, result: SweepResult) -> None:
     for row in rows:
         writer.writerow({k: json.dumps(v) if isinstance(v, list) else v for k, v in row.items()})
     atomic_write_text(path, buffer.getvalue(), "--out")
+
+
+def _soft_finger_job(quick: bool) -> tuple[dict[str, Any], float]:
+    """:func:`soft_finger_section` and its time [s] (a pool job)."""
+    t0 = time.perf_counter()
+    return soft_finger_section(quick), time.perf_counter() - t0
 
 
 def main(out: Path, quick: bool = False, jobs: int | None = None) -> int:
@@ -59,19 +67,20 @@ def main(out: Path, quick: bool = False, jobs: int | None = None) -> int:
     settings = Settings.coarse() if quick else Settings.full()
     executor: Executor = SerialExecutor() if jobs == 1 else process_pool(jobs or os.cpu_count())
     radii = QUICK_RADII if quick else RADII
+    pool = None if isinstance(executor, SerialExecutor) else executor
+    figures = FigureJobs(out, pool)
     try:
-        # the tip-radius rows run on the pool beside the sweeps (issue 12)
-        results, sweeps, tip_rows = run_all(settings, executor, radii)
+        # the soft-finger counterpart on a 3D grasp (issue 19), on the pool beside the rest
+        soft = executor.submit(_soft_finger_job, quick)
+        # the tip-radius rows run on the pool beside the sweeps, and each figure starts as
+        # soon as the parts it draws are done (issue 12)
+        results, sweeps, tip_rows = run_all(settings, executor, radii, figures.ready)
         results["tip_radius"] = {"radii": list(radii), "rows": as_dicts(tip_rows)}
-        t0 = time.perf_counter()
-        pool = None if isinstance(executor, SerialExecutor) else executor
-        results["figures"] = make_figures(results, sweeps, out, pool)
-        results["timing"]["figures"] = time.perf_counter() - t0
+        results["figures"] = figures.names()
+        results["timing"]["figures"] = time.perf_counter() - (figures.start or start)
+        results["soft_finger"], results["timing"]["soft_finger"] = soft.result()
     finally:
         executor.shutdown(wait=True, cancel_futures=True)
-    t0 = time.perf_counter()  # the soft-finger counterpart on a 3D grasp (issue 19)
-    results["soft_finger"] = soft_finger_section(quick)
-    results["timing"]["soft_finger"] = time.perf_counter() - t0
     tables = out / "tables"
     for group in ("fig4", "rings", "sensitivity"):
         for method, res in sweeps[group].items():
