@@ -709,10 +709,19 @@ def _with_contacts(
             changes["compliance"] = compliance[k]
         if mu is not None:
             changes["mu"] = float(mu[k])
-        contacts.append(dataclasses.replace(c, **changes))
+        # a contact with the same values is the same contact (a gain sweep keeps them all,
+        # and Grasp.replace then only checks the gains, issue 12)
+        same = all(_same_bits(getattr(c, name), v) for name, v in changes.items())
+        contacts.append(c if same else dataclasses.replace(c, **changes))
     if gains is not None:
         return grasp.replace(contacts=contacts, gains=gains)
     return grasp.replace(contacts=contacts)
+
+
+def _same_bits(a: ArrayLike, b: ArrayLike) -> bool:
+    """Same shape and the same float64 bits (0.0 and -0.0 differ)."""
+    x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return x.shape == y.shape and x.tobytes() == y.tobytes()
 
 
 def _single(values: Array) -> float:

@@ -8,8 +8,9 @@ are applied by the fingers to the object, in contact-frame components.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -74,6 +75,9 @@ def _finite(field_name: str, a: ArrayLike, shape: tuple[int, ...] | None = None)
         raise InputError(field_name, "values must be finite (no NaN or inf)")
     return arr
 
+
+#: Where a grasp keeps what it computed of its geometry (:meth:`Grasp._memo`).
+_MEMO = "_geometry_memo"
 
 #: The array fields of a :class:`Contact`.
 _ARRAYS = ("point", "frame", "local_point", "compliance", "preload")
@@ -238,19 +242,7 @@ class Grasp:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "q", _readonly(self.hand.check_configuration(self.q)))
-        gains = _finite("gains", self.gains, (self.hand.nv,))
-        if np.any(gains <= 0):
-            bad = [self.hand.joint_names[i] for i in np.flatnonzero(gains <= 0)]
-            raise InputError("gains", f"expected positive joint gains, got <= 0 for {bad}")
-        lo, hi = GAIN_RANGE
-        out = (gains < lo) | (gains > hi)
-        if np.any(out):
-            bad = [self.hand.joint_names[i] for i in np.flatnonzero(out)]
-            shown = ", ".join(f"{g:g}" for g in dict.fromkeys(gains[out].tolist()))
-            raise InputError(
-                "gains", f"expected gains in [{lo:g}, {hi:g}] N·m/rad, got {shown} for {bad}"
-            )
-        object.__setattr__(self, "gains", _readonly(gains))
+        object.__setattr__(self, "gains", _readonly(self._checked_gains(self.gains)))
         base_load = _finite("base_load", self.base_load, (6,))
         _check_force("base_load", base_load, "the base load")
         object.__setattr__(self, "base_load", _readonly(base_load))
@@ -539,8 +531,55 @@ class Grasp:
         return cls.from_configuration(hand, q, shape, pose, list(contacts), **kwargs)
 
     def replace(self, **changes: Any) -> Grasp:
-        """A copy with some fields changed, validated again."""
+        """A copy with some fields changed, validated again.
+
+        Only the gains changed (a sweep over kp, issue 12): only the gains are validated
+        again, since no other check depends on them, and the geometry computed so far
+        (grasp map, hand Jacobian) is kept; the grasp is the one ``dataclasses.replace``
+        gives, field for field.
+        """
+        contacts = changes.get("contacts", self.contacts)
+        same_contacts = len(contacts) == len(self.contacts) and all(
+            a is b for a, b in zip(contacts, self.contacts, strict=True)
+        )
+        if "gains" in changes and set(changes) <= {"gains", "contacts"} and same_contacts:
+            q = self.hand.check_configuration(self.q)  # as __post_init__ (unit pairs)
+            if np.array_equal(q, self.q):
+                return self._with_gains(changes["gains"])
         return dataclasses.replace(self, **changes)
+
+    def _with_gains(self, gains: ArrayLike) -> Grasp:
+        """This grasp with other gains (validated as in ``__post_init__``)."""
+        out = copy.copy(self)
+        object.__setattr__(out, "gains", _readonly(self._checked_gains(gains)))
+        memo = self.__dict__.get(_MEMO)
+        object.__setattr__(out, _MEMO, dict(memo) if memo is not None else {})
+        return out
+
+    def _checked_gains(self, value: ArrayLike) -> Array:
+        gains = _finite("gains", value, (self.hand.nv,))
+        if np.any(gains <= 0):
+            bad = [self.hand.joint_names[i] for i in np.flatnonzero(gains <= 0)]
+            raise InputError("gains", f"expected positive joint gains, got <= 0 for {bad}")
+        lo, hi = GAIN_RANGE
+        out = (gains < lo) | (gains > hi)
+        if np.any(out):
+            bad = [self.hand.joint_names[i] for i in np.flatnonzero(out)]
+            shown = ", ".join(f"{g:g}" for g in dict.fromkeys(gains[out].tolist()))
+            raise InputError(
+                "gains", f"expected gains in [{lo:g}, {hi:g}] N·m/rad, got {shown} for {bad}"
+            )
+        return gains
+
+    def _memo(self, key: str, make: Callable[[], Any]) -> Any:
+        """A geometric quantity (no gain enters it), computed once per grasp (issue 12)."""
+        memo = self.__dict__.get(_MEMO)
+        if memo is None:
+            memo = {}
+            object.__setattr__(self, _MEMO, memo)
+        if key not in memo:
+            memo[key] = make()
+        return memo[key]
 
     # ------------------------------------------------------------ geometry
     @property
@@ -589,6 +628,9 @@ class Grasp:
         With soft-finger contacts (docs/model.md, "Soft-finger contacts") each soft contact
         has a 6 × 4 block ``(t1, t2, n, m_n)``: shape (n_object, 3n + n_soft).
         """
+        return np.array(self._memo("grasp_map", self._grasp_map))
+
+    def _grasp_map(self) -> Array:
         if self.has_soft_contacts:
             return sc.mixed_grasp_map(
                 self.contact_points(),
@@ -608,6 +650,10 @@ class Grasp:
             World positions (n, 3) [m], linear-velocity Jacobians (n, 3, nv) and tip
             angular-velocity Jacobians (n, 3, nv), world axes, at the rest configuration.
         """
+        p, jv, jw = self._memo("point_jacobians", self._point_jacobians)
+        return PointJacobians(p.copy(), jv.copy(), jw.copy())
+
+    def _point_jacobians(self) -> PointJacobians:
         n, nv = self.n_contacts, self.hand.nv
         p, jv, jw = np.zeros((n, 3)), np.zeros((n, 3, nv)), np.zeros((n, 3, nv))
         for k, c in enumerate(self.contacts):
@@ -621,6 +667,9 @@ class Grasp:
 
         A soft contact adds the row ``n_kᵀ J_w,k`` (the tip's spin about the normal).
         """
+        return np.array(self._memo("hand_jacobian", self._hand_jacobian))
+
+    def _hand_jacobian(self) -> Array:
         if self.has_soft_contacts:
             jac = self.point_jacobians()
             return sc.mixed_hand_jacobian(

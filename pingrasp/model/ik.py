@@ -368,9 +368,7 @@ def solve_ik(
 def _stacked(
     hand: Hand, q: Array, fingers: list[Finger], pts: list[Array], goal: Array
 ) -> tuple[Array, Array]:
-    errs, jacs = [], []
-    for f, p_local in zip(fingers, pts, strict=True):
-        p, jv, _ = hand.point_jacobians(q, f, p_local)
-        errs.append(p)
-        jacs.append(jv)
-    return np.concatenate(errs) - goal, np.vstack(jacs)
+    if not fingers:
+        return np.zeros(0) - goal, np.zeros((0, hand.nv))
+    p, jv, _ = hand.points_jacobians(q, fingers, pts)  # the kinematics updated once
+    return p.ravel() - goal, jv.reshape(-1, hand.nv)
