@@ -225,3 +225,55 @@ def test_figure_jobs_need_every_part_and_keep_the_file_order(tmp_path: Path) -> 
     with pytest.raises(InputError, match="no data for the figures"):
         jobs.names()
     assert list(FIGURE_NEEDS) == ["fig4", "rings", "trajectory", "sensitivity"]
+
+
+# ------------------------------------------------------------ one draw per PNG
+def _png(fig, tight: bool) -> np.ndarray:  # type: ignore[no-untyped-def]
+    import io
+
+    from PIL import Image
+
+    from pingrasp.viz import plots
+
+    buffer = io.BytesIO()
+    if tight:
+        fig.savefig(buffer, format="png", dpi=120, bbox_inches="tight")
+    else:
+        assert plots._save_cropped(fig, buffer, 120)
+    return np.asarray(Image.open(io.BytesIO(buffer.getvalue())).convert("RGB")).astype(int)
+
+
+def test_the_png_drawn_once_is_savefigs_tight_png(tmp_path: Path) -> None:
+    """Same size and content as ``savefig(bbox_inches="tight")``; edges may move by the
+    sub-pixel offset of the box."""
+    from pingrasp.viz import plots
+
+    fig = plots.new_figure(6, 4)
+    ax = fig.subplots()
+    ax.plot([0, 1, 2], [0, 1, 4], label="a line")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [N]")
+    ax.set_title("a title")
+    ax.legend()
+    fig.subplots_adjust(bottom=0.2, left=0.15)  # the padded box inside the figure
+    once, twice = _png(fig, False), _png(fig, True)
+    assert once.shape == twice.shape
+    assert np.mean(np.abs(once - twice)) < 2.0  # of 255: anti-aliased edges only
+    written = plots.save(fig, tmp_path / "a.png")
+    assert written.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_box_outside_the_figure_falls_back_to_savefig(tmp_path: Path) -> None:
+    import io
+
+    from pingrasp.viz import plots
+
+    fig = plots.new_figure(4, 3)
+    ax = fig.subplots()
+    ax.plot([0, 1], [0, 1])
+    fig.text(1.2, 0.5, "outside the figure")  # the tight box reaches beyond the canvas
+    assert not plots._save_cropped(fig, io.BytesIO(), 120)
+    saved = plots.save(fig, tmp_path / "b.png").read_bytes()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=120, bbox_inches="tight")
+    assert saved == buffer.getvalue()

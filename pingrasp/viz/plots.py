@@ -51,8 +51,45 @@ def save(fig: Figure, path: str | Path, dpi: int = 120, option: str = "--out") -
     """
     out = Path(path)
     buffer = io.BytesIO()  # rendered whole, then moved in place (pingrasp.io.atomic)
-    fig.savefig(buffer, format="png", dpi=dpi, bbox_inches="tight")
+    if not _save_cropped(fig, buffer, dpi):
+        fig.savefig(buffer, format="png", dpi=dpi, bbox_inches="tight")
     return atomic_write_bytes(out, buffer.getvalue(), option)
+
+
+def _save_cropped(fig: Figure, buffer: io.BytesIO, dpi: int) -> bool:
+    """PNG of the figure's tight bounding box, drawn once (issue 12).
+
+    ``savefig(bbox_inches="tight")`` lays the figure out twice (once to measure, once to
+    draw the cropped canvas); here it is drawn once at full size and the tight box (padded
+    by ``savefig.pad_inches``, as savefig does) is cut out of the pixels. The content is
+    the same; edges may differ by the sub-pixel offset of the box. Returns False (nothing
+    written) when the box reaches outside the figure (then savefig's own way is needed).
+    """
+    from matplotlib import image, rcParams
+
+    canvas = fig.canvas
+    if not isinstance(canvas, FigureCanvasAgg) or fig.get_layout_engine() is not None:
+        return False
+    old_dpi = fig.dpi
+    try:
+        fig.dpi = dpi
+        canvas.draw()
+        pad = float(rcParams["savefig.pad_inches"])
+        box = fig.get_tightbbox(canvas.get_renderer()).padded(pad)
+        width, height = fig.bbox.width, fig.bbox.height
+        x0, x1 = box.x0 * dpi, box.x1 * dpi
+        y0, y1 = box.y0 * dpi, box.y1 * dpi
+        if x0 < 0 or y0 < 0 or x1 > width or y1 > height:
+            return False
+        pixels = np.asarray(canvas.buffer_rgba())
+        rows, cols = int(box.height * dpi), int(box.width * dpi)  # savefig's canvas size
+        # savefig draws the figure moved by (-x0, -y0) on that canvas (y up, rows down)
+        top, left = round(height - rows - y0), round(x0)
+        crop = pixels[top : top + rows, left : left + cols]
+        image.imsave(buffer, crop, format="png", dpi=dpi, metadata=None)
+    finally:
+        fig.dpi = old_dpi
+    return True
 
 
 def direction_label(d: ArrayLike) -> str:
