@@ -468,6 +468,29 @@ def _lstsq(a: Array, b: Array, rcond: float) -> Array:
     return np.asarray(x[:, 0])
 
 
+def _private_gufuncs_agree() -> bool:
+    """Whether this NumPy's private gufuncs behave as :func:`_solve` and :func:`_lstsq` expect.
+
+    ``numpy.linalg._umath_linalg`` is not public API: its call signature may change
+    between NumPy versions. Checked once at import on small systems against the public
+    functions (bit for bit); on any difference or error the public functions are used.
+    """
+    rng = np.random.default_rng(0)
+    a, b = rng.normal(size=(4, 4)), rng.normal(size=(4, 2))
+    j, e = rng.normal(size=(3, 4)), rng.normal(size=3)
+    try:
+        return bool(
+            np.array_equal(_solve(a, b), np.linalg.solve(a, b))
+            and np.array_equal(_lstsq(j, e, 1e-12), np.linalg.lstsq(j, e, rcond=1e-12)[0])
+        )
+    except Exception:  # pragma: no cover - depends on the NumPy version
+        return False
+
+
+if _umath_linalg is not None and not _private_gufuncs_agree():  # pragma: no cover
+    _umath_linalg = None
+
+
 class _Tracker:
     """IK of line 11: the finger contact points onto targets, warm-started.
 
