@@ -130,7 +130,7 @@ def _finger_reaching(
 @st.composite
 def scene_draws(draw: st.DrawFn, weight: bool | None = None) -> tuple[Scene, tuple[float, ...]]:
     """A scene with a squeeze-only preload, and the internal-force coefficients to add."""
-    n = draw(st.integers(2, 4), label="fingers")
+    n = draw(st.integers(2, 4))  # no label: hypothesis 6.177 refuses one in a composite
     offset = draw(st.floats(0.0, 2 * math.pi))
     radius = draw(st.floats(0.03, 0.08))
     centre = np.array([draw(st.floats(-0.05, 0.05)), 0.15 + draw(st.floats(-0.05, 0.05))])
