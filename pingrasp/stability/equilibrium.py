@@ -138,6 +138,11 @@ _SLOPE_STEP = 1e-6
 #: The step bound grows with α: ``max_step · max(1, _STEP_GROWTH · α / force scale)``, so
 #: a grasp that never fails reaches alpha_limit in tens of steps, not thousands.
 _STEP_GROWTH = 0.5
+#: A continuation that fails is retried once with its path points corrected to this
+#: fraction of newton_tol (see _follow_retrying). Measured on the six Fig. 4 grasps of
+#: issue 12 (no weight, kp = 1.27 … 1.52): 1e-2 locates all six folds (to 1e-12 of an
+#: independent Moore-Spence solution); 1 (path_tol = newton_tol) still fails on one.
+_RETRY_PATH_TOL = 1e-2
 
 
 @dataclass(frozen=True)
@@ -671,6 +676,7 @@ def _follow(
     aim = True  # the next step may be aimed at the first predicted event (see _aim)
     # a long first step (not for a path-dependent model: see the aimed steps below)
     bold = not getattr(path.model, "path_dependent", False)
+    backed_up: tuple[_Point, float] | None = None  # the anchor and step of the last back-up
     while steps < opts.max_steps:
         steps += 1
         if tau[-1] <= 0 and alpha_end is not None:
@@ -777,6 +783,18 @@ def _follow(
                     tau, ds = history[-1]
                     kappa[:] = 0.0
                     resume = None
+                    if backed_up is not None and backed_up[0] is anchor and backed_up[1] == ds:
+                        # the same step from the same anchor again: it would reach the same
+                        # lazy point, accepted as before (a loop until max_steps). Its
+                        # events are not resolved at path_tol (near a fold the margin of a
+                        # point off the path by path_tol is not the path's): fail now, so
+                        # that the solver retries with tight path points (_follow_retrying)
+                        raise SolverError(
+                            f"equilibrium: the path point after alpha = {anchor.alpha:.6g} N "
+                            f"(step {steps}) is past an event when evaluated exactly but "
+                            f"not at path_tol = {opts.path_tol:.3g}, again after backing up"
+                        )
+                    backed_up = (anchor, ds)
                     continue
                 anchor = exact
                 points[-1] = exact
@@ -850,6 +868,54 @@ def _follow(
         f"equilibrium: no limit found within {opts.max_steps} continuation steps "
         f"(alpha = {anchor.alpha:.6g} N); raise max_steps or alpha_limit"
     )
+
+
+def _follow_retrying(
+    make_path: Any, start: _Point, alpha_end: float | None, path: _Path | None = None
+) -> tuple[_Path, list[_Point], _Point, int | None, int, str | None]:
+    """:func:`_follow` on ``make_path(opts)``, retried once with tight path points.
+
+    Near a fold whose reduced Hessian is nearly singular all along (e.g. the paper hand at
+    kp ≈ 1.3-1.5 N·m/rad without its weight, issue 12), lazy path points corrected only to
+    ``path_tol`` lie off the path by enough that their stability margin (evaluated exactly
+    or not) is not the path's: the continuation backs up forever, or its corrector cannot
+    return to the curve from such an anchor. A failure is retried with the path points
+    corrected to ``_RETRY_PATH_TOL`` times ``newton_tol``; a path that succeeds the first
+    time is unchanged (bit for bit).
+
+    ``make_path(options)`` builds a path (None: the solver's options); ``path``: the first
+    try's path, its scales already set on ``start`` (else built and scaled here).
+
+    Returns:
+        (the path used, then :func:`_follow`'s four values, the first failure's message or
+        None when the first try succeeded).
+
+    Raises:
+        SolverError: the retry failed too (its message names both failures).
+    """
+    pristine = dataclasses.replace(start)  # (_follow sets the start's slopes)
+    start_first = start
+    if path is None:
+        path = make_path(None)
+        start_first = dataclasses.replace(start)
+        path.set_scales(start_first)
+    try:
+        return (path, *_follow(path, start_first, alpha_end), None)
+    except SolverError as exc:
+        first = str(exc)
+    tight = path.opts.newton_tol * _RETRY_PATH_TOL
+    retry = make_path(dataclasses.replace(path.opts, path_tol=min(path.opts.path_tol, tight)))
+    start_retry = pristine
+    retry.set_scales(start_retry)
+    try:
+        out = _follow(retry, start_retry, alpha_end)
+    except SolverError as exc:
+        raise SolverError(
+            f"{exc}; after a retry with path_tol = {retry.opts.path_tol:.3g} (first try: {first})"
+        ) from exc
+    retry.newton_total += path.newton_total  # (the work of both tries)
+    retry.evaluations += path.evaluations
+    return (retry, *out, first)
 
 
 def _aim(ds: float, ds_cap: float, anchor: _Point, n_cones: int) -> float:
@@ -1442,10 +1508,15 @@ class EquilibriumSolver:
         w0 = np.asarray(grasp.base_load, dtype=float)
         w0_norm = float(np.linalg.norm(w0))
         if w0_norm > 0:
-            settle = _Path(model, zero, w0 / w0_norm, opts, checker)
-            start = dataclasses.replace(rest)  # (the same state and load: zero)
-            settle.set_scales(start)
-            pts, end, event, settle_steps = _follow(settle, start, alpha_end=w0_norm)
+            def settle_path(o: EquilibriumOptions | None) -> _Path:
+                return _Path(model, zero, w0 / w0_norm, o or opts, checker)
+
+            # (the start: the same state and load as rest, zero)
+            settle, pts, end, event, settle_steps, first = _follow_retrying(
+                settle_path, rest, alpha_end=w0_norm
+            )
+            if first is not None:
+                diag["settle_retried"] = first
             diag["settle_steps"] = settle_steps
             diag["settle_newton_iterations"] = settle.newton_total
             if event is not None:
@@ -1477,7 +1548,12 @@ class EquilibriumSolver:
         reference = prep.reference
         if reference is None:
             raise SolverError("equilibrium: no settled reference state (internal error)")
-        path = _Path(model, np.asarray(self.grasp.base_load, dtype=float), d6, opts, prep.collision)
+        w_base = np.asarray(self.grasp.base_load, dtype=float)
+
+        def make_path(o: EquilibriumOptions | None) -> _Path:
+            return _Path(model, w_base, d6, o or opts, prep.collision)
+
+        path = make_path(None)
         if prep.start is None:  # (the same for every direction: W₀ + 0 d)
             prep.start = path.point(reference.state, 0.0)
         start = dataclasses.replace(prep.start)  # (each path sets its own slopes)
@@ -1490,7 +1566,10 @@ class EquilibriumSolver:
             if mode == "collision":
                 diag.update(_collision_info(path, start, idx))
             return _result(model, path, reference, start, [], mode, contact, joint, diag, d6)
-        points, final, event, steps = _follow(path, start, alpha_end=None)
+        # (a failed continuation is retried with tight path points: _follow_retrying)
+        path, points, final, event, steps, first = _follow_retrying(make_path, start, None, path)
+        if first is not None:
+            diag["retried"] = first
         if event is None or event == -1:
             mode, contact, joint = "search_limit", None, None
         else:
