@@ -350,11 +350,9 @@ CASES: list[Case] = [
          ("linear:", "singular", "finger1_tip t", "stretched finger")),
     Case("one-contact-unresisted", toml(ONE_CONTACT), ("unresisted", "rotation about axis")),
     # (max_newton = 1 alone now converges on shorter steps and a retry with 4x the budget;
-    # with a tolerance below round-off the limit cannot be located, and the message says
-    # where: alpha, the step number and size)
-    Case("solver-max-newton-1",
-         toml(put("analysis.equilibrium", {"max_newton": 1, "newton_tol": 1e-15})),
-         ("equilibrium:", "alpha =", "(step ", "arclength step")),
+    # with a tolerance below round-off the limit could not be located. Issue 12, session
+    # 4: a failed continuation is retried with tight path points, which locates it: that
+    # case is now test_max_newton_1_with_a_tolerance_below_round_off_is_retried)
     Case("solver-max-steps-2", toml(put("analysis.equilibrium", {"max_steps": 2})),
          ("equilibrium:", "base load", "2 continuation steps")),
 ]
@@ -852,6 +850,32 @@ def test_bad_input_exits_2_with_one_line(
         assert text in line, f"{text!r} not in {line!r}"
     assert "Traceback" not in captured.err
     assert captured.out == ""
+
+
+def test_max_newton_1_with_a_tolerance_below_round_off_is_retried(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    """The former bad-input case "solver-max-newton-1" (issue 12, session 4).
+
+    With ``max_newton = 1`` and ``newton_tol = 1e-15`` the continuation along (∓1, 0, 0)
+    cannot locate its limit (the event function seems to jump inside the bracket); the
+    solver now retries it with path points corrected to 1e-2 of ``newton_tol`` and finds
+    the default options' answer. The first failure still says where: α, the step number
+    and size.
+    """
+    opts = {"max_newton": 1, "newton_tol": 1e-15}
+    args = toml(put("analysis.equilibrium", opts))(tmp_path)
+    capfd.readouterr()
+    assert main(args) == 0
+    assert "Traceback" not in capfd.readouterr().err
+    grasp = pingrasp.load_grasp(EXAMPLE)
+    default = max_disturbance(grasp, [-1.0, 0.0, 0.0], "equilibrium")
+    res = max_disturbance(grasp, [-1.0, 0.0, 0.0], "equilibrium", **opts)
+    assert res.mode == default.mode == "instability"
+    assert res.alpha_max == pytest.approx(default.alpha_max, rel=1e-8)  # (tol; measured 2e-16)
+    first = res.diagnostics["retried"]
+    for text in ("equilibrium:", "alpha =", "(step ", "arclength step"):
+        assert text in first, first
 
 
 @pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0, reason="root reads any file")

@@ -38,7 +38,13 @@ round-off residual are accepted (at a branch point the step is round-off amplifi
 the critical mode). The step bound grows with α (``max_step · max(1, α / (2 · force
 scale))``), so a grasp that never fails reaches ``alpha_limit`` (``search_limit``) in tens
 of steps. A failure names α, the step number and size and what did not converge, after
-the step was shortened down to nothing.
+the step was shortened down to nothing. A continuation that fails (also one that would
+back up to the same anchor by the same step forever) is retried once with its path points
+corrected to 1e-2 of ``newton_tol`` instead of ``path_tol``: near a fold whose reduced
+Hessian is nearly singular all along, a point off the path by ``path_tol`` has not the
+path's stability margin (issue 12, session 4: six Fig. 4 grasps without the weight). A
+path that succeeds the first time is unchanged; the retry is named in
+``diagnostics["retried"]`` (``"settle_retried"`` for the settling).
 
 Speed: path points are "lazy" (the converged state keeps the last Newton iterate's
 tangent matrix; cone and joint events are exact, being functions of the state alone);
@@ -880,8 +886,8 @@ def _follow_retrying(
     ``path_tol`` lie off the path by enough that their stability margin (evaluated exactly
     or not) is not the path's: the continuation backs up forever, or its corrector cannot
     return to the curve from such an anchor. A failure is retried with the path points
-    corrected to ``_RETRY_PATH_TOL`` times ``newton_tol``; a path that succeeds the first
-    time is unchanged (bit for bit).
+    corrected to ``_RETRY_PATH_TOL`` times ``newton_tol`` (unless ``path_tol`` already is
+    that tight); a path that succeeds the first time is unchanged (bit for bit).
 
     ``make_path(options)`` builds a path (None: the solver's options); ``path``: the first
     try's path, its scales already set on ``start`` (else built and scaled here).
@@ -902,9 +908,11 @@ def _follow_retrying(
     try:
         return (path, *_follow(path, start_first, alpha_end), None)
     except SolverError as exc:
+        tight = path.opts.newton_tol * _RETRY_PATH_TOL
+        if path.opts.path_tol <= tight:
+            raise  # (the retry would repeat the first try)
         first = str(exc)
-    tight = path.opts.newton_tol * _RETRY_PATH_TOL
-    retry = make_path(dataclasses.replace(path.opts, path_tol=min(path.opts.path_tol, tight)))
+    retry = make_path(dataclasses.replace(path.opts, path_tol=tight))
     start_retry = pristine
     retry.set_scales(start_retry)
     try:
@@ -1508,6 +1516,7 @@ class EquilibriumSolver:
         w0 = np.asarray(grasp.base_load, dtype=float)
         w0_norm = float(np.linalg.norm(w0))
         if w0_norm > 0:
+
             def settle_path(o: EquilibriumOptions | None) -> _Path:
                 return _Path(model, zero, w0 / w0_norm, o or opts, checker)
 
