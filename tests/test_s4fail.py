@@ -21,6 +21,8 @@ Newton). pingrasp now retries a failed continuation with tight path points
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 from scipy.optimize import root
@@ -30,7 +32,7 @@ from pingrasp.exceptions import SolverError
 from pingrasp.model.grasp import Grasp
 from pingrasp.paper.experiments import build_paper_grasp, fig4_grid
 from pingrasp.stability import max_disturbance
-from pingrasp.stability.model import EquilibriumModel, State
+from pingrasp.stability.model import EquilibriumModel, Evaluation, State
 from pingrasp.stability.rolling import make_model
 from pingrasp.stability.solver import direction_6d
 
@@ -115,7 +117,9 @@ def test_no_retry_when_the_path_points_already_are_that_tight(
 
 
 # ------------------------------------------------------- the independent solver
-def _solve_at(model: EquilibriumModel, state: State, alpha: float, d6: np.ndarray) -> tuple:
+def _solve_at(
+    model: EquilibriumModel, state: State, alpha: float, d6: np.ndarray
+) -> tuple[State, Evaluation] | None:
     """The equilibrium at load α d6 near ``state`` by MINPACK (None if it fails)."""
 
     def fun(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -132,7 +136,9 @@ def _solve_at(model: EquilibriumModel, state: State, alpha: float, d6: np.ndarra
     return new, ev
 
 
-def independent_fold(kp: float, angle: float, direction: tuple) -> tuple[float, float, float]:
+def independent_fold(
+    kp: float, angle: float, direction: tuple[float, ...]
+) -> tuple[float, float, float]:
     """(fold α, smallest singular value of T there, the largest reduced-Hessian margin
     seen along the way divided by the margin at rest)."""
     grasp = grasp_of(kp, angle)
@@ -177,3 +183,28 @@ def test_the_independent_solver_finds_the_stored_folds(case: int) -> None:
     fold, singular, _ = independent_fold(kp, angle, direction)
     assert fold == pytest.approx(stored, rel=REF_REL)
     assert singular < 1e-12  # T is singular there: a fold (or a branch point)
+
+
+def test_the_settling_is_retried_too(monkeypatch: pytest.MonkeyPatch) -> None:
+    # the settling under the weight goes through the same retry: a first try that fails
+    # (forced here) is retried with tight path points, named in the diagnostics, and the
+    # answer is the default one (the settled reference to newton_tol either way)
+    grasp = build_paper_grasp({}, weight=True)
+    default = max_disturbance(grasp, [1.0, 0.0, 0.0], "equilibrium")
+    real = equilibrium._follow
+    calls: list[float] = []
+
+    def failing_once(path: Any, start: Any, alpha_end: float | None) -> Any:
+        calls.append(path.opts.path_tol)
+        if len(calls) == 1:
+            raise SolverError("equilibrium: forced failure at alpha = 0 N (step 1)")
+        return real(path, start, alpha_end)
+
+    monkeypatch.setattr(equilibrium, "_follow", failing_once)
+    res = max_disturbance(grasp, [1.0, 0.0, 0.0], "equilibrium")
+    assert calls[:2] == [1e-4, 1e-8]  # the settling, then its retry; then the direction
+    assert res.diagnostics["settle_retried"].startswith("equilibrium: forced failure")
+    assert "retried" not in res.diagnostics
+    assert res.mode == default.mode
+    # (the solver's tol; measured 0: the settled end is corrected to newton_tol either way)
+    assert res.alpha_max == pytest.approx(default.alpha_max, rel=REL)
