@@ -468,15 +468,59 @@ def test_energy_equals_the_work_along_the_path(
     _, grasp = prepared(draw, folder)
     first = solve(grasp, d, "equilibrium")
     assume(first.alpha_max > 0)
+    _check_work_along_a_fine_path(grasp, d, first.alpha_max)
+
+
+def _check_work_along_a_fine_path(grasp: Grasp, d: np.ndarray, alpha_max: float) -> None:
+    """The energy of a path of >= WORK_POINTS points equals the work along it."""
     # a path of >= 40 points: the arclength step is about Δα / force scale (the largest
     # preload or base load component, at least 1 N)
     scale = max(
         float(np.max(np.abs(grasp.preload_vector()))), float(np.linalg.norm(grasp.base_load)), 1.0
     )
-    step = min(0.05, first.alpha_max / (WORK_POINTS * scale))
-    res = solve(grasp, d, "equilibrium", step=step, max_step=step, max_steps=20000)
+    step = min(0.05, alpha_max / (WORK_POINTS * scale))
+    # the same step bound holds while the grasp settles under its base load: a small
+    # α_max under a large weight needs ~|W0| / (step · scale) steps there (a drawn grasp
+    # with α_max = 5.3e-3 N under 3.27 N needed ~25 000), so the budget covers both phases
+    phases = (float(np.linalg.norm(grasp.base_load)) + alpha_max) / (step * scale)
+    budget = 20000 + 2 * math.ceil(phases)
+    res = solve(grasp, d, "equilibrium", step=step, max_step=step, max_steps=budget)
     assert res.path_alpha.size >= WORK_POINTS // 2
     assert work_along_path(res, grasp) == pytest.approx(res.energy, rel=WORK_REL, abs=1e-12)
+
+
+@pytest.mark.slow
+def test_energy_equals_the_work_for_a_small_limit_under_a_large_weight(tmp_path: Path) -> None:
+    """A drawn scene (hypothesis 6.155, derandomised) whose α_max (5.3e-3 N) is small
+    beside its base load (3.27 N): the fine path's settling needs ~25 000 steps."""
+    fingers = (
+        FingerDraw(
+            (-0.12385655260894522, 0.011333973187474922),
+            -0.6158573639000362,
+            (0.0546875, 0.03942301337838476, 0.0546875),
+            (-0.956902524473654, 0.5898812622314857, 0.681307006120121),
+        ),
+        FingerDraw(
+            (0.15617592213409418, 0.30609844574431755),
+            -3.7491382383795986,
+            (0.07045310713395242, 0.050371362514733536, 0.035632532817305995),
+            (-0.21395271603188526, -0.24727524915011936, 0.44437166738469347),
+        ),
+    )
+    scene = Scene(
+        fingers,
+        (0.0, 0.15),
+        0.0677460616729516,
+        8.0,
+        1.09375,
+        ((0.0, 3.28125), (0.0, 3.28125)),
+        (-2.5736095044756016, -2.010184259986594),
+    )
+    _, grasp = prepared((scene, (0.0,)), tmp_path)
+    d = np.array([-0.9899925, 0.14112001, 0.0])
+    first = solve(grasp, d, "equilibrium")
+    assert first.mode == "slip" and first.alpha_max == pytest.approx(5.2852e-3, rel=1e-4)
+    _check_work_along_a_fine_path(grasp, d, first.alpha_max)
 
 
 @pytest.mark.slow
