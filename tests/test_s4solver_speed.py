@@ -11,6 +11,8 @@ the values of the code before these changes (commit ec0de31).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -36,19 +38,25 @@ KP4_REFERENCE = [
 ]
 
 
-def _first_step(give_up: bool) -> tuple[object, _Path, float]:
-    """The long first step of the paper hand's fold direction at kp = 4 (it diverges)."""
-    grasp = paper_grasp(kp=4.0, weight=True)
+def _path_start(kp: float, direction: int) -> tuple[_Path, Any, np.ndarray]:
+    """A fresh path of the paper hand with its weight along a task direction: the path,
+    its scaled start point and the start tangent."""
+    grasp = paper_grasp(kp=kp, weight=True)
     solver = EquilibriumSolver(grasp)
     prep = solver.prepare()
     assert prep.reference is not None
-    d6 = grasp.space.object_basis @ np.asarray(TASK_DIRECTIONS[2])
+    d6 = grasp.space.object_basis @ np.asarray(TASK_DIRECTIONS[direction])
     path = _Path(prep.model, np.asarray(grasp.base_load, dtype=float), d6, solver.opts)
     start = path.point(prep.reference.state, 0.0)
     path.set_scales(start)
     tau0 = np.zeros(prep.model.size + 1)
     tau0[-1] = 1.0
-    tau = path.tangent(start, tau0)
+    return path, start, path.tangent(start, tau0)
+
+
+def _first_step(give_up: bool) -> tuple[object, _Path, float]:
+    """The long first step of the paper hand's fold direction at kp = 4 (it diverges)."""
+    path, start, tau = _path_start(4.0, 2)
     guess = tau * path.sigma
     before = path.evaluations
     pt = path.correct(start, tau, 1.0, guess=guess, newton_tol=1e-4, lazy=True, give_up=give_up)
@@ -159,19 +167,9 @@ def test_quadratic_estimate_stops_a_path_corrector_one_evaluation_early() -> Non
     """A lazy path point stops when Newton's quadratic convergence predicts an error below
     the tolerance after the step just taken: one evaluation less for (nearly) the same
     point, well inside path_tol of the fully converged one."""
-    grasp = paper_grasp(weight=True)
-    solver = EquilibriumSolver(grasp)
-    prep = solver.prepare()
-    assert prep.reference is not None
-    d6 = grasp.space.object_basis @ np.asarray(TASK_DIRECTIONS[1])
     out = {}
     for estimate in (False, True):
-        path = _Path(prep.model, np.asarray(grasp.base_load, dtype=float), d6, solver.opts)
-        start = path.point(prep.reference.state, 0.0)
-        path.set_scales(start)
-        tau0 = np.zeros(prep.model.size + 1)
-        tau0[-1] = 1.0
-        tau = path.tangent(start, tau0)
+        path, start, tau = _path_start(5.0, 1)
         before = path.evaluations
         pt = path.correct(start, tau, 0.5, newton_tol=1e-4, lazy=True, estimate=estimate)
         assert pt is not None and pt.y is not None
