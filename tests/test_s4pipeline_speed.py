@@ -38,16 +38,18 @@ def _bits(a: np.ndarray, b: np.ndarray) -> bool:
     "space",
     [Space((0, 1, 5), (0, 2)), Space((0, 1, 2, 3, 4, 5), (0, 1, 2)), Space((0, 2, 4), (1, 2))],
 )
-def test_grasp_map_inlined_is_the_library_one_bit_for_bit(space: Space) -> None:
+def test_grasp_map_rows_are_the_blocks_selection_bit_for_bit(space: Space) -> None:
+    # grasp_map computes only the kept rows; the full blocks (np.cross) selected give the
+    # same bits
     rng = np.random.default_rng(1)
     for n in (1, 2, 4):
         points = rng.normal(size=(n, 3))
         frames = Rotation.from_rotvec(rng.normal(size=(n, 3))).as_matrix()
         origin = rng.normal(size=3)
-        want = ct.grasp_map(points, frames, origin, space)
-        got = inc._grasp_map(
-            points, frames, origin, list(space.object_dofs), list(space.contact_components)
-        )
+        blocks = ct.grasp_map_blocks(points, frames, origin)
+        sel = blocks[:, list(space.object_dofs), :][:, :, list(space.contact_components)]
+        want = np.concatenate(list(sel), axis=1)
+        got = ct.grasp_map(points, frames, origin, space)
         assert _bits(got, want)
 
 

@@ -151,9 +151,23 @@ def grasp_map(points: Array, frames: Array, origin: Array, space: Space) -> Arra
         origin: object origin, world [m], shape (3,).
         space: the motions / components kept.
     """
-    blocks = grasp_map_blocks(points, frames, origin)
-    sel = blocks[:, list(space.object_dofs), :][:, :, list(space.contact_components)]
-    return np.concatenate(list(sel), axis=1)
+    # only the kept rows of [R_k ; [r_k]× R_k] (grasp_map_blocks), each moment row with
+    # the products and difference np.cross rounds: the same bits (issue 12: Algorithm 1
+    # builds G at every step)
+    a = np.asarray(points, float) - np.asarray(origin, float)  # (n, 3)
+    b = np.asarray(frames, float)[:, :, list(space.contact_components)]  # (n, 3, m)
+    a0, a1, a2 = a[:, 0, None], a[:, 1, None], a[:, 2, None]
+    rows = []
+    for dof in space.object_dofs:
+        if dof < 3:
+            rows.append(b[:, dof, :])
+        elif dof == 3:
+            rows.append(a1 * b[:, 2, :] - a2 * b[:, 1, :])
+        elif dof == 4:
+            rows.append(a2 * b[:, 0, :] - a0 * b[:, 2, :])
+        else:
+            rows.append(a0 * b[:, 1, :] - a1 * b[:, 0, :])
+    return np.stack(rows).reshape(len(rows), -1)
 
 
 def friction_margin(

@@ -789,28 +789,16 @@ class Hand:
             Jacobian of the tip link in world axes, shape (3, nv) (Pinocchio
             ``LOCAL_WORLD_ALIGNED``).
         """
-        q = np.asarray(q, dtype=float)
-        self._update(q)
-        oMf = self.data.oMf[finger.tip_frame_id]
-        jac = pin.getFrameJacobian(
-            self.model, self.data, finger.tip_frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        ).reshape(6, self.nv)
-        rot = oMf.rotation
-        arm = rot @ np.asarray(local_point, dtype=float)
-        p = oMf.translation + arm
-        jw = jac[3:, :]
-        # v_p = v_f + w x arm = v_f - [arm]x w
-        jv = jac[:3, :] - skew(arm) @ jw
-        return PointJacobians(p, jv, jw)
+        p, jv, jw = self.points_jacobians(q, [finger], np.asarray(local_point, dtype=float)[None])
+        return PointJacobians(p[0], jv[0], jw[0])
 
     def points_jacobians(
         self, q: ArrayLike, fingers: Sequence[Finger], local_points: ArrayLike
     ) -> PointJacobians:
         """:meth:`point_jacobians` of several points at one configuration, stacked.
 
-        The same numbers as one :meth:`point_jacobians` call per point (bit for bit: the
-        same operations), with the kinematics updated once and less Python per point
-        (Algorithm 1's per-step IK, issue 12).
+        The kinematics are updated once for all points (Algorithm 1's per-step IK, issue
+        12); :meth:`point_jacobians` is this for one point.
 
         Args:
             q: configuration, shape (nq,).
@@ -835,8 +823,7 @@ class Hand:
             p[k] = oMf.translation + arm
             ang = jac[3:, :]
             jw[k] = ang
-            x, y, z = float(arm[0]), float(arm[1]), float(arm[2])  # skew(arm)
-            jv[k] = jac[:3, :] - np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]]) @ ang
+            jv[k] = jac[:3, :] - skew(arm) @ ang  # v_p = v_f + ω × arm = v_f − [arm]× ω
         return PointJacobians(p, jv, jw)
 
     def extended_point_jacobians(

@@ -106,6 +106,14 @@ def _rotation_matrix(rotation: Rotation) -> Array:
     return np.asarray(rotation.as_matrix(), dtype=float)
 
 
+def homogeneous(position: Array, rotation: Array) -> Array:
+    """The homogeneous transform of a position [m] (3,) and a rotation (3, 3), shape (4, 4)."""
+    out = np.eye(4)
+    out[:3, :3] = rotation
+    out[:3, 3] = position
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class Pose:
     """Position and rotation of the object frame o in the world frame w.
@@ -279,10 +287,7 @@ class Pose:
 
     def matrix(self) -> Array:
         """The homogeneous transform of o in w, shape (4, 4)."""
-        out = np.eye(4)
-        out[:3, :3] = self.rotation
-        out[:3, 3] = self.position
-        return out
+        return homogeneous(self.position, self.rotation)
 
     # -- serialisation ----------------------------------------------------------------
 

@@ -65,6 +65,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -78,7 +79,7 @@ from ..exceptions import SolverError
 from ..model.collision import CollisionChecker, check_no_collision
 from ..model.grasp import Grasp
 from ..model.soft_contact import is_soft, join_components
-from ..model.torque import limited_joints, torque_limits
+from ..model.torque import limited_joints, torque_limits, torque_margins
 from .model import EquilibriumModel, Evaluation, State
 from .options import SolverOptions, option
 from .result import StabilityResult
@@ -371,9 +372,8 @@ class _Path:
             dist = _EMPTY
         if self.torque_idx.size or self.collision is not None:  # issue 15
             # servo torques τ = Kq (q_ref ⊖ q) within their limits; signed distances
-            # (torque_margins, with the limits of the dofs taken once)
             tau = -self.model.kq * model.joint_deflection(state)
-            torque = 1.0 - np.abs(tau[self.torque_idx]) / self._torque_lim
+            torque = torque_margins(tau, self.torque_limits, self.torque_idx)
             if self.collision is None:
                 return np.concatenate([cones, stab, dist, torque])
             gap = self.collision.margins(state.q, state.position, state.rotation)
@@ -877,7 +877,10 @@ def _follow(
 
 
 def _follow_retrying(
-    make_path: Any, start: _Point, alpha_end: float | None, path: _Path | None = None
+    make_path: Callable[[EquilibriumOptions], _Path],
+    path: _Path,
+    start: _Point,
+    alpha_end: float | None,
 ) -> tuple[_Path, list[_Point], _Point, int | None, int, str | None]:
     """:func:`_follow` on ``make_path(opts)``, retried once with tight path points.
 
@@ -889,8 +892,8 @@ def _follow_retrying(
     corrected to ``_RETRY_PATH_TOL`` times ``newton_tol`` (unless ``path_tol`` already is
     that tight); a path that succeeds the first time is unchanged (bit for bit).
 
-    ``make_path(options)`` builds a path (None: the solver's options); ``path``: the first
-    try's path, its scales already set on ``start`` (else built and scaled here).
+    ``path``: the first try's path, its scales set on ``start``; ``make_path(options)``
+    builds the retry's path with other options.
 
     Returns:
         (the path used, then :func:`_follow`'s four values, the first failure's message or
@@ -900,23 +903,17 @@ def _follow_retrying(
         SolverError: the retry failed too (its message names both failures).
     """
     pristine = dataclasses.replace(start)  # (_follow sets the start's slopes)
-    start_first = start
-    if path is None:
-        path = make_path(None)
-        start_first = dataclasses.replace(start)
-        path.set_scales(start_first)
     try:
-        return (path, *_follow(path, start_first, alpha_end), None)
+        return (path, *_follow(path, start, alpha_end), None)
     except SolverError as exc:
         tight = path.opts.newton_tol * _RETRY_PATH_TOL
         if path.opts.path_tol <= tight:
             raise  # (the retry would repeat the first try)
         first = str(exc)
     retry = make_path(dataclasses.replace(path.opts, path_tol=tight))
-    start_retry = pristine
-    retry.set_scales(start_retry)
+    retry.set_scales(pristine)
     try:
-        out = _follow(retry, start_retry, alpha_end)
+        out = _follow(retry, pristine, alpha_end)
     except SolverError as exc:
         raise SolverError(
             f"{exc}; after a retry with path_tol = {retry.opts.path_tol:.3g} (first try: {first})"
@@ -1517,12 +1514,14 @@ class EquilibriumSolver:
         w0_norm = float(np.linalg.norm(w0))
         if w0_norm > 0:
 
-            def settle_path(o: EquilibriumOptions | None) -> _Path:
-                return _Path(model, zero, w0 / w0_norm, o or opts, checker)
+            def settle_path(o: EquilibriumOptions) -> _Path:
+                return _Path(model, zero, w0 / w0_norm, o, checker)
 
-            # (the start: the same state and load as rest, zero)
+            settle = settle_path(opts)
+            start = dataclasses.replace(rest)  # (the same state and load: zero)
+            settle.set_scales(start)
             settle, pts, end, event, settle_steps, first = _follow_retrying(
-                settle_path, rest, alpha_end=w0_norm
+                settle_path, settle, start, alpha_end=w0_norm
             )
             if first is not None:
                 diag["settle_retried"] = first
@@ -1559,10 +1558,10 @@ class EquilibriumSolver:
             raise SolverError("equilibrium: no settled reference state (internal error)")
         w_base = np.asarray(self.grasp.base_load, dtype=float)
 
-        def make_path(o: EquilibriumOptions | None) -> _Path:
-            return _Path(model, w_base, d6, o or opts, prep.collision)
+        def make_path(o: EquilibriumOptions) -> _Path:
+            return _Path(model, w_base, d6, o, prep.collision)
 
-        path = make_path(None)
+        path = make_path(opts)
         if prep.start is None:  # (the same for every direction: W₀ + 0 d)
             prep.start = path.point(reference.state, 0.0)
         start = dataclasses.replace(prep.start)  # (each path sets its own slopes)
@@ -1576,7 +1575,7 @@ class EquilibriumSolver:
                 diag.update(_collision_info(path, start, idx))
             return _result(model, path, reference, start, [], mode, contact, joint, diag, d6)
         # (a failed continuation is retried with tight path points: _follow_retrying)
-        path, points, final, event, steps, first = _follow_retrying(make_path, start, None, path)
+        path, points, final, event, steps, first = _follow_retrying(make_path, path, start, None)
         if first is not None:
             diag["retried"] = first
         if event is None or event == -1:

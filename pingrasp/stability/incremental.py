@@ -30,10 +30,11 @@ from scipy.spatial.transform import Rotation
 
 from ..constants import ALPHA_LIMIT
 from ..exceptions import DegenerateGraspError, InputError
+from ..model.contact import grasp_map
 from ..model.fingers import Finger
 from ..model.grasp import Grasp
 from ..model.hand import Hand
-from ..model.objects import Pose
+from ..model.objects import Pose, homogeneous
 from ..model.soft_contact import is_soft, mixed_grasp_map, mixed_hand_jacobian, split_components
 from ..model.stiffness import contact_compliance, saddle_solve
 from ..model.torque import (
@@ -168,10 +169,10 @@ def _algorithm_1(
     ``checked``: :meth:`Grasp.check_contact_stiffness` has passed (the solver's first call).
 
     The step is computed with the operations of the library functions it stands for
-    (:func:`~pingrasp.model.stiffness.saddle_solve`, :func:`~pingrasp.model.contact.grasp_map`,
-    :meth:`Grasp.cone_margins`, :meth:`Hand.point_jacobians`), on preallocated arrays and
-    without their input checks, so the numbers are theirs bit for bit (issue 12); the
-    pose is kept as arrays and validated as a :class:`Pose` where one is returned or kept.
+    (:func:`~pingrasp.model.stiffness.saddle_solve`, :meth:`Grasp.cone_margins`), on
+    preallocated arrays and without their input checks, so the numbers are theirs bit for
+    bit (issue 12); the pose is kept as arrays and validated as a :class:`Pose` where one
+    is returned or kept.
     """
     if not checked:
         grasp.check_contact_stiffness("incremental")
@@ -205,7 +206,6 @@ def _algorithm_1(
     frames_o = np.array([c.frame for c in grasp.contacts])
     sel = space.component_basis
     sel_t = sel.T
-    dofs, comps = list(space.object_dofs), list(space.contact_components)
     kkt = _Saddle(g.shape[0], g.shape[1])
     # issue 15: servo torques τ = Kq (q_ref ⊖ q) within the torque limits of moving joints
     t_limits = torque_limits(grasp)
@@ -242,7 +242,7 @@ def _algorithm_1(
             g = mixed_grasp_map(points, frames, position, space, soft)
         else:
             jc = np.vstack([sel_t @ r.T @ j for r, j in zip(frames, jv, strict=True)])
-            g = _grasp_map(points, frames, position, dofs, comps)
+            g = grasp_map(points, frames, position, space)
         cmat = contact_compliance(jc, cq, cs)
         phi = phi_r + phi_i
         if exact_cone:
@@ -348,7 +348,7 @@ def _algorithm_1(
         if record_path:
             path_alpha.append(alpha)
             path_q.append(q)
-            path_pose.append(_matrix(position, rotation))
+            path_pose.append(homogeneous(position, rotation))
             path_forces.append(phi_r + phi_i)
     pose = Pose(position, rotation)
     diag = {"bracket": [alpha, alpha + step], "step": step}
@@ -378,37 +378,6 @@ def _algorithm_1(
 
 
 _ZERO3 = np.zeros(3)
-
-
-def _matrix(position: Array, rotation: Array) -> Array:
-    """:meth:`Pose.matrix` of a position and a rotation, shape (4, 4)."""
-    out = np.eye(4)
-    out[:3, :3] = rotation
-    out[:3, 3] = position
-    return out
-
-
-def _grasp_map(
-    points: Array, frames: Array, origin: Array, dofs: list[int], comps: list[int]
-) -> Array:
-    """:func:`~pingrasp.model.contact.grasp_map` with the same operations (bit for bit).
-
-    ``np.cross`` rounds each product and then the difference; so does this.
-    """
-    a = points - origin  # (n, 3)
-    b = frames[:, :, comps]  # (n, 3, m): the kept columns of each contact frame
-    a0, a1, a2 = a[:, 0, None], a[:, 1, None], a[:, 2, None]
-    rows = []
-    for dof in dofs:
-        if dof < 3:
-            rows.append(b[:, dof, :])
-        elif dof == 3:
-            rows.append(a1 * b[:, 2, :] - a2 * b[:, 1, :])
-        elif dof == 4:
-            rows.append(a2 * b[:, 0, :] - a0 * b[:, 2, :])
-        else:
-            rows.append(a0 * b[:, 1, :] - a1 * b[:, 0, :])
-    return np.stack(rows).reshape(len(dofs), -1)
 
 
 class _Saddle:
@@ -503,7 +472,6 @@ class _Tracker:
     def __init__(self, hand: Hand, fingers: list[Finger], local: Array) -> None:
         self.hand, self.fingers, self.local = hand, fingers, local
         self.lo, self.hi = hand.lower_limits, hand.upper_limits
-        self.neutral = pin.neutral(hand.model)
         # the last kinematics evaluated: the next step's IK starts at that configuration
         self._last: tuple[bytes, Array, Array] = (b"", np.zeros((0, 3)), np.zeros((0, 3, 0)))
 
@@ -551,7 +519,7 @@ class _Tracker:
         return res.q, hand.points_jacobians(res.q, fingers, local).linear
 
     def _within_limits(self, q: Array) -> Array | None:
-        v = pin.difference(self.hand.model, self.neutral, q)  # Hand.to_tangent
+        v = self.hand.to_tangent(q)
         if np.any(v < self.lo - 1e-12) or np.any(v > self.hi + 1e-12):
             return None
         return q
