@@ -20,9 +20,11 @@ from __future__ import annotations
 
 import functools
 import math
+from typing import NamedTuple
 
 import numpy as np
 
+from pingrasp.model.fingers import Finger
 from pingrasp.model.grasp import Grasp
 from pingrasp.model.hand import Hand
 from pingrasp.model.objects import Disc, Pose, Sphere
@@ -73,6 +75,29 @@ def allegro_hand() -> Hand:
 def mid_range(hand: Hand) -> np.ndarray:
     """Half-closed hand: every joint at the middle of its range, shape (nq,)."""
     return hand.from_tangent(0.5 * (hand.lower_limits + hand.upper_limits))
+
+
+class IndexTip(NamedTuple):
+    """The Allegro index tip sphere held still at mid-range, for closed-form rolling tests."""
+
+    hand: Hand
+    q: np.ndarray  # mid-range configuration, (nq,)
+    finger: Finger
+    r: float  # tip radius [m]
+    p: np.ndarray  # tip centre, world [m], (3,)
+    n0: np.ndarray  # the inward normal of the object at the start, (3,)
+    axis: np.ndarray  # a unit tangent axis at the start (the rolling axis), (3,)
+
+
+def index_tip() -> IndexTip:
+    """The fixed index tip and a contact normal and tangent axis of the rolling tests."""
+    hand = allegro_hand()
+    q = mid_range(hand)
+    finger = hand.finger(INDEX)
+    n0 = np.array([0.2, 0.9, -0.3]) / np.linalg.norm([0.2, 0.9, -0.3])
+    axis = np.cross(n0, [0.3, -0.2, 0.5])
+    axis /= np.linalg.norm(axis)
+    return IndexTip(hand, q, finger, finger.tip_radius, hand.tip_center(q, finger), n0, axis)
 
 
 def sphere_params(u: tuple[float, float, float]) -> tuple[float, float]:

@@ -15,7 +15,7 @@ import functools
 import numpy as np
 import pinocchio as pin
 import pytest
-from canonical import INDEX, PAPER_CENTRE, PAPER_FINGERS, PAPER_Q, allegro, allegro_hand, mid_range
+from canonical import INDEX, PAPER_CENTRE, PAPER_FINGERS, PAPER_Q, allegro, index_tip
 from scipy.spatial.transform import Rotation
 
 from pingrasp.exceptions import InputError
@@ -342,14 +342,7 @@ def _roll(shape: Box | Sphere, steps: int, theta: float = 0.4, slide: bool = Fal
     r θ on it. Returns the slip of the model's anchored rows at the end, the largest
     distance of the model's contact point from the closed form, and the normal gap.
     """
-    hand = allegro_hand()
-    q = mid_range(hand)
-    finger = hand.finger(INDEX)
-    r = finger.tip_radius
-    p = hand.tip_center(q, finger)
-    n0 = np.array([0.2, 0.9, -0.3]) / np.linalg.norm([0.2, 0.9, -0.3])
-    axis = np.cross(n0, [0.3, -0.2, 0.5])
-    axis /= np.linalg.norm(axis)
+    hand, q, _, r, p, n0, axis = index_tip()
     if isinstance(shape, Sphere):
         rot0 = np.eye(3)
         c_o0 = -shape.radius * n0

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from canonical import INDEX, allegro, allegro_hand, mid_range
+from canonical import INDEX, allegro, index_tip
 from scipy.spatial.transform import Rotation
 
 from pingrasp.io.grasp_reader import load_grasp
@@ -38,14 +38,7 @@ def _roll_with_spin(steps: int, spin: float, theta: float = 0.4) -> tuple[np.nda
     Returns the slip of the model's anchored rows at the end (exactly 0 for this pure
     rolling) and the largest distance of the model's contact point from the closed form.
     """
-    hand = allegro_hand()
-    q = mid_range(hand)
-    finger = hand.finger(INDEX)
-    r = finger.tip_radius
-    p = hand.tip_center(q, finger)
-    n0 = np.array([0.2, 0.9, -0.3]) / np.linalg.norm([0.2, 0.9, -0.3])
-    axis = np.cross(n0, [0.3, -0.2, 0.5])
-    axis /= np.linalg.norm(axis)
+    hand, q, _, r, p, n0, axis = index_tip()
     shape = Box(0.05, 0.06, 0.07)
     rot0 = Rotation.align_vectors([n0], [[-1.0, 0.0, 0.0]])[0].as_matrix()
     c_o0 = np.array([0.5 * shape.size_x, 0.0, 0.0])
