@@ -404,11 +404,12 @@ def test_energy_equals_work_in_the_plane() -> None:
 def test_energy_equals_work_in_3d_to_the_path_discretisation() -> None:
     """Allegro, rolling 12 mm tips, force along −y: the reaction acts at the touching point
     while the slip is integrated step by step, so work = energy to the discretisation
-    (measured 4e-6 at this step)."""
+    (measured 1.4e-9 at this step with the second-order drift term, 4e-6 before it; the
+    bound is issue 19's 1e-6)."""
     grasp = allegro(3)
     d = np.array([0.0, -1.0, 0.0, 0.0, 0.0, 0.0])
     res = max_disturbance(grasp, d, step=0.02, max_step=0.02)
-    assert work_along_path(res, grasp) == pytest.approx(res.energy, rel=2e-5)
+    assert work_along_path(res, grasp) == pytest.approx(res.energy, rel=1e-6)
 
 
 # ------------------------------------------------------------------ linear model
