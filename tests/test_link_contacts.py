@@ -220,6 +220,20 @@ def test_closing_stops_at_the_touch_of_each_link() -> None:
             assert abs(near.distance) < 1e-9  # the closing accuracy (CLOSE_TOL)
 
 
+def test_the_power_grasp_example_is_analysed_and_viewed(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # issue 15 item 6: `pingrasp analyse` and `pingrasp view` on the shipped power grasp
+    # (+x: the palm slips at 5.610145 N, benchmarks/README.md "Issue 15 — power grasp")
+    plus_x = ["--direction", "1", "0", "0", "0", "0", "0"]
+    assert main(["analyse", str(POWER), *plus_x]) == 0
+    row = [line for line in capsys.readouterr().out.splitlines() if "palm_link" in line]
+    assert len(row) == 1 and "5.610145" in row[0] and row[0].split()[-1] == "slip"
+    page = tmp_path / "power.html"
+    assert main(["view", str(POWER), "--html", str(page), *plus_x]) == 0
+    assert page.stat().st_size > 10_000
+
+
 def test_palm_that_does_not_touch_is_refused() -> None:
     hand = pingrasp.Hand.load("allegro_right_hand")
     pose = Pose.from_xyz_rpy([0.0451, 0.0, -0.02], [np.pi / 2, 0.0, 0.0])  # 4 mm off the palm
