@@ -81,7 +81,15 @@ from ..io.sweep_store import (
 )
 from ..model.grasp import Grasp
 from ..quality import DEFAULT_EDGES
-from ..stability import METHODS, StabilityResult, make_solver
+from ..stability import (
+    METHODS,
+    IncrementalOptions,
+    Solver,
+    StabilityResult,
+    direction_6d,
+    make_solver,
+    solve_grasps,
+)
 from .designs import Design
 from .executors import (
     CHUNKS_PER_WORKER,
@@ -404,10 +412,12 @@ def evaluate_points(
     """
     rows: list[SweepRow] = []
     attempts = [dict(options)] + [{**options, **f} for f in fallback_options]
-    for index, params in points:
-        key = tuple(params.items())
-        grasp, mode, message = build_grasp(build, params)
-        if grasp is not None:
+    built = [(i, tuple(params.items()), *build_grasp(build, params)) for i, params in points]
+    together = _incremental_together(built, directions, method, options)
+    for index, key, grasp, mode, message in built:
+        if index in together:
+            point = together[index]
+        elif grasp is not None:
             point = _analyse_point(grasp, index, key, directions, method, attempts)
         else:
             point = [_nan_row(index, key, j, d, mode, message) for j, d in enumerate(directions)]
@@ -415,6 +425,49 @@ def evaluate_points(
             point = with_metrics(point, grasp, columns, method, options)
         rows += point
     return rows
+
+
+def _incremental_together(
+    built: Sequence[tuple[int, tuple[tuple[str, Any], ...], Grasp | None, str, str]],
+    directions: Array,
+    method: str,
+    options: Mapping[str, Any],
+) -> dict[int, list[SweepRow]]:
+    """Algorithm 1's rows of the built grasps, computed together (the same numbers).
+
+    :func:`~pingrasp.stability.solve_grasps` runs the load steps of every grasp sharing
+    its geometry (a chunk of points of one contact placement) and direction at once
+    (issue 12, session 5). Returns point index → rows for the grasps it handled (the
+    others go through :func:`_analyse_point`): none unless the method is
+    ``"incremental"`` and there are two grasps of one space.
+    """
+    grasps = [(index, key, g) for index, key, g, _, _ in built if g is not None]
+    if method != "incremental" or len(grasps) < 2:
+        return {}
+    if len({g.space for _, _, g in grasps}) > 1:
+        return {}
+    out: dict[int, list[SweepRow]] = {}
+    valid = []
+    for index, key, grasp in grasps:
+        try:
+            grasp.check_contact_stiffness("incremental")
+        except DegenerateGraspError as exc:  # the row _analyse_point gives
+            out[index] = [
+                _nan_row(index, key, j, d, "invalid_grasp", str(exc))
+                for j, d in enumerate(directions)
+            ]
+            continue
+        valid.append((index, key, grasp))
+    if not valid:
+        return out
+    first = valid[0][2]
+    dirs = np.array([direction_6d(first, d, f"directions[{j}]") for j, d in enumerate(directions)])
+    opts = IncrementalOptions.parse(dict(options))
+    results = solve_grasps([g for _, _, g in valid], dirs, opts)
+    for (index, key, _), res in zip(valid, results, strict=True):
+        pairs = enumerate(zip(directions, res, strict=True))
+        out[index] = [_row(index, key, j, d, r, 0) for j, (d, r) in pairs]
+    return out
 
 
 def build_grasp(
@@ -483,15 +536,15 @@ def _run_chunk(
     return evaluate_points(build, points, directions, method, options, fallback_options, columns)
 
 
-def _solver(grasp: Grasp, method: str, opts: Mapping[str, Any]) -> Callable[[Array], Any]:
-    """A function direction → result; the base load is settled once per grasp.
+def _solver(grasp: Grasp, method: str, opts: Mapping[str, Any]) -> Solver:
+    """The grasp's solver; the base load is settled once per grasp.
 
     Raises:
         SolverError: the equilibrium method cannot settle the base load.
     """
     solver = make_solver(grasp, method, **opts)
     solver.prepare()  # a base load it cannot settle fails here, for every direction at once
-    return solver.solve
+    return solver
 
 
 def _analyse_point(
@@ -510,7 +563,7 @@ def _analyse_point(
         if not pending:
             break
         try:
-            solve = _solver(grasp, method, opts)
+            solver = _solver(grasp, method, opts)
         except SolverError as exc:
             messages.update({j: str(exc) for j in pending})
             continue
@@ -519,11 +572,19 @@ def _analyse_point(
                 _nan_row(index, key, j, d, "invalid_grasp", str(exc))
                 for j, d in enumerate(directions)
             ]
+        done: dict[int, StabilityResult] = {}
+        if solver.batched and len(pending) > 1:
+            # the directions together (Algorithm 1: the same results); on an error, one
+            # by one below, each with its own outcome
+            try:
+                done = dict(zip(pending, solver.solve_many(directions[pending]), strict=True))
+            except (SolverError, DegenerateGraspError):
+                done = {}
         still: list[int] = []
         for j in pending:
             d = directions[j]
             try:
-                res = solve(d)
+                res = done[j] if j in done else solver.solve(d)
             except SolverError as exc:
                 messages[j] = str(exc)
                 still.append(j)

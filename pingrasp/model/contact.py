@@ -150,24 +150,29 @@ def grasp_map(points: Array, frames: Array, origin: Array, space: Space) -> Arra
         frames: contact frames in world axes, shape (n, 3, 3).
         origin: object origin, world [m], shape (3,).
         space: the motions / components kept.
+
+    Stacked inputs (points (k, n, 3), frames (k, n, 3, 3), origins (k, 3)) give k maps,
+    shape (k, n_object, n * n_components), each the same bits as alone.
     """
     # only the kept rows of [R_k ; [r_k]× R_k] (grasp_map_blocks), each moment row with
     # the products and difference np.cross rounds: the same bits (issue 12: Algorithm 1
-    # builds G at every step)
-    a = np.asarray(points, float) - np.asarray(origin, float)  # (n, 3)
-    b = np.asarray(frames, float)[:, :, list(space.contact_components)]  # (n, 3, m)
-    a0, a1, a2 = a[:, 0, None], a[:, 1, None], a[:, 2, None]
+    # builds G at every step); leading dimensions: one map per grasp, elementwise
+    origin = np.asarray(origin, float)
+    a = np.asarray(points, float) - origin[..., None, :]  # (..., n, 3)
+    b = np.asarray(frames, float)[..., list(space.contact_components)]  # (..., n, 3, m)
+    a0, a1, a2 = a[..., 0, None], a[..., 1, None], a[..., 2, None]
     rows = []
     for dof in space.object_dofs:
         if dof < 3:
-            rows.append(b[:, dof, :])
+            rows.append(b[..., dof, :])
         elif dof == 3:
-            rows.append(a1 * b[:, 2, :] - a2 * b[:, 1, :])
+            rows.append(a1 * b[..., 2, :] - a2 * b[..., 1, :])
         elif dof == 4:
-            rows.append(a2 * b[:, 0, :] - a0 * b[:, 2, :])
+            rows.append(a2 * b[..., 0, :] - a0 * b[..., 2, :])
         else:
-            rows.append(a0 * b[:, 1, :] - a1 * b[:, 0, :])
-    return np.stack(rows).reshape(len(rows), -1)
+            rows.append(a0 * b[..., 1, :] - a1 * b[..., 0, :])
+    out = np.stack(rows, axis=-3)  # (..., rows, n, m)
+    return out.reshape(*out.shape[:-2], -1)
 
 
 def friction_margin(

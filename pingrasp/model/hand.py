@@ -826,6 +826,59 @@ class Hand:
             jv[k] = jac[:3, :] - skew(arm) @ ang  # v_p = v_f + ω × arm = v_f − [arm]× ω
         return PointJacobians(p, jv, jw)
 
+    def points_jacobians_many(
+        self, qs: ArrayLike, fingers: Sequence[Finger], local_points: ArrayLike
+    ) -> PointJacobians:
+        """:meth:`points_jacobians` at each of several configurations, stacked.
+
+        The same numbers as one call per configuration (the arithmetic after Pinocchio's
+        kinematics is done once for all of them; Algorithm 1 run for many grasps at once,
+        issue 12).
+
+        Args:
+            qs: configurations, shape (r, nq).
+            fingers: the finger of each point, n of them.
+            local_points: the points in their tip frames [m], shape (n, 3).
+
+        Returns:
+            ``PointJacobians`` with shapes (r, n, 3), (r, n, 3, nv), (r, n, 3, nv).
+        """
+        qs = np.asarray(qs, dtype=float)
+        if qs.ndim != 2 or qs.shape[1] != self.nq:
+            raise InputError("q", f"expected shape (r, {self.nq}), got {qs.shape}")
+        if not np.all(np.isfinite(qs)):
+            raise InputError("q", "joint values must be finite (no NaN or inf)")
+        if len(self._unit_pairs):
+            for q in qs:
+                self._check_pairs(q, "q")
+        local = np.asarray(local_points, dtype=float)
+        r, n, nv = qs.shape[0], len(fingers), self.model.nv
+        jac = np.empty((r, n, 6, nv))
+        rot_t = np.empty((r, n, 3, 3))  # transposed: Pinocchio's rotations are column-major
+        trans = np.empty((r, n, 3))
+        model, data, oMfs = self.model, self.data, self.data.oMf
+        world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        fids = [f.tip_frame_id for f in fingers]
+        for i in range(r):  # (the kinematics of _update, its checks done above for all)
+            pin.computeJointJacobians(model, data, qs[i])
+            pin.updateFramePlacements(model, data)
+            for k, fid in enumerate(fids):
+                jac[i, k] = pin.getFrameJacobian(model, data, fid, world)
+                oMf = oMfs[fid]
+                rot_t[i, k] = oMf.rotation.T
+                trans[i, k] = oMf.translation
+        if r:
+            object.__setattr__(self, "_cache_q", qs[-1].tobytes())  # data is at the last one
+        # (the same memory layout as each rotation, so the same BLAS call and bits)
+        arm = (rot_t.swapaxes(-1, -2) @ local[None, :, :, None])[..., 0]  # (r, n, 3)
+        ang = jac[:, :, 3:, :]
+        cross = np.zeros((r, n, 3, 3))  # [arm]×, entry by entry as skew() builds it
+        cross[..., 0, 1], cross[..., 0, 2] = -arm[..., 2], arm[..., 1]
+        cross[..., 1, 0], cross[..., 1, 2] = arm[..., 2], -arm[..., 0]
+        cross[..., 2, 0], cross[..., 2, 1] = -arm[..., 1], arm[..., 0]
+        # v_p = v_f + ω × arm = v_f − [arm]× ω
+        return PointJacobians(trans + arm, jac[:, :, :3, :] - cross @ ang, ang.copy())
+
     def extended_point_jacobians(
         self, q: ArrayLike, finger: Finger, local_point: ArrayLike
     ) -> tuple[Array, Array, Array]:

@@ -47,9 +47,12 @@ def contact_compliance_matrix(compliances: ArrayLike) -> Array:
 
 
 def contact_compliance(jc: Array, cq: Array, cs: Array) -> Array:
-    """Total contact compliance ``C = Cs + J_c Cq J_cᵀ``, shape (n m, n m) [m/N]."""
-    c = cs + jc @ cq @ jc.T
-    return np.asarray(0.5 * (c + c.T))
+    """Total contact compliance ``C = Cs + J_c Cq J_cᵀ``, shape (n m, n m) [m/N].
+
+    (Stacked ``jc`` (k, n m, nv): one ``C`` per grasp, the same operations.)
+    """
+    c = cs + jc @ cq @ jc.swapaxes(-1, -2)
+    return np.asarray(0.5 * (c + c.swapaxes(-1, -2)))
 
 
 def contact_stiffness(jc: Array, cq: Array, cs: Array) -> Array:

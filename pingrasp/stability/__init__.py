@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from .energy import MinEnergyResult, min_destabilising_energy, work_along_path
 from .equilibrium import EquilibriumOptions, EquilibriumSolver
-from .incremental import IncrementalOptions
+from .incremental import IncrementalOptions, solve_grasps
 from .linear import LinearOptions, linear_limits
 from .options import SolverOptions
 from .result import MODE_DESCRIPTIONS, Method, Mode, StabilityResult
@@ -53,5 +53,6 @@ __all__ = [
     "max_disturbance",
     "min_destabilising_energy",
     "parse_options",
+    "solve_grasps",
     "work_along_path",
 ]

@@ -19,7 +19,9 @@ is ``Σ Xoᵀ δW``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -54,6 +56,8 @@ except ImportError:  # pragma: no cover - depends on the NumPy version
     _umath_linalg = None
 
 Array = NDArray[np.float64]
+
+_ZERO3 = np.zeros(3)
 
 #: Most load steps one run may take (base load plus disturbance up to ``alpha_limit``).
 MAX_STEPS = 1e8
@@ -112,7 +116,7 @@ class IncrementalSolver:
             )
         self.grasp = grasp
         self.options = options
-        self._settled: dict[float, Any] = {}
+        self._settled: dict[float, _Base] = {}
         self._stiffness_error: DegenerateGraspError | None = None
         self._checked = False
 
@@ -123,6 +127,17 @@ class IncrementalSolver:
             DegenerateGraspError: ``Kc`` does not exist (checked on the first call; the same
                 error on every call).
         """
+        return self.solve_many(np.asarray(direction, dtype=float)[None, :])[0]
+
+    def solve_many(self, directions: Array) -> list[StabilityResult]:
+        """:meth:`solve` for unit world wrench directions (k, 6), run together.
+
+        The directions take their load steps in lock step (one stacked computation per
+        step); each result is the one :meth:`solve` gives, bit for bit.
+
+        Raises:
+            DegenerateGraspError: as :meth:`solve`.
+        """
         if not self._checked:  # it does not depend on the direction: once per grasp
             try:
                 self.grasp.check_contact_stiffness("incremental")
@@ -132,15 +147,18 @@ class IncrementalSolver:
         if self._stiffness_error is not None:
             raise self._stiffness_error.with_traceback(None)
         opts = self.options
-        return _algorithm_1(
-            self.grasp,
-            direction,
+        bases = [self._settled.get(opts.step)]
+        results = _algorithm_1(
+            [self.grasp],
+            np.asarray(directions, dtype=float).reshape(-1, 6),
             opts.step,
             opts.alpha_limit,
             opts.record_path,
-            self._settled,
-            checked=True,
+            bases,
         )
+        if bases[0] is not None:
+            self._settled[opts.step] = bases[0]
+        return results[0]
 
 
 def solve_incremental(grasp: Grasp, direction: Array, **options: Any) -> StabilityResult:
@@ -156,228 +174,434 @@ def solve_incremental(grasp: Grasp, direction: Array, **options: Any) -> Stabili
 
 
 def _algorithm_1(
-    grasp: Grasp,
-    direction: Array,
+    grasps: Sequence[Grasp],
+    directions: Array,
     step: float,
     alpha_limit: float,
     record_path: bool,
-    settled: dict[float, Any] | None,
-    checked: bool = False,
-) -> StabilityResult:
-    """Algorithm 1 with validated options; ``settled`` caches the base-load state by step.
+    bases: list[_Base | None],
+) -> list[list[StabilityResult]]:
+    """Algorithm 1 for grasps of one :func:`batch_key` along world directions, together.
 
-    ``checked``: :meth:`Grasp.check_contact_stiffness` has passed (the solver's first call).
+    The directions are unit world wrench directions (k, 6); every (grasp, direction) run
+    takes its load steps in lock step with the others.
 
-    The step is computed with the operations of the library functions it stands for
-    (:func:`~pingrasp.model.stiffness.saddle_solve`, :meth:`Grasp.cone_margins`), on
-    preallocated arrays and without their input checks, so the numbers are theirs bit for
-    bit (issue 12); the pose is kept as arrays and validated as a :class:`Pose` where one
-    is returned or kept.
+    ``bases``: each grasp's state settled under the base load at this step, or None (then
+    it is computed, and stored in the list). :meth:`Grasp.check_contact_stiffness` has
+    passed for every grasp. Returns the results grasp by grasp, direction by direction.
+
+    The runs take the same load steps, so each step is computed for all of them at once
+    (:class:`_Batch`); each run's numbers are those of running it alone, bit for bit
+    (issue 12, session 5). The step is computed with the operations of the library
+    functions it stands for (:func:`~pingrasp.model.stiffness.saddle_solve`,
+    :meth:`Grasp.cone_margins`), without their input checks; the pose is validated as a
+    :class:`Pose` where one is returned or kept.
     """
-    if not checked:
-        grasp.check_contact_stiffness("incremental")
-    hand = grasp.hand
-    space = grasp.space
-    basis = space.object_basis
-    d = basis.T @ np.asarray(direction, dtype=float)
-    w0 = basis.T @ grasp.base_load
-    phi_i = grasp.preload_vector()
-    phi_r = np.zeros_like(phi_i)
-    fingers = list(grasp.fingers)
-    cs = grasp.fingertip_compliance()
-    cq = grasp.joint_compliance()
-
-    cmat = grasp.contact_compliance()
-    g = grasp.grasp_map()
-    pose = grasp.pose
-    position, rotation = pose.position, pose.rotation
-    q = grasp.q
-    reference_pose = pose
-    energy = 0.0
-    energy_paper = 0.0
-    alpha = 0.0
-    steps = 0
-    path_alpha, path_q, path_pose, path_forces = [0.0], [q], [pose.matrix()], [phi_i]
-    n, m = grasp.n_contacts, space.n_components
-
-    finger_objs = [hand.finger(f) for f in fingers]
-    ik = _Tracker(hand, finger_objs, np.array([c.local_point for c in grasp.contacts]))
-    points_o = np.array([c.point for c in grasp.contacts])
-    frames_o = np.array([c.frame for c in grasp.contacts])
-    sel = space.component_basis
-    sel_t = sel.T
-    kkt = _Saddle(g.shape[0], g.shape[1])
-    # issue 15: servo torques τ = Kq (q_ref ⊖ q) within the torque limits of moving joints
-    t_limits = torque_limits(grasp)
-    t_moving = np.array(sorted({i for f in finger_objs for i in f.v_indices}), dtype=np.intp)
-    t_idx = limited_joints(t_limits, t_moving)
-    q_ref = reference_configuration(grasp) if t_idx.size else grasp.q
-    limiting: dict[str, Any] = {}
-    soft = is_soft(grasp.contacts) if grasp.has_soft_contacts else None
-    # the exact cone of point contacts (Grasp.cone_margins → friction_margin), inlined
-    mu = np.array([c.mu for c in grasp.contacts], dtype=float)
-    exact_cone = soft is None and (grasp.cone == "exact" or m == 2)
-    # line 16's rotation vector only matters where the step moves a rotational dof
-    rotation_needed = bool(np.any((basis[3:, :] != 0) & (d != 0)[None, :]))
-
-    def advance(dw: Array) -> tuple[str | None, str | None, NDArray[np.floating[Any]]]:
-        """One step of NEW_STATE; returns (failure mode, contact, δX)."""
-        nonlocal cmat, g, position, rotation, q, phi_r
-        dx, dphi = kkt.solve(g, cmat, dw)
-        twist = basis @ dx
-        position = position + twist[:3]
-        rotation = pin.exp3(twist[3:]) @ rotation
-        if not (math.isfinite(float(position.sum())) and math.isfinite(float(rotation.sum()))):
-            Pose(position, rotation)  # NaN or inf: the pose's own error, as before
-        points = position + points_o @ rotation.T
-        phi_r = phi_r + dphi
-        q_new, jv = ik.track(q, points)
-        if q_new is None:
-            return "joint_limit", None, dx
-        q = q_new
-        frames = rotation @ frames_o
-        if soft is not None:  # soft pads: the 6 × 4 blocks and the tips' spin rows
-            jws = hand.points_jacobians(q, finger_objs, ik.local).angular
-            jc = mixed_hand_jacobian(frames, jv, jws, soft)
-            g = mixed_grasp_map(points, frames, position, space, soft)
-        else:
-            jc = np.vstack([sel_t @ r.T @ j for r, j in zip(frames, jv, strict=True)])
-            g = grasp_map(points, frames, position, space)
-        cmat = contact_compliance(jc, cq, cs)
-        phi = phi_r + phi_i
-        if exact_cone:
-            f = phi.reshape(n, m)
-            margins = mu * f[:, -1] - np.linalg.norm(f[:, :-1], axis=1)
-        else:
-            margins = grasp.cone_margins(phi)
-        if margins.min() < 0:
-            k = int(np.argmin(margins))
-            if soft is not None:
-                phi = split_components(phi, soft)[0]
-            else:
-                phi = phi.reshape(n, m)
-            mode = "separation" if phi[k, -1] <= 0 else "slip"
-            return mode, grasp.contacts[k].finger, dx
-        if t_idx.size:
-            tau = servo_torques(grasp, q, q_ref)
-            over = torque_margins(tau, t_limits, t_idx)
-            if np.any(over < 0):
-                dof = int(t_idx[int(np.argmin(over))])
-                limiting["joint"] = hand.joint_names[dof]
-                limiting["torque_limit"] = {
-                    "joint": hand.joint_names[dof],
-                    "torque": float(tau[dof]),
-                    "limit": float(t_limits[dof]),
-                    "deflection": float(tau[dof] / grasp.gains[dof]),
-                    "note": "the first step past the limit (the limit lies in the bracket)",
-                }
-                return "torque_limit", None, dx
-        return None, None, dx
-
-    # the base load, in steps of the same size (once per grasp and step when cached)
-    w0_norm = float(np.linalg.norm(w0))
-    cached = settled.get(step) if settled is not None else None
-    if cached is not None:
-        cmat, g, pose, q, phi_r, steps, failure = cached
-        position, rotation = pose.position, pose.rotation
-        phi_r = phi_r.copy()
-        if failure is not None:
-            return _pack(
-                grasp, d, 0.0, "base_load_not_held", failure[1], grasp.pose, pose, q,
-                phi_r + phi_i, 0.0, 0.0, steps, {"base_load_failure": failure[0]},
-                path_alpha, path_q, path_pose, path_forces, record_path,
+    batch = _Batch(grasps)
+    basis = batch.basis
+    ds = [basis.T @ np.asarray(d6, dtype=float) for d6 in directions]
+    missing = [i for i, b in enumerate(bases) if b is None]
+    if missing:
+        for i, b in zip(missing, batch.settle(missing, step), strict=True):
+            bases[i] = b
+    settled = [b for b in bases if b is not None]
+    results: list[list[StabilityResult | None]] = [[None] * len(ds) for _ in grasps]
+    runs: list[tuple[int, int]] = []  # (grasp, direction) of each run
+    for gi, (grasp, base) in enumerate(zip(grasps, settled, strict=True)):
+        phi_i = batch.phi_i[gi]
+        if base.failure is None:
+            runs += [(gi, j) for j in range(len(ds))]
+            continue
+        mode, contact = base.failure
+        for j, d in enumerate(ds):
+            results[gi][j] = _pack(
+                grasp, d, 0.0, "base_load_not_held", contact, grasp.pose, base.pose, base.q,
+                base.phi_r + phi_i, 0.0, 0.0, base.steps, {"base_load_failure": mode},
+                [0.0], [grasp.q], [grasp.pose.matrix()], [phi_i], record_path,
             )  # fmt: skip
-        reference_pose = pose
-        path_q[0], path_pose[0], path_forces[0] = q, pose.matrix(), phi_r + phi_i
-    elif w0_norm > 0:
-        k_base = max(1, int(np.ceil(w0_norm / step)))
-        for _ in range(k_base):
-            steps += 1
-            mode, contact, _ = advance(w0 / k_base)
-            if mode is not None:
-                pose = Pose(position, rotation)
-                if settled is not None:
-                    settled[step] = (cmat, g, pose, q, phi_r.copy(), steps, (mode, contact))
-                return _pack(
-                    grasp,
-                    d,
-                    0.0,
-                    "base_load_not_held",
-                    contact,
-                    reference_pose,
-                    pose,
-                    q,
-                    phi_r + phi_i,
-                    0.0,
-                    0.0,
-                    steps,
-                    {"base_load_failure": mode},
-                    path_alpha,
-                    path_q,
-                    path_pose,
-                    path_forces,
-                    record_path,
-                )
-        pose = Pose(position, rotation)
-        reference_pose = pose
-        # the path starts at the settled reference state, like the equilibrium solver's
-        path_q[0], path_pose[0], path_forces[0] = q, pose.matrix(), phi_r + phi_i
-    if settled is not None and cached is None:
-        settled[step] = (cmat, g, pose, q, phi_r.copy(), steps, None)
-    mode = None
-    contact = None
-    sd = step * d
-    while mode is None:
+    k = len(runs)
+    if not k:
+        return [[res for res in row if res is not None] for row in results]
+    of_grasp = np.array([gi for gi, _ in runs], dtype=np.intp)
+    st = batch.states([settled[gi] for gi in of_grasp], of_grasp)
+    alpha = 0.0
+    steps = [settled[gi].steps for gi in of_grasp]
+    energy, energy_paper = [0.0] * k, [0.0] * k
+    paths = []
+    for gi in of_grasp:
+        base = settled[gi]
+        paths.append(([0.0], [base.q], [base.pose.matrix()], [base.phi_r + batch.phi_i[gi]]))
+    # line 16's rotation vector only matters where the step moves a rotational dof
+    rotation_needed = [bool(np.any((basis[3:, :] != 0) & (d != 0)[None, :])) for d in ds]
+    sd = np.array([step * ds[j] for _, j in runs]).reshape(k, basis.shape[1])
+    ends: list[tuple[str, str | None, dict[str, Any]]] = [("", None, {})] * k
+    last = [0.0] * k  # the last admissible α of each run
+    final: list[tuple[Array, Array, Array, Array]] = [(_ZERO3, _ZERO3, _ZERO3, _ZERO3)] * k
+    while st.runs.size:
         if alpha + step > alpha_limit:
-            mode = "search_limit"
+            for row, r in enumerate(st.runs):
+                ends[r], last[r] = ("search_limit", None, {}), alpha
+                final[r] = (st.position[row], st.rotation[row], st.q[row], st.phi_r[row])
             break
-        saved = (position, rotation, q, phi_r.copy())
-        steps += 1
-        mode, contact, dx = advance(sd)
-        if mode is not None:
-            position, rotation, q, phi_r = saved
-            break
-        energy += (alpha + 0.5 * step) * float(d @ dx)
-        if rotation_needed:
-            rotvec = Rotation.from_matrix(rotation).as_rotvec()
-            xo = np.concatenate([position, rotvec])
-        else:  # the rotation vector's terms are multiplied by zeros: left out, same sum
-            xo = np.concatenate([position, _ZERO3])
-        energy_paper += float((basis.T @ xo) @ sd)  # Xoᵀ G Kc Gᵀ δXo = Xoᵀ δW
+        saved = (st.position, st.rotation, st.q, st.phi_r)  # (advance replaces them)
+        for r in st.runs:
+            steps[r] += 1
+        outcome, dx = batch.advance(st, sd[st.runs])
+        keep = []
+        for row, r in enumerate(st.runs):
+            if outcome[row] is not None:
+                ends[r], last[r] = outcome[row], alpha  # type: ignore[assignment]
+                final[r] = (saved[0][row], saved[1][row], saved[2][row], saved[3][row])
+                continue
+            keep.append(row)
+            d, dxr = ds[runs[r][1]], dx[row]
+            energy[r] += (alpha + 0.5 * step) * float(d @ dxr)
+            position, rotation = st.position[row], st.rotation[row]
+            if rotation_needed[runs[r][1]]:
+                rotvec = Rotation.from_matrix(rotation).as_rotvec()
+                xo = np.concatenate([position, rotvec])
+            else:  # the rotation vector's terms are multiplied by zeros: left out, same sum
+                xo = np.concatenate([position, _ZERO3])
+            energy_paper[r] += float((basis.T @ xo) @ sd[r])  # Xoᵀ G Kc Gᵀ δXo = Xoᵀ δW
         alpha += step
+        if len(keep) < st.runs.size:
+            st = st.rows(np.array(keep, dtype=np.intp))
         if record_path:
-            path_alpha.append(alpha)
-            path_q.append(q)
-            path_pose.append(homogeneous(position, rotation))
-            path_forces.append(phi_r + phi_i)
-    pose = Pose(position, rotation)
-    diag = {"bracket": [alpha, alpha + step], "step": step}
-    if mode == "torque_limit":
-        diag["torque_limit"] = limiting["torque_limit"]
-    return _pack(
-        grasp,
-        d,
-        alpha,
-        mode,
-        contact,
-        reference_pose,
-        pose,
-        q,
-        phi_r + phi_i,
-        energy,
-        energy_paper,
-        steps,
-        diag,
-        path_alpha,
-        path_q,
-        path_pose,
-        path_forces,
-        record_path,
-        joint=limiting.get("joint") if mode == "torque_limit" else None,
+            for row, r in enumerate(st.runs):
+                path = paths[r]
+                path[0].append(alpha)
+                path[1].append(st.q[row].copy())
+                path[2].append(homogeneous(st.position[row], st.rotation[row]))
+                path[3].append(st.phi_r[row] + batch.phi_i[of_grasp[r]])
+    for r, (gi, j) in enumerate(runs):
+        mode, contact, limiting = ends[r]
+        a = last[r]
+        diag: dict[str, Any] = {"bracket": [a, a + step], "step": step}
+        if mode == "torque_limit":
+            diag["torque_limit"] = limiting["torque_limit"]
+        position, rotation, q, phi_r = final[r]
+        results[gi][j] = _pack(
+            grasps[gi], ds[j], a, mode, contact, settled[gi].pose, Pose(position, rotation),
+            q.copy(), phi_r + batch.phi_i[gi], energy[r], energy_paper[r], steps[r], diag,
+            *paths[r], record_path,
+            joint=limiting.get("joint") if mode == "torque_limit" else None,
+        )  # fmt: skip
+    return [[res for res in row if res is not None] for row in results]
+
+
+def batch_key(grasp: Grasp) -> tuple[Any, ...]:
+    """What grasps must share to run Algorithm 1 together (:func:`solve_grasps`).
+
+    The hand, the configuration and pose at rest, the contacts' geometry (finger, points,
+    frames, soft or not), the space, the cone model, the base load and the torque limits;
+    the gains, fingertip compliances, preloads and friction coefficients may differ.
+    """
+    contacts = tuple(
+        (c.finger, c.point.tobytes(), c.frame.tobytes(), np.asarray(c.local_point).tobytes())
+        for c in grasp.contacts
+    )
+    soft = tuple(is_soft(grasp.contacts)) if grasp.has_soft_contacts else None
+    return (
+        id(grasp.hand),
+        grasp.q.tobytes(),
+        grasp.pose.matrix().tobytes(),
+        contacts,
+        soft,
+        grasp.space,
+        grasp.cone,
+        np.asarray(grasp.base_load).tobytes(),
+        torque_limits(grasp).tobytes(),
     )
 
 
-_ZERO3 = np.zeros(3)
+def solve_grasps(
+    grasps: Sequence[Grasp], directions: Array, options: IncrementalOptions
+) -> list[list[StabilityResult]]:
+    """Algorithm 1 for several grasps along unit world wrench directions (k, 6), together.
+
+    Grasps of one :func:`batch_key` (e.g. one geometry under several gains, as a sweep's
+    chunk) take their load steps in lock step: the same results as
+    ``IncrementalSolver(grasp, options).solve(d)`` for each, bit for bit, computed faster.
+
+    Raises:
+        DegenerateGraspError: ``Kc`` does not exist for a grasp (the first such grasp).
+    """
+    for grasp in grasps:
+        grasp.check_contact_stiffness("incremental")
+    groups: dict[tuple[Any, ...], list[int]] = {}
+    for i, grasp in enumerate(grasps):
+        groups.setdefault(batch_key(grasp), []).append(i)
+    out: list[list[StabilityResult]] = [[] for _ in grasps]
+    dirs = np.asarray(directions, dtype=float).reshape(-1, 6)
+    for members in groups.values():
+        bases: list[_Base | None] = [None] * len(members)
+        results = _algorithm_1(
+            [grasps[i] for i in members], dirs, options.step, options.alpha_limit,
+            options.record_path, bases,
+        )  # fmt: skip
+        for i, res in zip(members, results, strict=True):
+            out[i] = res
+    return out
+
+
+@dataclass(frozen=True)
+class _Base:
+    """The state settled under the base load (shared by every direction of one step).
+
+    ``failure``: (mode, contact) of the step that could not hold it, else None; ``p, jv``:
+    the contact points and their Jacobians at ``q``.
+    """
+
+    cmat: Array
+    g: Array
+    pose: Pose
+    q: Array
+    phi_r: Array
+    steps: int
+    failure: tuple[str, str | None] | None
+    p: Array
+    jv: Array
+
+
+@dataclass
+class _States:
+    """The states of the runs still stepping, stacked (row ``i`` is run ``runs[i]``).
+
+    Pose, configuration, forces, ``G``, ``C``, and the contact points (r, n, 3) and their
+    Jacobians (r, n, 3, nv) at ``q``; ``grasp``: each row's grasp in the batch.
+    """
+
+    runs: NDArray[np.intp]
+    grasp: NDArray[np.intp]
+    position: Array
+    rotation: Array
+    q: Array
+    phi_r: Array
+    g: Array
+    cmat: Array
+    p: Array
+    jv: Array
+
+    def rows(self, keep: NDArray[np.intp]) -> _States:
+        """The states of rows ``keep`` only."""
+        return _States(*(getattr(self, f.name)[keep] for f in dataclasses.fields(self)))
+
+
+class _Batch:
+    """One step of NEW_STATE for many runs at once (issue 12, session 5).
+
+    A run is one grasp along one direction; the grasps share a :func:`batch_key`. The
+    operations are those of one run, stacked: elementwise arithmetic, and LAPACK's and
+    BLAS's calls once per run (NumPy's stacked ``solve``, ``lstsq`` and ``matmul``), so
+    each run's numbers do not depend on the others (tests/test_s5incremental_batch.py).
+    Pinocchio's kinematics are evaluated run by run.
+    """
+
+    def __init__(self, grasps: Sequence[Grasp]) -> None:
+        grasp = grasps[0]
+        hand = grasp.hand
+        space = grasp.space
+        self.grasps, self.hand, self.space = list(grasps), hand, space
+        self.basis = space.object_basis
+        self.n, self.m = grasp.n_contacts, space.n_components
+        self.fingers = [hand.finger(f) for f in grasp.fingers]
+        self.ik = _Tracker(hand, self.fingers, np.array([c.local_point for c in grasp.contacts]))
+        self.points_o = np.array([c.point for c in grasp.contacts])
+        self.frames_o = np.array([c.frame for c in grasp.contacts])
+        self.sel_t = space.component_basis.T
+        g = grasp.grasp_map()
+        self.kkt = _Saddle(g.shape[0], g.shape[1])
+        # what the grasps may differ in, one entry per grasp
+        self.phi_i = np.array([gr.preload_vector() for gr in grasps])
+        self.cs = np.array([gr.fingertip_compliance() for gr in grasps])
+        self.cq = np.array([gr.joint_compliance() for gr in grasps])
+        self.mu = np.array([[c.mu for c in gr.contacts] for gr in grasps], dtype=float)
+        # issue 15: servo torques τ = Kq (q_ref ⊖ q) within the torque limits of moving joints
+        self.t_limits = torque_limits(grasp)
+        moving = np.array(sorted({i for f in self.fingers for i in f.v_indices}), dtype=np.intp)
+        self.t_idx = limited_joints(self.t_limits, moving)
+        self.q_ref = np.array(
+            [reference_configuration(gr) if self.t_idx.size else gr.q for gr in grasps]
+        )
+        self.gains = np.array([gr.gains for gr in grasps], dtype=float)
+        self.soft = is_soft(grasp.contacts) if grasp.has_soft_contacts else None
+        # the exact cone of point contacts (Grasp.cone_margins → friction_margin), inlined
+        self.exact_cone = self.soft is None and (grasp.cone == "exact" or self.m == 2)
+
+    def _of(self, values: Array, grasp: NDArray[np.intp]) -> Array:
+        """Per-grasp ``values`` for rows of grasps ``grasp`` (one grasp: its entry, broadcast)."""
+        return values[0] if len(self.grasps) == 1 else values[grasp]
+
+    def states(self, bases: Sequence[_Base], grasp: NDArray[np.intp]) -> _States:
+        """Stacked states starting at ``bases`` (one per row; rows of grasps ``grasp``)."""
+        return _States(
+            runs=np.arange(len(bases), dtype=np.intp),
+            grasp=np.asarray(grasp, dtype=np.intp),
+            position=np.array([b.pose.position for b in bases]).reshape(-1, 3),
+            rotation=np.array([b.pose.rotation for b in bases]).reshape(-1, 3, 3),
+            q=np.array([b.q for b in bases]).reshape(len(bases), -1),
+            phi_r=np.array([b.phi_r for b in bases]).reshape(len(bases), -1),
+            g=np.array([b.g for b in bases]).reshape(len(bases), *self.kkt.shape),
+            cmat=np.array([b.cmat for b in bases]).reshape(len(bases), *self.kkt.c_shape),
+            p=np.array([b.p for b in bases]).reshape(len(bases), self.n, 3),
+            jv=np.array([b.jv for b in bases]).reshape(len(bases), self.n, 3, self.hand.nv),
+        )
+
+    def settle(self, which: Sequence[int], step: float) -> list[_Base]:
+        """Apply the base load to grasps ``which`` in steps of at most ``step``, from rest."""
+        grasps = [self.grasps[i] for i in which]
+        first = grasps[0]
+        w0 = self.basis.T @ first.base_load
+        rest = []
+        for grasp in grasps:
+            p, jv = self.ik.points(grasp.q)
+            rest.append(
+                _Base(
+                    grasp.contact_compliance(), grasp.grasp_map(), grasp.pose, grasp.q,
+                    np.zeros_like(self.phi_i[0]), 0, None, p, jv,
+                )
+            )  # fmt: skip
+        w0_norm = float(np.linalg.norm(w0))
+        if w0_norm == 0:
+            return rest
+        out: list[_Base | None] = [None] * len(grasps)
+        st = self.states(rest, np.asarray(which, dtype=np.intp))
+        k_base = max(1, int(np.ceil(w0_norm / step)))
+        dw = w0 / k_base
+        for steps in range(1, k_base + 1):
+            if not st.runs.size:
+                break
+            outcome, _ = self.advance(st, np.broadcast_to(dw, (st.runs.size, dw.size)))
+            keep = []
+            for row, r in enumerate(st.runs):
+                end = outcome[row]
+                if end is None and steps < k_base:
+                    keep.append(row)
+                    continue
+                failure = None if end is None else (end[0], end[1])
+                out[r] = _Base(
+                    st.cmat[row], st.g[row], Pose(st.position[row], st.rotation[row]),
+                    st.q[row].copy(), st.phi_r[row].copy(), steps, failure,
+                    st.p[row].copy(), st.jv[row].copy(),
+                )  # fmt: skip
+            if len(keep) < st.runs.size:
+                st = st.rows(np.array(keep, dtype=np.intp))
+        return [b for b in out if b is not None]
+
+    def advance(
+        self, st: _States, dw: Array
+    ) -> tuple[list[tuple[str, str | None, dict[str, Any]] | None], Array]:
+        """One step of NEW_STATE for every row of ``st`` under wrench steps ``dw`` (r, mo).
+
+        Updates ``st`` in place (a failed step leaves its row as Algorithm 1 does: the
+        caller restores what it needs). Returns each row's outcome (None: the step holds;
+        else (failure mode, contact, torque-limit details)) and the steps ``δX`` (r, mo).
+        """
+        space = self.space
+        n, m = self.n, self.m
+        dx, dphi = self.kkt.solve_many(st.g, st.cmat, dw)
+        twist = np.matmul(self.basis, dx[:, :, None])[:, :, 0]
+        position = st.position + twist[:, :3]
+        rotation = np.stack([pin.exp3(t) for t in twist[:, 3:]]) @ st.rotation
+        if not (math.isfinite(float(position.sum())) and math.isfinite(float(rotation.sum()))):
+            bad = int(np.flatnonzero(~np.isfinite(position.sum(1) + rotation.sum((1, 2))))[0])
+            Pose(position[bad], rotation[bad])  # NaN or inf: the pose's own error, as before
+        points = position[:, None, :] + self.points_o @ rotation.transpose(0, 2, 1)
+        st.position, st.rotation = position, rotation
+        st.phi_r = st.phi_r + dphi
+        q, ok, p, jv = self.ik.track(st.q, points, st.p, st.jv)
+        outcome: list[tuple[str, str | None, dict[str, Any]] | None] = [None] * st.runs.size
+        # (the rows' arrays are replaced, never changed in place: the caller keeps the
+        # previous ones to restore a failed run)
+        if ok.all():
+            sel: slice | NDArray[np.intp] = slice(None)
+            rows = np.arange(st.runs.size)
+            st.q, st.p, st.jv = q, p, jv
+        else:
+            for row in np.flatnonzero(~ok):
+                outcome[row] = ("joint_limit", None, {})
+            if not ok.any():
+                return outcome, dx
+            sel = rows = np.flatnonzero(ok)
+            st.q, st.p, st.jv = st.q.copy(), st.p.copy(), st.jv.copy()
+            st.q[sel], st.p[sel], st.jv[sel] = q[sel], p[sel], jv[sel]
+        rot, pts, pos, jvs = rotation[sel], points[sel], position[sel], jv[sel]
+        grasp = st.grasp[sel]
+        cq, cs = self._of(self.cq, grasp), self._of(self.cs, grasp)
+        frames = rot[:, None, :, :] @ self.frames_o[None]  # (r, n, 3, 3)
+        g, cmat = st.g.copy(), st.cmat.copy()
+        if self.soft is not None:  # soft pads: the 6 × 4 blocks and the tips' spin rows
+            for j, row in enumerate(rows):
+                jws = self.hand.points_jacobians(st.q[row], self.fingers, self.ik.local).angular
+                jc = mixed_hand_jacobian(frames[j], jvs[j], jws, self.soft)
+                g[row] = mixed_grasp_map(pts[j], frames[j], pos[j], space, self.soft)
+                cq_j = cq if cq.ndim == 2 else cq[j]
+                cs_j = cs if cs.ndim == 2 else cs[j]
+                cmat[row] = contact_compliance(jc, cq_j, cs_j)
+        else:
+            jcs = (self.sel_t @ frames.transpose(0, 1, 3, 2)) @ jvs  # (r, n, m, nv)
+            jcs = jcs.reshape(jcs.shape[0], n * m, jvs.shape[-1])
+            g[sel] = grasp_map(pts, frames, pos, space)
+            cmat[sel] = contact_compliance(jcs, cq, cs)
+        st.g, st.cmat = g, cmat
+        phi = st.phi_r[sel] + self._of(self.phi_i, grasp)
+        if self.exact_cone:
+            f = phi.reshape(phi.shape[0], n, m)
+            margins = self._of(self.mu, grasp) * f[..., -1] - np.linalg.norm(f[..., :-1], axis=-1)
+        else:
+            margins = np.stack(
+                [self.grasps[gi].cone_margins(x) for gi, x in zip(grasp, phi, strict=True)]
+            )
+        worst = margins.min(axis=1)
+        slipped = worst < 0
+        if slipped.any():
+            for j in map(int, np.flatnonzero(slipped)):
+                c = int(np.argmin(margins[j]))
+                if self.soft is not None:
+                    forces = split_components(phi[j], self.soft)[0]
+                else:
+                    forces = phi[j].reshape(n, m)
+                mode = "separation" if forces[c, -1] <= 0 else "slip"
+                outcome[rows[j]] = (mode, self.grasps[0].contacts[c].finger, {})
+        if self.t_idx.size:
+            taus, overs = self._torques(st.q[sel], grasp)
+            over = (overs < 0).any(axis=1) & ~slipped
+            for j in map(int, np.flatnonzero(over)):
+                outcome[rows[j]] = self._torque_limit(int(grasp[j]), taus[j], overs[j])
+        return outcome, dx
+
+    def _torques(self, q: Array, grasp: NDArray[np.intp]) -> tuple[Array, Array]:
+        """Servo torques (r, nv) at configurations ``q`` (r, nq) and their margins (r, l).
+
+        :func:`~pingrasp.model.torque.servo_torques` and ``torque_margins`` row by row
+        (elementwise for all rows at once on 1-DoF joints: the same numbers).
+        """
+        if self.ik.vector:
+            tau = self._of(self.gains, grasp) * (self._of(self.q_ref, grasp) - q)
+            return tau, 1.0 - np.abs(tau[:, self.t_idx]) / self.t_limits[self.t_idx]
+        pairs = zip(grasp, q, strict=True)
+        taus = [servo_torques(self.grasps[g], qi, self.q_ref[g]) for g, qi in pairs]
+        overs = [torque_margins(t, self.t_limits, self.t_idx) for t in taus]
+        return np.array(taus).reshape(len(q), -1), np.array(overs).reshape(len(q), -1)
+
+    def _torque_limit(
+        self, gi: int, tau: Array, over: Array
+    ) -> tuple[str, str | None, dict[str, Any]]:
+        """The torque-limit outcome of grasp ``gi`` with torques ``tau`` and margins ``over``."""
+        grasp = self.grasps[gi]
+        dof = int(self.t_idx[int(np.argmin(over))])
+        name = self.hand.joint_names[dof]
+        limiting = {
+            "joint": name,
+            "torque_limit": {
+                "joint": name,
+                "torque": float(tau[dof]),
+                "limit": float(self.t_limits[dof]),
+                "deflection": float(tau[dof] / grasp.gains[dof]),
+                "note": "the first step past the limit (the limit lies in the bracket)",
+            },
+        }
+        return "torque_limit", None, limiting
 
 
 class _Saddle:
@@ -390,6 +614,7 @@ class _Saddle:
 
     def __init__(self, mo: int, nf: int) -> None:
         self.mo = mo
+        self.shape, self.c_shape = (mo, nf), (nf, nf)
         self.kkt = np.zeros((mo + nf, mo + nf))
         self.rhs = np.zeros((mo + nf, 1))
 
@@ -406,6 +631,27 @@ class _Saddle:
             dxs, dphis = saddle_solve(g, c, w[None, :])
             return dxs[0], dphis[0]
         return sol[:mo, 0], sol[mo:, 0]
+
+    def solve_many(self, g: Array, c: Array, w: Array) -> tuple[Array, Array]:
+        """:meth:`solve` for k systems at once: ``g`` (k, mo, nf), ``c`` (k, nf, nf), ``w`` (k, mo).
+
+        One stacked LAPACK solve (the same call per system); when a system is singular,
+        each system goes through :meth:`solve`.
+        """
+        mo = self.mo
+        k, size = w.shape[0], self.kkt.shape[0]
+        kkt = np.zeros((k, size, size))
+        kkt[:, :mo, mo:] = g
+        kkt[:, mo:, :mo] = g.transpose(0, 2, 1)
+        kkt[:, mo:, mo:] = c
+        rhs = np.zeros((k, size, 1))
+        rhs[:, :mo, 0] = -w
+        try:
+            sol = _solve(kkt, rhs)
+        except np.linalg.LinAlgError:
+            pairs = [self.solve(g[i], c[i], w[i]) for i in range(k)]
+            return np.array([a for a, _ in pairs]), np.array([b for _, b in pairs])
+        return np.ascontiguousarray(sol[:, :mo, 0]), np.ascontiguousarray(sol[:, mo:, 0])
 
 
 def _raise_singular(err: Any, flag: Any) -> None:
@@ -437,6 +683,17 @@ def _lstsq(a: Array, b: Array, rcond: float) -> Array:
     return np.asarray(x[:, 0])
 
 
+def _lstsq_many(a: Array, b: Array, rcond: float) -> Array:
+    """:func:`_lstsq` of k systems, ``a`` (k, m, n) and ``b`` (k, m): one stacked call, (k, n)."""
+    if _umath_linalg is None:  # pragma: no cover - NumPy without the gufunc module
+        return np.array([_lstsq(ai, bi, rcond) for ai, bi in zip(a, b, strict=True)])
+    with np.errstate(
+        call=_raise_lstsq, invalid="call", over="ignore", divide="ignore", under="ignore"
+    ):
+        x = _umath_linalg.lstsq(a, b[:, :, None], rcond, signature="ddd->ddid")[0]
+    return np.asarray(x[:, :, 0])
+
+
 def _private_gufuncs_agree() -> bool:
     """Whether this NumPy's private gufuncs behave as :func:`_solve` and :func:`_lstsq` expect.
 
@@ -461,7 +718,7 @@ if _umath_linalg is not None and not _private_gufuncs_agree():  # pragma: no cov
 
 
 class _Tracker:
-    """IK of line 11: the finger contact points onto targets, warm-started.
+    """IK of line 11: the finger contact points onto targets, warm-started, for many runs.
 
     Args:
         hand: the hand.
@@ -472,57 +729,109 @@ class _Tracker:
     def __init__(self, hand: Hand, fingers: list[Finger], local: Array) -> None:
         self.hand, self.fingers, self.local = hand, fingers, local
         self.lo, self.hi = hand.lower_limits, hand.upper_limits
-        # the last kinematics evaluated: the next step's IK starts at that configuration
-        self._last: tuple[bytes, Array, Array] = (b"", np.zeros((0, 3)), np.zeros((0, 3, 0)))
+        model = hand.model
+        #: every joint 1-DoF (revolute, prismatic) and none coupled: Pinocchio's integrate
+        #: and difference are then q + v and q₁ − q₀, computed for all runs at once
+        self.vector = not hand.has_coupling and all(
+            j.nq == 1 and j.nv == 1 for j in model.joints[1:]
+        )
+        self._neutral = np.asarray(pin.neutral(model))
 
-    def _points(self, q: Array) -> tuple[Array, Array]:
-        """Contact points (n, 3) and their Jacobians (n, 3, nv) at ``q`` (kept for the next)."""
-        key = q.tobytes()
-        if key == self._last[0]:
-            return self._last[1], self._last[2]
+    def points(self, q: Array) -> tuple[Array, Array]:
+        """Contact points (n, 3) and their Jacobians (n, 3, nv) at ``q``."""
         p, jv, _ = self.hand.points_jacobians(q, self.fingers, self.local)
-        p.setflags(write=False)
-        jv.setflags(write=False)
-        self._last = (key, p, jv)
         return p, jv
 
-    def track(self, q: Array, targets: Array) -> tuple[Array | None, Array]:
-        """The configuration with the contact points on ``targets`` (n, 3).
+    def track(
+        self, q: Array, targets: Array, p: Array, jv: Array
+    ) -> tuple[Array, NDArray[np.bool_], Array, Array]:
+        """The configurations with the contact points on ``targets`` (r, n, 3).
 
         Gauss-Newton with minimum-norm steps (the minimum joint change, to first order) from
-        the previous configuration ``q``; falls back to :meth:`Hand.inverse_kinematics` when
-        it does not converge. Returns (configuration or None when a joint limit or the
-        workspace stops the fingers, the contact-point Jacobians at the solution (n, 3, nv)).
+        the previous configurations ``q`` (r, nq), whose contact points and Jacobians are
+        ``p, jv``; a run that does not converge falls back to
+        :meth:`Hand.inverse_kinematics`. Returns (configurations (r, nq); whether each was
+        found within the joint limits and the workspace; the contact points (r, n, 3) and
+        their Jacobians (r, n, 3, nv) there).
         """
-        hand, model = self.hand, self.hand.model
+        model = self.hand.model
+        ok = np.zeros(len(q), dtype=bool)
+        live = np.arange(len(q))  # the runs still iterating; their q, p, jv and targets:
+        lq, lp, ljv, lt = q, p, jv, targets
+        out: tuple[Array, Array, Array] | None = None  # (rows filled as they finish)
+        nv = jv.shape[-1]
         for _ in range(20):
-            p, jv = self._points(q)
-            err = (p - targets).ravel()
+            err = (lp - lt).reshape(live.size, -1)
             # converged, or stalled: a finger with fewer than 3 joints cannot follow its
             # target beyond first order; the residual (orthogonal to its motions) is left
             # to the contact
-            if float(np.abs(err).max()) < 1e-12:
-                return self._within_limits(q), jv
-            dq = _lstsq(jv.reshape(-1, jv.shape[-1]), -err, 1e-12)
-            if float(np.abs(dq).max()) < 1e-13:
-                return self._within_limits(q), jv
-            q = pin.integrate(model, q, dq)
-        fingers, local = self.fingers, self.local
-        res = hand.inverse_kinematics(
-            {f.name: t for f, t in zip(fingers, targets, strict=True)},
-            q,
-            local_points={f.name: lp for f, lp in zip(fingers, local, strict=True)},
-            tol=1e-10,
-        )
-        if not res.success:
-            return None, np.zeros((0, 3, hand.nv))
-        return res.q, hand.points_jacobians(res.q, fingers, local).linear
+            going = np.abs(err).max(axis=1) >= 1e-12
+            count = int(np.count_nonzero(going))
+            if count:
+                if count < live.size:
+                    dq = _lstsq_many(ljv[going].reshape(count, -1, nv), -err[going], 1e-12)
+                else:
+                    dq = _lstsq_many(ljv.reshape(count, -1, nv), -err, 1e-12)
+                moving = np.abs(dq).max(axis=1) >= 1e-13
+                if not moving.all():
+                    going[np.flatnonzero(going)[~moving]] = False
+                    dq = dq[moving]
+                    count = dq.shape[0]
+            if not count and out is None:  # every run done at once (the usual case)
+                ok[:] = self._within_limits(lq)
+                return lq, ok, lp, ljv
+            if count < live.size:
+                if out is None:
+                    out = (q.copy(), p.copy(), jv.copy())
+                done = ~going
+                rows = live[done]
+                out[0][rows], out[1][rows], out[2][rows] = lq[done], lp[done], ljv[done]
+                ok[rows] = self._within_limits(lq[done])
+                if not count:
+                    return out[0], ok, out[1], out[2]
+                live, lq, lt = live[going], lq[going], lt[going]
+            if self.vector:
+                lq = lq + dq
+            else:
+                pairs = zip(lq, dq, strict=True)
+                lq = np.array([pin.integrate(model, qi, dqi) for qi, dqi in pairs])
+            moved = self.hand.points_jacobians_many(lq, self.fingers, self.local)
+            lp, ljv = moved.position, moved.linear
+        if out is None:
+            out = (q.copy(), p.copy(), jv.copy())
+        out[0][live] = lq
+        return self._fallback(out[0], targets, ok, out[1], out[2], live)
 
-    def _within_limits(self, q: Array) -> Array | None:
-        v = self.hand.to_tangent(q)
-        if np.any(v < self.lo - 1e-12) or np.any(v > self.hi + 1e-12):
-            return None
-        return q
+    def _fallback(
+        self,
+        q: Array,
+        targets: Array,
+        ok: NDArray[np.bool_],
+        p: Array,
+        jv: Array,
+        live: NDArray[np.intp],
+    ) -> tuple[Array, NDArray[np.bool_], Array, Array]:
+        """:meth:`Hand.inverse_kinematics` for the runs ``live`` Gauss-Newton did not converge."""
+        fingers, local = self.fingers, self.local
+        for i in live:
+            res = self.hand.inverse_kinematics(
+                {f.name: t for f, t in zip(fingers, targets[i], strict=True)},
+                q[i],
+                local_points={f.name: lp for f, lp in zip(fingers, local, strict=True)},
+                tol=1e-10,
+            )
+            if res.success:
+                q[i], ok[i] = res.q, True
+                p[i], jv[i] = self.points(res.q)
+        return q, ok, p, jv
+
+    def _within_limits(self, q: Array) -> NDArray[np.bool_]:
+        """Whether each configuration of ``q`` (r, nq) is within the joint limits."""
+        if self.vector:
+            v = q - self._neutral
+        else:
+            v = np.array([self.hand.to_tangent(qi) for qi in q]).reshape(len(q), -1)
+        return ~(np.any(v < self.lo - 1e-12, axis=1) | np.any(v > self.hi + 1e-12, axis=1))
 
 
 def _pack(

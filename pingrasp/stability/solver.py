@@ -124,6 +124,28 @@ class Solver:
         """
         return self._engine.solve(direction_6d(self.grasp, direction, field))
 
+    @property
+    def batched(self) -> bool:
+        """Whether :meth:`solve_many` computes its directions together (Algorithm 1)."""
+        return hasattr(self._engine, "solve_many")
+
+    def solve_many(
+        self, directions: Iterable[ArrayLike], field: str = "direction"
+    ) -> list[StabilityResult]:
+        """:meth:`solve` for each of ``directions``: the same results.
+
+        Algorithm 1 runs them together (:attr:`batched`); the other methods one by one.
+
+        Raises:
+            InputError: a bad direction (named ``field[i]``).
+            DegenerateGraspError, SolverError: as :meth:`solve`.
+        """
+        dirs = [direction_6d(self.grasp, d, f"{field}[{i}]") for i, d in enumerate(directions)]
+        many = getattr(self._engine, "solve_many", None)
+        if many is not None and dirs:
+            return list(many(np.array(dirs)))
+        return [self._engine.solve(d) for d in dirs]
+
 
 def make_solver(
     grasp: Grasp,
@@ -226,13 +248,14 @@ def analyse(
 ) -> list[StabilityResult]:
     """:func:`max_disturbance` for each direction (default: :func:`default_directions`).
 
-    One solver serves every direction: the base load is settled once.
+    One solver serves every direction: the base load is settled once (Algorithm 1 runs
+    the directions together, :meth:`Solver.solve_many`). A bad direction is named
+    ``direction[i]``.
     """
     dirs: Sequence[ArrayLike] = (
         list(directions) if directions is not None else default_directions(grasp)
     )
-    solver = make_solver(grasp, method, **options)
-    return [solver.solve(d) for d in dirs]
+    return make_solver(grasp, method, **options).solve_many(dirs)
 
 
 def default_directions(grasp: Grasp) -> list[Array]:
