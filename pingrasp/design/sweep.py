@@ -462,7 +462,8 @@ def _incremental_together(
         return out
     first = valid[0][2]
     dirs = np.array([direction_6d(first, d, f"directions[{j}]") for j, d in enumerate(directions)])
-    opts = IncrementalOptions.parse(dict(options))
+    # (a row keeps no path: not recording it changes no row)
+    opts = IncrementalOptions.parse({**options, "record_path": False})
     results = solve_grasps([g for _, _, g in valid], dirs, opts)
     for (index, key, _), res in zip(valid, results, strict=True):
         pairs = enumerate(zip(directions, res, strict=True))
