@@ -420,6 +420,7 @@ class _Batch:
         self.t_limits = torque_limits(grasp)
         moving = np.array(sorted({i for f in self.fingers for i in f.v_indices}), dtype=np.intp)
         self.t_idx = limited_joints(self.t_limits, moving)
+        self._t_lim = self.t_limits[self.t_idx]
         self.q_ref = np.array(
             [reference_configuration(gr) if self.t_idx.size else gr.q for gr in grasps]
         )
@@ -502,7 +503,10 @@ class _Batch:
         dx, dphi = self.kkt.solve_many(st.g, st.cmat, dw)
         twist = np.matmul(self.basis, dx[:, :, None])[:, :, 0]
         position = st.position + twist[:, :3]
-        rotation = np.stack([pin.exp3(t) for t in twist[:, 3:]]) @ st.rotation
+        if len(twist) == 1:
+            rotation = (pin.exp3(twist[0, 3:]) @ st.rotation[0])[None]
+        else:
+            rotation = np.stack([pin.exp3(t) for t in twist[:, 3:]]) @ st.rotation
         if not (math.isfinite(float(position.sum())) and math.isfinite(float(rotation.sum()))):
             bad = int(np.flatnonzero(~np.isfinite(position.sum(1) + rotation.sum((1, 2))))[0])
             Pose(position[bad], rotation[bad])  # NaN or inf: the pose's own error, as before
@@ -547,7 +551,8 @@ class _Batch:
         phi = st.phi_r[sel] + self._of(self.phi_i, grasp)
         if self.exact_cone:
             f = phi.reshape(phi.shape[0], n, m)
-            margins = self._of(self.mu, grasp) * f[..., -1] - np.linalg.norm(f[..., :-1], axis=-1)
+            ft = f[..., :-1]  # (np.linalg.norm's own operations along the last axis)
+            margins = self._of(self.mu, grasp) * f[..., -1] - np.sqrt(np.add.reduce(ft * ft, -1))
         else:
             margins = np.stack(
                 [self.grasps[gi].cone_margins(x) for gi, x in zip(grasp, phi, strict=True)]
@@ -566,8 +571,9 @@ class _Batch:
         if self.t_idx.size:
             taus, overs = self._torques(st.q[sel], grasp)
             over = (overs < 0).any(axis=1) & ~slipped
-            for j in map(int, np.flatnonzero(over)):
-                outcome[rows[j]] = self._torque_limit(int(grasp[j]), taus[j], overs[j])
+            if over.any():
+                for j in map(int, np.flatnonzero(over)):
+                    outcome[rows[j]] = self._torque_limit(int(grasp[j]), taus[j], overs[j])
         return outcome, dx
 
     def _torques(self, q: Array, grasp: NDArray[np.intp]) -> tuple[Array, Array]:
@@ -578,7 +584,7 @@ class _Batch:
         """
         if self.ik.vector:
             tau = self._of(self.gains, grasp) * (self._of(self.q_ref, grasp) - q)
-            return tau, 1.0 - np.abs(tau[:, self.t_idx]) / self.t_limits[self.t_idx]
+            return tau, 1.0 - np.abs(tau[:, self.t_idx]) / self._t_lim
         pairs = zip(grasp, q, strict=True)
         taus = [servo_torques(self.grasps[g], qi, self.q_ref[g]) for g, qi in pairs]
         overs = [torque_margins(t, self.t_limits, self.t_idx) for t in taus]
@@ -640,6 +646,9 @@ class _Saddle:
         """
         mo = self.mo
         k, size = w.shape[0], self.kkt.shape[0]
+        if k == 1:  # (the same LAPACK call on the kept 2-D arrays)
+            dx, dphi = self.solve(g[0], c[0], w[0])
+            return dx[None], dphi[None]
         kkt = np.zeros((k, size, size))
         kkt[:, :mo, mo:] = g
         kkt[:, mo:, :mo] = g.transpose(0, 2, 1)
@@ -736,6 +745,7 @@ class _Tracker:
             j.nq == 1 and j.nv == 1 for j in model.joints[1:]
         )
         self._neutral = np.asarray(pin.neutral(model))
+        self._lo, self._hi = self.lo - 1e-12, self.hi + 1e-12
 
     def points(self, q: Array) -> tuple[Array, Array]:
         """Contact points (n, 3) and their Jacobians (n, 3, nv) at ``q``."""
@@ -831,7 +841,8 @@ class _Tracker:
             v = q - self._neutral
         else:
             v = np.array([self.hand.to_tangent(qi) for qi in q]).reshape(len(q), -1)
-        return ~(np.any(v < self.lo - 1e-12, axis=1) | np.any(v > self.hi + 1e-12, axis=1))
+        # (no NaN here: the kinematics refused non-finite configurations)
+        return np.asarray(((v >= self._lo) & (v <= self._hi)).all(axis=1))
 
 
 def _pack(
