@@ -274,3 +274,24 @@ def test_stacked_point_jacobians_are_one_call_each(which: str, tmp_path: Path) -
             assert _bits(many[t][i], one[t]), (i, t)
     # the hand's cached kinematics are at the last configuration
     assert _bits(hand.points_jacobians(qs[-1], fingers, local).linear, many.linear[-1])
+
+
+def test_a_chunk_whose_batch_fails_is_analysed_point_by_point(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # a singular step inside the batch (saddle_solve's DegenerateGraspError) must not end
+    # the sweep: the chunk's points are then analysed one by one, with the same rows
+    from pingrasp.stability import incremental as inc
+
+    points = [(i, {"kp": kp}) for i, kp in enumerate((1.0, 4.0))]
+    want = evaluate_points(ex.build_paper_grasp, points, TASK, "incremental", {"step": 0.1})
+    advance = inc._Batch.advance
+
+    def failing(self, st, dw):  # type: ignore[no-untyped-def]
+        if len(self.grasps) > 1:
+            raise DegenerateGraspError("saddle: made up for the test")
+        return advance(self, st, dw)
+
+    monkeypatch.setattr(inc._Batch, "advance", failing)
+    got = evaluate_points(ex.build_paper_grasp, points, TASK, "incremental", {"step": 0.1})
+    assert [dataclasses.astuple(r) for r in got] == [dataclasses.astuple(r) for r in want]

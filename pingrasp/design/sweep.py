@@ -464,7 +464,10 @@ def _incremental_together(
     dirs = np.array([direction_6d(first, d, f"directions[{j}]") for j, d in enumerate(directions)])
     # (a row keeps no path: not recording it changes no row)
     opts = IncrementalOptions.parse({**options, "record_path": False})
-    results = solve_grasps([g for _, _, g in valid], dirs, opts)
+    try:
+        results = solve_grasps([g for _, _, g in valid], dirs, opts)
+    except DegenerateGraspError:  # (a singular step of one run): each point on its own
+        return out
     for (index, key, _), res in zip(valid, results, strict=True):
         pairs = enumerate(zip(directions, res, strict=True))
         out[index] = [_row(index, key, j, d, r, 0) for j, (d, r) in pairs]
