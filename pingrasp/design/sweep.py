@@ -577,7 +577,7 @@ def _analyse_point(
                 for j, d in enumerate(directions)
             ]
         done: dict[int, StabilityResult] = {}
-        if solver.batched and len(pending) > 1:
+        if getattr(solver, "batched", False) and len(pending) > 1:  # (any prepare/solve object)
             # the directions together (Algorithm 1: the same results); on an error, one
             # by one below, each with its own outcome
             try:
