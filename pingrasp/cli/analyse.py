@@ -133,7 +133,7 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
     failed: dict[str, str] = {}
     for name, solver in solvers.items():
         try:
-            results[name] = [solver.solve(d) for d in directions]
+            results[name] = solver.solve_many(directions)  # (Algorithm 1: together)
         except PinGraspError as exc:  # with --method all, the others still print
             if len(methods) == 1:
                 raise

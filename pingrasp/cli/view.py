@@ -144,7 +144,7 @@ def run(args: argparse.Namespace) -> int:
     method = args.method or gf.method
     directions = request_directions(grasp, gf.directions, args.direction)
     solver = request_solver(gf, grasp, method)
-    results = [solver.solve(d) for d in directions]
+    results = solver.solve_many(directions)
     print(f"grasp '{grasp.name}': {len(results)} direction(s), method {method}")
     for k, r in enumerate(results):
         line1, line2 = meshcat.direction_label(r, k)
