@@ -13,8 +13,9 @@ uses only APIs that existed before the batching).
 
 1. one run: the paper hand without its weight along +x, step 0.01 N (867 steps), minimum of
    15 calls on fresh solvers;
-2. one grasp, the six task directions (Eq. 22), step 0.05 N, alpha_limit 1.5 N (Fig. 4's
-   options), minimum of 15 calls through ``analyse``;
+2. the paper's grasp (kp = 5, with its weight) along the six task directions (Eq. 22),
+   step 0.01 N (Table I's: 982 base-load steps, then 103-792 per direction), minimum of 5
+   calls through ``analyse``;
 3. the Fig. 4 Algorithm 1 panel (``pingrasp paper``'s ``incremental`` panel, default 60 x 60
    grasps x 6 directions) on a serial executor, one call.
 """
@@ -64,12 +65,10 @@ def main() -> None:
         plus_x = _planar((1.0, 0.0, 0.0))
         ms = min_cpu_ms(lambda: IncrementalSolver(grasp, opts).solve(plus_x), 15)
         print(f"one run (no weight, +x, step 0.01 N, 867 steps): {ms:.1f} ms CPU")
-        grasp = ex.build_paper_grasp({"kp": 5.0, "contact_angle": 0.2})
+        grasp = ex.build_paper_grasp({})
         dirs = [_planar(tuple(d)) for d in cs.TASK_DIRECTIONS]
-        ms = min_cpu_ms(
-            lambda: analyse(grasp, dirs, "incremental", step=0.05, alpha_limit=1.5), 15
-        )
-        print(f"one grasp, 6 task directions (weight, step 0.05 N): {ms:.1f} ms CPU")
+        ms = min_cpu_ms(lambda: analyse(grasp, dirs, "incremental", step=0.01), 5)
+        print(f"the paper's grasp, 6 task directions (step 0.01 N): {ms:.1f} ms CPU")
     n = args.panel or 60
     settings = dataclasses.replace(ex.Settings.full(), fig4_incremental_grid=(n, n))
     t0 = time.process_time()
