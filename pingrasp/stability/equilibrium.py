@@ -140,6 +140,15 @@ _FORCE_FLOOR = 0.2
 #: A Newton step (scaled) larger than this many times both the step before it and the
 #: arclength step means the corrector diverges: it gives up at once (see _Path.correct).
 _DIVERGING = 2.0
+#: A continuation corrector (see _Path.correct, give_up) whose Newton step, from iteration
+#: _STAGNANT_AFTER on, is still larger than _STAGNANT times the step before stagnates: it
+#: gives up at once (issue 12, session 5). Measured on the Fig. 4 equilibrium panels: 98 %
+#: of the continuation correctors that converge do so in at most 3 iterations, those that
+#: fail wander (steps of 0.01-1 arclength steps, not shrinking) up to max_newton = 25
+#: iterations; 4 / 0.7 saves 10 % of the evaluations of the no-weight panel and changes
+#: 5 of its 33 921 continuation steps (their points would have been accepted).
+_STAGNANT_AFTER = 4
+_STAGNANT = 0.7
 #: Forward-difference step (scaled arclength) of the state-only event slopes.
 _SLOPE_STEP = 1e-6
 #: The step bound grows with α: ``max_step · max(1, _STEP_GROWTH · α / force scale)``, so
@@ -563,6 +572,13 @@ class _Path:
                 # shortens the step (the last-resort retry of _follow lets it run)
                 self.last_failure = (
                     f"Newton diverged (scaled steps {last:.3g} then {size:.3g} at iteration {it})"
+                )
+                return None
+            if give_up and it >= _STAGNANT_AFTER and size > _STAGNANT * last and not self.rescue:
+                # Newton stagnates (its step no longer shrinks: it wanders, typically past a
+                # fold); a shorter step is cheaper than the rest of the budget
+                self.last_failure = (
+                    f"Newton stagnated (scaled steps {last:.3g} then {size:.3g} at iteration {it})"
                 )
                 return None
             last = size
@@ -1431,6 +1447,18 @@ def _result(
     )
 
 
+def _redirected(result: StabilityResult, model: EquilibriumModel, d6: Array) -> StabilityResult:
+    """``result`` (a failure at rest or under the base load) along direction ``d6``.
+
+    The failure does not depend on the direction: only ``direction`` and ``wrench`` change
+    (computed as :func:`_result` does); the read-only arrays and diagnostics are shared
+    (issue 12, session 5: the six rows of a Fig. 4 grasp that fails before any direction
+    built the same result six times).
+    """
+    basis = model.grasp.space.object_basis
+    return result.redirected(basis.T @ d6, basis.T @ (result.alpha_max * d6))
+
+
 def _pose_matrices(pts: list[_Point]) -> Array:
     """Object poses of path points as 4 × 4 homogeneous matrices, shape (p, 4, 4).
 
@@ -1460,6 +1488,7 @@ class _Prepared:
     diagnostics: dict[str, Any]
     collision: CollisionChecker | None = None  # issue 15 (option collisions)
     start: _Point | None = None  # the reference under the base load: every path's start
+    failed: StabilityResult | None = None  # the failure's result (for any direction)
 
 
 class EquilibriumSolver:
@@ -1551,8 +1580,11 @@ class EquilibriumSolver:
         d6 = np.asarray(direction, dtype=float)
         diag = dict(prep.diagnostics)
         if prep.failure is not None:
+            if prep.failed is not None:  # the same result, along this direction
+                return _redirected(prep.failed, model, d6)
             mode, fpath, end, pts, contact, joint = prep.failure
-            return _result(model, fpath, prep.rest, end, pts, mode, contact, joint, diag, d6)
+            prep.failed = _result(model, fpath, prep.rest, end, pts, mode, contact, joint, diag, d6)
+            return prep.failed
         reference = prep.reference
         if reference is None:
             raise SolverError("equilibrium: no settled reference state (internal error)")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import json
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
@@ -131,6 +132,17 @@ class StabilityResult:
         object.__setattr__(self, "alpha_max", float(self.alpha_max))
         object.__setattr__(self, "energy", float(self.energy))
         object.__setattr__(self, "diagnostics", ReadOnlyDict(self.diagnostics))
+
+    def redirected(self, direction: Array, wrench: Array) -> StabilityResult:
+        """A copy with another ``direction`` and ``wrench``, sharing every other field.
+
+        (The fields are read-only: sharing them is safe. For a result that does not depend
+        on the direction, e.g. ``unstable_at_rest``; it is not checked.)
+        """
+        out = copy.copy(self)
+        object.__setattr__(out, "direction", _frozen(direction))
+        object.__setattr__(out, "wrench", _frozen(wrench))
+        return out
 
     @property
     def position(self) -> Array:
