@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -110,6 +111,59 @@ def _skew_batch(v: Array) -> Array:
     out[:, 0, 1], out[:, 0, 2] = -v[:, 2], v[:, 1]
     out[:, 1, 0], out[:, 1, 2] = v[:, 2], -v[:, 0]
     out[:, 2, 0], out[:, 2, 1] = -v[:, 1], v[:, 0]
+    return out
+
+
+#: :func:`_assembly_maps` of each (contacts, components, object basis) seen (read-only).
+_ASSEMBLY_MAPS: dict[tuple[int, int, bytes], tuple[object, ...]] = {}
+
+
+def _assembly_maps(n: int, m: int, basis: Array) -> tuple[Any, ...]:
+    """The constant index maps and matrices of :meth:`EquilibriumModel._setup_fast_assembly`.
+
+    They depend on the number of contacts ``n``, of components ``m`` and on the object
+    basis alone: built once per process for each such triple and shared, read-only, by
+    every model (issue 12, session 5: a Fig. 4 grid builds a model per grasp).
+    """
+    key = (n, m, np.ascontiguousarray(basis).tobytes())
+    cached = _ASSEMBLY_MAPS.get(key)
+    if cached is not None:
+        return cached
+    k, i, j = np.meshgrid(np.arange(n), np.arange(3), np.arange(m), indexing="ij")
+    rc_idx = ((3 * k + i).ravel(), (m * k + j).ravel())
+    # (flat indices of the same entries: one 1-D scatter instead of a 2-D one)
+    rc_flat = np.ravel_multi_index(rc_idx, (3 * n, n * m))
+    k, i, j = np.meshgrid(np.arange(n), np.arange(3), np.arange(3), indexing="ij")
+    lx_idx = ((3 * k + i).ravel(), (3 * k + j).ravel())
+    lx_flat = np.ravel_multi_index(lx_idx, (3 * n, 3 * n))
+    bt = np.ascontiguousarray(basis.T)
+    b_rot_t = np.ascontiguousarray(basis[3:].T)
+    # an object basis that selects coordinates (planar: x, y, θz; spatial: all six):
+    # Bᵀ M B is then M[sel][:, sel] (the same numbers: products by 1 and sums of 0)
+    cols = np.argmax(basis, axis=0).astype(np.intp)
+    unit = np.zeros_like(basis)
+    unit[cols, np.arange(basis.shape[1])] = 1.0
+    b_sel: NDArray[np.intp] | None = cols if np.array_equal(unit, basis) else None
+    s3 = np.tile(np.eye(3), (1, n))  # (3, 3n)
+    b_lin, b_rot = basis[:3], basis[3:]
+    bl_s3 = b_lin.T @ s3  # (mo, 3n)
+    br_s3 = b_rot.T @ s3
+    # [v]× as a linear map of v: skew(v).ravel() = v @ skew_map
+    skew_map = np.zeros((3, 9))
+    for comp, row, col, sign in (
+        (2, 0, 1, -1.0),
+        (1, 0, 2, 1.0),
+        (2, 1, 0, 1.0),
+        (0, 1, 2, -1.0),
+        (1, 2, 0, -1.0),
+        (0, 2, 1, 1.0),
+    ):
+        skew_map[comp, 3 * row + col] = sign
+    out = (rc_idx, rc_flat, lx_idx, lx_flat, bt, b_rot_t, b_sel, bl_s3, br_s3, skew_map)
+    for a in (*rc_idx, *lx_idx, *out[1:]):
+        if isinstance(a, np.ndarray):
+            a.setflags(write=False)
+    _ASSEMBLY_MAPS[key] = out
     return out
 
 
@@ -200,36 +254,18 @@ class EquilibriumModel:
             and hand.model.nq == hand.model.nv == self.nv
         )
         self._frames_comp = np.ascontiguousarray(self.frames_o[:, :, self.comp])  # (n, 3, m)
-        k, i, j = np.meshgrid(np.arange(n), np.arange(3), np.arange(m), indexing="ij")
-        self._rc_idx = ((3 * k + i).ravel(), (m * k + j).ravel())
-        # (flat indices of the same entries: one 1-D scatter instead of a 2-D one)
-        self._rc_flat = np.ravel_multi_index(self._rc_idx, (3 * n, n * m))
-        k, i, j = np.meshgrid(np.arange(n), np.arange(3), np.arange(3), indexing="ij")
-        self._lx_idx = ((3 * k + i).ravel(), (3 * k + j).ravel())
-        self._lx_flat = np.ravel_multi_index(self._lx_idx, (3 * n, 3 * n))
-        self._bt = np.ascontiguousarray(self.B.T)
-        self._b_rot_t = np.ascontiguousarray(self.B[3:].T)
-        # an object basis that selects coordinates (planar: x, y, θz; spatial: all six):
-        # Bᵀ M B is then M[sel][:, sel] (the same numbers: products by 1 and sums of 0)
-        cols = np.argmax(self.B, axis=0).astype(np.intp)
-        unit = np.zeros_like(self.B)
-        unit[cols, np.arange(self.B.shape[1])] = 1.0
-        self._b_sel: NDArray[np.intp] | None = cols if np.array_equal(unit, self.B) else None
-        s3 = np.tile(np.eye(3), (1, n))  # (3, 3n)
-        b_lin, b_rot = self.B[:3], self.B[3:]
-        self._bl_s3 = b_lin.T @ s3  # (mo, 3n)
-        self._br_s3 = b_rot.T @ s3
-        # [v]× as a linear map of v: skew(v).ravel() = v @ _SKEW
-        self._skew_map = np.zeros((3, 9))
-        for comp, row, col, sign in (
-            (2, 0, 1, -1.0),
-            (1, 0, 2, 1.0),
-            (2, 1, 0, 1.0),
-            (0, 1, 2, -1.0),
-            (1, 2, 0, -1.0),
-            (0, 2, 1, 1.0),
-        ):
-            self._skew_map[comp, 3 * row + col] = sign
+        (
+            self._rc_idx,
+            self._rc_flat,
+            self._lx_idx,
+            self._lx_flat,
+            self._bt,
+            self._b_rot_t,
+            self._b_sel,
+            self._bl_s3,
+            self._br_s3,
+            self._skew_map,
+        ) = _assembly_maps(n, m, self.B)
 
     def rest_evaluation(self) -> Evaluation:
         """:meth:`evaluate` at :meth:`initial_state` without load (computed once, a copy)."""
