@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 import json
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
@@ -139,7 +138,8 @@ class StabilityResult:
         (The fields are read-only: sharing them is safe. For a result that does not depend
         on the direction, e.g. ``unstable_at_rest``; it is not checked.)
         """
-        out = copy.copy(self)
+        out = object.__new__(type(self))
+        out.__dict__.update(self.__dict__)  # (a shallow copy: copy.copy costs 2x more)
         object.__setattr__(out, "direction", _frozen(direction))
         object.__setattr__(out, "wrench", _frozen(wrench))
         return out
