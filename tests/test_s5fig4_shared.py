@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -155,3 +156,36 @@ def test_the_stagnating_path_still_finds_its_fold() -> None:
     assert res.mode == "instability"
     assert res.alpha_max == pytest.approx(0.8255765536309488, rel=1e-8)
     assert abs(res.diagnostics["stability_margin_at_limit"]) < 1e-8
+
+
+def test_grasps_of_other_gains_share_their_geometry_and_agree_with_fresh_ones() -> None:
+    base = build_paper_grasp({"contact_angle": 0.2}, weight=True)
+    nv = base.hand.nv
+    a, b = base.replace(gains=np.full(nv, 0.5)), base.replace(gains=np.full(nv, 1.7))
+    a.check_determinate()  # fills the shared memo
+    memo = a.__dict__["_geometry_memo"]
+    assert b.__dict__["_geometry_memo"] is memo and base.__dict__["_geometry_memo"] is memo
+    assert {"unresisted_motions", "coupled_components"} <= set(memo)
+    for g in (a, b):
+        fresh = dataclasses.replace(g)  # validated anew: its own, empty memo
+        assert fresh.__dict__.get("_geometry_memo") is not memo
+        assert np.array_equal(g.unresisted_motions(), fresh.unresisted_motions())
+        assert np.array_equal(g.indeterminate_forces(), fresh.indeterminate_forces())
+        assert g._coupled_components() == fresh._coupled_components()
+        m_shared, m_fresh = make_model(g), make_model(fresh)
+        assert np.array_equal(m_shared.q_ref, m_fresh.q_ref)
+        assert np.array_equal(m_shared.rest_evaluation().T, m_fresh.rest_evaluation().T)
+    # the memo hands out copies: changing one does not change the geometry
+    moved = a.unresisted_motions()
+    moved += 1.0
+    assert np.array_equal(a.unresisted_motions(), b.unresisted_motions())
+
+
+def test_other_contacts_do_not_share_the_geometry() -> None:
+    base = build_paper_grasp({"contact_angle": 0.2}, weight=False)
+    base.check_determinate()
+    stiffer = [dataclasses.replace(c, compliance=np.full(3, 1e-3)) for c in base.contacts]
+    other = base.replace(contacts=stiffer, gains=np.full(base.hand.nv, 2.0))
+    assert other.__dict__.get("_geometry_memo") is not base.__dict__["_geometry_memo"]
+    other.check_determinate()
+    assert other._coupled_components() == dataclasses.replace(other)._coupled_components()

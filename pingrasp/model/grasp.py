@@ -553,7 +553,12 @@ class Grasp:
         out = copy.copy(self)
         object.__setattr__(out, "gains", _readonly(self._checked_gains(gains)))
         memo = self.__dict__.get(_MEMO)
-        object.__setattr__(out, _MEMO, dict(memo) if memo is not None else {})
+        if memo is None:
+            memo = {}
+            object.__setattr__(self, _MEMO, memo)
+        # the same geometry: one memo for both (what either computes serves the other,
+        # e.g. the checks of every kp of a Fig. 4 column; issue 12, session 5)
+        object.__setattr__(out, _MEMO, memo)
         return out
 
     def _checked_gains(self, value: ArrayLike) -> Array:
@@ -727,6 +732,9 @@ class Grasp:
 
     def unresisted_motions(self) -> Array:
         """Object motions no contact resists, as 6D twists (rows), shape (k, 6)."""
+        return np.array(self._memo("unresisted_motions", self._unresisted_motions))
+
+    def _unresisted_motions(self) -> Array:
         basis = st.unresisted_motions(self.grasp_map())
         return np.asarray(basis @ self.space.object_basis.T)
 
@@ -771,7 +779,12 @@ class Grasp:
             (k, n m); k = 0 for a well-posed grasp.
         """
         c, active = self.contact_compliance(), self._coupled_components()
-        basis = ct.internal_force_basis(self.grasp_map()[:, active])
+        basis = np.array(
+            self._memo(
+                "coupled_internal_force_basis",
+                lambda: ct.internal_force_basis(self.grasp_map()[:, active]),
+            )
+        )
         if basis.shape[1] == 0:
             return np.zeros((0, c.shape[0]))
         sub = c[np.ix_(active, active)]
@@ -829,6 +842,9 @@ class Grasp:
 
     def _coupled_components(self) -> list[int]:
         """Stacked contact components that some object motion or some joint moves."""
+        return list(self._memo("coupled_components", self._find_coupled_components))
+
+    def _find_coupled_components(self) -> list[int]:
         g = self.grasp_map()
         jc = self.hand_jacobian()
         cs = np.diag(self.fingertip_compliance())

@@ -58,7 +58,10 @@ halving margins, and the event location starts from the cubic Hermite root of th
 The first step of a path is as long as allowed, with a short Newton budget (issue 12).
 A continuation corrector whose Newton steps grow gives up at once (the point it would
 reach lies far from its predictor and is rejected anyway), and the data every path of a
-model shares (limits, scales) is built once per model (issue 12, session 4).
+model shares (limits, scales) is built once per model (issue 12, session 4). A
+continuation corrector whose Newton steps stop shrinking (from the 4th iteration on) gives
+up too, and a grasp that fails before any direction (``unstable_at_rest``,
+``base_load_not_held``) builds its result once for all directions (issue 12, session 5).
 """
 
 from __future__ import annotations

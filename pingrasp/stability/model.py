@@ -202,9 +202,11 @@ class EquilibriumModel:
         # q_ref = q0 + Kq⁻¹ J(q0)ᵀ λ0
         jt_lambda = np.zeros(self.nv)
         frames_w = grasp.contact_frames()
+        # (the grasp's point Jacobians at q₀, computed once per geometry: the same numbers
+        # as hand.point_jacobians(q₀, finger, local point) per contact)
+        jv_rest = grasp.point_jacobians().linear
         for k in range(self.n):
-            _, jv, _ = hand.point_jacobians(self.q0, self.fingers[k], self.local_points[k])
-            jt_lambda += jv.T @ (frames_w[k] @ self.S @ self.phi0[k])
+            jt_lambda += jv_rest[k].T @ (frames_w[k] @ self.S @ self.phi0[k])
         self.q_ref = pin.integrate(hand.model, self.q0, jt_lambda / self.kq)
         self.slices = (
             slice(0, self.mo),
