@@ -74,7 +74,11 @@ def test_the_cases_are_points_of_the_fig4_no_weight_grid() -> None:
 
 
 @pytest.mark.parametrize("case", range(len(CASES)))
-def test_default_options_locate_the_fold(case: int) -> None:
+def test_default_options_locate_the_fold(case: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    # the first try as it was in session 4: without the stagnating-corrector rule of
+    # session 5, with which case 5's first try succeeds (tests/test_s5fig4_shared.py
+    # checks all six with every default)
+    monkeypatch.setattr(equilibrium, "_STAGNANT_AFTER", 10**9)
     kp, angle, direction, fold = CASES[case]
     res = max_disturbance(grasp_of(kp, angle), list(direction), "equilibrium")
     assert res.mode == "instability"
@@ -92,8 +96,10 @@ def test_a_failed_retry_names_alpha_the_step_and_both_tries(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     # path points to newton_tol itself (1e-6) are not tight enough for case 1 (measured):
-    # the retry fails too, and the error names both failures
+    # the retry fails too, and the error names both failures (with the session-4
+    # corrector: with the stagnating one giving up, session 5, that retry succeeds)
     monkeypatch.setattr(equilibrium, "_RETRY_PATH_TOL", 1.0)
+    monkeypatch.setattr(equilibrium, "_STAGNANT_AFTER", 10**9)
     kp, angle, direction, _ = CASES[1]
     with pytest.raises(SolverError) as err:
         max_disturbance(grasp_of(kp, angle), list(direction), "equilibrium")

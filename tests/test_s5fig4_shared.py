@@ -189,3 +189,34 @@ def test_other_contacts_do_not_share_the_geometry() -> None:
     assert other.__dict__.get("_geometry_memo") is not base.__dict__["_geometry_memo"]
     other.check_determinate()
     assert other._coupled_components() == dataclasses.replace(other)._coupled_components()
+
+
+@pytest.mark.parametrize("case", range(6))
+def test_the_six_session4_folds_with_every_default(case: int) -> None:
+    # tests/test_s4fail.py: the six no-weight Fig. 4 grasps whose first try failed in
+    # session 4 (it checks the retry with the session-4 corrector); with the stagnating
+    # corrector giving up, case 5's first try succeeds, at a quarter of the evaluations
+    from tests.test_s4fail import CASES, MARGIN, REL, grasp_of
+
+    kp, angle, direction, fold = CASES[case]
+    res = make_solver(grasp_of(kp, angle)).solve(list(direction))
+    assert res.mode == "instability"
+    assert res.diagnostics["instability_kind"] == "fold"
+    assert res.alpha_max == pytest.approx(fold, rel=REL)
+    rest_margin = res.diagnostics["stability_margin_at_rest"]
+    assert abs(res.diagnostics["stability_margin_at_limit"]) < MARGIN * rest_margin
+    assert ("retried" in res.diagnostics) == (case != 5)
+    if case == 5:
+        assert res.diagnostics["evaluations"] < 200  # (measured 99; 419 with the retry)
+
+
+def test_a_retry_at_newton_tol_now_locates_case_1(monkeypatch: pytest.MonkeyPatch) -> None:
+    # tests/test_s4fail.py: with path points to newton_tol (1e-6) the retry of case 1
+    # failed in session 4; the stagnating corrector giving up lets it locate the fold
+    from tests.test_s4fail import CASES, REL, grasp_of
+
+    monkeypatch.setattr(equilibrium, "_RETRY_PATH_TOL", 1.0)
+    kp, angle, direction, fold = CASES[1]
+    res = make_solver(grasp_of(kp, angle)).solve(list(direction))
+    assert res.mode == "instability"
+    assert res.alpha_max == pytest.approx(fold, rel=REL)

@@ -576,6 +576,15 @@ class Grasp:
             )
         return gains
 
+    def geometry_memo(self, key: str, make: Callable[[], Any]) -> Any:
+        """``make()``, computed once for this grasp and every grasp sharing its geometry.
+
+        For quantities no gain enters (``replace(gains=...)`` shares the memo, issue 12):
+        e.g. the equilibrium solver's path constants. The value itself is handed out (the
+        caller must not change it); ``key`` must name what it is.
+        """
+        return self._memo(key, make)
+
     def _memo(self, key: str, make: Callable[[], Any]) -> Any:
         """A geometric quantity (no gain enters it), computed once per grasp (issue 12)."""
         memo = self.__dict__.get(_MEMO)

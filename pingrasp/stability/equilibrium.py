@@ -233,10 +233,34 @@ class _PathConstants:
 
 
 def _path_constants(model: EquilibriumModel) -> _PathConstants:
-    """The :class:`_PathConstants` of ``model`` (cached on the model)."""
+    """The :class:`_PathConstants` of ``model`` (cached on the model and its geometry).
+
+    No gain enters them: the models of grasps that differ only in their gains (a kp sweep,
+    :meth:`Grasp.geometry_memo`) share them (issue 12, session 5).
+    """
     cached = model.solver_cache.get("path")
     if isinstance(cached, _PathConstants):
         return cached
+    kind = type(model)
+    key = f"equilibrium_path_constants:{kind.__module__}.{kind.__qualname__}"
+    out: _PathConstants = model.grasp.geometry_memo(key, lambda: _new_path_constants(model))
+    model.solver_cache["path"] = out
+    return out
+
+
+def _frozen(*arrays: Any) -> tuple[Any, ...]:
+    """Read-only copies of arrays (shared by models), other values as they are."""
+    out = []
+    for a in arrays:
+        if isinstance(a, np.ndarray):
+            a = a.copy()
+            a.setflags(write=False)
+        out.append(a)
+    return tuple(out)
+
+
+def _new_path_constants(model: EquilibriumModel) -> _PathConstants:
+    """The :class:`_PathConstants` of ``model``, built (see :func:`_path_constants`)."""
     grasp = model.grasp
     lo, hi, limited, neutral = model.joint_limit_data()
     force_scale = max(
@@ -249,17 +273,16 @@ def _path_constants(model: EquilibriumModel) -> _PathConstants:
     torque_idx = limited_joints(limits, moving)
     # the model computes moments (soft fingers) when it overrides contact_moments
     has_moments = type(model).contact_moments is not EquilibriumModel.contact_moments
-    out = _PathConstants(
-        limits=(lo, hi, limited, neutral),
-        limited=(lo[limited], hi[limited], neutral[limited]),
+    soft = is_soft(grasp.contacts) if has_moments else None
+    return _PathConstants(
+        limits=_frozen(lo, hi, limited, neutral),
+        limited=_frozen(lo[limited], hi[limited], neutral[limited]),
         force_scale=force_scale,
-        mu=np.array([c.mu for c in grasp.contacts]),
+        mu=_frozen(np.array([c.mu for c in grasp.contacts]))[0],
         exact_cone=grasp.cone == "exact" or model.m == 2,
-        soft=is_soft(grasp.contacts) if has_moments else None,
-        torque=(limits, torque_idx, limits[torque_idx]),
+        soft=None if soft is None else _frozen(soft)[0],
+        torque=_frozen(limits, torque_idx, limits[torque_idx]),
     )
-    model.solver_cache["path"] = out
-    return out
 
 
 @dataclass
