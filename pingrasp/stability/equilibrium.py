@@ -819,7 +819,14 @@ def _follow(
             # path points are lazy (their stability event is the last Newton iterate's):
             # a crossing is judged on exact values at both ends (unless only state-only
             # events crossed, which are exact, with both stability margins far above 0)
-            new = path.exact(new)
+            # A step whose tangent turned too far while α falls at its far end (past a
+            # fold) is shortened by half whatever its far end's exact events (_step_check;
+            # no bracket is kept: see below): that end is not evaluated again.
+            turned = (
+                float(tau_new @ tau) < _MIN_COS and ds_used > _DS_REFINE_MIN and tau_new[-1] <= 0
+            )
+            if not turned:
+                new = path.exact(new)
             if not anchor.exact:
                 exact = path.exact(anchor)
                 if np.any((exact.events < 0) & (anchor.events >= 0)) and len(points) > 1:
@@ -846,6 +853,11 @@ def _follow(
                     continue
                 anchor = exact
                 points[-1] = exact
+            if turned:  # (as _step_check and the shortening below would do)
+                kappa[:] = 0.0
+                ds = 0.5 * ds_used
+                resume = None
+                continue
             crossed = np.flatnonzero((anchor.events >= 0) & (new.events < 0))
         shorter = _step_check(path, anchor, new, tau, tau_new, crossed, floors, ds_used)
         if shorter is not None and ds_used > _DS_REFINE_MIN:
