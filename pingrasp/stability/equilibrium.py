@@ -1442,7 +1442,7 @@ def _result(
     direction: Array,
 ) -> StabilityResult:
     grasp = model.grasp
-    basis = grasp.space.object_basis
+    basis = model.B  # (grasp.space.object_basis, built once per model)
     alpha = max(final.alpha, 0.0)
     energy = (
         model.elastic_energy(final.state)
@@ -1493,7 +1493,7 @@ def _redirected(result: StabilityResult, model: EquilibriumModel, d6: Array) -> 
     (issue 12, session 5: the six rows of a Fig. 4 grasp that fails before any direction
     built the same result six times).
     """
-    basis = model.grasp.space.object_basis
+    basis = model.B
     return result.redirected(basis.T @ d6, basis.T @ (result.alpha_max * d6))
 
 
