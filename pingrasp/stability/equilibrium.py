@@ -58,7 +58,10 @@ halving margins, and the event location starts from the cubic Hermite root of th
 The first step of a path is as long as allowed, with a short Newton budget (issue 12).
 A continuation corrector whose Newton steps grow gives up at once (the point it would
 reach lies far from its predictor and is rejected anyway), and the data every path of a
-model shares (limits, scales) is built once per model (issue 12, session 4).
+model shares (limits, scales) is built once per model (issue 12, session 4). A
+continuation corrector whose Newton steps stop shrinking (from the 4th iteration on) gives
+up too, and a grasp that fails before any direction (``unstable_at_rest``,
+``base_load_not_held``) builds its result once for all directions (issue 12, session 5).
 """
 
 from __future__ import annotations
@@ -140,6 +143,15 @@ _FORCE_FLOOR = 0.2
 #: A Newton step (scaled) larger than this many times both the step before it and the
 #: arclength step means the corrector diverges: it gives up at once (see _Path.correct).
 _DIVERGING = 2.0
+#: A continuation corrector (see _Path.correct, give_up) whose Newton step, from iteration
+#: _STAGNANT_AFTER on, is still larger than _STAGNANT times the step before stagnates: it
+#: gives up at once (issue 12, session 5). Measured on the Fig. 4 equilibrium panels: 98 %
+#: of the continuation correctors that converge do so in at most 3 iterations, those that
+#: fail wander (steps of 0.01-1 arclength steps, not shrinking) up to max_newton = 25
+#: iterations; 4 / 0.7 saves 10 % of the evaluations of the no-weight panel and changes
+#: 5 of its 33 921 continuation steps (their points would have been accepted).
+_STAGNANT_AFTER = 4
+_STAGNANT = 0.7
 #: Forward-difference step (scaled arclength) of the state-only event slopes.
 _SLOPE_STEP = 1e-6
 #: The step bound grows with α: ``max_step · max(1, _STEP_GROWTH · α / force scale)``, so
@@ -221,10 +233,34 @@ class _PathConstants:
 
 
 def _path_constants(model: EquilibriumModel) -> _PathConstants:
-    """The :class:`_PathConstants` of ``model`` (cached on the model)."""
+    """The :class:`_PathConstants` of ``model`` (cached on the model and its geometry).
+
+    No gain enters them: the models of grasps that differ only in their gains (a kp sweep,
+    :meth:`Grasp.geometry_memo`) share them (issue 12, session 5).
+    """
     cached = model.solver_cache.get("path")
     if isinstance(cached, _PathConstants):
         return cached
+    kind = type(model)
+    key = f"equilibrium_path_constants:{kind.__module__}.{kind.__qualname__}"
+    out: _PathConstants = model.grasp.geometry_memo(key, lambda: _new_path_constants(model))
+    model.solver_cache["path"] = out
+    return out
+
+
+def _frozen(*arrays: Any) -> tuple[Any, ...]:
+    """Read-only copies of arrays (shared by models), other values as they are."""
+    out = []
+    for a in arrays:
+        if isinstance(a, np.ndarray):
+            a = a.copy()
+            a.setflags(write=False)
+        out.append(a)
+    return tuple(out)
+
+
+def _new_path_constants(model: EquilibriumModel) -> _PathConstants:
+    """The :class:`_PathConstants` of ``model``, built (see :func:`_path_constants`)."""
     grasp = model.grasp
     lo, hi, limited, neutral = model.joint_limit_data()
     force_scale = max(
@@ -237,17 +273,16 @@ def _path_constants(model: EquilibriumModel) -> _PathConstants:
     torque_idx = limited_joints(limits, moving)
     # the model computes moments (soft fingers) when it overrides contact_moments
     has_moments = type(model).contact_moments is not EquilibriumModel.contact_moments
-    out = _PathConstants(
-        limits=(lo, hi, limited, neutral),
-        limited=(lo[limited], hi[limited], neutral[limited]),
+    soft = is_soft(grasp.contacts) if has_moments else None
+    return _PathConstants(
+        limits=_frozen(lo, hi, limited, neutral),
+        limited=_frozen(lo[limited], hi[limited], neutral[limited]),
         force_scale=force_scale,
-        mu=np.array([c.mu for c in grasp.contacts]),
+        mu=_frozen(np.array([c.mu for c in grasp.contacts]))[0],
         exact_cone=grasp.cone == "exact" or model.m == 2,
-        soft=is_soft(grasp.contacts) if has_moments else None,
-        torque=(limits, torque_idx, limits[torque_idx]),
+        soft=None if soft is None else _frozen(soft)[0],
+        torque=_frozen(limits, torque_idx, limits[torque_idx]),
     )
-    model.solver_cache["path"] = out
-    return out
 
 
 @dataclass
@@ -565,6 +600,13 @@ class _Path:
                     f"Newton diverged (scaled steps {last:.3g} then {size:.3g} at iteration {it})"
                 )
                 return None
+            if give_up and it >= _STAGNANT_AFTER and size > _STAGNANT * last and not self.rescue:
+                # Newton stagnates (its step no longer shrinks: it wanders, typically past a
+                # fold); a shorter step is cheaper than the rest of the budget
+                self.last_failure = (
+                    f"Newton stagnated (scaled steps {last:.3g} then {size:.3g} at iteration {it})"
+                )
+                return None
             last = size
         self.last_failure = (
             f"Newton did not converge within max_newton = {self.opts.max_newton} iterations "
@@ -777,7 +819,14 @@ def _follow(
             # path points are lazy (their stability event is the last Newton iterate's):
             # a crossing is judged on exact values at both ends (unless only state-only
             # events crossed, which are exact, with both stability margins far above 0)
-            new = path.exact(new)
+            # A step whose tangent turned too far while α falls at its far end (past a
+            # fold) is shortened by half whatever its far end's exact events (_step_check;
+            # no bracket is kept: see below): that end is not evaluated again.
+            turned = (
+                float(tau_new @ tau) < _MIN_COS and ds_used > _DS_REFINE_MIN and tau_new[-1] <= 0
+            )
+            if not turned:
+                new = path.exact(new)
             if not anchor.exact:
                 exact = path.exact(anchor)
                 if np.any((exact.events < 0) & (anchor.events >= 0)) and len(points) > 1:
@@ -804,6 +853,11 @@ def _follow(
                     continue
                 anchor = exact
                 points[-1] = exact
+            if turned:  # (as _step_check and the shortening below would do)
+                kappa[:] = 0.0
+                ds = 0.5 * ds_used
+                resume = None
+                continue
             crossed = np.flatnonzero((anchor.events >= 0) & (new.events < 0))
         shorter = _step_check(path, anchor, new, tau, tau_new, crossed, floors, ds_used)
         if shorter is not None and ds_used > _DS_REFINE_MIN:
@@ -1388,7 +1442,7 @@ def _result(
     direction: Array,
 ) -> StabilityResult:
     grasp = model.grasp
-    basis = grasp.space.object_basis
+    basis = model.B  # (grasp.space.object_basis, built once per model)
     alpha = max(final.alpha, 0.0)
     energy = (
         model.elastic_energy(final.state)
@@ -1431,6 +1485,18 @@ def _result(
     )
 
 
+def _redirected(result: StabilityResult, model: EquilibriumModel, d6: Array) -> StabilityResult:
+    """``result`` (a failure at rest or under the base load) along direction ``d6``.
+
+    The failure does not depend on the direction: only ``direction`` and ``wrench`` change
+    (computed as :func:`_result` does); the read-only arrays and diagnostics are shared
+    (issue 12, session 5: the six rows of a Fig. 4 grasp that fails before any direction
+    built the same result six times).
+    """
+    basis = model.B
+    return result.redirected(basis.T @ d6, basis.T @ (result.alpha_max * d6))
+
+
 def _pose_matrices(pts: list[_Point]) -> Array:
     """Object poses of path points as 4 × 4 homogeneous matrices, shape (p, 4, 4).
 
@@ -1460,6 +1526,7 @@ class _Prepared:
     diagnostics: dict[str, Any]
     collision: CollisionChecker | None = None  # issue 15 (option collisions)
     start: _Point | None = None  # the reference under the base load: every path's start
+    failed: StabilityResult | None = None  # the failure's result (for any direction)
 
 
 class EquilibriumSolver:
@@ -1551,8 +1618,11 @@ class EquilibriumSolver:
         d6 = np.asarray(direction, dtype=float)
         diag = dict(prep.diagnostics)
         if prep.failure is not None:
+            if prep.failed is not None:  # the same result, along this direction
+                return _redirected(prep.failed, model, d6)
             mode, fpath, end, pts, contact, joint = prep.failure
-            return _result(model, fpath, prep.rest, end, pts, mode, contact, joint, diag, d6)
+            prep.failed = _result(model, fpath, prep.rest, end, pts, mode, contact, joint, diag, d6)
+            return prep.failed
         reference = prep.reference
         if reference is None:
             raise SolverError("equilibrium: no settled reference state (internal error)")

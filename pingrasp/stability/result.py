@@ -132,6 +132,18 @@ class StabilityResult:
         object.__setattr__(self, "energy", float(self.energy))
         object.__setattr__(self, "diagnostics", ReadOnlyDict(self.diagnostics))
 
+    def redirected(self, direction: Array, wrench: Array) -> StabilityResult:
+        """A copy with another ``direction`` and ``wrench``, sharing every other field.
+
+        (The fields are read-only: sharing them is safe. For a result that does not depend
+        on the direction, e.g. ``unstable_at_rest``; it is not checked.)
+        """
+        out = object.__new__(type(self))
+        out.__dict__.update(self.__dict__)  # (a shallow copy: copy.copy costs 2x more)
+        object.__setattr__(out, "direction", _frozen(direction))
+        object.__setattr__(out, "wrench", _frozen(wrench))
+        return out
+
     @property
     def position(self) -> Array:
         """Object origin at the limit [m], shape (3,)."""
