@@ -173,14 +173,14 @@ def test_method_all_prints_the_others_when_one_fails(
     from pingrasp.exceptions import SolverError
     from pingrasp.stability.solver import Solver
 
-    real = Solver.solve
+    real = Solver.solve_many  # (what pingrasp analyse calls: all directions of a method)
 
-    def failing(self: Solver, direction: object, field: str = "direction"):  # type: ignore[no-untyped-def]
+    def failing(self: Solver, directions: object, field: str = "direction"):  # type: ignore[no-untyped-def]
         if self.method == "incremental":
             raise SolverError("incremental: the IK did not converge at step 3")
-        return real(self, direction, field)  # type: ignore[arg-type]
+        return real(self, directions, field)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(Solver, "solve", failing)
+    monkeypatch.setattr(Solver, "solve_many", failing)
     assert main(["analyse", "paper_planar", "--method", "all", "--direction", "1", "0", "0"]) == 0
     text = capsys.readouterr().out
     assert "incremental: failed: incremental: the IK did not converge at step 3" in text
