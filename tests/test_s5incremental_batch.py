@@ -23,7 +23,7 @@ from test_soft_fingers import soft
 from pingrasp import Disc, Grasp, Hand, Pose, analyse, make_solver
 from pingrasp.design.executors import SerialExecutor
 from pingrasp.design.sweep import _analyse_point, evaluate_points, sweep
-from pingrasp.exceptions import DegenerateGraspError
+from pingrasp.exceptions import DegenerateGraspError, InputError
 from pingrasp.paper import casestudy as cs
 from pingrasp.paper import experiments as ex
 from pingrasp.stability import StabilityResult
@@ -295,3 +295,14 @@ def test_a_chunk_whose_batch_fails_is_analysed_point_by_point(
     monkeypatch.setattr(inc._Batch, "advance", failing)
     got = evaluate_points(ex.build_paper_grasp, points, TASK, "incremental", {"step": 0.1})
     assert [dataclasses.astuple(r) for r in got] == [dataclasses.astuple(r) for r in want]
+
+
+def test_too_many_steps_are_refused_together_as_alone() -> None:
+    opts = IncrementalOptions.parse({"step": 1e-9, "alpha_limit": 1.0})
+    grasps = [cs.paper_grasp(), cs.paper_grasp(kp=2.0)]
+    with pytest.raises(InputError) as alone_err:
+        IncrementalSolver(grasps[0], opts)
+    with pytest.raises(InputError) as together_err:
+        solve_grasps(grasps, TASK, opts)
+    assert str(together_err.value) == str(alone_err.value)
+    assert str(alone_err.value).startswith("options.step: a load step of 1e-09 N")

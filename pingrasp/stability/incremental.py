@@ -104,16 +104,7 @@ class IncrementalSolver:
     """
 
     def __init__(self, grasp: Grasp, options: IncrementalOptions) -> None:
-        w0_total = float(np.linalg.norm(grasp.space.object_basis.T @ grasp.base_load))
-        worst = (w0_total + options.alpha_limit) / options.step
-        if worst > MAX_STEPS:
-            raise InputError(
-                options.where("step"),
-                f"a load step of {options.step:g} N would take up to {worst:.3g} steps to "
-                f"apply the base load ({w0_total:.3g} N) and reach alpha_limit = "
-                f"{options.alpha_limit:g} N (at most {MAX_STEPS:g}); give a larger step or "
-                "a smaller alpha_limit",
-            )
+        _check_steps(grasp, options)
         self.grasp = grasp
         self.options = options
         self._settled: dict[float, _Base] = {}
@@ -159,6 +150,20 @@ class IncrementalSolver:
         if bases[0] is not None:
             self._settled[opts.step] = bases[0]
         return results[0]
+
+
+def _check_steps(grasp: Grasp, options: IncrementalOptions) -> None:
+    """Refuse a step that would need more than :data:`MAX_STEPS` steps (InputError)."""
+    w0_total = float(np.linalg.norm(grasp.space.object_basis.T @ grasp.base_load))
+    worst = (w0_total + options.alpha_limit) / options.step
+    if worst > MAX_STEPS:
+        raise InputError(
+            options.where("step"),
+            f"a load step of {options.step:g} N would take up to {worst:.3g} steps to "
+            f"apply the base load ({w0_total:.3g} N) and reach alpha_limit = "
+            f"{options.alpha_limit:g} N (at most {MAX_STEPS:g}); give a larger step or "
+            "a smaller alpha_limit",
+        )
 
 
 def solve_incremental(grasp: Grasp, direction: Array, **options: Any) -> StabilityResult:
@@ -324,9 +329,11 @@ def solve_grasps(
     ``IncrementalSolver(grasp, options).solve(d)`` for each, bit for bit, computed faster.
 
     Raises:
+        InputError: the step would need more than :data:`MAX_STEPS` steps for a grasp.
         DegenerateGraspError: ``Kc`` does not exist for a grasp (the first such grasp).
     """
     for grasp in grasps:
+        _check_steps(grasp, options)
         grasp.check_contact_stiffness("incremental")
     groups: dict[tuple[Any, ...], list[int]] = {}
     for i, grasp in enumerate(grasps):
