@@ -196,7 +196,7 @@ def test_the_six_session4_folds_with_every_default(case: int) -> None:
     # tests/test_s4fail.py: the six no-weight Fig. 4 grasps whose first try failed in
     # session 4 (it checks the retry with the session-4 corrector); with the stagnating
     # corrector giving up, case 5's first try succeeds, at a quarter of the evaluations
-    from tests.test_s4fail import CASES, MARGIN, REL, grasp_of
+    from test_s4fail import CASES, MARGIN, REL, grasp_of
 
     kp, angle, direction, fold = CASES[case]
     res = make_solver(grasp_of(kp, angle)).solve(list(direction))
@@ -213,7 +213,7 @@ def test_the_six_session4_folds_with_every_default(case: int) -> None:
 def test_a_retry_at_newton_tol_now_locates_case_1(monkeypatch: pytest.MonkeyPatch) -> None:
     # tests/test_s4fail.py: with path points to newton_tol (1e-6) the retry of case 1
     # failed in session 4; the stagnating corrector giving up lets it locate the fold
-    from tests.test_s4fail import CASES, REL, grasp_of
+    from test_s4fail import CASES, REL, grasp_of
 
     monkeypatch.setattr(equilibrium, "_RETRY_PATH_TOL", 1.0)
     kp, angle, direction, fold = CASES[1]
