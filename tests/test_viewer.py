@@ -556,6 +556,17 @@ def test_cli_registers_view_with_a_handler():
 
 
 @pytest.mark.slow
+def _sigint_as_in_a_terminal() -> None:
+    """(In the child before exec.) SIGINT's default action, as a terminal gives it.
+
+    A test run started as a background job of a shell without job control (``cmd &`` in
+    a script, as some CI runners do) ignores SIGINT, and an ignored signal stays ignored
+    across exec: the viewer would never see the Ctrl-C this test sends (measured: the
+    test then timed out after 60 s).
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_cli_view_serves_until_ctrl_c_and_exits_cleanly():
     proc = subprocess.Popen(
         [sys.executable, "-m", "pingrasp", "view", "paper_planar"],
@@ -563,6 +574,7 @@ def test_cli_view_serves_until_ctrl_c_and_exits_cleanly():
         stderr=subprocess.PIPE,
         text=True,
         cwd=REPO,
+        preexec_fn=_sigint_as_in_a_terminal,
     )
     import queue
     import threading
