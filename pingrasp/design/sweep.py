@@ -439,10 +439,10 @@ def _incremental_together(
     its geometry (a chunk of points of one contact placement) and direction at once
     (issue 12, session 5). Returns point index → rows for the grasps it handled (the
     others go through :func:`_analyse_point`): none unless the method is
-    ``"incremental"`` and there are two grasps of one space.
+    ``"incremental"`` and the grasps are of one space.
     """
     grasps = [(index, key, g) for index, key, g, _, _ in built if g is not None]
-    if method != "incremental" or len(grasps) < 2:
+    if method != "incremental" or not grasps:
         return {}
     if len({g.space for _, _, g in grasps}) > 1:
         return {}
@@ -576,19 +576,11 @@ def _analyse_point(
                 _nan_row(index, key, j, d, "invalid_grasp", str(exc))
                 for j, d in enumerate(directions)
             ]
-        done: dict[int, StabilityResult] = {}
-        if getattr(solver, "batched", False) and len(pending) > 1:  # (any prepare/solve object)
-            # the directions together (Algorithm 1: the same results); on an error, one
-            # by one below, each with its own outcome
-            try:
-                done = dict(zip(pending, solver.solve_many(directions[pending]), strict=True))
-            except (SolverError, DegenerateGraspError):
-                done = {}
         still: list[int] = []
         for j in pending:
             d = directions[j]
             try:
-                res = done[j] if j in done else solver.solve(d)
+                res = solver.solve(d)
             except SolverError as exc:
                 messages[j] = str(exc)
                 still.append(j)
