@@ -798,7 +798,8 @@ class Hand:
         """:meth:`point_jacobians` of several points at one configuration, stacked.
 
         The kinematics are updated once for all points (Algorithm 1's per-step IK, issue
-        12); :meth:`point_jacobians` is this for one point.
+        12); :meth:`point_jacobians` is this for one point, and this is
+        :meth:`points_jacobians_many` for one configuration.
 
         Args:
             q: configuration, shape (nq,).
@@ -809,31 +810,19 @@ class Hand:
             ``PointJacobians`` with shapes (n, 3), (n, 3, nv), (n, 3, nv).
         """
         q = np.asarray(q, dtype=float)
-        self._update(q)
-        local = np.asarray(local_points, dtype=float)
-        n, nv = len(fingers), self.model.nv
-        p, jv, jw = np.empty((n, 3)), np.empty((n, 3, nv)), np.empty((n, 3, nv))
-        model, data, oMfs = self.model, self.data, self.data.oMf
-        world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        for k, finger in enumerate(fingers):
-            fid = finger.tip_frame_id
-            oMf = oMfs[fid]
-            jac = pin.getFrameJacobian(model, data, fid, world).reshape(6, nv)
-            arm = oMf.rotation @ local[k]
-            p[k] = oMf.translation + arm
-            ang = jac[3:, :]
-            jw[k] = ang
-            jv[k] = jac[:3, :] - skew(arm) @ ang  # v_p = v_f + ω × arm = v_f − [arm]× ω
-        return PointJacobians(p, jv, jw)
+        if q.shape != (self.nq,):
+            raise InputError("q", f"expected {self.nq} joint values, got shape {q.shape}")
+        many = self.points_jacobians_many(q[None], fingers, local_points)
+        return PointJacobians(many.position[0], many.linear[0], many.angular[0])
 
     def points_jacobians_many(
         self, qs: ArrayLike, fingers: Sequence[Finger], local_points: ArrayLike
     ) -> PointJacobians:
         """:meth:`points_jacobians` at each of several configurations, stacked.
 
-        The same numbers as one call per configuration (the arithmetic after Pinocchio's
-        kinematics is done once for all of them; Algorithm 1 run for many grasps at once,
-        issue 12).
+        Pinocchio's kinematics configuration by configuration, the arithmetic after it once
+        for all of them (Algorithm 1 run for many grasps at once, issue 12); each
+        configuration's numbers do not depend on the others.
 
         Args:
             qs: configurations, shape (r, nq).
