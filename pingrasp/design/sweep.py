@@ -465,7 +465,7 @@ def _incremental_together(
     # (a row keeps no path: not recording it changes no row)
     opts = IncrementalOptions.parse({**options, "record_path": False})
     try:
-        results = solve_grasps([g for _, _, g in valid], dirs, opts)
+        results = solve_grasps([g for _, _, g in valid], dirs, opts, stiffness_checked=True)
     except DegenerateGraspError:  # (a singular step of one run): each point on its own
         return out
     for (index, key, _), res in zip(valid, results, strict=True):

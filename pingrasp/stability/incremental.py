@@ -320,13 +320,18 @@ def batch_key(grasp: Grasp) -> tuple[Any, ...]:
 
 
 def solve_grasps(
-    grasps: Sequence[Grasp], directions: Array, options: IncrementalOptions
+    grasps: Sequence[Grasp],
+    directions: Array,
+    options: IncrementalOptions,
+    stiffness_checked: bool = False,
 ) -> list[list[StabilityResult]]:
     """Algorithm 1 for several grasps along unit world wrench directions (k, 6), together.
 
     Grasps of one :func:`batch_key` (e.g. one geometry under several gains, as a sweep's
     chunk) take their load steps in lock step: the same results as
     ``IncrementalSolver(grasp, options).solve(d)`` for each, bit for bit, computed faster.
+    ``stiffness_checked``: the caller has run :meth:`Grasp.check_contact_stiffness` on
+    every grasp (a sweep, which labels a degenerate grasp's rows itself).
 
     Raises:
         InputError: the step would need more than :data:`MAX_STEPS` steps for a grasp.
@@ -334,7 +339,8 @@ def solve_grasps(
     """
     for grasp in grasps:
         _check_steps(grasp, options)
-        grasp.check_contact_stiffness("incremental")
+        if not stiffness_checked:
+            grasp.check_contact_stiffness("incremental")
     groups: dict[tuple[Any, ...], list[int]] = {}
     for i, grasp in enumerate(grasps):
         groups.setdefault(batch_key(grasp), []).append(i)
