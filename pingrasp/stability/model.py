@@ -119,7 +119,7 @@ _ASSEMBLY_MAPS: dict[tuple[int, int, bytes], tuple[object, ...]] = {}
 
 
 def _assembly_maps(n: int, m: int, basis: Array) -> tuple[Any, ...]:
-    """The constant index maps and matrices of :meth:`EquilibriumModel._setup_fast_assembly`.
+    """The constant index maps and matrices of the stacked assembly (:class:`_Constants`).
 
     They depend on the number of contacts ``n``, of components ``m`` and on the object
     basis alone: built once per process for each such triple and shared, read-only, by
@@ -167,6 +167,72 @@ def _assembly_maps(n: int, m: int, basis: Array) -> tuple[Any, ...]:
     return out
 
 
+class _Constants:
+    """What :class:`EquilibriumModel` needs of a grasp that no gain enters (read-only).
+
+    Built once per grasp geometry (:meth:`Grasp.geometry_memo`) and shared by the models
+    of grasps that differ only in their gains. Stacked notation of the fast assembly (see
+    :meth:`EquilibriumModel.evaluate`): ``JV, JW`` (3n, nv) the point Jacobians one contact
+    above the other; ``Rc`` (3n, n m) the block diagonal of the contact axes; ``Lx`` (3n,
+    3n) the block diagonal of the ``[λ_k]×``; ``S3`` (3, 3n) the sum over contacts; ``SX``
+    (3, 3n) the row of the ``[s_k]×`` (the index maps: :func:`_assembly_maps`).
+    """
+
+    def __init__(self, grasp: Grasp) -> None:
+        hand, space = grasp.hand, grasp.space
+        self.B = _readonly(space.object_basis)
+        self.S = _readonly(space.component_basis)
+        self.mo, self.m = space.n_object, space.n_components
+        self.n, self.nv = grasp.n_contacts, hand.nv
+        self.size = self.mo + self.nv + self.n * self.m
+        self.anc_t = _readonly(hand.strict_ancestors().T)
+        self.coupled = hand.has_coupling
+        self.fingers = [hand.finger(c.finger) for c in grasp.contacts]
+        self.local_points = [
+            _readonly(np.array(c.local_point, dtype=float)) for c in grasp.contacts
+        ]
+        self.points_o = _readonly(np.array([c.point for c in grasp.contacts]))
+        self.frames_o = _readonly(np.array([c.frame for c in grasp.contacts]))
+        comp = list(space.contact_components)
+        self.comp = comp
+        self.cs = _readonly(np.array([c.compliance[comp] for c in grasp.contacts]))
+        self.phi0 = _readonly(np.array([c.preload[comp] for c in grasp.contacts]))
+        self.rigid = _readonly(self.cs.ravel() <= 0.0)
+        # J(q0)ᵀ λ0 (the grasp's point Jacobians at q₀, computed once per geometry: the
+        # same numbers as hand.point_jacobians(q₀, finger, local point) per contact)
+        jt_lambda = np.zeros(self.nv)
+        frames_w = grasp.contact_frames()
+        jv_rest = grasp.point_jacobians().linear
+        for k in range(self.n):
+            jt_lambda += jv_rest[k].T @ (frames_w[k] @ self.S @ self.phi0[k])
+        self.jt_lambda = _readonly(jt_lambda)
+        self.slices = (
+            slice(0, self.mo),
+            slice(self.mo, self.mo + self.nv),
+            slice(self.mo + self.nv, self.size),
+        )
+        self.neg_cs_diag = _readonly(-np.diag(self.cs.ravel()))
+        self.fids = [f.tip_frame_id for f in self.fingers]
+        self.local = _readonly(np.array(self.local_points, dtype=float).reshape(self.n, 3))
+        # every joint a vector space (revolute with limits, prismatic): q ⊕ v = q + v
+        self.vector_q = (
+            (not self.coupled)
+            and all(j.nq == j.nv for j in hand.model.joints[1:])
+            and hand.model.nq == hand.model.nv == self.nv
+        )
+        self.frames_comp = _readonly(np.ascontiguousarray(self.frames_o[:, :, comp]))
+        self.maps = _assembly_maps(self.n, self.m, self.B)
+        self.compliant_rows = _readonly(np.flatnonzero(~self.rigid))
+        self.cs_compliant = _readonly(self.cs.ravel()[self.compliant_rows])
+
+
+def _readonly(a: Array) -> Array:
+    """``a`` made read-only (shared between the models of one geometry)."""
+    a = np.asarray(a)
+    a.setflags(write=False)
+    return a
+
+
 class EquilibriumModel:
     """Residual, tangent, stability and energy of a grasp's exact model.
 
@@ -179,46 +245,44 @@ class EquilibriumModel:
         hand = grasp.hand
         self.hand = hand
         self.space = grasp.space
-        self.B = grasp.space.object_basis  # (6, mo)
-        self.S = grasp.space.component_basis  # (3, m)
-        self.mo = self.space.n_object
-        self.m = self.space.n_components
-        self.n = grasp.n_contacts
-        self.nv = hand.nv
-        self.size = self.mo + self.nv + self.n * self.m
+        # (what no gain enters is built once per geometry: a kp sweep builds a model per
+        # grasp; issue 12, session 6)
+        geo: _Constants = grasp.geometry_memo(
+            "equilibrium_model_constants", lambda: _Constants(grasp)
+        )
+        self.B, self.S = geo.B, geo.S  # (6, mo), (3, m)
+        self.mo, self.m, self.n, self.nv, self.size = geo.mo, geo.m, geo.n, geo.nv, geo.size
         self.kq = np.asarray(grasp.gains, dtype=float)
-        self.anc_t = hand.strict_ancestors().T
-        self.coupled = hand.has_coupling  # mimic joints: the inline formula is not exact
-        self.fingers = [hand.finger(c.finger) for c in grasp.contacts]
-        self.local_points = [np.asarray(c.local_point) for c in grasp.contacts]
-        self.points_o = np.array([c.point for c in grasp.contacts])
-        self.frames_o = np.array([c.frame for c in grasp.contacts])
-        comp = list(self.space.contact_components)
-        self.comp = comp
-        self.cs = np.array([c.compliance[comp] for c in grasp.contacts])  # (n, m)
-        self.phi0 = np.array([c.preload[comp] for c in grasp.contacts])  # (n, m)
-        self.rigid = self.cs.ravel() <= 0.0
+        self.anc_t = geo.anc_t
+        self.coupled = geo.coupled  # mimic joints: the inline formula is not exact
+        self.fingers = geo.fingers
+        self.local_points = geo.local_points
+        self.points_o, self.frames_o = geo.points_o, geo.frames_o
+        self.comp = geo.comp
+        self.cs, self.phi0, self.rigid = geo.cs, geo.phi0, geo.rigid  # (n, m), (n, m), (n m,)
         self.q0 = np.asarray(grasp.q, dtype=float)
         # q_ref = q0 + Kq⁻¹ J(q0)ᵀ λ0
-        jt_lambda = np.zeros(self.nv)
-        frames_w = grasp.contact_frames()
-        # (the grasp's point Jacobians at q₀, computed once per geometry: the same numbers
-        # as hand.point_jacobians(q₀, finger, local point) per contact)
-        jv_rest = grasp.point_jacobians().linear
-        for k in range(self.n):
-            jt_lambda += jv_rest[k].T @ (frames_w[k] @ self.S @ self.phi0[k])
-        self.q_ref = pin.integrate(hand.model, self.q0, jt_lambda / self.kq)
-        self.slices = (
-            slice(0, self.mo),
-            slice(self.mo, self.mo + self.nv),
-            slice(self.mo + self.nv, self.size),
-        )
+        self.q_ref = pin.integrate(hand.model, self.q0, geo.jt_lambda / self.kq)
+        self.slices = geo.slices
         # Contact components that no free motion can load (e.g. the out-of-plane force of
         # a planar hand whose object is held in the plane) are statically indeterminate:
         # their force is kept at its preload (equation dφ = 0) instead of a singular solve.
         self._kq_diag = np.diag(self.kq)
-        self._neg_cs_diag = -np.diag(self.cs.ravel())
-        self._setup_fast_assembly()
+        self._neg_cs_diag = geo.neg_cs_diag
+        self._fids, self._local, self._vector_q = geo.fids, geo.local, geo.vector_q
+        self._frames_comp = geo.frames_comp
+        (
+            self._rc_idx,
+            self._rc_flat,
+            self._lx_idx,
+            self._lx_flat,
+            self._bt,
+            self._b_rot_t,
+            self._b_sel,
+            self._bl_s3,
+            self._br_s3,
+            self._skew_map,
+        ) = geo.maps
         self._limit_data: tuple[Array, Array, NDArray[np.intp], Array] | None = None
         #: what a solver derives from the model once (e.g. the equilibrium solver's limits
         #: and scales of its paths, pingrasp.stability.equilibrium._path_constants)
@@ -233,41 +297,9 @@ class EquilibriumModel:
         self._pin_inactive(rest.r, rest.T)  # (then it is what evaluate returns at rest)
         self._rest = rest
         # constraint rows of the reduced Hessian: compliant ones eliminated, rigid projected
-        self._compliant_rows = np.flatnonzero(~self.rigid)
-        self._cs_compliant = self.cs.ravel()[self._compliant_rows]
+        self._compliant_rows = geo.compliant_rows
+        self._cs_compliant = geo.cs_compliant
         self._rigid_rows = np.flatnonzero(self.rigid & ~self.inactive)
-
-    def _setup_fast_assembly(self) -> None:
-        """Constant index maps and matrices of the stacked (all contacts at once) assembly.
-
-        Stacked notation (see :meth:`evaluate`): ``JV, JW`` (3n, nv) the point Jacobians one
-        contact above the other; ``Rc`` (3n, n m) the block diagonal of the contact axes;
-        ``Lx`` (3n, 3n) the block diagonal of the ``[λ_k]×``; ``S3`` (3, 3n) the sum over
-        contacts; ``SX`` (3, 3n) the row of the ``[s_k]×``.
-        """
-        n, m = self.n, self.m
-        hand = self.hand
-        self._fids = [f.tip_frame_id for f in self.fingers]
-        self._local = np.array(self.local_points, dtype=float).reshape(n, 3)
-        # every joint a vector space (revolute with limits, prismatic): q ⊕ v = q + v
-        self._vector_q = (
-            (not self.coupled)
-            and all(j.nq == j.nv for j in hand.model.joints[1:])
-            and hand.model.nq == hand.model.nv == self.nv
-        )
-        self._frames_comp = np.ascontiguousarray(self.frames_o[:, :, self.comp])  # (n, 3, m)
-        (
-            self._rc_idx,
-            self._rc_flat,
-            self._lx_idx,
-            self._lx_flat,
-            self._bt,
-            self._b_rot_t,
-            self._b_sel,
-            self._bl_s3,
-            self._br_s3,
-            self._skew_map,
-        ) = _assembly_maps(n, m, self.B)
 
     def rest_evaluation(self) -> Evaluation:
         """:meth:`evaluate` at :meth:`initial_state` without load (computed once, a copy)."""
@@ -368,7 +400,7 @@ class EquilibriumModel:
         """Residual and tangent at ``state`` under the world wrench ``wrench`` (6,).
 
         The stacked assembly (all contacts in a few matrix products, see
-        :meth:`_setup_fast_assembly`); :meth:`evaluate_reference` is the same model written
+        :class:`_Constants`); :meth:`evaluate_reference` is the same model written
         contact by contact, kept as its check. With ``λ`` (3n) the stacked world forces:
         ``r_q = Kq Δq + JVᵀ λ``, ``T_qφ = JVᵀ Rc = T_φqᵀ``, ``T_qq = Kq + Σ Jv_kᵀ [λ_k]× Jw_k``
         (ancestor-ordered), ``T_xq = B_rotᵀ Σ [λ_k]× Jv_k = T_qxᵀ``, ``r_x = −Bᵀ(W + Gw λ)``

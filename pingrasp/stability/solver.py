@@ -198,6 +198,10 @@ def direction_6d(grasp: Grasp, direction: ArrayLike, field: str = "direction") -
     except (TypeError, ValueError):
         raise InputError(field, f"expected numbers, got {direction!r}") from None
     space = grasp.space
+    key = (space, arr.shape, arr.tobytes())
+    known = _UNIT_DIRECTIONS.get(key)
+    if known is not None:  # (a sweep asks for the same few directions at every point)
+        return known.copy()
     if arr.ndim != 1 or arr.shape[0] not in (space.n_object, 6):
         raise InputError(
             field,
@@ -212,7 +216,15 @@ def direction_6d(grasp: Grasp, direction: ArrayLike, field: str = "direction") -
     unit = safe_unit(d6)  # scaled first: (1e155, 0, 0) is (1, 0, 0), not a zero vector
     if unit is None:
         raise InputError(field, "a direction must have a non-zero norm")
+    if len(_UNIT_DIRECTIONS) >= _UNIT_DIRECTIONS_KEPT:
+        _UNIT_DIRECTIONS.clear()
+    _UNIT_DIRECTIONS[key] = unit.copy()
     return unit
+
+
+#: :func:`direction_6d` of the directions seen (valid ones only), by space and raw bytes.
+_UNIT_DIRECTIONS: dict[tuple[object, tuple[int, ...], bytes], Array] = {}
+_UNIT_DIRECTIONS_KEPT = 1024
 
 
 def max_disturbance(

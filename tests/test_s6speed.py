@@ -1,0 +1,94 @@
+"""Issue 12, session 6: less work per grasp and per settling path.
+
+- What no gain enters of the exact model (bases, contact geometry, index maps, ``J(q₀)ᵀ
+  λ₀``) is built once per geometry and shared read-only by the models of grasps that
+  differ only in their gains; every evaluation equals a model built from scratch.
+- :func:`direction_6d` remembers the directions it has checked (a sweep asks for the same
+  few at every point): the same unit vector, a copy, and bad input still fails.
+- A settling path starts with the stability margin's slope (a forward difference along
+  the tangent), so its first step is aimed at the fold the slope predicts: fewer model
+  evaluations, the same limits within ``tol``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import pingrasp.stability.solver as solver
+from pingrasp.exceptions import InputError
+from pingrasp.model.grasp import Grasp
+from pingrasp.paper import casestudy as cs
+from pingrasp.paper.experiments import build_paper_grasp
+from pingrasp.stability.model import EquilibriumModel
+from pingrasp.stability.solver import direction_6d
+
+
+def _fresh(grasp: Grasp) -> Grasp:
+    """The same grasp without its geometry memo (nothing shared with ``grasp``)."""
+    return Grasp.from_configuration(
+        grasp.hand,
+        grasp.q,
+        grasp.shape,
+        grasp.pose,
+        list(grasp.fingers),
+        gains=np.asarray(grasp.gains),
+        mu=[c.mu for c in grasp.contacts],
+        preload=np.array([c.preload[[0, 2]] for c in grasp.contacts]),
+        compliance=np.array([c.compliance[[0, 2]] for c in grasp.contacts]),
+        planar=True,
+        mass=grasp.mass,
+        base_load=np.asarray(grasp.base_load),
+    )
+
+
+def test_models_of_other_gains_share_their_constants_and_evaluate_as_fresh_ones() -> None:
+    base = build_paper_grasp({"contact_angle": 0.2}, weight=True)
+    a, b = base.replace(gains=np.full(6, 0.7)), base.replace(gains=np.full(6, 1.9))
+    ma, mb = EquilibriumModel(a), EquilibriumModel(b)
+    # shared: the same (read-only) arrays
+    for name in ("B", "S", "points_o", "frames_o", "cs", "phi0", "_frames_comp", "_local"):
+        assert getattr(ma, name) is getattr(mb, name), name
+        assert not getattr(ma, name).flags.writeable, name
+    assert ma.q_ref is not mb.q_ref and not np.array_equal(ma.q_ref, mb.q_ref)
+    fresh = EquilibriumModel(_fresh(b))
+    assert fresh.points_o is not mb.points_o
+    rng = np.random.default_rng(6)
+    w = np.array([0.3, -2.0, 0.0, 0.0, 0.0, 0.01])
+    for _ in range(5):
+        dz = 1e-3 * rng.standard_normal(mb.size)
+        got = mb.evaluate(mb.retract(mb.initial_state(), dz), w)
+        want = fresh.evaluate(fresh.retract(fresh.initial_state(), dz), w)
+        assert np.array_equal(got.r, want.r)  # bit for bit: the same arithmetic
+        assert np.array_equal(got.T, want.T)
+    assert np.array_equal(mb.q_ref, fresh.q_ref)
+    assert np.array_equal(mb.inactive, fresh.inactive)
+
+
+def test_the_shared_constants_cannot_be_changed_through_a_model() -> None:
+    model = EquilibriumModel(build_paper_grasp({"contact_angle": 0.1}, weight=False))
+    with pytest.raises(ValueError, match="read-only"):
+        model.phi0[0, 0] = 1.0
+    with pytest.raises(ValueError, match="read-only"):
+        model.points_o[0, 0] = 1.0
+
+
+def test_direction_6d_remembers_directions_as_copies_and_still_refuses_bad_ones() -> None:
+    grasp = cs.paper_grasp(weight=False)
+    d = np.array([3.0, -4.0, 0.0])
+    first = direction_6d(grasp, d)
+    np.testing.assert_array_equal(first, [0.6, -0.8, 0, 0, 0, 0])
+    first[0] = 99.0  # the caller's copy: the remembered one is unchanged
+    again = direction_6d(grasp, d)
+    np.testing.assert_array_equal(again, [0.6, -0.8, 0, 0, 0, 0])
+    assert again is not direction_6d(grasp, d)
+    with pytest.raises(InputError, match="non-zero norm"):
+        direction_6d(grasp, [0.0, 0.0, 0.0])
+    with pytest.raises(InputError, match="finite"):
+        direction_6d(grasp, [np.nan, 1.0, 0.0])
+    with pytest.raises(InputError, match="outside the analysed motions"):
+        direction_6d(grasp, [1.0, 0.0, 1.0, 0.0, 0.0, 0.0])  # Fz on a planar grasp
+    rng = np.random.default_rng(0)
+    for _ in range(solver._UNIT_DIRECTIONS_KEPT + 5):  # (the memo is bounded)
+        direction_6d(grasp, rng.standard_normal(3))
+    assert len(solver._UNIT_DIRECTIONS) <= solver._UNIT_DIRECTIONS_KEPT
