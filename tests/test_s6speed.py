@@ -15,11 +15,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import pingrasp.stability.equilibrium as equilibrium
 import pingrasp.stability.solver as solver
 from pingrasp.exceptions import InputError
 from pingrasp.model.grasp import Grasp
 from pingrasp.paper import casestudy as cs
 from pingrasp.paper.experiments import build_paper_grasp
+from pingrasp.stability.equilibrium import EquilibriumOptions, EquilibriumSolver
 from pingrasp.stability.model import EquilibriumModel
 from pingrasp.stability.solver import direction_6d
 
@@ -92,3 +94,62 @@ def test_direction_6d_remembers_directions_as_copies_and_still_refuses_bad_ones(
     for _ in range(solver._UNIT_DIRECTIONS_KEPT + 5):  # (the memo is bounded)
         direction_6d(grasp, rng.standard_normal(3))
     assert len(solver._UNIT_DIRECTIONS) <= solver._UNIT_DIRECTIONS_KEPT
+
+
+def _settle(grasp: Grasp) -> equilibrium._Prepared:
+    return EquilibriumSolver(grasp, EquilibriumOptions()).prepare()
+
+
+def test_the_margin_slope_is_the_derivative_along_the_tangent() -> None:
+    grasp = build_paper_grasp({"kp": 1.0, "contact_angle": 0.2}, weight=True)
+    model = EquilibriumModel(grasp)
+    w0 = np.asarray(grasp.base_load)
+    path = equilibrium._Path(model, np.zeros(6), w0 / np.linalg.norm(w0), EquilibriumOptions())
+    rest = path.point(model.initial_state(), 0.0)
+    path.set_scales(rest)
+    tau = np.zeros(model.size + 1)
+    tau[-1] = 1.0
+    tau = path.tangent(rest, tau)
+    slope = path.margin_slope(rest, tau)
+    # central difference with a 100x larger step, on the curve (corrected points): the
+    # forward difference off the curve agrees to its O(h) error and the path's curvature
+    h = 1e-4
+    pts = [path.correct(rest, tau, s) for s in (h, -h)]
+    assert all(p is not None for p in pts)
+    central = (pts[0].events[model.n] - pts[1].events[model.n]) / (2 * h)  # type: ignore[union-attr]
+    assert slope < 0  # the margin falls toward the fold under the weight
+    assert abs(slope - central) <= 1e-3 * abs(central)
+
+
+#: (kp [N·m/rad], contact angle [rad]): the Fig. 4 grasps (with the weight) of a coarse
+#: grid whose settling folds (kp in {0.3, 0.6, 1, 1.5, 2}, nine angles in [-0.6, 1]).
+FOLDING = (
+    (1.0, 0.0), (1.0, 0.2), (1.5, -0.4), (1.5, -0.2), (1.5, 0.0), (1.5, 0.2),
+    (2.0, -0.6), (2.0, -0.4), (2.0, -0.2), (2.0, 0.0), (2.0, 0.2),
+)  # fmt: skip
+
+
+def test_settling_aimed_at_the_predicted_fold_saves_evaluations_same_limits(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Fewer evaluations over the set (not on every grasp: measured 366 against 406; five
+    grasps need 1 or 2 more, one 14 more); each limit within ``tol`` of a tight solve."""
+    aimed, plain = [], []
+    for kp, angle in FOLDING:
+        aimed.append(_settle(build_paper_grasp({"kp": kp, "contact_angle": angle}, weight=True)))
+    # without the slope (the start's stability slope unknown, as before session 6)
+    monkeypatch.setattr(equilibrium._Path, "margin_slope", lambda self, pt, tan: np.nan)
+    for kp, angle in FOLDING:
+        plain.append(_settle(build_paper_grasp({"kp": kp, "contact_angle": angle}, weight=True)))
+    monkeypatch.undo()
+    for prep in aimed + plain:
+        assert prep.failure is not None and prep.failure[0] == "base_load_not_held"
+    evaluations = [sum(p.failure[1].evaluations for p in ps) for ps in (aimed, plain)]  # type: ignore[index]
+    assert evaluations[0] < 0.95 * evaluations[1]
+    tight = EquilibriumOptions(tol=1e-12, newton_tol=1e-10)
+    for (kp, angle), a, b in zip(FOLDING, aimed, plain, strict=True):
+        grasp = build_paper_grasp({"kp": kp, "contact_angle": angle}, weight=True)
+        exact = EquilibriumSolver(grasp, tight).prepare().diagnostics["base_load_fraction_held"]
+        for prep in (a, b):  # the default tol = 1e-8 (relative)
+            held = prep.diagnostics["base_load_fraction_held"]
+            assert abs(held - exact) <= 1e-8 * exact, (kp, angle)

@@ -478,6 +478,21 @@ class _Path:
         out[self.model.n] = np.nan
         return np.asarray(out)
 
+    def margin_slope(self, pt: _Point, tan: Array) -> float:
+        """Derivative of the stability margin per unit scaled arclength along ``tan`` at ``pt``.
+
+        A forward difference (one model evaluation at the state moved along the unit
+        tangent; the state is off the curve only to second order). Used at the start of a
+        settling path, where no secant exists yet (see :func:`_follow`).
+        """
+        n = self.model.size
+        dz = _SLOPE_STEP * tan * self.sigma
+        moved_state = self.model.retract(pt.state, dz[:n])
+        ev = self.model.evaluate(moved_state, self.wrench(pt.alpha + dz[n]))
+        self.evaluations += 1
+        moved = self.model.stability_spectrum(ev.T)[0]
+        return (moved - float(pt.events[self.model.n])) / _SLOPE_STEP
+
     def point(
         self, state: State, alpha: float, newton: int = 0, ev: Evaluation | None = None
     ) -> _Point:
@@ -703,6 +718,12 @@ def _follow(
     tau[-1] = 1.0
     tau = path.tangent(anchor, tau)
     start.slopes = path.slopes(start, tau)
+    # a long first step (not for a path-dependent model: see the aimed steps below)
+    bold = not getattr(path.model, "path_dependent", False)
+    if alpha_end is not None and bold and not math.isfinite(start.stab_slope):
+        # settling: the first step is aimed at the fold the stability margin's slope
+        # predicts (issue 12, session 6: the Fig. 4 settling paths fold early)
+        start.stab_slope = path.margin_slope(start, tau)
     ds = min(opts.step, opts.max_step)
     # per accepted point: its tangent and the step taken from it (to back up one point)
     history: list[tuple[Array, float]] = [(tau, ds)]
@@ -722,8 +743,6 @@ def _follow(
     pending: tuple[_Point, Array, float, _Point, NDArray[np.intp], Array] | None = None
     resume: float | None = None  # after an approach step: the rest of the crossing step
     aim = True  # the next step may be aimed at the first predicted event (see _aim)
-    # a long first step (not for a path-dependent model: see the aimed steps below)
-    bold = not getattr(path.model, "path_dependent", False)
     backed_up: tuple[_Point, float] | None = None  # the anchor and step of the last back-up
     while steps < opts.max_steps:
         steps += 1
