@@ -222,6 +222,12 @@ class _Constants:
         )
         self.frames_comp = _readonly(np.ascontiguousarray(self.frames_o[:, :, comp]))
         self.maps = _assembly_maps(self.n, self.m, self.B)
+        # np.where(anc_t, M, Mᵀ) and Bᵀ M B (coordinate bases) as one gather each
+        nv = self.nv
+        i, j = np.indices((nv, nv))
+        self.hq_take = _readonly(np.where(self.anc_t, i * nv + j, j * nv + i))
+        sel = self.maps[6]
+        self.sel_take = None if sel is None else _readonly(6 * sel[:, None] + sel[None, :])
         self.compliant_rows = _readonly(np.flatnonzero(~self.rigid))
         self.cs_compliant = _readonly(self.cs.ravel()[self.compliant_rows])
 
@@ -271,6 +277,7 @@ class EquilibriumModel:
         self._neg_cs_diag = geo.neg_cs_diag
         self._fids, self._local, self._vector_q = geo.fids, geo.local, geo.vector_q
         self._frames_comp = geo.frames_comp
+        self._hq_take, self._sel_take = geo.hq_take, geo.sel_take
         (
             self._rc_idx,
             self._rc_flat,
@@ -278,7 +285,7 @@ class EquilibriumModel:
             self._lx_flat,
             self._bt,
             self._b_rot_t,
-            self._b_sel,
+            _,  # (the coordinate selection: _sel_take)
             self._bl_s3,
             self._br_s3,
             self._skew_map,
@@ -439,7 +446,7 @@ class EquilibriumModel:
                 )
         else:
             m1 = big_jv.T @ (lxd @ jw.reshape(3 * n, nv))
-            hq = np.where(self.anc_t, m1, m1.T)
+            hq = m1.take(self._hq_take)  # np.where(self.anc_t, m1, m1.T)
         t[sq, sq] = self._kq_diag + hq
         t_qf = big_jv.T @ rc
         t[sq, sf] = t_qf
@@ -449,15 +456,14 @@ class EquilibriumModel:
         t[sq, sx] = t_xq.T
         total = np.asarray(wrench, dtype=float)
         r[sx] = -(self._bt @ total + bg @ lamv)
-        lsum = lx.sum(axis=0)
+        lsum = np.add.reduce(lx, axis=0)  # (lx.sum(axis=0))
         txx = np.empty((6, 6))
         txx[:3, :3] = 0.0
         txx[:3, 3:] = -lsum
         txx[3:, :3] = lsum
         txx[3:, 3:] = -sx_row @ lx.reshape(3 * n, 3)
-        sel = self._b_sel
-        if sel is not None:
-            t[sx, sx] = -txx[sel][:, sel]
+        if self._sel_take is not None:
+            t[sx, sx] = -txx.take(self._sel_take)  # (-txx[sel][:, sel])
         else:
             t[sx, sx] = -self.B.T @ txx @ self.B
         t_xf = -bg @ rc
