@@ -12,6 +12,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -153,3 +155,38 @@ def test_settling_aimed_at_the_predicted_fold_saves_evaluations_same_limits(
         for prep in (a, b):  # the default tol = 1e-8 (relative)
             held = prep.diagnostics["base_load_fraction_held"]
             assert abs(held - exact) <= 1e-8 * exact, (kp, angle)
+
+
+def test_a_sweep_does_not_record_paths_and_gives_the_same_rows(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from pingrasp.design import sweep as sweep_module
+    from pingrasp.design.executors import SerialExecutor
+
+    seen: list[bool] = []
+    original = sweep_module._solver
+
+    def spy(grasp: Grasp, method: str, opts: dict[str, object]) -> object:
+        seen.append(bool(opts.get("record_path", True)))
+        return original(grasp, method, opts)
+
+    def rows() -> list[str]:
+        grid = {"kp": [0.5, 2.0, 6.0], "contact_angle": [-0.2, 0.3]}
+        res = sweep_module.sweep(
+            functools.partial(build_paper_grasp, weight=False),
+            grid,
+            cs.TASK_DIRECTIONS[:3],
+            "equilibrium",
+            executor=SerialExecutor(),
+            progress=False,
+        )
+        return [repr(r) for r in res.rows]
+
+    monkeypatch.setattr(sweep_module, "_solver", spy)
+    unrecorded = rows()
+    assert seen and not any(seen)
+    monkeypatch.setattr(sweep_module, "_RECORDING", ())  # the solver's default: recorded
+    seen.clear()
+    recorded = rows()
+    assert seen and all(seen)
+    assert unrecorded == recorded

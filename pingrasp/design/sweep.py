@@ -411,7 +411,11 @@ def evaluate_points(
             an error of the whole sweep, not a label).
     """
     rows: list[SweepRow] = []
-    attempts = [dict(options)] + [{**options, **f} for f in fallback_options]
+    # (a row keeps no path: the path-following methods need not record it, same rows)
+    unrecorded = {"record_path": False} if method in _RECORDING else {}
+    attempts = [{**options, **unrecorded}] + [
+        {**options, **f, **unrecorded} for f in fallback_options
+    ]
     built = [(i, tuple(params.items()), *build_grasp(build, params)) for i, params in points]
     together = _incremental_together(built, directions, method, options)
     for index, key, grasp, mode, message in built:
@@ -425,6 +429,10 @@ def evaluate_points(
             point = with_metrics(point, grasp, columns, method, options)
         rows += point
     return rows
+
+
+#: Methods whose results can keep their path (option ``record_path``).
+_RECORDING = ("equilibrium", "incremental")
 
 
 def _incremental_together(
