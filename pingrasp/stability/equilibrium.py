@@ -1462,15 +1462,16 @@ def _result(
 ) -> StabilityResult:
     grasp = model.grasp
     basis = model.B  # (grasp.space.object_basis, built once per model)
-    alpha = max(final.alpha, 0.0)
-    energy = (
-        model.elastic_energy(final.state)
-        - model.elastic_energy(reference.state)
-        + model.load_potential(final.state, reference.state, grasp.base_load)
-    )
     if mode in ("unstable_at_rest", "base_load_not_held"):
         # no disturbance is held at all (final.alpha would be the base load's fraction)
         alpha, energy = 0.0, 0.0
+    else:
+        alpha = max(final.alpha, 0.0)
+        energy = (
+            model.elastic_energy(final.state)
+            - model.elastic_energy(reference.state)
+            + model.load_potential(final.state, reference.state, grasp.base_load)
+        )
     record = path.opts.record_path
     pts = [*points, final] if record else []
     moments = model.contact_moments(final.state)
