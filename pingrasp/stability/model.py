@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import pinocchio as pin
@@ -232,9 +232,11 @@ class _Constants:
         self.cs_compliant = _readonly(self.cs.ravel()[self.compliant_rows])
 
 
-def _readonly(a: Array) -> Array:
+_T = TypeVar("_T", bound=np.generic)
+
+
+def _readonly(a: NDArray[_T]) -> NDArray[_T]:
     """``a`` made read-only (shared between the models of one geometry)."""
-    a = np.asarray(a)
     a.setflags(write=False)
     return a
 
