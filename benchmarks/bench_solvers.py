@@ -19,6 +19,7 @@ at it: ``PYTHONPATH=/path/to/other python benchmarks/bench_solvers.py --quick``.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import platform
 import statistics
 import time
@@ -116,9 +117,31 @@ def bench_equilibrium(repeat: int) -> None:
     dirs = np.vstack([np.eye(6)[:3], -np.eye(6)[:3]])
     ms = median_ms(lambda: analyse(allegro, dirs), repeat)
     print(f"Allegro 4 fingertips, analyse: {ms / 6:.2f} ms/direction")
-    for name, g, ds in (("paper", paper, TASK_DIRECTIONS), ("allegro", allegro, dirs)):
+    # the same grasp with fixed contact points (the contact model of issue 12's "9.1 ms")
+    fixed = allegro.replace(
+        contacts=tuple(dataclasses.replace(c, rolling=False) for c in allegro.contacts)
+    )
+    ms = median_ms(lambda: analyse(fixed, dirs), repeat)
+    print(f"Allegro 4 fingertips, fixed contact points (rolling = false): {ms / 6:.2f} ms/dir")
+    ms = median_ms(lambda: analyse(fixed, dirs, max_step=2.0), repeat)
+    print(f"the same with max_step = 2: {ms / 6:.2f} ms/dir")
+    cases = (("paper", paper, TASK_DIRECTIONS), ("allegro", allegro, dirs), ("fixed", fixed, dirs))
+    for name, g, ds in cases:
         evals = [r.diagnostics.get("evaluations", 0) for r in analyse(g, ds)]
         print(f"{name}: model evaluations per direction {statistics.mean(evals):.1f}")
+    # the step bound (option max_step, default 1): the fixed-contact Allegro paths are
+    # nearly straight and their steps sit at the bound (benchmarks/README.md, session 6)
+    for step in (2.0, 4.0):
+        for name, g, ds in cases:
+            res = analyse(g, ds, max_step=step)
+            ref = analyse(g, ds)
+            evals = statistics.mean(r.diagnostics.get("evaluations", 0) for r in res)
+            pairs = zip(res, ref, strict=True)
+            diff = max(abs(a.alpha_max - b.alpha_max) / b.alpha_max for a, b in pairs)
+            print(
+                f"{name}, max_step = {step:g}: model evaluations per direction {evals:.1f}, "
+                f"alpha_max within {diff:.1e} (relative) of the default's"
+            )
 
 
 def bench_linear(grasp: Grasp, n: int) -> None:
