@@ -101,6 +101,21 @@ def test_grouped_chunks_give_the_same_rows() -> None:
         sweep(build, grid, dirs, "linear", **common, group_by=("kp",))
 
 
+def test_chunks_keep_a_group_whole_unless_it_is_over_twice_the_size() -> None:
+    # a group split between two chunks can land in two workers, each paying its IK
+    from pingrasp.design.sweep import _chunks
+
+    items = [(i, g) for i, g in enumerate([0] * 100 + [1] * 3 + [2] * 2 + [3] * 200 + [4])]
+    chunks = [list(c) for c in _chunks(items, 64, key=lambda ig: ig[1])]
+    assert [x for c in chunks for x in c] == items  # every item once, in order
+    groups = [sorted({g for _, g in c}) for c in chunks]
+    # 100 <= 2 * 64: whole; 3 + 2 packed; 200 > 128: split into ceil(200 / 64) = 4 of its own
+    assert groups == [[0], [1, 2], [3], [3], [3], [3], [4]]
+    assert [len(c) for c in chunks] == [100, 5, 50, 50, 50, 50, 1]
+    plain = [list(c) for c in _chunks(items, 64)]  # no key: pieces of 64 as before
+    assert [len(c) for c in plain] == [64, 64, 64, 64, 50]
+
+
 @pytest.mark.slow
 def test_parts_at_once_on_a_pool_equal_the_serial_run() -> None:
     """run_all on a 2-worker pool (sweeps driven by threads, jobs interleaved) gives the

@@ -39,8 +39,10 @@ the points already there, after checking that ``DIR/sweep.json`` describes the s
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import io
+import itertools
 import json
 import math
 import os
@@ -630,9 +632,34 @@ def _row(
 
 
 # ====================================================================== the driver
-def _chunks(items: Sequence[T], size: int) -> Iterator[Sequence[T]]:
-    for start in range(0, len(items), size):
-        yield items[start : start + size]
+def _chunks(
+    items: Sequence[T], size: int, key: Callable[[T], Any] | None = None
+) -> Iterator[Sequence[T]]:
+    """Consecutive pieces of ``items``, about ``size`` each.
+
+    With ``key`` (the items ordered by it), a piece holds whole groups of equal keys,
+    so that a group runs in one worker and its caches serve all of it: groups are packed
+    while the piece stays within ``size``; a group of more than ``2 size`` items is split
+    into pieces of about ``size`` (its own).
+    """
+    if key is None:
+        for start in range(0, len(items), size):
+            yield items[start : start + size]
+        return
+    piece: list[T] = []
+    for _, grouped in itertools.groupby(items, key):
+        group = list(grouped)
+        if piece and len(piece) + len(group) > size:
+            yield piece
+            piece = []
+        if len(group) > 2 * size:
+            parts = math.ceil(len(group) / size)
+            for k in range(parts):
+                yield group[k * len(group) // parts : (k + 1) * len(group) // parts]
+            continue
+        piece += group
+    if piece:
+        yield piece
 
 
 def _directions_and_build(
@@ -700,7 +727,8 @@ def sweep(
             over ``os.cpu_count()`` processes, shut down at the end. A given executor is
             left running (a Dask cluster: ``distributed.Client(...).get_executor()``).
         chunksize: points per task (default: about four tasks per worker, at most 64
-            points). Does not change the result.
+            points; grouped points, see ``group_by``, up to twice that, to keep a group
+            whole). Does not change the result.
         options: solver options (e.g. ``{"step": 0.02}`` for ``"incremental"``).
         fallback_options: options tried in turn, merged over ``options``, when the
             solver raises :class:`~pingrasp.SolverError` at a point.
@@ -719,9 +747,10 @@ def sweep(
         edges: edges of each spatial polyhedral friction cone of the metrics (ε, volumes).
         torque_scale: the metrics' torque scale [m] (default: the object's bounding radius).
         group_by: design parameters whose points should share chunks: the points are
-            handed out ordered by these values first, so points with the same values run
-            in the same worker and its caches (the IK of a contact placement) serve them
-            all. Default: the ``contact.*`` parameters of a
+            handed out ordered by these values first, in chunks of whole groups, so points
+            with the same values run in the same worker and its caches (the IK of a contact
+            placement) serve them all (a group of more than twice ``chunksize`` points is
+            split into chunks of its own). Default: the ``contact.*`` parameters of a
             :class:`~pingrasp.design.parameters.Parameterisation`, none otherwise. Does
             not change the result (rows are sorted by point at the end).
 
@@ -779,8 +808,9 @@ def sweep(
         done = _prepare_folder(folder, meta, design, dirs.shape[0], resume, metric_names)
     finished = {r.point for r in done}
     points = [(i, p) for i, p in enumerate(design.points) if i not in finished]
-    if grouping:  # stable: within a group the design's order
-        points.sort(key=lambda ip: tuple(float(ip[1][n]) for n in grouping))
+    group_key = functools.partial(_group_values, grouping) if grouping else None
+    if group_key is not None:  # stable: within a group the design's order
+        points.sort(key=group_key)
 
     start = time.perf_counter()
     own = executor is None
@@ -796,7 +826,7 @@ def sweep(
     bar = _progress(len(design.points), description or f"{method} sweep", progress, len(finished))
     rows: list[SweepRow] = list(done)
     window = max(4, 3 * workers)
-    chunks = iter(_chunks(points, size))
+    chunks = iter(_chunks(points, size, group_key))
     running: dict[Future[list[SweepRow]], int] = {}
     interrupted = False
     try:
@@ -866,6 +896,11 @@ def sweep(
         total = len(design.points) * dirs.shape[0]
         raise SweepInterrupted(result, total, folder / ROWS_FILE if folder else None)
     return result
+
+
+def _group_values(names: Sequence[str], point: tuple[int, dict[str, Any]]) -> tuple[float, ...]:
+    """The values of the grouping parameters ``names`` at an ``(index, params)`` point."""
+    return tuple(float(point[1][n]) for n in names)
 
 
 def _grouping(
