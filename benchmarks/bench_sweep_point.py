@@ -30,6 +30,7 @@ import itertools
 import sys
 import time
 import timeit
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -89,10 +90,9 @@ def costs() -> None:
     )
 
 
-def _folding(n: int) -> list[tuple[float, float]]:
-    """(kp, angle) of the n x n grid's points whose settling folds (reachable ones)."""
+def _folding_settlings(n: int) -> Iterator[tuple[float, float, int]]:
+    """(kp, angle, model evaluations) of the n x n grid's reachable points whose settling folds."""
     build = _build()
-    out = []
     for kp in np.linspace(0.02, 2.0, n):
         for angle in np.linspace(-0.6, 1.0, n):
             try:
@@ -101,25 +101,19 @@ def _folding(n: int) -> list[tuple[float, float]]:
                 continue
             prep = EquilibriumSolver(grasp, EquilibriumOptions()).prepare()
             if prep.failure is not None and prep.failure[0] == "base_load_not_held":
-                out.append((float(kp), float(angle)))
-    return out
+                yield float(kp), float(angle), prep.failure[1].evaluations
+
+
+def _folding(n: int) -> list[tuple[float, float]]:
+    """(kp, angle) of the n x n grid's points whose settling folds (reachable ones)."""
+    return [(kp, angle) for kp, angle, _ in _folding_settlings(n)]
 
 
 def grid(n: int) -> None:
     """The settling evaluations of the n x n grid (serial)."""
-    build = _build()
-    paths = evaluations = 0
     cpu = time.process_time()
-    for kp in np.linspace(0.02, 2.0, n):
-        for angle in np.linspace(-0.6, 1.0, n):
-            try:
-                grasp = build({"gain": kp, "contact.finger1_tip.angle": angle})
-            except IKError:
-                continue
-            prep = EquilibriumSolver(grasp, EquilibriumOptions()).prepare()
-            if prep.failure is not None and prep.failure[0] == "base_load_not_held":
-                paths += 1
-                evaluations += prep.failure[1].evaluations
+    counts = [evals for _, _, evals in _folding_settlings(n)]
+    paths, evaluations = len(counts), sum(counts)
     cpu = time.process_time() - cpu
     print(
         f"Fig. 4 {n} x {n} with the weight: {paths} settling paths fold, {evaluations} model "
