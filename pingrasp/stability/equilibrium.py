@@ -742,6 +742,7 @@ def _follow(
     # (the tangent is ill-defined at a branch point, so anchors very near it can fail)
     pending: tuple[_Point, Array, float, _Point, NDArray[np.intp], Array] | None = None
     resume: float | None = None  # after an approach step: the rest of the crossing step
+    onward: float | None = None  # after a half step for a margin's fall: the rest of it
     aim = True  # the next step may be aimed at the first predicted event (see _aim)
     backed_up: tuple[_Point, float] | None = None  # the anchor and step of the last back-up
     while steps < opts.max_steps:
@@ -805,6 +806,7 @@ def _follow(
         if new is None:
             kappa[:] = 0.0
             ds = 0.3 * ds_used
+            onward = None
             if pending is not None and ds < _DS_REFINE_MIN:
                 anchor, tau, ds_used, new, crossed, tau_new = pending
                 located = _locate(path, anchor, tau, ds_used, new, crossed, alpha_end)
@@ -856,7 +858,7 @@ def _follow(
                     anchor = points[-1]
                     tau, ds = history[-1]
                     kappa[:] = 0.0
-                    resume = None
+                    resume = onward = None
                     if backed_up is not None and backed_up[0] is anchor and backed_up[1] == ds:
                         # the same step from the same anchor again: it would reach the same
                         # lazy point, accepted as before (a loop until max_steps). Its
@@ -875,14 +877,16 @@ def _follow(
             if turned:  # (as _step_check and the shortening below would do)
                 kappa[:] = 0.0
                 ds = 0.5 * ds_used
-                resume = None
+                resume = onward = None
                 continue
             crossed = np.flatnonzero((anchor.events >= 0) & (new.events < 0))
         shorter = _step_check(path, anchor, new, tau, tau_new, crossed, floors, ds_used)
         if shorter is not None and ds_used > _DS_REFINE_MIN:
             kappa[:] = 0.0
             ds = shorter
-            resume = None
+            resume = onward = None
+            if not crossed.size and tau_new @ tau < _MIN_COS:  # (turned too far)
+                onward = _onward(alpha_end is not None and bold, ds_used, ds)
             if crossed.size and tau_new[-1] > 0 and path.model.n in crossed:
                 pending = (anchor, tau, ds_used, new, crossed, tau_new)
                 resume = ds_used - shorter  # the next step goes back to the far end
@@ -896,6 +900,7 @@ def _follow(
                 if ds_used > _DS_REFINE_MIN:
                     kappa[:] = 0.0
                     ds = 0.25 * ds_used
+                    onward = None
                     continue
                 raise SolverError(
                     f"equilibrium: the limit near alpha = {anchor.alpha:.6g} N (step {steps}, "
@@ -915,6 +920,7 @@ def _follow(
             # the step may have jumped over a fold onto another branch; a shorter step
             kappa[:] = 0.0
             ds = 0.5 * ds_used
+            onward = _onward(alpha_end is not None and bold, ds_used, ds)
             continue
         if alpha_end is None and new.alpha < anchor.alpha:
             # α fell: the path went over a fold that the stability test did not flag
@@ -933,6 +939,8 @@ def _follow(
         aim = True
         if resume is not None:
             ds, resume = resume, None
+        elif onward is not None:
+            ds, onward, aim = onward, None, False
         elif new.newton <= 3:
             ds = min(ds * 1.6, ds_cap)
         elif new.newton >= 7:
@@ -994,6 +1002,18 @@ def _follow_retrying(
     retry.newton_total += path.newton_total  # (the work of both tries)
     retry.evaluations += path.evaluations
     return (retry, *out, first)
+
+
+def _onward(settling: bool, rejected: float, shorter: float) -> float | None:
+    """The step after ``shorter`` holds, when a step was cut to it for its smoothness.
+
+    A step cut for a margin's fall or the tangent's turn (not for a crossing) is retried
+    at half its length. On a settling path (not path-dependent) the step after that half
+    goes on to the rejected step's far end, ``rejected − shorter``, checked again from
+    there, instead of being aimed afresh: near a fold an aimed step is cut the same way
+    each time (issue 12, session 7). None: no such step (the usual step control).
+    """
+    return rejected - shorter if settling else None
 
 
 def _aim(ds: float, ds_cap: float, anchor: _Point, n_cones: int) -> float:
