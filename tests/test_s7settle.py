@@ -3,8 +3,9 @@
 Near a fold the stability margin falls faster than its secant predicts and the tangent
 turns, so an aimed settling step is cut to half, and the next one, aimed afresh, is cut
 the same way. Now the step after the half goes on to the cut step's far end
-(:func:`pingrasp.stability.equilibrium._onward`): fewer model evaluations, the same limits
-within ``tol``; the direction paths and path-dependent models keep their step control.
+(:func:`pingrasp.stability.equilibrium._onward`), predicted at that far end (an
+equilibrium already): fewer model evaluations, the same limits within ``tol``; the
+direction paths and path-dependent models keep their step control.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ def _settle(kp: float, angle: float, **options: float) -> equilibrium._Prepared:
 def test_settling_goes_on_to_the_far_end_fewer_evaluations_same_folds(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    """Measured: 475 evaluations over the set against 493 (−3.7 %; −7 % over the 209
+    """Measured: 447 evaluations over the set against 493 (−9 %; −13 % over the 209
     folding settlings of the 30 x 30 grid, benchmarks/README.md; not fewer on every grasp);
     each fold within ``tol`` of a tight solve (fraction of the weight held, relative 1e-8,
     the default ``tol``) and its object position within 1e-7 m (the fold's state is

@@ -743,6 +743,8 @@ def _follow(
     pending: tuple[_Point, Array, float, _Point, NDArray[np.intp], Array] | None = None
     resume: float | None = None  # after an approach step: the rest of the crossing step
     onward: float | None = None  # after a half step for a margin's fall: the rest of it
+    far: Array | None = None  # the cut step's far end (increments from its anchor)
+    far_guess: Array | None = None  # the onward step's predictor: that far end
     aim = True  # the next step may be aimed at the first predicted event (see _aim)
     backed_up: tuple[_Point, float] | None = None  # the anchor and step of the last back-up
     while steps < opts.max_steps:
@@ -768,7 +770,13 @@ def _follow(
             # longer steps there would change α_max by the path discretisation
             ds = min(aimed, ds) if getattr(path.model, "path_dependent", False) else aimed
         aim = False
-        guess = (ds * tau + 0.5 * ds * ds * kappa) * path.sigma
+        if far_guess is not None:
+            # the onward step (see _onward) is predicted at the cut step's far end, an
+            # equilibrium already: its arclength along the new tangent
+            guess, far_guess = far_guess, None
+            ds = max(float(tau @ (guess / path.sigma)), 1e-3 * ds)
+        else:
+            guess = (ds * tau + 0.5 * ds * ds * kappa) * path.sigma
         predicted = anchor.alpha + ds * tau[-1] * path.sigma[-1]
         ds_used = ds
         if tau[-1] > 0 and predicted >= target:
@@ -886,7 +894,7 @@ def _follow(
             ds = shorter
             resume = onward = None
             if not crossed.size and tau_new @ tau < _MIN_COS:  # (turned too far)
-                onward = _onward(alpha_end is not None and bold, ds_used, ds)
+                onward, far = _onward(alpha_end is not None and bold, ds_used, ds), new.y
             if crossed.size and tau_new[-1] > 0 and path.model.n in crossed:
                 pending = (anchor, tau, ds_used, new, crossed, tau_new)
                 resume = ds_used - shorter  # the next step goes back to the far end
@@ -920,7 +928,7 @@ def _follow(
             # the step may have jumped over a fold onto another branch; a shorter step
             kappa[:] = 0.0
             ds = 0.5 * ds_used
-            onward = _onward(alpha_end is not None and bold, ds_used, ds)
+            onward, far = _onward(alpha_end is not None and bold, ds_used, ds), new.y
             continue
         if alpha_end is None and new.alpha < anchor.alpha:
             # α fell: the path went over a fold that the stability test did not flag
@@ -941,6 +949,8 @@ def _follow(
             ds, resume = resume, None
         elif onward is not None:
             ds, onward, aim = onward, None, False
+            if far is not None and new.y is not None:
+                far_guess = far - new.y  # (both from the anchor of the cut step)
         elif new.newton <= 3:
             ds = min(ds * 1.6, ds_cap)
         elif new.newton >= 7:
@@ -1011,7 +1021,9 @@ def _onward(settling: bool, rejected: float, shorter: float) -> float | None:
     at half its length. On a settling path (not path-dependent) the step after that half
     goes on to the rejected step's far end, ``rejected − shorter``, checked again from
     there, instead of being aimed afresh: near a fold an aimed step is cut the same way
-    each time (issue 12, session 7). None: no such step (the usual step control).
+    each time (issue 12, session 7). Its predictor is that far end (an equilibrium
+    already, so the corrector needs about one evaluation). None: no such step (the usual
+    step control).
     """
     return rejected - shorter if settling else None
 
