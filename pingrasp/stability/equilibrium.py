@@ -742,7 +742,7 @@ def _follow(
     # (the tangent is ill-defined at a branch point, so anchors very near it can fail)
     pending: tuple[_Point, Array, float, _Point, NDArray[np.intp], Array] | None = None
     resume: float | None = None  # after an approach step: the rest of the crossing step
-    onward: float | None = None  # after a half step for a margin's fall: the rest of it
+    onward: float | None = None  # after a step halved for smoothness: the rest of it
     far: Array | None = None  # the cut step's far end (increments from its anchor)
     far_guess: Array | None = None  # the onward step's predictor: that far end
     aim = True  # the next step may be aimed at the first predicted event (see _aim)
