@@ -62,3 +62,28 @@ def test_settling_goes_on_to_the_far_end_fewer_evaluations_same_folds(
 def test_onward_is_the_rest_of_the_cut_step_on_settling_paths_only() -> None:
     assert equilibrium._onward(True, 0.3, 0.1) == pytest.approx(0.2)
     assert equilibrium._onward(False, 0.3, 0.1) is None
+
+
+def test_direction_paths_keep_their_step_control(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Without a base load no path settles: every result is the same bit for bit with
+    ``_onward`` switched off (it applies to settling paths only; on the paper hand's fold
+    directions it cost evaluations, benchmarks/README.md)."""
+    from pingrasp import analyse
+    from pingrasp.paper import casestudy as cs
+
+    grasp = cs.paper_grasp(kp=1.2, weight=False)  # (its directions cut 14 steps)
+    calls: list[bool] = []
+
+    def spy(settling: bool, rejected: float, shorter: float) -> float | None:
+        calls.append(settling)
+        return rejected - shorter if settling else None
+
+    monkeypatch.setattr(equilibrium, "_onward", spy)
+    with_spy = analyse(grasp, cs.TASK_DIRECTIONS)
+    monkeypatch.setattr(equilibrium, "_onward", lambda settling, rejected, shorter: None)
+    plain = analyse(grasp, cs.TASK_DIRECTIONS)
+    assert calls and not any(calls)  # asked, and never on a settling path
+    for a, b in zip(with_spy, plain, strict=True):
+        assert (a.mode, a.alpha_max, a.energy) == (b.mode, b.alpha_max, b.energy)
+        assert np.array_equal(a.position, b.position)
+        assert a.diagnostics["evaluations"] == b.diagnostics["evaluations"]
