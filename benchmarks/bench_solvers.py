@@ -126,17 +126,17 @@ def bench_equilibrium(repeat: int) -> None:
     ms = median_ms(lambda: analyse(fixed, dirs, max_step=2.0), repeat)
     print(f"the same with max_step = 2: {ms / 6:.2f} ms/dir")
     cases = (("paper", paper, TASK_DIRECTIONS), ("allegro", allegro, dirs), ("fixed", fixed, dirs))
-    for name, g, ds in cases:
-        evals = [r.diagnostics.get("evaluations", 0) for r in analyse(g, ds)]
+    defaults = {name: analyse(g, ds) for name, g, ds in cases}
+    for name, _, _ in cases:
+        evals = [r.diagnostics.get("evaluations", 0) for r in defaults[name]]
         print(f"{name}: model evaluations per direction {statistics.mean(evals):.1f}")
     # the step bound (option max_step, default 1): the fixed-contact Allegro paths are
-    # nearly straight and their steps sit at the bound (benchmarks/README.md, session 6)
+    # nearly straight and their steps sit at the bound (benchmarks/README.md, session 7)
     for step in (2.0, 4.0):
         for name, g, ds in cases:
             res = analyse(g, ds, max_step=step)
-            ref = analyse(g, ds)
             evals = statistics.mean(r.diagnostics.get("evaluations", 0) for r in res)
-            pairs = zip(res, ref, strict=True)
+            pairs = zip(res, defaults[name], strict=True)
             diff = max(abs(a.alpha_max - b.alpha_max) / b.alpha_max for a, b in pairs)
             print(
                 f"{name}, max_step = {step:g}: model evaluations per direction {evals:.1f}, "
