@@ -10,6 +10,7 @@ repository root:
     python benchmarks/bench_fig4.py              # 100 x 100 points x 6 directions
     python benchmarks/bench_fig4.py --n 30       # a smaller grid
     python benchmarks/bench_fig4.py --profile 20 # cProfile of a 20 x 20 grid, serially
+    python benchmarks/bench_fig4.py --count-ik   # IK solves in the pool's workers
 
 Targets: 100 x 100 x 6 in under 2 minutes on 2 cores (issue "Grasp selection at scale");
 under 10 s on 2 workers (issue 12). The script prints the wall time and the CPU time of
@@ -22,11 +23,14 @@ from __future__ import annotations
 
 import argparse
 import cProfile
+import multiprocessing
 import os
 import platform
 import pstats
 import resource
 import time
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any
 
 from pingrasp.design.designs import Design
 from pingrasp.design.executors import SerialExecutor
@@ -113,6 +117,52 @@ def profile(n: int) -> None:
     pstats.Stats(prof).sort_stats("cumulative").print_stats(25)
 
 
+def _count_ik_calls(calls: Any) -> None:
+    """Pool initializer: record each IK solve of this worker as (CPU seconds, success)."""
+    import pingrasp.model.ik as ik
+
+    solve = ik.inverse_kinematics
+
+    def counted(*args: Any, **kwargs: Any) -> Any:
+        start = time.process_time()
+        res = solve(*args, **kwargs)
+        calls.append((time.process_time() - start, bool(res.success)))
+        return res
+
+    ik.inverse_kinematics = counted  # (ik.solve_ik calls it through the module)
+
+
+def count_ik(n: int) -> None:
+    """The IK solves of the n x n grid on a pool of os.cpu_count() workers (weight on).
+
+    A contact placement's IK is cached per worker, so a placement whose points land in
+    two workers is solved twice (benchmarks/README.md, "Issue 12 — session 7")."""
+    build = Parameterisation(cs.paper_grasp(kp=5.0, weight=True), NAMES)
+    with multiprocessing.Manager() as manager:
+        calls = manager.list()
+        pool = ProcessPoolExecutor(os.cpu_count(), initializer=_count_ik_calls, initargs=(calls,))
+        try:
+            sweep(
+                build,
+                design(n, n),
+                cs.TASK_DIRECTIONS,
+                "equilibrium",
+                0.7,
+                pool,
+                progress=False,
+                fallback_options=FALLBACKS,
+            )
+        finally:
+            pool.shutdown()
+        records = list(calls)
+    failed = sum(1 for _, ok in records if not ok)
+    print(
+        f"Fig. 4 {n} x {n}: {len(records)} IK solves in {os.cpu_count()} workers "
+        f"({sum(t for t, _ in records):.2f} s CPU), {failed} of them unreachable "
+        f"({n} contact placements)"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--n", type=int, default=100, help="grid points per axis")
@@ -123,9 +173,12 @@ def main() -> None:
     parser.add_argument("--chunksize", type=int, help="points per task")
     parser.add_argument("--serial", action="store_true", help="run in this process")
     parser.add_argument("--profile", type=int, metavar="N", help="profile an N x N grid")
+    parser.add_argument("--count-ik", action="store_true", help="count the workers' IK solves")
     args = parser.parse_args()
     if args.profile:
         profile(args.profile)
+    elif args.count_ik:
+        count_ik(args.n)
     else:
         run(args.n, args.chunksize, args.serial, not args.no_weight, tuple(args.kp))
 
