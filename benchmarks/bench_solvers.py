@@ -6,6 +6,7 @@ the vectorised linear model. Run from the repository root:
 
     python benchmarks/bench_solvers.py            # full (about a minute)
     python benchmarks/bench_solvers.py --quick    # a few repetitions
+    python benchmarks/bench_solvers.py --split    # where a direction's time goes
 
 Targets on a 2-core machine (issue 12, "Equilibrium solver ... 8x faster"): paper hand one
 direction via ``analyse`` <= 1 ms, one ``max_disturbance`` call <= 2 ms; Allegro 4-fingertip
@@ -144,6 +145,100 @@ def bench_equilibrium(repeat: int) -> None:
             )
 
 
+class _Split:
+    """Exclusive wall time and calls of a few solver functions (wrapped while it is on).
+
+    A function called inside another wrapped one (the stability spectrum inside the
+    events) is subtracted from its caller: each row is that function's own share.
+    """
+
+    def __init__(self) -> None:
+        self.time: dict[str, float] = {}
+        self.calls: dict[str, int] = {}
+        self._inner: list[float] = []  # time of wrapped callees, per open call
+        self._saved: list[tuple[type, str, object]] = []
+
+    def wrap(self, cls: type, name: str, label: str) -> None:
+        raw = cls.__dict__[name]
+        fn = getattr(cls, name)
+        clock = time.perf_counter
+
+        def timed(*args: object, **kwargs: object) -> object:
+            self._inner.append(0.0)
+            t0 = clock()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                spent = clock() - t0
+                inner = self._inner.pop()
+                self.time[label] = self.time.get(label, 0.0) + spent - inner
+                self.calls[label] = self.calls.get(label, 0) + 1
+                if self._inner:
+                    self._inner[-1] += spent
+
+        self._saved.append((cls, name, raw))
+        setattr(cls, name, staticmethod(timed) if isinstance(raw, staticmethod) else timed)
+
+    def restore(self) -> None:
+        for cls, name, raw in reversed(self._saved):
+            setattr(cls, name, raw)
+        self._saved.clear()
+
+
+def bench_split(repeat: int) -> None:
+    """Where one direction of ``analyse`` spends its time (issue 12's per-direction targets).
+
+    Per grasp: the median wall time per direction, then (one more run of ``repeat``
+    analyses with the functions wrapped) each function's own time per direction, its calls
+    per direction and its time per call; "the rest" is the path-following code between them.
+    The wrappers add about 1 µs per call.
+    """
+    from pingrasp.stability import equilibrium, model, rolling
+
+    allegro = allegro_grasp()
+    dirs = np.vstack([np.eye(6)[:3], -np.eye(6)[:3]])
+    fixed = allegro.replace(
+        contacts=tuple(dataclasses.replace(c, rolling=False) for c in allegro.contacts)
+    )
+    cases = (
+        ("paper hand (target 1 ms)", paper_grasp(weight=True), TASK_DIRECTIONS),
+        ("Allegro, fixed contact points (target 2 ms)", fixed, dirs),
+        ("Allegro, rolling tips (target 2 ms)", allegro, dirs),
+    )
+    for name, grasp, ds in cases:
+        plain = median_ms(lambda g=grasp, d=ds: analyse(g, d), repeat) / len(ds)
+        split = _Split()
+        for cls in (model.EquilibriumModel, rolling.RollingModel):
+            for fn, label in (
+                ("evaluate", "model evaluation"),
+                ("retract", "retraction (state update)"),
+                ("stability_spectrum", "stability margin (reduced Hessian)"),
+            ):
+                if fn in cls.__dict__:
+                    split.wrap(cls, fn, label)
+        split.wrap(equilibrium._Path, "events", "events (cones, limits)")
+        split.wrap(equilibrium._Path, "_solve", "linear solves (LU)")
+        analyse(grasp, ds)
+        split.time.clear()
+        split.calls.clear()
+        t0 = time.perf_counter()
+        for _ in range(repeat):
+            analyse(grasp, ds)
+        total = (time.perf_counter() - t0) * 1e3
+        split.restore()
+        per = repeat * len(ds)
+        print(f"\n## {name}: {plain:.2f} ms per direction (analyse, median)")
+        print(f"{'part':<38} {'ms/direction':>12} {'calls/direction':>16} {'µs/call':>8}")
+        for label, spent in split.time.items():
+            calls = split.calls[label]
+            print(
+                f"{label:<38} {spent * 1e3 / per:>12.3f} {calls / per:>16.1f} "
+                f"{spent * 1e6 / calls:>8.1f}"
+            )
+        rest = total / per - sum(split.time.values()) * 1e3 / per
+        print(f"{'the rest (path following, Python)':<38} {rest:>12.3f}")
+
+
 def bench_linear(grasp: Grasp, n: int) -> None:
     """Vectorised linear model throughput [directions/s]."""
     rng = np.random.default_rng(0)
@@ -162,11 +257,17 @@ def main() -> None:
         "--equilibrium-only", action="store_true", help="skip incremental, linear, accuracy"
     )
     parser.add_argument("--cpu", action="store_true", help="process CPU time, not wall time")
+    parser.add_argument(
+        "--split", action="store_true", help="where a direction's time goes (wall time)"
+    )
     args = parser.parse_args()
     global CLOCK
     if args.cpu:
         CLOCK = time.process_time
     repeat = 3 if args.quick else 15
+    if args.split:
+        bench_split(repeat)
+        return
     if args.equilibrium_only:
         bench_equilibrium(repeat)
         return

@@ -1169,6 +1169,10 @@ def _limit_info(
     return info
 
 
+class _Discontinuous(Exception):
+    """A point inside a bracket of :func:`_locate` could not be corrected."""
+
+
 def _locate(
     path: _Path,
     anchor: _Point,
@@ -1188,9 +1192,6 @@ def _locate(
     # the cone and joint-limit events depend on the state alone: their root search need not
     # evaluate the tangent matrix at each converged point (see _Path.correct, lazy)
     lazy = [True]
-
-    class _Discontinuous(Exception):
-        pass
 
     def increments(c: float) -> Array | None:
         # increments from *this* anchor (the anchor's own y refers to its predecessor)
