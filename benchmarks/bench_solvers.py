@@ -190,8 +190,9 @@ def bench_split(repeat: int) -> None:
 
     Per grasp: the median wall time per direction, then (one more run of ``repeat``
     analyses with the functions wrapped) each function's own time per direction, its calls
-    per direction and its time per call; "the rest" is the path-following code between them.
-    The wrappers add about 1 µs per call.
+    per direction and its time per call; "the rest" is the path-following code between them,
+    "all" the wrapped run's time per direction (the wrappers add about 1 µs per call; the
+    two medians differ by the machine's drift between them, see benchmarks/README.md).
     """
     from pingrasp.stability import equilibrium, model, rolling
 
@@ -237,6 +238,7 @@ def bench_split(repeat: int) -> None:
             )
         rest = total / per - sum(split.time.values()) * 1e3 / per
         print(f"{'the rest (path following, Python)':<38} {rest:>12.3f}")
+        print(f"{'all (the wrapped run)':<38} {total / per:>12.3f}")
 
 
 def bench_linear(grasp: Grasp, n: int) -> None:
