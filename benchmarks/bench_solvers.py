@@ -149,7 +149,8 @@ class _Split:
     """Exclusive wall time and calls of a few solver functions (wrapped while it is on).
 
     A function called inside another wrapped one (the stability spectrum inside the
-    events) is subtracted from its caller: each row is that function's own share.
+    events, the kinematics inside an evaluation) is subtracted from its caller: each row is
+    that function's own share.
     """
 
     def __init__(self) -> None:
@@ -212,6 +213,8 @@ def bench_split(repeat: int) -> None:
         for cls in (model.EquilibriumModel, rolling.RollingModel):
             for fn, label in (
                 ("evaluate", "model evaluation"),
+                ("kinematics", "kinematics (Pinocchio, tip points)"),
+                ("_tip_kinematics", "kinematics (Pinocchio, tip points)"),
                 ("retract", "retraction (state update)"),
                 ("stability_spectrum", "stability margin (reduced Hessian)"),
             ):
@@ -229,16 +232,16 @@ def bench_split(repeat: int) -> None:
         split.restore()
         per = repeat * len(ds)
         print(f"\n## {name}: {plain:.2f} ms per direction (analyse, median)")
-        print(f"{'part':<38} {'ms/direction':>12} {'calls/direction':>16} {'µs/call':>8}")
+        print(f"{'part':<40} {'ms/direction':>12} {'calls/direction':>16} {'µs/call':>8}")
         for label, spent in split.time.items():
             calls = split.calls[label]
             print(
-                f"{label:<38} {spent * 1e3 / per:>12.3f} {calls / per:>16.1f} "
+                f"{label:<40} {spent * 1e3 / per:>12.3f} {calls / per:>16.1f} "
                 f"{spent * 1e6 / calls:>8.1f}"
             )
         rest = total / per - sum(split.time.values()) * 1e3 / per
-        print(f"{'the rest (path following, Python)':<38} {rest:>12.3f}")
-        print(f"{'all (the wrapped run)':<38} {total / per:>12.3f}")
+        print(f"{'the rest (path following, Python)':<40} {rest:>12.3f}")
+        print(f"{'all (the wrapped run)':<40} {total / per:>12.3f}")
 
 
 def bench_linear(grasp: Grasp, n: int) -> None:
