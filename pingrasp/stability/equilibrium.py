@@ -1042,9 +1042,8 @@ def _aim(ds: float, ds_cap: float, anchor: _Point, n_cones: int) -> float:
     slopes = anchor.slopes.copy()
     slopes[n_cones] = anchor.stab_slope
     f = anchor.events
-    with np.errstate(divide="ignore", invalid="ignore"):
-        roots = np.where((slopes < 0) & (f > 0) & np.isfinite(f), f / -slopes, np.inf)
-    s_min = float(np.min(roots)) if roots.size else np.inf
+    falling = (slopes < 0) & (f > 0) & np.isfinite(f)
+    s_min = float(np.min(f[falling] / -slopes[falling])) if falling.any() else np.inf
     if np.isfinite(s_min) and ds >= 0.5 * s_min:
         return min(_AIM_PAST * s_min, ds_cap)
     return ds
@@ -1052,6 +1051,20 @@ def _aim(ds: float, ds_cap: float, anchor: _Point, n_cones: int) -> float:
 
 #: Points of the Hermite interpolant checked for a dip below zero (fractions of the step).
 _HERMITE_T = np.linspace(0.0, 1.0, 17)
+
+
+def _hermite_basis(t: Array) -> tuple[Array, Array, Array, Array]:
+    """The cubic Hermite basis ``h00, h10, h01, h11`` at the fractions ``t``."""
+    return (
+        2 * t**3 - 3 * t**2 + 1,
+        t**3 - 2 * t**2 + t,
+        -2 * t**3 + 3 * t**2,
+        t**3 - t**2,
+    )
+
+
+#: The basis on ``_HERMITE_T`` (the same every step: computed once).
+_HERMITE_BASIS = _hermite_basis(_HERMITE_T)
 
 
 def _smooth_drop(anchor: _Point, new: _Point, idx: NDArray[np.intp], ds: float, stab: int) -> bool:
@@ -1064,9 +1077,7 @@ def _smooth_drop(anchor: _Point, new: _Point, idx: NDArray[np.intp], ds: float, 
     """
     if anchor.slopes is None or new.slopes is None:
         return False
-    t = _HERMITE_T
-    h00, h10 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t
-    h01, h11 = -2 * t**3 + 3 * t**2, t**3 - t**2
+    h00, h10, h01, h11 = _HERMITE_BASIS
     for i in map(int, idx):
         f0, f1 = float(anchor.events[i]), float(new.events[i])
         change = f1 - f0
@@ -1439,8 +1450,7 @@ def _hermite_root(f0: float, d0: float, f1: float, d1: float, ds: float) -> floa
     if not (np.isfinite(d0) and np.isfinite(d1)):
         return None
     t = _HERMITE_T
-    h00, h10 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t
-    h01, h11 = -2 * t**3 + 3 * t**2, t**3 - t**2
+    h00, h10, h01, h11 = _HERMITE_BASIS
     p = h00 * f0 + h10 * ds * d0 + h01 * f1 + h11 * ds * d1
     below = np.flatnonzero(p < 0)
     if not below.size or below[0] == 0:
