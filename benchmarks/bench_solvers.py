@@ -186,12 +186,18 @@ class _Split:
         self._saved.clear()
 
 
-def bench_split(repeat: int) -> None:
-    """Where one direction of ``analyse`` spends its time (issue 12's per-direction targets).
+def _each_direction(grasp: Grasp, directions: np.ndarray) -> None:
+    """One ``max_disturbance`` call per direction (rest check and settling every time)."""
+    for d in directions:
+        max_disturbance(grasp, d)
 
-    Per grasp: the median wall time per direction, then (one more run of ``repeat``
-    analyses with the functions wrapped) each function's own time per direction, its calls
-    per direction and its time per call; "the rest" is the path-following code between them,
+
+def bench_split(repeat: int) -> None:
+    """Where one direction spends its time (issue 12's per-direction targets).
+
+    Per case: the median wall time per direction, then (one more run of ``repeat`` calls
+    with the functions wrapped) each function's own time per direction, its calls per
+    direction and its time per call; "the rest" is the path-following code between them,
     "all" the wrapped run's time per direction (the wrappers add about 1 µs per call; the
     two medians differ by the machine's drift between them, see benchmarks/README.md).
     """
@@ -202,13 +208,16 @@ def bench_split(repeat: int) -> None:
     fixed = allegro.replace(
         contacts=tuple(dataclasses.replace(c, rolling=False) for c in allegro.contacts)
     )
-    cases = (
-        ("paper hand (target 1 ms)", paper_grasp(weight=True), TASK_DIRECTIONS),
-        ("Allegro, fixed contact points (target 2 ms)", fixed, dirs),
-        ("Allegro, rolling tips (target 2 ms)", allegro, dirs),
+    paper = paper_grasp(weight=True)
+    cases: tuple[tuple[str, Callable[[Grasp, np.ndarray], object], Grasp, np.ndarray], ...] = (
+        ("paper hand, analyse (target 1 ms)", analyse, paper, TASK_DIRECTIONS),
+        ("paper hand, max_disturbance (target 2 ms)", _each_direction, paper, TASK_DIRECTIONS),
+        ("Allegro, fixed contact points, analyse (target 2 ms)", analyse, fixed, dirs),
+        ("Allegro, rolling tips, analyse (target 2 ms)", analyse, allegro, dirs),
     )
-    for name, grasp, ds in cases:
-        plain = median_ms(lambda g=grasp, d=ds: analyse(g, d), repeat) / len(ds)
+    for name, call, grasp, ds in cases:
+        run = partial(call, grasp, ds)
+        plain = median_ms(run, repeat) / len(ds)
         split = _Split()
         for cls in (model.EquilibriumModel, rolling.RollingModel):
             for fn, label in (
@@ -222,16 +231,16 @@ def bench_split(repeat: int) -> None:
                     split.wrap(cls, fn, label)
         split.wrap(equilibrium._Path, "events", "events (cones, limits)")
         split.wrap(equilibrium._Path, "_solve", "linear solves (LU)")
-        analyse(grasp, ds)
+        run()
         split.time.clear()
         split.calls.clear()
         t0 = time.perf_counter()
         for _ in range(repeat):
-            analyse(grasp, ds)
+            run()
         total = (time.perf_counter() - t0) * 1e3
         split.restore()
         per = repeat * len(ds)
-        print(f"\n## {name}: {plain:.2f} ms per direction (analyse, median)")
+        print(f"\n## {name}: {plain:.2f} ms per direction (median)")
         print(f"{'part':<40} {'ms/direction':>12} {'calls/direction':>16} {'µs/call':>8}")
         for label, spent in split.time.items():
             calls = split.calls[label]
