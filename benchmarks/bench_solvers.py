@@ -198,8 +198,9 @@ def bench_split(repeat: int) -> None:
     Per case: the median wall time per direction, then (one more run of ``repeat`` calls
     with the functions wrapped) each function's own time per direction, its calls per
     direction and its time per call; "the rest" is the path-following code between them,
-    "all" the wrapped run's time per direction (the wrappers add about 1 µs per call; the
-    two medians differ by the machine's drift between them, see benchmarks/README.md).
+    "all" the wrapped run's mean time per direction (the wrappers add about 1 µs per call;
+    the median and the wrapped run also differ by the machine's drift between them, see
+    benchmarks/README.md).
     """
     from pingrasp.stability import equilibrium, model, rolling
 
