@@ -48,14 +48,18 @@ def design(n_kp: int, n_angle: int, kp: tuple[float, float] = (0.02, 2.0)) -> De
     return Design.from_bounds({NAMES[0]: (*kp, n_kp), NAMES[1]: (-0.6, 1.0, n_angle)})
 
 
-def run(n: int, chunksize: int | None, serial: bool, weight: bool, kp: tuple[float, float]) -> None:
-    build = Parameterisation(cs.paper_grasp(kp=5.0, weight=weight), NAMES)
-    executor = SerialExecutor() if serial else None
-    load0 = os.getloadavg()[0]
-    cpu0 = _cpu()
-    start = time.perf_counter()
-    res = sweep(
-        build,
+def sweep_grid(
+    n: int,
+    executor: Any,
+    *,
+    weight: bool = True,
+    kp: tuple[float, float] = (0.02, 2.0),
+    chunksize: int | None = None,
+    progress: bool = False,
+) -> Any:
+    """The n x n Fig. 4 sweep (equilibrium, threshold 0.7 N) on ``executor`` (None: a pool)."""
+    return sweep(
+        Parameterisation(cs.paper_grasp(kp=5.0, weight=weight), NAMES),
         design(n, n, kp),
         cs.TASK_DIRECTIONS,
         "equilibrium",
@@ -63,8 +67,17 @@ def run(n: int, chunksize: int | None, serial: bool, weight: bool, kp: tuple[flo
         executor,
         chunksize,
         fallback_options=FALLBACKS,
+        progress=progress,
         description=f"Fig. 4 {n}x{n}",
     )
+
+
+def run(n: int, chunksize: int | None, serial: bool, weight: bool, kp: tuple[float, float]) -> None:
+    executor = SerialExecutor() if serial else None
+    load0 = os.getloadavg()[0]
+    cpu0 = _cpu()
+    start = time.perf_counter()
+    res = sweep_grid(n, executor, weight=weight, kp=kp, chunksize=chunksize, progress=True)
     wall = time.perf_counter() - start
     cpu = _cpu() - cpu0  # the pool is shut down: its workers are reaped children
     load1 = os.getloadavg()[0]
@@ -100,19 +113,9 @@ def _cpu() -> float:
 
 
 def profile(n: int) -> None:
-    build = Parameterisation(cs.paper_grasp(kp=5.0, weight=True), NAMES)
     prof = cProfile.Profile()
     prof.enable()
-    sweep(
-        build,
-        design(n, n),
-        cs.TASK_DIRECTIONS,
-        "equilibrium",
-        0.7,
-        SerialExecutor(),
-        progress=False,
-        fallback_options=FALLBACKS,
-    )
+    sweep_grid(n, SerialExecutor())
     prof.disable()
     pstats.Stats(prof).sort_stats("cumulative").print_stats(25)
 
@@ -137,21 +140,11 @@ def count_ik(n: int) -> None:
 
     A contact placement's IK is cached per worker, so a placement whose points land in
     two workers is solved twice (benchmarks/README.md, "Issue 12 — session 7")."""
-    build = Parameterisation(cs.paper_grasp(kp=5.0, weight=True), NAMES)
     with multiprocessing.Manager() as manager:
         calls = manager.list()
         pool = ProcessPoolExecutor(os.cpu_count(), initializer=_count_ik_calls, initargs=(calls,))
         try:
-            sweep(
-                build,
-                design(n, n),
-                cs.TASK_DIRECTIONS,
-                "equilibrium",
-                0.7,
-                pool,
-                progress=False,
-                fallback_options=FALLBACKS,
-            )
+            sweep_grid(n, pool)
         finally:
             pool.shutdown()
         records = list(calls)
