@@ -720,7 +720,8 @@ def _follow(
     start.slopes = path.slopes(start, tau)
     # a long first step (not for a path-dependent model: see the aimed steps below)
     bold = not getattr(path.model, "path_dependent", False)
-    if alpha_end is not None and bold and not math.isfinite(start.stab_slope):
+    settling = alpha_end is not None and bold  # (a settling path that is not path-dependent)
+    if settling and not math.isfinite(start.stab_slope):
         # settling: the first step is aimed at the fold the stability margin's slope
         # predicts (issue 12, session 6: the Fig. 4 settling paths fold early)
         start.stab_slope = path.margin_slope(start, tau)
@@ -894,7 +895,7 @@ def _follow(
             ds = shorter
             resume = onward = None
             if not crossed.size and tau_new @ tau < _MIN_COS:  # (turned too far)
-                onward, far = _onward(alpha_end is not None and bold, ds_used, ds), new.y
+                onward, far = _onward(settling, ds_used, ds), new.y
             if crossed.size and tau_new[-1] > 0 and path.model.n in crossed:
                 pending = (anchor, tau, ds_used, new, crossed, tau_new)
                 resume = ds_used - shorter  # the next step goes back to the far end
@@ -928,7 +929,7 @@ def _follow(
             # the step may have jumped over a fold onto another branch; a shorter step
             kappa[:] = 0.0
             ds = 0.5 * ds_used
-            onward, far = _onward(alpha_end is not None and bold, ds_used, ds), new.y
+            onward, far = _onward(settling, ds_used, ds), new.y
             continue
         if alpha_end is None and new.alpha < anchor.alpha:
             # α fell: the path went over a fold that the stability test did not flag
@@ -1053,8 +1054,8 @@ def _aim(ds: float, ds_cap: float, anchor: _Point, n_cones: int) -> float:
 _HERMITE_T = np.linspace(0.0, 1.0, 17)
 
 
-def _hermite_basis(t: Array) -> tuple[Array, Array, Array, Array]:
-    """The cubic Hermite basis ``h00, h10, h01, h11`` at the fractions ``t``."""
+def _hermite_basis(t: Any) -> tuple[Any, Any, Any, Any]:
+    """The cubic Hermite basis ``h00, h10, h01, h11`` at the fractions ``t`` (array or float)."""
     return (
         2 * t**3 - 3 * t**2 + 1,
         t**3 - 2 * t**2 + t,
@@ -1067,6 +1068,14 @@ def _hermite_basis(t: Array) -> tuple[Array, Array, Array, Array]:
 _HERMITE_BASIS = _hermite_basis(_HERMITE_T)
 
 
+def _hermite(
+    basis: tuple[Any, Any, Any, Any], f0: float, d0: float, f1: float, d1: float, ds: float
+) -> Any:
+    """The cubic with values ``f0, f1`` and slopes ``d0, d1`` over a step ``ds``, on ``basis``."""
+    h00, h10, h01, h11 = basis
+    return h00 * f0 + h10 * ds * d0 + h01 * f1 + h11 * ds * d1
+
+
 def _smooth_drop(anchor: _Point, new: _Point, idx: NDArray[np.intp], ds: float, stab: int) -> bool:
     """Whether the large falls of margins ``idx`` over ``anchor → new`` are smooth.
 
@@ -1077,7 +1086,6 @@ def _smooth_drop(anchor: _Point, new: _Point, idx: NDArray[np.intp], ds: float, 
     """
     if anchor.slopes is None or new.slopes is None:
         return False
-    h00, h10, h01, h11 = _HERMITE_BASIS
     for i in map(int, idx):
         f0, f1 = float(anchor.events[i]), float(new.events[i])
         change = f1 - f0
@@ -1093,7 +1101,7 @@ def _smooth_drop(anchor: _Point, new: _Point, idx: NDArray[np.intp], ds: float, 
             return False
         if abs(change - 0.5 * ds * (d0 + d1)) > _SMOOTH_DROP * abs(change):
             return False
-        if float(np.min(h00 * f0 + h10 * ds * d0 + h01 * f1 + h11 * ds * d1)) <= 0:
+        if float(np.min(_hermite(_HERMITE_BASIS, f0, d0, f1, d1, ds))) <= 0:
             return False
     return True
 
@@ -1450,8 +1458,7 @@ def _hermite_root(f0: float, d0: float, f1: float, d1: float, ds: float) -> floa
     if not (np.isfinite(d0) and np.isfinite(d1)):
         return None
     t = _HERMITE_T
-    h00, h10, h01, h11 = _HERMITE_BASIS
-    p = h00 * f0 + h10 * ds * d0 + h01 * f1 + h11 * ds * d1
+    p = _hermite(_HERMITE_BASIS, f0, d0, f1, d1, ds)
     below = np.flatnonzero(p < 0)
     if not below.size or below[0] == 0:
         return None
@@ -1460,12 +1467,7 @@ def _hermite_root(f0: float, d0: float, f1: float, d1: float, ds: float) -> floa
     pa, pb = float(p[i - 1]), float(p[i])
     for _ in range(3):  # secant refinements on the cubic itself (bracketed)
         c = a - pa * (b - a) / (pb - pa)
-        pc = float(
-            (2 * c**3 - 3 * c**2 + 1) * f0
-            + (c**3 - 2 * c**2 + c) * ds * d0
-            + (-2 * c**3 + 3 * c**2) * f1
-            + (c**3 - c**2) * ds * d1
-        )
+        pc = float(_hermite(_hermite_basis(c), f0, d0, f1, d1, ds))
         if pc > 0:
             a, pa = c, pc
         else:
